@@ -1,0 +1,126 @@
+"""Routes: cycles driven end to end, written as ``"udds+hwfet*2"``."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from emsbench.cycles.cycle import Cycle, load_builtin_cycle, load_cycle_csv
+from emsbench.errors import InputError
+
+MAX_REPEAT = 10_000
+_ITEM = re.compile(r"^(?P<name>[^*]+?)(?:\*(?P<k>[^*]*))?$")
+
+
+def concatenate(cycles: Sequence[Cycle], name: str) -> Cycle:
+    """Drive cycles one after the other.
+
+    Each next cycle is shifted in time so that its first sample lies one
+    sampling step (the last step of the previous cycle) after the previous
+    cycle's last sample; for 1 Hz cycles the next one starts 1 s later.
+
+    Parameters
+    ----------
+    cycles
+        The parts, in driving order (at least one).
+    name
+        Name of the result.
+
+    Returns
+    -------
+    Cycle
+        If any part has a grade, parts without one are flat (0 rad).  Gears
+        are kept only if every part prescribes them.
+
+    Raises
+    ------
+    InputError
+        For an empty sequence, or if some parts prescribe gears and others do not.
+    """
+    cycles = list(cycles)
+    if not cycles:
+        raise InputError("cannot concatenate an empty list of cycles", field=name)
+    with_gear = [c.gear is not None for c in cycles]
+    if any(with_gear) and not all(with_gear):
+        free = [c.name for c in cycles if c.gear is None]
+        raise InputError("cannot mix cycles with prescribed gears and cycles with free gears "
+                         f"(free: {', '.join(free)})", field=name)
+    times, end = [], None
+    for c in cycles:
+        if end is None:
+            times.append(c.time_s)
+        else:
+            times.append(c.time_s - c.time_s[0] + end)
+        end = times[-1][-1] + (c.time_s[-1] - c.time_s[-2])
+    grade = None
+    if any(c.grade_rad is not None for c in cycles):
+        grade = np.concatenate([c.grade_rad if c.grade_rad is not None else np.zeros(c.n_samples)
+                                for c in cycles])
+    gear = np.concatenate([c.gear for c in cycles]) if all(with_gear) else None
+    return Cycle(name=name, time_s=np.concatenate(times),
+                 speed_mps=np.concatenate([c.speed_mps for c in cycles]),
+                 grade_rad=grade, gear=gear, source=" + ".join(c.source or c.name for c in cycles))
+
+
+def resolve_cycle(name: str) -> Cycle:
+    """Default route resolver: a path ending in ``.csv`` is read from file, anything else is built in."""
+    if name.lower().endswith(".csv"):
+        return load_cycle_csv(name)
+    return load_builtin_cycle(name)
+
+
+def parse_route(spec: str, resolve: Callable[[str], Cycle] | None = None) -> Cycle:
+    """Build a route from a spec such as ``"wltc_class3b*3"`` or ``"udds + hwfet*2"``.
+
+    Grammar: items separated by ``+``; each item is ``NAME`` or ``NAME*K`` with
+    K a positive integer (NAME driven K times).  Whitespace is ignored.
+
+    Parameters
+    ----------
+    spec
+        The route spec.
+    resolve
+        Maps a name (or a path ending in ``.csv``) to a :class:`Cycle`;
+        defaults to :func:`resolve_cycle`.
+
+    Returns
+    -------
+    Cycle
+        The parts concatenated (:func:`concatenate`); name and source are the
+        spec without whitespace.
+
+    Raises
+    ------
+    InputError
+        For an empty item or a bad repeat count (naming the spec), and
+        whatever `resolve` raises for unknown names.
+    """
+    resolve = resolve_cycle if resolve is None else resolve
+    compact = re.sub(r"\s+", "", str(spec))
+    if not compact:
+        raise InputError("empty route", field=str(spec))
+    parts: list[Cycle] = []
+    cache: dict[str, Cycle] = {}
+    for i, item in enumerate(compact.split("+"), start=1):
+        m = _ITEM.match(item)
+        if not item or m is None:
+            raise InputError(f"route item {i} is empty or malformed ({item!r}); "
+                             "expected NAME or NAME*K", field=compact)
+        k_txt = m.group("k")
+        if k_txt is None:
+            k = 1
+        elif k_txt.isascii() and k_txt.isdigit() and 0 < int(k_txt) <= MAX_REPEAT:
+            k = int(k_txt)
+        else:
+            raise InputError(f"route item {i}: repeat count must be an integer "
+                             f"1..{MAX_REPEAT}, "
+                             f"got {k_txt!r}", field=compact)
+        nm = m.group("name")
+        if nm not in cache:
+            cache[nm] = resolve(nm)
+        parts.extend([cache[nm]] * k)
+    route = concatenate(parts, name=compact)
+    return Cycle(name=compact, time_s=route.time_s, speed_mps=route.speed_mps,
+                 grade_rad=route.grade_rad, gear=route.gear, source=compact)
