@@ -1,0 +1,528 @@
+"""Read a vehicle parameter set: a YAML file plus map CSVs -> :class:`~emsbench.vehicle.params.Vehicle`.
+
+File format
+-----------
+A vehicle YAML file has the top-level keys ``name, description, chassis,
+engine, isg`` (optional), ``gearbox, rear`` (optional), ``battery,
+auxiliary, transitions, strategy_defaults``; the allowed keys of every
+section are listed in :mod:`emsbench.vehicle.schema` (shipped examples:
+``data/spa_t8.yaml`` and ``data/parallel_p1.yaml``).  Every scalar key carries
+its unit in the name; rotational speeds are given in rpm (``*_rpm``) and
+converted to rad/s, the fuel heating value in MJ/kg (to J/kg).  An optional
+section given as ``null`` counts as absent.
+
+Maps are CSV files in long format (one row per point, ``#`` lines are
+comments) referenced relative to the YAML file's folder with a column
+mapping, so that source files can be used unchanged::
+
+    fuel_map: {file: maps/engine.csv, speed_rpm: speed_rpm, torque_nm: torque_Nm, fuel_rate_gps: fuel_rate_g_s}
+
+1-D curves need strictly increasing axis values; 2-D maps must hold every
+(speed, torque) pair of a rectangular grid exactly once.  Instead of
+``fuel_map`` an engine may give ``efficiency_curve: {file, torque_nm,
+efficiency}`` and ``idle_fuel_rate_gps``; the fuel map is then
+``idle_fuel_rate_gps + T omega / (eta(T) LHV)`` on a 41 x 41 grid (speed from
+idle to maximum, torque from 0 to the full-load maximum).
+
+Every problem is an :class:`~emsbench.errors.InputError` naming the file,
+the line and the dotted key (or, for map contents, the CSV file, its line
+and column).
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import io
+import math
+import pathlib
+import re
+from collections.abc import Mapping
+from importlib import resources
+from os import PathLike
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import yaml
+
+from emsbench.errors import InputError
+
+from . import schema
+from .maps import Map1D, Map2D
+from .params import Battery, Chassis, ElectricMachine, Engine, Gearbox, RearDrive, Transitions, Vehicle
+from .schema import Context
+
+RADPS_PER_RPM = math.pi / 30.0
+JPKG_PER_MJPKG = 1.0e6
+G_PER_KG = 1.0e3
+FUEL_GRID_POINTS = 41  # per axis of a fuel map built from an efficiency curve
+MAX_YAML_NODES = 100_000  # guards against alias bombs
+MAX_YAML_DEPTH = 32
+REL_TOL = 1e-6  # relative tolerance of range and energy checks on map values (CSV rounding)
+
+_DATA_PACKAGE = "emsbench.vehicle"
+_DATA_DIR = "data"
+_STR_TAG = "tag:yaml.org,2002:str"
+
+
+# ---------------------------------------------------------------------------
+# YAML with line numbers
+# ---------------------------------------------------------------------------
+
+class _YamlLoader(yaml.SafeLoader):
+    """Safe loader that also reads ``1e3`` and ``2.5e3`` (no dot / no exponent sign) as floats."""
+
+
+_YamlLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
+
+
+def _plain(node: yaml.Node, key: str, lines: dict[str, int], loader: _YamlLoader,
+           count: list[int], depth: int) -> Any:
+    """Turn a composed YAML node into plain Python values, recording the line of every key."""
+    count[0] += 1
+    line = node.start_mark.line + 1
+    if count[0] > MAX_YAML_NODES or depth > MAX_YAML_DEPTH:
+        raise InputError("the YAML document is too large or too deeply nested (recursive aliases?)",
+                         source=loader.name, line=line, field=key or None)
+    if isinstance(node, yaml.MappingNode):
+        out: dict[str, Any] = {}
+        for knode, vnode in node.value:
+            kline = knode.start_mark.line + 1
+            if not isinstance(knode, yaml.ScalarNode) or knode.tag != _STR_TAG:
+                raise InputError("keys must be plain names (merge keys, numbers and lists are not allowed)",
+                                 source=loader.name, line=kline, field=key or None)
+            sub = f"{key}.{knode.value}" if key else knode.value
+            if knode.value in out:
+                raise InputError(f"duplicate key '{knode.value}' (first given on line {lines[sub]})",
+                                 source=loader.name, line=kline, field=sub)
+            lines[sub] = kline
+            out[knode.value] = _plain(vnode, sub, lines, loader, count, depth + 1)
+        return out
+    if isinstance(node, yaml.SequenceNode):
+        items = []
+        for i, item in enumerate(node.value):
+            lines[f"{key}[{i}]"] = item.start_mark.line + 1
+            items.append(_plain(item, f"{key}[{i}]", lines, loader, count, depth + 1))
+        return items
+    try:
+        return loader.construct_object(node, deep=True)
+    except (ValueError, TypeError, OverflowError, KeyError, AttributeError, IndexError) as exc:
+        # the safe constructor fails like this on e.g. an impossible date 2020-13-45 or "!!bool maybe"
+        raise InputError(f"cannot read value {node.value!r}: {exc}", source=loader.name, line=line,
+                         field=key or None) from None
+
+
+def read_vehicle_tree(path: str | PathLike) -> tuple[dict, dict[str, int]]:
+    """Parse a vehicle YAML file into a plain tree and the line of every dotted key.
+
+    Raises
+    ------
+    InputError
+        If the file cannot be read, is not UTF-8, is not valid YAML (with the
+        line of the syntax error) or has duplicate or non-name keys.
+    """
+    path = pathlib.Path(path)
+    source = str(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise InputError(f"cannot read vehicle file: {exc.strerror or exc}", source=source) from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"not UTF-8 text ({exc.reason} at byte {exc.start})", source=source,
+                         line=raw[:exc.start].count(b"\n") + 1) from None
+    loader = None
+    try:
+        loader = _YamlLoader(text)
+        loader.name = source
+        node = loader.get_single_node()
+        if node is None:
+            raise InputError("empty vehicle file", source=source)
+        lines: dict[str, int] = {}
+        tree = _plain(node, "", lines, loader, [0], 0)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        what = ", ".join(str(s) for s in (exc.context, exc.problem) if s) or str(exc)
+        raise InputError(f"invalid YAML: {what}", source=source,
+                         line=mark.line + 1 if mark else None) from None
+    except yaml.YAMLError as exc:  # ReaderError: control characters and the like
+        pos = getattr(exc, "position", None)
+        line = text[:pos].count("\n") + 1 if isinstance(pos, int) else None
+        raise InputError(f"invalid YAML: {exc}", source=source, line=line) from None
+    except RecursionError:
+        raise InputError("the YAML document is too deeply nested", source=source) from None
+    finally:
+        if loader is not None:
+            loader.dispose()
+    return tree, lines
+
+
+# ---------------------------------------------------------------------------
+# Overrides
+# ---------------------------------------------------------------------------
+
+def apply_overrides(tree: dict, overrides: Mapping[str, Any], source: str) -> dict:
+    """Return a copy of `tree` with dotted-key `overrides` applied (`tree` is not changed).
+
+    Parameters
+    ----------
+    tree
+        A vehicle parameter tree as read from YAML.
+    overrides
+        ``{"battery.capacity_ah": 40, "gearbox.ratios": [...], "rear": None, ...}``.
+        A key must name an entry that is in `tree` or allowed by the schema at
+        that place; whole sections and lists are replaced, ``None`` removes an
+        optional section.
+    source
+        Shown in error messages (usually the YAML file).
+
+    Raises
+    ------
+    InputError
+        If a key path is unknown.
+    """
+    new = copy.deepcopy(tree)
+    if not isinstance(new, dict):
+        raise InputError("cannot apply overrides: the parameter tree is not a mapping", source=source)
+    for key, value in overrides.items():
+        if not isinstance(key, str) or not all(key.split(".")):
+            raise InputError("override keys must be dotted key names such as 'battery.capacity_ah'",
+                             source=source, field=str(key))
+        parts = key.split(".")
+        node = new
+        for i, part in enumerate(parts[:-1]):
+            child = node.get(part)
+            if not isinstance(child, dict):
+                section = ".".join(parts[:i + 1])
+                state = "not a section" if part in node else "not present in this vehicle"
+                raise InputError(f"unknown override key: '{section}' is {state}", source=source, field=key)
+            node = child
+        leaf = parts[-1]
+        allowed = schema.allowed_keys(parts[:-1]) or ()
+        if leaf not in node and leaf not in allowed:
+            known = sorted(set(node) | set(allowed))
+            raise InputError(f"unknown override key; allowed keys here: {', '.join(known)}",
+                             source=source, field=key)
+        node[leaf] = copy.deepcopy(value)
+    return new
+
+
+# ---------------------------------------------------------------------------
+# Map CSVs
+# ---------------------------------------------------------------------------
+
+def _to_float(cell: Any) -> float:
+    try:
+        return float(cell)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+class _Table:
+    """One map CSV referenced at dotted key `key` by the column mapping `ref`."""
+
+    def __init__(self, ctx: Context, key: str, ref: dict[str, str]) -> None:
+        self.ctx, self.key, self.ref = ctx, key, ref
+        path = pathlib.Path(ref["file"])
+        if not path.is_absolute() and ctx.base_dir is not None:
+            path = pathlib.Path(ctx.base_dir) / path
+        self.path = path
+        try:
+            found = path.is_file()
+        except OSError as exc:
+            ctx.error(f"{key}.file", f"cannot access map file {path}: {exc.strerror or exc}")
+        if not found:
+            ctx.error(f"{key}.file", f"map file not found: {path}")
+        try:
+            text = path.read_bytes().decode("utf-8-sig")
+        except (OSError, UnicodeDecodeError) as exc:
+            ctx.error(f"{key}.file", f"cannot read map file {path}: {exc}")
+        # CSV line of every data row (header = first non-comment, non-blank line)
+        content = [i for i, s in enumerate(re.split(r"\r\n|\r|\n", text), 1) if s.split("#", 1)[0].strip()]
+        self.header_line, self.row_lines = (content[0] if content else None), content[1:]
+        try:
+            df = pd.read_csv(io.StringIO(text), comment="#", dtype=str, skipinitialspace=True)
+        except (ValueError, csv.Error, IndexError, TypeError, OverflowError) as exc:
+            raise InputError(f"cannot read CSV ({str(exc).strip()}){self._of()}", source=str(path)) from None
+        df.columns = [str(c).strip() for c in df.columns]
+        if len(set(df.columns)) < len(df.columns):
+            raise InputError(f"duplicate column names in the header{self._of()}", source=str(path),
+                             line=self.header_line)
+        if len(df) < 2:
+            raise InputError(f"a map needs at least two data rows, found {len(df)}{self._of()}", source=str(path))
+        self.df = df
+        self._cache: dict[str, np.ndarray] = {}
+
+    def _of(self) -> str:
+        return f" (map '{self.key}' of {self.ctx.source})"
+
+    def line(self, row: int | None) -> int | None:
+        return self.row_lines[row] if row is not None and 0 <= row < len(self.row_lines) else None
+
+    def error(self, message: str, row: int | None = None, ckey: str | None = None) -> InputError:
+        """An error about the CSV file, at data row `row` and the column mapped to `ckey`."""
+        return InputError(message + self._of(), source=str(self.path), line=self.line(row),
+                          field=self.ref[ckey] if ckey else None)
+
+    def column(self, ckey: str) -> np.ndarray:
+        """Values of the column mapped to `ckey`, as finite floats."""
+        if ckey not in self._cache:
+            name = self.ref[ckey]
+            if name not in self.df.columns:
+                self.ctx.error(f"{self.key}.{ckey}", f"column '{name}' not found in {self.path}; "
+                                                     f"columns present: {', '.join(self.df.columns)}")
+            values = np.array([_to_float(cell) for cell in self.df[name]], dtype=float)
+            bad = np.flatnonzero(~np.isfinite(values))
+            if bad.size:
+                cell = self.df[name].iloc[bad[0]]
+                raise self.error(f"empty, non-numeric or non-finite cell {cell!r}", bad[0], ckey)
+            self._cache[ckey] = values
+        return self._cache[ckey]
+
+    def curve(self, xkey: str, ykey: str, name: str, x_scale: float = 1.0) -> Map1D:
+        """1-D curve y(x); x must be strictly increasing in file order."""
+        x, y = self.column(xkey), self.column(ykey)
+        bad = np.flatnonzero(np.diff(x) <= 0)
+        if bad.size:
+            i = bad[0] + 1
+            raise self.error(f"axis must be strictly increasing: {x[i]:g} follows {x[i - 1]:g}", i, xkey)
+        try:
+            return Map1D(x * x_scale, y, name=name)
+        except ValueError as exc:  # e.g. axis values that coincide after unit conversion
+            raise self.error(str(exc), None, xkey) from None
+
+    def grid(self, xkey: str, ykey: str, zkey: str, name: str, x_scale: float = 1.0) -> tuple[Map2D, np.ndarray]:
+        """2-D table z(x, y) from long format, and the data row of every grid cell."""
+        x, y, z = self.column(xkey), self.column(ykey), self.column(zkey)
+        xs, xi = np.unique(x, return_inverse=True)
+        ys, yi = np.unique(y, return_inverse=True)
+        for axis, k in ((xs, xkey), (ys, ykey)):
+            if axis.size < 2:
+                raise self.error(f"a 2-D map needs at least two distinct values in its axis columns", None, k)
+        rows = np.full((xs.size, ys.size), -1)
+        for r, (i, j) in enumerate(zip(xi, yi)):
+            if rows[i, j] >= 0:
+                raise self.error(f"not a rectangular grid: ({x[r]:g}, {y[r]:g}) appears twice "
+                                 f"(also on line {self.line(int(rows[i, j]))})", r, xkey)
+            rows[i, j] = r
+        if (rows < 0).any():
+            i, j = np.argwhere(rows < 0)[0]
+            raise self.error(f"not a rectangular grid: {self.ref[xkey]}={xs[i]:g}, {self.ref[ykey]}={ys[j]:g} "
+                             f"is missing ({xs.size} x {ys.size} grid needs {rows.size} rows, found {x.size})",
+                             None, xkey)
+        table = np.empty(rows.shape)
+        table[xi, yi] = z
+        try:
+            return Map2D(xs * x_scale, ys, table, name=name), rows
+        except ValueError as exc:
+            raise self.error(str(exc), None, xkey) from None
+
+    def check_covers(self, ckey: str, lo: float, hi: float, why: str) -> None:
+        """The column mapped to `ckey` must span [lo, hi] (file units) - otherwise the map would be clipped."""
+        values = self.column(ckey)
+        tol = REL_TOL * max(1.0, abs(lo), abs(hi))
+        if values.min() > lo + tol or values.max() < hi - tol:
+            raise self.error(f"the axis spans {values.min():g}..{values.max():g} but must cover "
+                             f"{lo:g}..{hi:g} ({why}); the map would be clipped", None, ckey)
+
+    def check_sign(self, ckey: str, sign: int, what: str) -> None:
+        """Every value of the column mapped to `ckey` must be >= 0 (`sign` 1) or <= 0 (`sign` -1)."""
+        bad = np.flatnonzero(sign * self.column(ckey) < 0)
+        if bad.size:
+            value = self.column(ckey)[bad[0]]
+            raise self.error(f"{what} must be {'>=' if sign > 0 else '<='} 0, got {value:g}", bad[0], ckey)
+
+
+# ---------------------------------------------------------------------------
+# Components
+# ---------------------------------------------------------------------------
+
+def _engine(ctx: Context, e: dict) -> Engine:
+    idle_rpm, max_rpm = e["idle_speed_rpm"], e["max_speed_rpm"]
+    if max_rpm <= idle_rpm:
+        ctx.error("engine.max_speed_rpm", f"must be above idle_speed_rpm ({idle_rpm:g}); got {max_rpm:g}")
+    lhv_jpkg = e["fuel_lhv_mjpkg"] * JPKG_PER_MJPKG
+    fl = _Table(ctx, "engine.full_load", e["full_load"])
+    max_torque = fl.curve("speed_rpm", "max_torque_nm", "engine max torque", RADPS_PER_RPM)
+    drag_torque = fl.curve("speed_rpm", "drag_torque_nm", "engine drag torque", RADPS_PER_RPM)
+    fl.check_sign("max_torque_nm", 1, "the maximum torque curve")
+    fl.check_sign("drag_torque_nm", -1, "the drag (closed-throttle) torque")
+    fl.check_covers("speed_rpm", idle_rpm, max_rpm, "engine idle to maximum speed")
+    t_full_nm = float(max_torque.y.max())
+    if t_full_nm <= 0:
+        raise fl.error("the maximum torque curve is zero everywhere", None, "max_torque_nm")
+    if (e["fuel_map"] is None) == (e["efficiency_curve"] is None):
+        ctx.error("engine", "give exactly one of 'fuel_map' or 'efficiency_curve'")
+    if e["fuel_map"] is not None:
+        if e["idle_fuel_rate_gps"] is not None:
+            ctx.error("engine.idle_fuel_rate_gps", "is only used together with 'efficiency_curve', not 'fuel_map'")
+        fm = _Table(ctx, "engine.fuel_map", e["fuel_map"])
+        fuel, _ = fm.grid("speed_rpm", "torque_nm", "fuel_rate_gps", "engine fuel rate", RADPS_PER_RPM)
+        fm.check_sign("fuel_rate_gps", 1, "the fuel rate")
+        fm.check_covers("speed_rpm", idle_rpm, max_rpm, "engine idle to maximum speed")
+        fm.check_covers("torque_nm", 0.0, t_full_nm, "torque 0 to the full-load maximum")
+    else:
+        if e["idle_fuel_rate_gps"] is None:
+            ctx.error("engine.idle_fuel_rate_gps", "missing required key 'idle_fuel_rate_gps' "
+                                                   "(needed with 'efficiency_curve')")
+        ec = _Table(ctx, "engine.efficiency_curve", e["efficiency_curve"])
+        eta = ec.curve("torque_nm", "efficiency", "engine brake efficiency")
+        bad = np.flatnonzero((eta.y <= 0) | (eta.y > 1))
+        if bad.size:
+            raise ec.error(f"efficiency must be in (0, 1], got {eta.y[bad[0]]:g}", bad[0], "efficiency")
+        omega = np.linspace(idle_rpm, max_rpm, FUEL_GRID_POINTS) * RADPS_PER_RPM
+        torque = np.linspace(0.0, t_full_nm, FUEL_GRID_POINTS)
+        fuel_gps = e["idle_fuel_rate_gps"] + G_PER_KG * np.outer(omega, torque / (eta(torque) * lhv_jpkg))
+        fuel = Map2D(omega, torque, fuel_gps, name="engine fuel rate (from efficiency curve)")
+    return Engine(fuel_rate_gps=fuel, max_torque_nm=max_torque, drag_torque_nm=drag_torque,
+                  idle_speed_radps=idle_rpm * RADPS_PER_RPM, max_speed_radps=max_rpm * RADPS_PER_RPM,
+                  inertia_kgm2=e["inertia_kgm2"], fuel_lhv_jpkg=lhv_jpkg, fuel_density_kgpl=e["fuel_density_kgpl"])
+
+
+def _machine(ctx: Context, key: str, m: dict, name: str) -> ElectricMachine:
+    max_rpm = m["max_speed_rpm"]
+    lim = _Table(ctx, f"{key}.torque_limits", m["torque_limits"])
+    t_max = lim.curve("speed_rpm", "max_torque_nm", f"{name} max torque", RADPS_PER_RPM)
+    t_min = lim.curve("speed_rpm", "min_torque_nm", f"{name} min torque", RADPS_PER_RPM)
+    lim.check_sign("max_torque_nm", 1, "the maximum (motoring) torque curve")
+    lim.check_sign("min_torque_nm", -1, "the minimum (generating) torque curve")
+    lim.check_covers("speed_rpm", 0.0, max_rpm, "standstill to max_speed_rpm")
+    em = _Table(ctx, f"{key}.efficiency_map", m["efficiency_map"])
+    power, rows = em.grid("speed_rpm", "torque_nm", "electrical_power_w", f"{name} electrical power", RADPS_PER_RPM)
+    em.check_covers("speed_rpm", 0.0, max_rpm, "standstill to max_speed_rpm")
+    lo, hi = float(power.y[0]), float(power.y[-1])
+    tol = REL_TOL * max(1.0, abs(lo), abs(hi))
+    if t_max.y.max() > hi + tol or t_min.y.min() < lo - tol:
+        ctx.error(f"{key}.torque_limits", f"torque limits {t_min.y.min():g}..{t_max.y.max():g} Nm exceed the torque "
+                                          f"axis {lo:g}..{hi:g} Nm of the loss map {em.path} (losses would be clipped)")
+    mech_w = np.outer(power.x, power.y)
+    loss_w = power.z - mech_w
+    bad = np.argwhere(loss_w < -REL_TOL * np.abs(mech_w))
+    if bad.size:
+        i, j = bad[0]
+        raise em.error(f"the map creates energy: electrical power {power.z[i, j]:g} W is below the mechanical "
+                       f"power {mech_w[i, j]:g} W (loss {loss_w[i, j]:g} W < 0)", int(rows[i, j]), "electrical_power_w")
+    return ElectricMachine(name=name, max_torque_nm=t_max, min_torque_nm=t_min,
+                           max_speed_radps=max_rpm * RADPS_PER_RPM, inertia_kgm2=m["inertia_kgm2"],
+                           electrical_power_w=power)
+
+
+def _battery(ctx: Context, b: dict) -> Battery:
+    if b["soc_min"] >= b["soc_max"]:
+        ctx.error("battery.soc_min", f"must be below soc_max ({b['soc_max']:g}); got {b['soc_min']:g}")
+    if b["voltage_min_v"] >= b["voltage_max_v"]:
+        ctx.error("battery.voltage_min_v", f"must be below voltage_max_v ({b['voltage_max_v']:g}); "
+                                           f"got {b['voltage_min_v']:g}")
+    t = _Table(ctx, "battery.table", b["table"])
+    ocv = t.curve("soc", "ocv_v", "battery open-circuit voltage")
+    r_dis = t.curve("soc", "r_discharge_ohm", "battery discharge resistance")
+    r_chg = t.curve("soc", "r_charge_ohm", "battery charge resistance")
+    soc = t.column("soc")
+    if soc.min() < 0 or soc.max() > 1:
+        raise t.error("SoC values must lie in [0, 1]", int(np.argmax((soc < 0) | (soc > 1))), "soc")
+    t.check_covers("soc", b["soc_min"], b["soc_max"], "the SoC window soc_min..soc_max")
+    for ckey, curve in (("ocv_v", ocv), ("r_discharge_ohm", r_dis), ("r_charge_ohm", r_chg)):
+        bad = np.flatnonzero(curve.y <= 0)
+        if bad.size:
+            raise t.error(f"values must be > 0, got {curve.y[bad[0]]:g}", bad[0], ckey)
+    return Battery(ocv_v=ocv, r_discharge_ohm=r_dis, r_charge_ohm=r_chg,
+                   **{k: v for k, v in b.items() if k != "table"})
+
+
+def _vehicle(tree: Any, ctx: Context, source: str) -> Vehicle:
+    p = schema.validate(tree, schema.VEHICLE, "", ctx)
+    g = p["gearbox"]
+    steps = np.flatnonzero(np.diff(g["ratios"]) >= 0)
+    if steps.size:
+        i = int(steps[0]) + 1
+        ctx.error(f"gearbox.ratios[{i}]", f"gear ratios must decrease strictly from 1st gear up; "
+                                          f"{g['ratios'][i]:g} follows {g['ratios'][i - 1]:g}")
+    isg = rear = None
+    if p["isg"] is not None:
+        isg = _machine(ctx, "isg", p["isg"], "isg")
+    if p["rear"] is not None:
+        r = p["rear"]
+        rear = RearDrive(machine=_machine(ctx, "rear", r, "erad"), reduction_ratio=r["reduction_ratio"],
+                         reduction_efficiency=r["reduction_efficiency"],
+                         reduction_inertia_kgm2=r["reduction_inertia_kgm2"],
+                         sync_efficiency=r["sync_efficiency"], sync_step_s=r["sync_step_s"])
+    return Vehicle(
+        name=p["name"], description=p["description"], chassis=Chassis(**p["chassis"]),
+        engine=_engine(ctx, p["engine"]), gearbox=Gearbox(**g), battery=_battery(ctx, p["battery"]),
+        aux_power_w=p["auxiliary"]["power_w"], transitions=Transitions(**p["transitions"]),
+        equivalence_factor=p["strategy_defaults"]["equivalence_factor"],
+        isg=isg, isg_ratio=p["isg"]["ratio"] if p["isg"] is not None else 1.0, rear=rear,
+        source=source, parameters=copy.deepcopy(tree))
+
+
+# ---------------------------------------------------------------------------
+# Public API
+# ---------------------------------------------------------------------------
+
+def _load(path: pathlib.Path, overrides: Mapping[str, Any] | None, label: str) -> Vehicle:
+    tree, lines = read_vehicle_tree(path)
+    overridden: set[str] = set()
+    if overrides:
+        tree = apply_overrides(tree, overrides, str(path))
+        overridden = set(overrides)
+    ctx = Context(str(path), lines, overridden, base_dir=path.parent)
+    return _vehicle(tree, ctx, label)
+
+
+def load_vehicle(path: str | PathLike, overrides: Mapping[str, Any] | None = None) -> Vehicle:
+    """Read and validate a vehicle YAML file and its map CSVs.
+
+    Parameters
+    ----------
+    path
+        The YAML file; map files are resolved relative to its folder.
+    overrides
+        Dotted-key replacements applied before validation, see :func:`apply_overrides`.
+
+    Returns
+    -------
+    Vehicle
+        SI units throughout; ``parameters`` holds the parameter tree after
+        overrides, ``source`` the file path.
+
+    Raises
+    ------
+    InputError
+        For any problem with the files or values (file, line and key in the message).
+    """
+    path = pathlib.Path(path)
+    return _load(path, overrides, str(path))
+
+
+def _data_dir():
+    return resources.files(_DATA_PACKAGE).joinpath(_DATA_DIR)
+
+
+def builtin_vehicle_names() -> list[str]:
+    """Names of the shipped vehicle parameter sets, sorted."""
+    return sorted(f.name[:-5] for f in _data_dir().iterdir() if f.name.endswith(".yaml"))
+
+
+def builtin_vehicle_path(name: str) -> pathlib.Path:
+    """Path of the shipped YAML file of vehicle `name`.
+
+    Raises
+    ------
+    InputError
+        If `name` is not a built-in vehicle; the message lists the known names.
+    """
+    names = builtin_vehicle_names()
+    if name not in names:
+        raise InputError(f"unknown built-in vehicle; known vehicles: {', '.join(names)}", field=str(name))
+    return pathlib.Path(str(_data_dir().joinpath(f"{name}.yaml")))
+
+
+def load_builtin_vehicle(name: str, overrides: Mapping[str, Any] | None = None) -> Vehicle:
+    """Load a shipped vehicle (see :func:`builtin_vehicle_names`); ``source`` is ``"builtin:<name>"``."""
+    return _load(builtin_vehicle_path(name), overrides, f"builtin:{name}")

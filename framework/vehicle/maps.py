@@ -1,0 +1,87 @@
+"""Look-up maps: 1-D curves and 2-D tables on rectangular grids.
+
+Both clip their arguments to the axis range (no extrapolation): a query
+outside a map's axes is the caller's responsibility to mark infeasible
+(speed and torque limits are checked separately, never by a map).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def _check_axis(axis: np.ndarray, what: str) -> np.ndarray:
+    axis = np.asarray(axis, dtype=float)
+    if axis.ndim != 1 or axis.size < 2:
+        raise ValueError(f"{what}: an axis needs at least two points")
+    if not np.all(np.isfinite(axis)):
+        raise ValueError(f"{what}: axis contains NaN or infinite values")
+    if not np.all(np.diff(axis) > 0):
+        raise ValueError(f"{what}: axis is not strictly increasing")
+    return axis
+
+
+@dataclass(frozen=True, eq=False)
+class Map1D:
+    """Piecewise-linear curve y(x), clipped at the ends of ``x``."""
+
+    x: np.ndarray
+    y: np.ndarray
+    name: str = "map"
+
+    def __post_init__(self) -> None:
+        x = _check_axis(self.x, self.name)
+        y = np.asarray(self.y, dtype=float)
+        if y.shape != x.shape:
+            raise ValueError(f"{self.name}: {y.size} values for {x.size} axis points")
+        if not np.all(np.isfinite(y)):
+            raise ValueError(f"{self.name}: values contain NaN or infinite entries")
+        object.__setattr__(self, "x", x)
+        object.__setattr__(self, "y", y)
+
+    def __call__(self, x):
+        return np.interp(x, self.x, self.y)
+
+    def scaled(self, factor_x: float = 1.0, factor_y: float = 1.0) -> "Map1D":
+        return Map1D(self.x * factor_x, self.y * factor_y, self.name)
+
+
+@dataclass(frozen=True, eq=False)
+class Map2D:
+    """Bilinear table z(x, y) on the grid ``x`` x ``y``, clipped at the edges.
+
+    ``z`` has shape ``(len(x), len(y))``.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+    name: str = "map"
+
+    def __post_init__(self) -> None:
+        x = _check_axis(self.x, f"{self.name} (first axis)")
+        y = _check_axis(self.y, f"{self.name} (second axis)")
+        z = np.asarray(self.z, dtype=float)
+        if z.shape != (x.size, y.size):
+            raise ValueError(f"{self.name}: table shape {z.shape} does not match axes "
+                             f"({x.size}, {y.size})")
+        if not np.all(np.isfinite(z)):
+            raise ValueError(f"{self.name}: table contains NaN or infinite entries")
+        object.__setattr__(self, "x", x)
+        object.__setattr__(self, "y", y)
+        object.__setattr__(self, "z", z)
+
+    def __call__(self, x, y):
+        x = np.clip(np.asarray(x, dtype=float), self.x[0], self.x[-1])
+        y = np.clip(np.asarray(y, dtype=float), self.y[0], self.y[-1])
+        i = np.clip(np.searchsorted(self.x, x, side="right") - 1, 0, self.x.size - 2)
+        j = np.clip(np.searchsorted(self.y, y, side="right") - 1, 0, self.y.size - 2)
+        x0, x1 = self.x[i], self.x[i + 1]
+        y0, y1 = self.y[j], self.y[j + 1]
+        u = (x - x0) / (x1 - x0)
+        w = (y - y0) / (y1 - y0)
+        z = self.z
+        return ((1 - u) * (1 - w) * z[i, j] + u * (1 - w) * z[i + 1, j]
+                + (1 - u) * w * z[i, j + 1] + u * w * z[i + 1, j + 1])

@@ -1,0 +1,316 @@
+"""Schema of the vehicle YAML format: allowed keys, value types and physical ranges.
+
+The schema is a tree of :class:`Section` objects whose leaves are
+:class:`Number`, :class:`NumberList`, :class:`Flag`, :class:`Text` and
+:class:`MapRef` specs.  :func:`validate` checks a parsed YAML tree against it
+and reports the first problem as an :class:`~emsbench.errors.InputError`
+naming the file, the line and the dotted key.  Cross-field rules (idle below
+maximum speed, SoC window, map contents) are checked by the loader.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass, field
+from typing import Any, NoReturn
+
+from emsbench.errors import InputError
+
+
+class Context:
+    """Where a parameter tree came from, for error messages.
+
+    Parameters
+    ----------
+    source
+        The YAML file (shown first in every message).
+    lines
+        1-based line of every dotted key (and ``key[i]`` list item) in the file.
+    overridden
+        Dotted keys whose values were replaced by overrides (no file line).
+    base_dir
+        Folder that relative map file names are resolved against.
+    """
+
+    def __init__(self, source: str, lines: dict[str, int] | None = None,
+                 overridden: set[str] | frozenset[str] = frozenset(), base_dir=None) -> None:
+        self.source = source
+        self.lines = lines or {}
+        self.overridden = set(overridden)
+        self.base_dir = base_dir
+
+    @staticmethod
+    def _prefixes(key: str) -> list[str]:
+        cuts = [i for i, c in enumerate(key) if c in ".["] + [len(key)]
+        return [key[:i] for i in cuts if i > 0]
+
+    def is_overridden(self, key: str) -> bool:
+        return any(p in self.overridden for p in self._prefixes(key))
+
+    def line(self, key: str) -> int | None:
+        """Line of `key`, else of its closest parent present in the file."""
+        if self.is_overridden(key):
+            return None
+        for p in reversed(self._prefixes(key)):
+            if p in self.lines:
+                return self.lines[p]
+        return None
+
+    def error(self, key: str, message: str) -> NoReturn:
+        """Raise an :class:`InputError` about `key` (a dotted key, "" for the whole file)."""
+        if key and self.is_overridden(key):
+            message += " (value set by override)"
+        raise InputError(message, source=self.source, line=self.line(key), field=key or None)
+
+
+@dataclass(frozen=True)
+class Number:
+    """A finite real number in a range; ``lo_open``/``hi_open`` exclude the bound."""
+
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    optional: bool = False
+    default: float | None = None
+
+    def describe(self) -> str:
+        parts = []
+        if self.lo is not None:
+            parts.append(f"{'>' if self.lo_open else '>='} {self.lo:g}")
+        if self.hi is not None:
+            parts.append(f"{'<' if self.hi_open else '<='} {self.hi:g}")
+        return "a number" + (" " + " and ".join(parts) if parts else "")
+
+
+@dataclass(frozen=True)
+class NumberList:
+    """A non-empty list of numbers, each satisfying ``item``."""
+
+    item: Number
+    optional: bool = False
+    default: Any = None
+
+
+@dataclass(frozen=True)
+class Flag:
+    """``true`` or ``false``."""
+
+    optional: bool = False
+    default: bool | None = None
+
+
+@dataclass(frozen=True)
+class Text:
+    """A string (``nonempty``: at least one non-blank character)."""
+
+    nonempty: bool = False
+    optional: bool = False
+    default: str | None = None
+
+
+@dataclass(frozen=True)
+class MapRef:
+    """Reference to a map CSV: ``{file: <path>, <column key>: <CSV column name>, ...}``."""
+
+    columns: tuple[str, ...]
+    optional: bool = False
+    default: Any = None
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        return ("file", *self.columns)
+
+
+@dataclass(frozen=True)
+class Section:
+    """A mapping with a fixed set of keys; optional sections may be absent or ``null``."""
+
+    fields: dict[str, Any] = field(default_factory=dict)
+    optional: bool = False
+    default: Any = None
+
+
+POSITIVE = Number(lo=0.0, lo_open=True)
+NON_NEGATIVE = Number(lo=0.0)
+EFFICIENCY = Number(lo=0.0, hi=1.0, lo_open=True)
+FRACTION = Number(lo=0.0, hi=1.0)
+
+_MACHINE_MAPS = {
+    "efficiency_map": MapRef(("speed_rpm", "torque_nm", "electrical_power_w")),
+    "torque_limits": MapRef(("speed_rpm", "max_torque_nm", "min_torque_nm")),
+}
+
+VEHICLE = Section({
+    "name": Text(nonempty=True),
+    "description": Text(),
+    "chassis": Section({
+        "mass_kg": POSITIVE,
+        "wheel_radius_m": POSITIVE,
+        "drag_coefficient": NON_NEGATIVE,
+        "frontal_area_m2": POSITIVE,
+        "air_density_kgpm3": POSITIVE,
+        "rolling_resistance_cr0": NON_NEGATIVE,
+        "rolling_resistance_cr1_spm": NON_NEGATIVE,
+        "wheel_inertia_kgm2": NON_NEGATIVE,
+        "gravity_mps2": Number(lo=0.0, lo_open=True, optional=True, default=9.81),
+    }),
+    "engine": Section({
+        "fuel_map": MapRef(("speed_rpm", "torque_nm", "fuel_rate_gps"), optional=True),
+        "efficiency_curve": MapRef(("torque_nm", "efficiency"), optional=True),
+        "idle_fuel_rate_gps": Number(lo=0.0, optional=True),
+        "full_load": MapRef(("speed_rpm", "max_torque_nm", "drag_torque_nm")),
+        "idle_speed_rpm": POSITIVE,
+        "max_speed_rpm": POSITIVE,
+        "inertia_kgm2": NON_NEGATIVE,
+        "fuel_lhv_mjpkg": POSITIVE,
+        "fuel_density_kgpl": POSITIVE,
+    }),
+    "isg": Section({
+        **_MACHINE_MAPS,
+        "max_speed_rpm": POSITIVE,
+        "inertia_kgm2": NON_NEGATIVE,
+        "ratio": Number(lo=0.0, lo_open=True, optional=True, default=1.0),
+    }, optional=True),
+    "gearbox": Section({
+        "ratios": NumberList(POSITIVE),
+        "final_drive_ratio": POSITIVE,
+        "efficiency": EFFICIENCY,
+        "spin_loss_nm": NON_NEGATIVE,
+        "inertia_kgm2": NON_NEGATIVE,
+        "launch_slip": Flag(optional=True, default=True),
+    }),
+    "rear": Section({
+        **_MACHINE_MAPS,
+        "max_speed_rpm": POSITIVE,
+        "inertia_kgm2": NON_NEGATIVE,
+        "reduction_ratio": POSITIVE,
+        "reduction_efficiency": EFFICIENCY,
+        "reduction_inertia_kgm2": NON_NEGATIVE,
+        "sync_efficiency": FRACTION,
+        "sync_step_s": Number(lo=0.0, lo_open=True, optional=True, default=1e-3),
+    }, optional=True),
+    "battery": Section({
+        "table": MapRef(("soc", "ocv_v", "r_discharge_ohm", "r_charge_ohm")),
+        "capacity_ah": POSITIVE,
+        "coulombic_efficiency": EFFICIENCY,
+        "discharge_power_max_w": POSITIVE,
+        "charge_power_max_w": POSITIVE,
+        "discharge_current_max_a": POSITIVE,
+        "charge_current_max_a": POSITIVE,
+        "voltage_min_v": POSITIVE,
+        "voltage_max_v": POSITIVE,
+        "soc_min": FRACTION,
+        "soc_max": FRACTION,
+    }),
+    "auxiliary": Section({"power_w": NON_NEGATIVE}),
+    "transitions": Section({
+        "ice_start_fuel_g": NON_NEGATIVE,
+        "ice_start_energy_j": NON_NEGATIVE,
+        "downshift_fuel_g_per_gear": NON_NEGATIVE,
+    }),
+    "strategy_defaults": Section({"equivalence_factor": POSITIVE}),
+})
+
+
+def allowed_keys(parts: list[str] | tuple[str, ...], spec: Section = VEHICLE) -> tuple[str, ...] | None:
+    """Keys allowed inside the section (or map reference) at path `parts`; ``None`` if it is no section."""
+    for part in parts:
+        if not isinstance(spec, Section) or part not in spec.fields:
+            return None
+        spec = spec.fields[part]
+    if isinstance(spec, Section):
+        return tuple(spec.fields)
+    if isinstance(spec, MapRef):
+        return spec.keys
+    return None
+
+
+def _join(key: str, name: str) -> str:
+    return f"{key}.{name}" if key else name
+
+
+def _shown(value: Any) -> str:
+    kind = {str: "text", list: "a list", tuple: "a list", dict: "a mapping", bool: "a boolean"}
+    if value is None:
+        return "an empty value"
+    text = repr(value)
+    text = text if len(text) <= 40 else text[:37] + "..."
+    return f"{kind.get(type(value), type(value).__name__)} {text}"
+
+
+def validate(value: Any, spec: Any, key: str, ctx: Context) -> Any:
+    """Check `value` against `spec`; return it with numbers as floats and defaults filled in.
+
+    Raises
+    ------
+    InputError
+        On unknown or missing keys, wrong types, non-finite numbers and values out of range.
+    """
+    if isinstance(spec, Section):
+        if not isinstance(value, dict):
+            what = "the file" if not key else "this section"
+            ctx.error(key, f"{what} must be a mapping with the keys {', '.join(spec.fields)}; "
+                           f"got {_shown(value)}")
+        for name in value:
+            if name not in spec.fields:
+                where = f" in '{key}'" if key else ""
+                ctx.error(_join(key, str(name)), f"unknown key '{name}'; allowed keys{where}: "
+                                                 f"{', '.join(spec.fields)}")
+        out = {}
+        for name, sub in spec.fields.items():
+            sub_key = _join(key, name)
+            absent = name not in value or (value[name] is None and isinstance(sub, (Section, MapRef)))
+            if absent:
+                if not sub.optional:
+                    ctx.error(sub_key, f"missing required key '{name}'")
+                out[name] = sub.default
+            else:
+                out[name] = validate(value[name], sub, sub_key, ctx)
+        return out
+    if isinstance(spec, MapRef):
+        if not isinstance(value, dict):
+            ctx.error(key, f"must be a map reference {{{', '.join(k + ': ...' for k in spec.keys)}}}; "
+                           f"got {_shown(value)}")
+        for name in value:
+            if name not in spec.keys:
+                ctx.error(_join(key, str(name)), f"unknown key '{name}'; allowed keys: {', '.join(spec.keys)}")
+        for name in spec.keys:
+            if name not in value:
+                ctx.error(_join(key, name), f"missing required key '{name}'")
+            if not isinstance(value[name], str) or not value[name].strip():
+                what = "file name" if name == "file" else "CSV column name"
+                ctx.error(_join(key, name), f"must be a {what} (text); got {_shown(value[name])}")
+        return {name: value[name] for name in spec.keys}
+    if isinstance(spec, Number):
+        return _number(value, spec, key, ctx)
+    if isinstance(spec, NumberList):
+        if not isinstance(value, (list, tuple)) or not value:
+            ctx.error(key, f"must be a non-empty list of numbers; got {_shown(value)}")
+        return tuple(_number(v, spec.item, f"{key}[{i}]", ctx) for i, v in enumerate(value))
+    if isinstance(spec, Flag):
+        if not isinstance(value, bool):
+            ctx.error(key, f"must be true or false; got {_shown(value)}")
+        return value
+    if isinstance(spec, Text):
+        if not isinstance(value, str) or (spec.nonempty and not value.strip()):
+            ctx.error(key, f"must be {'non-empty ' if spec.nonempty else ''}text; got {_shown(value)}")
+        return value
+    raise TypeError(f"unknown schema spec {spec!r}")  # pragma: no cover - programming error
+
+
+def _number(value: Any, spec: Number, key: str, ctx: Context) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        ctx.error(key, f"must be {spec.describe()}; got {_shown(value)}")
+    try:
+        x = float(value)
+    except (OverflowError, ValueError):
+        ctx.error(key, f"must be {spec.describe()}; {value!r} is out of the floating-point range")
+    if not math.isfinite(x):
+        ctx.error(key, f"must be a finite number; got {x!r}")
+    too_low = spec.lo is not None and (x <= spec.lo if spec.lo_open else x < spec.lo)
+    too_high = spec.hi is not None and (x >= spec.hi if spec.hi_open else x > spec.hi)
+    if too_low or too_high:
+        ctx.error(key, f"must be {spec.describe()}; got {x:g}")
+    return x
