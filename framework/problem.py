@@ -1,0 +1,245 @@
+"""Problem = discretised route + vehicle + scenario, with everything per (interval, mode).
+
+A :class:`Problem` precomputes what every strategy and the evaluator need
+and must agree on (thesis 4.1-4.2): the wheel demand of each operating mode
+(the reflected inertia depends on the engaged paths), the shaft speeds, which
+modes are mechanically possible in each interval, and the transition
+structure between modes (5.4).  Strategies read it; nothing here decides.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .cycles import QuasiStaticGrid
+from .errors import InfeasibleError, InputError
+from .vehicle import components as comp
+from .vehicle.modes import Mode, erad_sync_curve, erad_sync_energy_j, erad_sync_time_s, operating_modes
+from .vehicle.params import Vehicle
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Initial SoC, final-SoC target and the SoC window of one run.
+
+    ``soc_min``/``soc_max`` default to the battery's window.
+    """
+
+    soc_initial: float
+    soc_final: float
+    soc_min: float | None = None
+    soc_max: float | None = None
+    name: str = "default"
+
+    def window(self, vehicle: Vehicle) -> tuple[float, float]:
+        lo = vehicle.battery.soc_min if self.soc_min is None else self.soc_min
+        hi = vehicle.battery.soc_max if self.soc_max is None else self.soc_max
+        return float(lo), float(hi)
+
+    def validate(self, vehicle: Vehicle) -> None:
+        lo, hi = self.window(vehicle)
+        if not (0.0 <= lo < hi <= 1.0):
+            raise InputError(f"SoC window [{lo}, {hi}] must satisfy 0 <= min < max <= 1",
+                             field=f"scenario {self.name}")
+        for key in ("soc_initial", "soc_final"):
+            value = getattr(self, key)
+            if not (np.isfinite(value) and lo <= value <= hi):
+                raise InputError(f"{key} = {value} is outside the SoC window [{lo}, {hi}]",
+                                 field=key)
+
+
+class Problem:
+    """The discretised optimal-control problem shared by strategies and evaluator.
+
+    Arrays are indexed ``[interval]`` or ``[interval, mode]``; speeds in
+    [rad/s], powers in [W], torques in [Nm].
+
+    Attributes
+    ----------
+    modes : tuple of Mode
+    ice_on, erad_on, gear : (M,) arrays describing each mode
+    omega_wheel_radps : (N,) wheel speed at the interval mean speed (eq. 4.10)
+    omega_wheel_start_radps : (N,) wheel speed at the interval start (for ERAD synchronisation)
+    omega_gbin_radps : (N, M) gearbox input speed (0 in neutral / ICE off)
+    omega_crank_radps : (N, M) crankshaft speed (idle in neutral and while the launch element slips)
+    slip : (N, M) launch element slipping (1st gear below idle)
+    omega_isg_radps : (N, M) ISG speed
+    omega_erad_radps : (N,) ERAD speed when engaged
+    extra_inertia_kgm2 : (N, M) powertrain inertia reflected to the wheels
+    t_req_nm, p_req_w : (N, M) wheel torque and power demand (eq. 4.4, 4.9)
+    road_load_w : (N,) power of the road load alone (air, rolling, grade)
+    allowed : (N, M) mode mechanically possible (speeds in range, prescribed gear)
+    initial_mode : index of the all-off mode the vehicle starts in (key off)
+    """
+
+    def __init__(self, grid: QuasiStaticGrid, vehicle: Vehicle, scenario: Scenario) -> None:
+        scenario.validate(vehicle)
+        self.grid = grid
+        self.vehicle = vehicle
+        self.scenario = scenario
+        self.soc_min, self.soc_max = scenario.window(vehicle)
+        self.dt_s = float(grid.dt_s)
+        self.modes: tuple[Mode, ...] = operating_modes(vehicle)
+        m = len(self.modes)
+        self.ice_on = np.array([md.ice_on for md in self.modes])
+        self.erad_on = np.array([md.erad_on for md in self.modes])
+        self.gear = np.array([md.gear for md in self.modes], dtype=np.int64)
+        self.initial_mode = next(md.index for md in self.modes if not md.ice_on and not md.erad_on)
+
+        ch, gb, eng = vehicle.chassis, vehicle.gearbox, vehicle.engine
+        v = np.asarray(grid.speed_mps, dtype=float)
+        n = v.size
+        self.speed_mps = v
+        self.accel_mps2 = np.asarray(grid.accel_mps2, dtype=float)
+        self.grade_rad = np.asarray(grid.grade_rad, dtype=float)
+        self.omega_wheel_radps = v / ch.wheel_radius_m
+        self.omega_wheel_start_radps = np.asarray(grid.speed_start_mps, dtype=float) / ch.wheel_radius_m
+
+        ratios = np.concatenate(([0.0], np.asarray(gb.ratios, dtype=float)))[self.gear]  # (M,)
+        self.omega_gbin_radps = np.outer(self.omega_wheel_radps, ratios * gb.final_drive_ratio)
+        self.omega_gbin_radps[:, ~self.ice_on] = 0.0
+        idle = eng.idle_speed_radps
+        in_gear = self.ice_on & (self.gear > 0)
+        slip = np.zeros((n, m), dtype=bool)
+        if gb.launch_slip:
+            slip[:, in_gear & (self.gear == 1)] = True
+            slip &= self.omega_gbin_radps < idle
+        self.slip = slip
+        crank = np.where(in_gear[None, :], self.omega_gbin_radps, 0.0)
+        crank = np.where(slip | (self.ice_on & (self.gear == 0))[None, :], idle, crank)
+        self.omega_crank_radps = crank
+        self.omega_isg_radps = crank * vehicle.isg_ratio if vehicle.isg is not None else np.zeros_like(crank)
+        self.omega_erad_radps = (self.omega_wheel_radps * vehicle.rear.reduction_ratio
+                                 if vehicle.rear is not None else np.zeros(n))
+
+        # reflected inertia (mode dependent): crank side only when rigidly coupled
+        j_crank = eng.inertia_kgm2
+        if vehicle.isg is not None:
+            j_crank += vehicle.isg.inertia_kgm2 * vehicle.isg_ratio ** 2
+        total_ratio_sq = (ratios * gb.final_drive_ratio) ** 2  # (M,)
+        j = np.zeros((n, m))
+        j += np.where(in_gear, gb.inertia_kgm2 * total_ratio_sq, 0.0)[None, :]
+        j += np.where(slip, 0.0, np.where(in_gear, j_crank * total_ratio_sq, 0.0)[None, :])
+        if vehicle.rear is not None:
+            rear = vehicle.rear
+            j_rear = rear.machine.inertia_kgm2 * rear.reduction_ratio ** 2 + rear.reduction_inertia_kgm2
+            j += np.where(self.erad_on, j_rear, 0.0)[None, :]
+        self.extra_inertia_kgm2 = j
+        self.t_req_nm = comp.wheel_torque_demand_nm(ch, v[:, None], self.accel_mps2[:, None],
+                                                    self.grade_rad[:, None], j)
+        self.p_req_w = self.t_req_nm * self.omega_wheel_radps[:, None]
+        self.road_load_w = comp.road_load_force_n(ch, v, self.grade_rad) * v
+
+        # mechanically possible modes
+        allowed = np.ones((n, m), dtype=bool)
+        ok_crank = (crank <= eng.max_speed_radps * (1 + 1e-12)) & (crank >= idle * (1 - 1e-12))
+        allowed &= np.where(self.ice_on[None, :], ok_crank, True)
+        if vehicle.isg is not None:
+            allowed &= np.where(self.ice_on[None, :],
+                                self.omega_isg_radps <= vehicle.isg.max_speed_radps * (1 + 1e-12), True)
+        if vehicle.rear is not None:
+            ok_erad = self.omega_erad_radps <= vehicle.rear.machine.max_speed_radps * (1 + 1e-12)
+            allowed &= np.where(self.erad_on[None, :], ok_erad[:, None], True)
+        if grid.gear is not None:
+            g = np.asarray(grid.gear, dtype=np.int64)
+            if g.max(initial=0) > gb.n_gears:
+                raise InputError(f"the cycle prescribes gear {g.max()} but the vehicle "
+                                 f"'{vehicle.name}' has {gb.n_gears} gears", field="gear")
+            allowed &= np.where(self.ice_on[None, :], self.gear[None, :] == g[:, None], True)
+        self.allowed = allowed
+
+        # transition structure (5.4)
+        prev, new = np.meshgrid(np.arange(m), np.arange(m), indexing="ij")
+        self.ice_start = ~self.ice_on[prev] & self.ice_on[new]
+        self.erad_start = ~self.erad_on[prev] & self.erad_on[new]
+        self.erad_stop = self.erad_on[prev] & ~self.erad_on[new]
+        g_prev, g_new = self.gear[prev], self.gear[new]
+        engaged = (g_prev > 0) & (g_new > 0)
+        self.downshift_gears = np.where(engaged, np.maximum(g_prev - g_new, 0), 0)
+        self.gear_shift = engaged & (g_prev != g_new)
+        tr = vehicle.transitions
+        self.transition_fuel_g = (self.ice_start * tr.ice_start_fuel_g
+                                  + self.downshift_gears * tr.downshift_fuel_g_per_gear)
+        if vehicle.rear is not None:
+            self._sync_curve = erad_sync_curve(vehicle.rear)
+            w_sync = self.omega_wheel_start_radps * vehicle.rear.reduction_ratio
+            self.erad_sync_time_s = erad_sync_time_s(vehicle.rear, w_sync, self._sync_curve)
+            self.erad_start_energy_j = erad_sync_energy_j(vehicle.rear, w_sync, starting=True)
+            self.erad_stop_energy_j = erad_sync_energy_j(vehicle.rear, w_sync, starting=False)
+        else:
+            self._sync_curve = None
+            self.erad_sync_time_s = np.zeros(n)
+            self.erad_start_energy_j = np.zeros(n)
+            self.erad_stop_energy_j = np.zeros(n)
+
+    # ------------------------------------------------------------ helpers
+    @property
+    def n_intervals(self) -> int:
+        return self.speed_mps.size
+
+    @property
+    def n_modes(self) -> int:
+        return len(self.modes)
+
+    def mode_index(self, ice_on: bool, erad_on: bool, gear: int) -> int:
+        """Index of the mode with these discrete controls (InputError if there is none)."""
+        for md in self.modes:
+            if md.ice_on == ice_on and md.erad_on == erad_on and md.gear == gear:
+                return md.index
+        raise InputError(f"vehicle '{self.vehicle.name}' has no mode ice_on={ice_on}, "
+                         f"erad_on={erad_on}, gear={gear}")
+
+    def transition_battery_energy_j(self, interval) -> np.ndarray:
+        """Battery terminal energy [J] of each mode change (prev, new) at ``interval``.
+
+        Shape (M, M) for a scalar interval, (K, M, M) for an array of K.
+        ICE start energy plus ERAD synchronisation (eq. 5.6).
+        """
+        i = np.asarray(interval)
+        e = self.ice_start * self.vehicle.transitions.ice_start_energy_j
+        e_start = self.erad_start_energy_j[i][..., None, None]
+        e_stop = self.erad_stop_energy_j[i][..., None, None]
+        return e + self.erad_start * e_start + self.erad_stop * e_stop
+
+    def max_wheel_power_w(self) -> np.ndarray:
+        """Largest wheel power [W] each mode can deliver, (N, M), from torque limits alone.
+
+        Battery limits are not applied: this is a screen for routes that no
+        mode can drive, not a feasibility proof.
+        """
+        veh = self.vehicle
+        n, m = self.n_intervals, self.n_modes
+        front = np.zeros((n, m))
+        in_gear = self.ice_on & (self.gear > 0)
+        if in_gear.any():
+            w = self.omega_crank_radps[:, in_gear]
+            t = comp.engine_torque_limits_nm(veh.engine, w)[1]
+            if veh.isg is not None:
+                t = t + veh.isg_ratio * comp.machine_torque_limits_nm(veh.isg, w * veh.isg_ratio)[1]
+            p_in = t * self.omega_gbin_radps[:, in_gear]
+            front[:, in_gear] = comp.gearbox_output_power_w(veh.gearbox, p_in,
+                                                            self.omega_gbin_radps[:, in_gear])
+        rear = np.zeros(n)
+        if veh.rear is not None:
+            w = self.omega_erad_radps
+            t = comp.machine_torque_limits_nm(veh.rear.machine, w)[1]
+            rear = comp.reduction_output_power_w(veh.rear, t * w)
+        total = front + np.where(self.erad_on[None, :], rear[:, None], 0.0)
+        return np.where(self.allowed, total, -np.inf)
+
+    def check_drivable(self) -> None:
+        """Raise InfeasibleError naming the first interval no mode can drive."""
+        p_max = self.max_wheel_power_w()
+        short = self.p_req_w > p_max + 1e-6
+        bad = np.all(short | ~self.allowed, axis=1)
+        if bad.any():
+            i = int(np.argmax(bad))
+            need = float(np.min(np.where(self.allowed[i], self.p_req_w[i], np.inf)))
+            have = float(np.max(p_max[i]))
+            raise InfeasibleError(
+                f"route '{self.grid.name}' is not drivable by vehicle '{self.vehicle.name}': "
+                f"interval {i} (t = {self.grid.time_s[i]:g} s, v = {self.speed_mps[i] * 3.6:.1f} km/h, "
+                f"a = {self.accel_mps2[i]:.2f} m/s^2) needs {need / 1e3:.1f} kW at the wheels, "
+                f"at most {have / 1e3:.1f} kW is available")

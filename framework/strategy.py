@@ -1,0 +1,108 @@
+"""The strategy contract: what a plugin implements and what it returns.
+
+A strategy is a class with a unique ``name``, an ``Options`` model (strict
+pydantic: unknown options are errors) and a ``solve(problem)`` method that
+returns :class:`Decisions`.  The shared evaluator then judges the decisions
+(:func:`emsbench.evaluator.evaluate`); a strategy's own bookkeeping is kept
+beside the evaluated figures, never instead of them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .problem import Problem
+
+
+class StrategyOptions(BaseModel):
+    """Base of every strategy's options: frozen, unknown keys rejected."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+@dataclass
+class Decisions:
+    """A strategy's control: operating mode and actuator torques per interval.
+
+    Attributes
+    ----------
+    mode
+        Index into ``problem.modes`` per interval, shape (N,).
+    t_ice_nm, t_isg_nm, t_erad_nm
+        Actuator torques [Nm] per interval at the actuator shafts, shape (N,).
+        Ignored (must be zero) for actuators the mode leaves off.
+    costate
+        The costate(s) the strategy used (dimensionless, H = P_f + lambda P_ech),
+        a float, an array per interval, or None.
+    planned_soc
+        SoC trajectory the strategy planned with, shape (N+1,), or None.
+    status
+        The strategy's own verdict: ``"ok"`` or ``"target_missed"``.
+    message
+        Human-readable note for a non-ok status.
+    info
+        Further internals (iteration history, split times, ...): values must
+        be scalars, strings or 1-D arrays so they can be stored in results.
+    """
+
+    mode: np.ndarray
+    t_ice_nm: np.ndarray
+    t_isg_nm: np.ndarray
+    t_erad_nm: np.ndarray
+    costate: float | np.ndarray | None = None
+    planned_soc: np.ndarray | None = None
+    status: str = "ok"
+    message: str = ""
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.mode = np.asarray(self.mode, dtype=np.int64)
+        n = self.mode.shape[0]
+        for name in ("t_ice_nm", "t_isg_nm", "t_erad_nm"):
+            arr = np.asarray(getattr(self, name), dtype=float)
+            if arr.shape != (n,):
+                raise ValueError(f"Decisions.{name} has shape {arr.shape}, expected ({n},)")
+            setattr(self, name, arr)
+        if self.planned_soc is not None:
+            self.planned_soc = np.asarray(self.planned_soc, dtype=float)
+
+    @classmethod
+    def zeros(cls, n: int, mode: int | np.ndarray = 0) -> "Decisions":
+        """Decisions with the given mode(s) and all torques zero."""
+        modes = np.broadcast_to(np.asarray(mode, dtype=np.int64), (n,)).copy()
+        z = np.zeros(n)
+        return cls(modes, z.copy(), z.copy(), z.copy())
+
+
+class Strategy:
+    """Base class of all strategies (built-in and third-party alike).
+
+    Subclasses set ``name`` (unique, lower_snake_case), ``summary`` (one
+    line) and, if they take options, ``Options`` (a :class:`StrategyOptions`
+    subclass whose fields each have a description).
+    """
+
+    name: ClassVar[str] = ""
+    summary: ClassVar[str] = ""
+    Options: ClassVar[type[StrategyOptions]] = StrategyOptions
+
+    def __init__(self, options: StrategyOptions | dict | None = None, **kwargs: Any) -> None:
+        if isinstance(options, StrategyOptions):
+            if kwargs:
+                options = options.model_copy(update=kwargs)
+            self.options = self.Options.model_validate(options.model_dump())
+        else:
+            merged = dict(options or {})
+            merged.update(kwargs)
+            self.options = self.Options(**merged)
+
+    def solve(self, problem: "Problem") -> Decisions:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.options!r})"

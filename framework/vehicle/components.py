@@ -1,0 +1,205 @@
+"""Component physics shared by every strategy and by the evaluator.
+
+All functions are vectorised over numpy arrays and pure: they read a
+parameter dataclass from :mod:`emsbench.vehicle.params` and return arrays.
+Sign conventions: torques and powers of actuators are positive when driving
+the wheels; battery power and current are positive when discharging.
+Thesis equation numbers are given where one applies.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .params import Battery, Chassis, ElectricMachine, Engine, Gearbox, RearDrive
+
+# ---------------------------------------------------------------- chassis
+
+
+def road_load_force_n(chassis: Chassis, speed_mps, grade_rad=0.0):
+    """Air drag, rolling resistance and grade force [N], thesis eq. 4.6-4.8.
+
+    Rolling resistance acts only while the vehicle moves (speed > 0); at
+    standstill the brakes hold the car against the grade force.
+    """
+    v = np.asarray(speed_mps, dtype=float)
+    a = np.asarray(grade_rad, dtype=float)
+    c = chassis
+    f_air = 0.5 * c.air_density_kgpm3 * c.drag_coefficient * c.frontal_area_m2 * v * v
+    moving = v > 0.0
+    f_roll = np.where(moving, c.mass_kg * c.gravity_mps2
+                      * (c.rolling_resistance_cr0 + c.rolling_resistance_cr1_spm * v)
+                      * np.cos(a), 0.0)
+    f_grav = c.mass_kg * c.gravity_mps2 * np.sin(a)
+    return f_air + f_roll + f_grav
+
+
+def wheel_torque_demand_nm(chassis: Chassis, speed_mps, accel_mps2, grade_rad=0.0,
+                           extra_inertia_kgm2=0.0):
+    """Required wheel torque [Nm], thesis eq. 4.4-4.5.
+
+    ``extra_inertia_kgm2`` is the powertrain inertia reflected to the wheels
+    by the engaged paths (see :func:`reflected_inertia_kgm2`); the wheels'
+    own inertia is always included.
+    """
+    r = chassis.wheel_radius_m
+    j = chassis.wheel_inertia_kgm2 + np.asarray(extra_inertia_kgm2, dtype=float)
+    return (np.asarray(accel_mps2, dtype=float) * (chassis.mass_kg * r + j / r)
+            + r * road_load_force_n(chassis, speed_mps, grade_rad))
+
+
+# ---------------------------------------------------------------- engine
+
+
+def engine_fuel_rate_gps(engine: Engine, omega_radps, torque_nm):
+    """Fuel mass flow [g/s] at brake torque ``torque_nm`` and speed ``omega_radps``.
+
+    For torque >= 0 the fuel map is interpolated.  Between the drag torque
+    (fuel cut-off, zero fuel) and zero torque the fuel follows the Willans
+    line from zero to the map's zero-torque value, so that fuel power
+    P_f = max(0, P_ICE,mech + P_ICE,loss) (thesis eq. 5.17) is continuous.
+    """
+    w = np.asarray(omega_radps, dtype=float)
+    t = np.asarray(torque_nm, dtype=float)
+    t_pos = np.maximum(t, 0.0)
+    fuel = engine.fuel_rate_gps(w, t_pos)
+    drag = engine.drag_torque_nm(w)
+    zero_fuel = engine.fuel_rate_gps(w, np.zeros_like(t_pos))
+    frac = np.clip((t - drag) / np.where(drag < 0, -drag, 1.0), 0.0, 1.0)
+    return np.maximum(np.where(t >= 0.0, fuel, zero_fuel * frac), 0.0)
+
+
+def engine_torque_limits_nm(engine: Engine, omega_radps):
+    """(minimum, maximum) brake torque [Nm]: drag torque and full-load torque."""
+    w = np.asarray(omega_radps, dtype=float)
+    return engine.drag_torque_nm(w), engine.max_torque_nm(w)
+
+
+# ---------------------------------------------------------------- machines
+
+
+def machine_electrical_power_w(machine: ElectricMachine, omega_radps, torque_nm):
+    """DC power [W] drawn by a machine with its inverter (thesis eq. 5.20-5.24).
+
+    Its loss is this minus ``torque * omega``; the loader rejects maps where
+    that is negative anywhere, so no operating point creates energy.
+    """
+    return machine.electrical_power_w(np.asarray(omega_radps, dtype=float),
+                                      np.asarray(torque_nm, dtype=float))
+
+
+def machine_torque_limits_nm(machine: ElectricMachine, omega_radps):
+    """(minimum, maximum) torque [Nm] at speed ``omega_radps``."""
+    w = np.asarray(omega_radps, dtype=float)
+    return machine.min_torque_nm(w), machine.max_torque_nm(w)
+
+
+# ---------------------------------------------------------------- transmissions
+
+
+def _directional_output_w(efficiency: float, p_in_w):
+    p = np.asarray(p_in_w, dtype=float)
+    return np.where(p >= 0.0, efficiency * p, p / efficiency)
+
+
+def _directional_input_w(efficiency: float, p_out_w):
+    p = np.asarray(p_out_w, dtype=float)
+    return np.where(p >= 0.0, p / efficiency, efficiency * p)
+
+
+def gearbox_output_power_w(gearbox: Gearbox, p_in_w, omega_in_radps):
+    """Front-wheel power [W] from gearbox input power, eq. 5.12-5.13, direction-aware.
+
+    The spin loss ``spin_loss_nm * omega_in`` is taken at the input first;
+    then the efficiency applies in the direction the power flows.
+    """
+    p_net = np.asarray(p_in_w, dtype=float) - gearbox.spin_loss_nm * np.asarray(omega_in_radps)
+    return _directional_output_w(gearbox.efficiency, p_net)
+
+
+def gearbox_input_power_w(gearbox: Gearbox, p_out_w, omega_in_radps):
+    """Inverse of :func:`gearbox_output_power_w`: input power for a wheel power."""
+    return (_directional_input_w(gearbox.efficiency, p_out_w)
+            + gearbox.spin_loss_nm * np.asarray(omega_in_radps, dtype=float))
+
+
+def reduction_output_power_w(rear: RearDrive, p_in_w):
+    """Rear-wheel power [W] from ERAD shaft power through the EGB, eq. 5.14-5.15."""
+    return _directional_output_w(rear.reduction_efficiency, p_in_w)
+
+
+def reduction_input_power_w(rear: RearDrive, p_out_w):
+    """Inverse of :func:`reduction_output_power_w`."""
+    return _directional_input_w(rear.reduction_efficiency, p_out_w)
+
+
+# ---------------------------------------------------------------- battery
+
+
+def battery_ocv_r(battery: Battery, soc, p_batt_w):
+    """Open-circuit voltage [V] and the resistance [ohm] for the power's direction."""
+    s = np.asarray(soc, dtype=float)
+    u = battery.ocv_v(s)
+    r = np.where(np.asarray(p_batt_w) >= 0.0, battery.r_discharge_ohm(s), battery.r_charge_ohm(s))
+    return u, r
+
+
+def battery_current_a(battery: Battery, p_batt_w, soc):
+    """Battery current [A] for terminal power ``p_batt_w`` [W], thesis eq. 4.30.
+
+    NaN where the power exceeds the maximum the cell chemistry can deliver
+    (U_oc^2 < 4 R_i P).
+    """
+    p = np.asarray(p_batt_w, dtype=float)
+    u, r = battery_ocv_r(battery, soc, p)
+    disc = u * u - 4.0 * r * p
+    root = np.sqrt(np.where(disc >= 0.0, disc, np.nan))
+    # numerically stable form of (u - sqrt(u^2 - 4 r p)) / (2 r)
+    return 2.0 * p / (u + root)
+
+
+def battery_terminal_power_w(battery: Battery, current_a, soc):
+    """Terminal power [W] for a current [A], thesis eq. 4.29."""
+    i = np.asarray(current_a, dtype=float)
+    s = np.asarray(soc, dtype=float)
+    r = np.where(i >= 0.0, battery.r_discharge_ohm(s), battery.r_charge_ohm(s))
+    return i * (battery.ocv_v(s) - i * r)
+
+
+def battery_effective_current_a(battery: Battery, current_a):
+    """Current [A] that changes the stored charge: coulombic efficiency on charge."""
+    i = np.asarray(current_a, dtype=float)
+    return np.where(i >= 0.0, i, battery.coulombic_efficiency * i)
+
+
+def battery_chemical_power_w(battery: Battery, current_a, soc):
+    """Electrochemical power P_ech = U_oc I [W], thesis eq. 3.6 and 5.18.
+
+    With a coulombic efficiency below one the charging current is weighted by
+    it, so that P_ech = -dSoC/dt U_oc Q_0 holds in both directions.
+    """
+    return battery.ocv_v(np.asarray(soc, dtype=float)) * battery_effective_current_a(battery, current_a)
+
+
+def battery_power_limits_w(battery: Battery, soc):
+    """(minimum, maximum) terminal power [W] at ``soc``, all limits combined.
+
+    Combines the power limits, the current limits, the terminal-voltage window
+    and the maximum-power point U_oc / (2 R_i) beyond which eq. 4.30 has no
+    solution.
+    """
+    s = np.asarray(soc, dtype=float)
+    u = battery.ocv_v(s)
+    r_d = battery.r_discharge_ohm(s)
+    r_c = battery.r_charge_ohm(s)
+    i_max = np.minimum.reduce([np.full_like(u, battery.discharge_current_max_a),
+                               (u - battery.voltage_min_v) / r_d, u / (2.0 * r_d)])
+    i_min = np.maximum(-battery.charge_current_max_a, (u - battery.voltage_max_v) / r_c)
+    p_max = np.minimum(battery.discharge_power_max_w, i_max * (u - i_max * r_d))
+    p_min = np.maximum(-battery.charge_power_max_w, i_min * (u - i_min * r_c))
+    return p_min, p_max
+
+
+def soc_step(battery: Battery, current_a, dt_s):
+    """SoC change over ``dt_s`` at constant current, thesis eq. 4.27."""
+    return -battery_effective_current_a(battery, current_a) * dt_s / battery.capacity_as

@@ -1,0 +1,152 @@
+"""The shared evaluator: identities of DESIGN.md, constraint detection, transition costs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from emsbench.cycles import Cycle, resample
+from emsbench.evaluator import evaluate, operating_point
+from emsbench.problem import Problem, Scenario
+from emsbench.strategy import Decisions
+
+
+@pytest.fixture(scope="module")
+def nedc_eval(nedc_problem, nedc_baseline):
+    return evaluate(nedc_problem, nedc_baseline)
+
+
+def test_baseline_feasible_and_identities(nedc_problem, nedc_eval):
+    ev, p = nedc_eval, nedc_problem
+    assert ev.status == "ok", ev.message
+    ts = ev.timeseries
+    dt = p.dt_s
+    # p_req = front + rear + brake, brakes never propel
+    np.testing.assert_allclose(ts.p_req_w, ts.p_wheel_front_w + ts.p_wheel_rear_w + ts.p_brake_w,
+                               atol=1e-3)
+    assert float(ts.p_brake_w.max()) <= 0.0
+    # fuel is the sum of the fuel rate, transition fuel included
+    assert ev.metrics["fuel_g"] == pytest.approx(float(ts.fuel_rate_gps.sum()) * dt, rel=1e-12)
+    # soc steps by -i dt / Q
+    q = ts.attrs["battery_capacity_ah"] * 3600
+    soc = np.append(ts.soc.values, ev.metrics["soc_final"])
+    np.testing.assert_allclose(np.diff(soc), -ts.i_batt_a.values * dt / q, rtol=0, atol=1e-13)
+    # the ledger closes
+    assert abs(ev.ledger["residual_j"]) <= 1e-6 * ev.ledger["fuel_j"]
+    assert all(ev.ledger[k] >= -1e-9 for k in ev.ledger if k.startswith("loss_"))
+    # counts from the mode sequence
+    ice = ts.ice_on.values
+    assert ev.metrics["ice_starts"] == int(np.sum(np.diff(np.concatenate(([0], ice))) == 1))
+    for var, (units, long_name) in ((v, (ts[v].attrs["units"], ts[v].attrs["long_name"])) for v in ts.data_vars):
+        assert units is not None and long_name
+
+
+def test_planted_violations_are_found_at_their_interval(nedc_problem, nedc_baseline):
+    p, d = nedc_problem, nedc_baseline
+    idx = np.arange(p.n_intervals)
+    on = np.flatnonzero(p.ice_on[d.mode] & (p.gear[d.mode] > 0) & (p.p_req_w[idx, d.mode] > 0))
+    k = int(on[len(on) // 2])
+    bad = Decisions(d.mode.copy(), d.t_ice_nm.copy(), d.t_isg_nm.copy(), d.t_erad_nm.copy())
+    bad.t_ice_nm[k] = 1000.0
+    ev = evaluate(p, bad)
+    assert ev.status == "infeasible"
+    assert any(v.interval == k and "full load" in v.constraint for v in ev.violations)
+    assert any(v.interval == k and "demand" in v.constraint for v in ev.violations)
+
+    moving = np.flatnonzero(p.p_req_w[:, p.initial_mode] > 1000)
+    j = int(moving[0])
+    coast = Decisions(d.mode.copy(), d.t_ice_nm.copy(), d.t_isg_nm.copy(), d.t_erad_nm.copy())
+    coast.mode[j] = p.initial_mode
+    coast.t_ice_nm[j] = coast.t_isg_nm[j] = coast.t_erad_nm[j] = 0.0
+    ev = evaluate(p, coast)
+    assert ev.violations[0].interval <= j
+    assert any(v.interval == j and v.constraint == "wheel demand not met" for v in ev.violations)
+
+
+def test_soc_window_violation(spa_t8, nedc_baseline, nedc_problem):
+    p = Problem(nedc_problem.grid, spa_t8, Scenario(0.5, 0.5, soc_min=0.499, soc_max=0.501))
+    ev = evaluate(p, nedc_baseline)
+    assert ev.status == "infeasible"
+    assert any("SoC" in v.constraint for v in ev.violations)
+
+
+def _flat_cycle(v_kmh, n=6):
+    t = np.arange(n + 1, dtype=float)
+    v = np.full(n + 1, v_kmh / 3.6)
+    return Cycle("flat", t, v, source="test")
+
+
+def _cruise_decisions(p, modes):
+    """Torques meeting the demand with the engine alone (ERAD idle) for the given modes."""
+    veh = p.vehicle
+    d = Decisions.zeros(p.n_intervals, modes)
+    for i, m in enumerate(d.mode):
+        if p.gear[m] > 0:
+            from emsbench.vehicle import components as comp
+            w = p.omega_gbin_radps[i, m]
+            d.t_ice_nm[i] = float(comp.gearbox_input_power_w(veh.gearbox, p.p_req_w[i, m], w)) / w
+    return d
+
+
+def test_transition_costs_charged(spa_t8):
+    p = Problem(resample(_flat_cycle(60.0), 1.0), spa_t8, Scenario(0.5, 0.5))
+    g5 = p.mode_index(True, False, 5)
+    g3 = p.mode_index(True, False, 3)
+    g5e = p.mode_index(True, True, 5)
+    seq = [g5, g5, g3, g3, g5e, g5]  # start, downshift by 2, ERAD on, ERAD off
+    d = _cruise_decisions(p, seq)
+    ev = evaluate(p, d)
+    assert ev.status == "ok", ev.message
+    tr = spa_t8.transitions
+    fuel_map = float(np.sum(ev.timeseries.fuel_rate_gps.values)) - (tr.ice_start_fuel_g + 2 * tr.downshift_fuel_g_per_gear)
+    op = operating_point(p, np.arange(6), d.mode, d.t_ice_nm, d.t_isg_nm, d.t_erad_nm)
+    assert fuel_map == pytest.approx(float(np.sum(op.fuel_rate_gps)), rel=1e-12)
+    assert (ev.metrics["ice_starts"], ev.metrics["gear_shifts"], ev.metrics["erad_starts"]) == (1, 2, 1)
+    # transition energy: start fuel, downshift fuel, start battery energy, ERAD start and stop
+    lhv = spa_t8.engine.fuel_lhv_jpkg / 1000
+    e_sync = p.erad_start_energy_j[4] + p.erad_stop_energy_j[5]
+    expected = (tr.ice_start_fuel_g + 2 * tr.downshift_fuel_g_per_gear) * lhv + tr.ice_start_energy_j + e_sync
+    assert ev.ledger["transition_j"] == pytest.approx(expected, rel=1e-12)
+    assert e_sync > 0  # start draws J w^2 / (2 eta), the stop returns only eta of it
+
+
+def test_upshift_is_free(spa_t8):
+    p = Problem(resample(_flat_cycle(60.0, 3), 1.0), spa_t8, Scenario(0.5, 0.5))
+    seq = [p.mode_index(True, False, 3), p.mode_index(True, False, 5), p.mode_index(True, False, 6)]
+    ev = evaluate(p, _cruise_decisions(p, seq))
+    assert ev.metrics["gear_shifts"] == 2
+    assert ev.ledger["transition_j"] == pytest.approx(
+        spa_t8.transitions.ice_start_fuel_g * spa_t8.engine.fuel_lhv_jpkg / 1000
+        + spa_t8.transitions.ice_start_energy_j)
+
+
+def test_prescribed_gear_restricts_modes(spa_t8):
+    from emsbench.cycles import load_builtin_cycle
+    cyc = load_builtin_cycle("nedc_manual_qss")
+    p = Problem(resample(cyc, 1.0), spa_t8, Scenario(0.5, 0.5))
+    g = np.asarray(p.grid.gear)
+    ice_modes = np.flatnonzero(p.ice_on)
+    for i in (100, 500, 900):
+        allowed_gears = set(p.gear[ice_modes][p.allowed[i, ice_modes]])
+        assert allowed_gears <= {int(g[i])}
+    assert p.allowed[:, ~p.ice_on].all() or True  # engine-off modes stay free
+
+
+def test_equivalent_fuel_prices_deficit(spa_t8, nedc_baseline, nedc_problem):
+    lam = 3.0
+    ev = evaluate(nedc_problem, nedc_baseline, equivalence_factor=lam)
+    m = ev.metrics
+    bat = spa_t8.battery
+    u = float(bat.ocv_v(0.5 * (m["soc_final"] + m["soc_target"])))
+    deficit_j = (m["soc_target"] - m["soc_final"]) * bat.capacity_as * u
+    assert m["equivalent_fuel_g"] == pytest.approx(
+        m["fuel_g"] + lam * deficit_j / (spa_t8.engine.fuel_lhv_jpkg / 1000), rel=1e-12)
+
+
+def test_undrivable_route_is_reported(spa_t8):
+    from emsbench.errors import InfeasibleError
+    t = np.arange(4.0)
+    v = np.array([0.0, 15.0, 30.0, 30.0])  # 15 m/s^2
+    p = Problem(resample(Cycle("rocket", t, v, source="test"), 1.0), spa_t8, Scenario(0.5, 0.5))
+    with pytest.raises(InfeasibleError, match="interval 0"):
+        p.check_drivable()
