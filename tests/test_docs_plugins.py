@@ -1,0 +1,70 @@
+"""Meta-tests keeping the plugin surface documented.
+
+Every hook specification states its exact signature in its docstring, and
+the call form of its ``register`` argument matches the registry method
+behind it; the README's plugin section shows every hook.
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from emsbench import PROJECT_NAME, hookspecs, registry
+
+SPECS = {name: fn for name, fn in vars(hookspecs).items()
+         if callable(fn) and hasattr(fn, f"{PROJECT_NAME}_spec")}
+REGISTRY_OF = {"register_strategies": registry.StrategyRegistry,
+               "register_cycles": registry.CycleRegistry,
+               "register_vehicles": registry.VehicleRegistry}
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def _call_form(method) -> str:
+    """``register(a, b, c="")`` from the public parameters of a registry's ``add``."""
+    parts = []
+    for p in list(inspect.signature(method).parameters.values())[1:]:
+        if p.kind is p.KEYWORD_ONLY:
+            continue  # ``origin`` is bound by the registry, not passed by plugins
+        parts.append(p.name if p.default is p.empty else f"{p.name}={json.dumps(p.default)}")
+    return f"register({', '.join(parts)})"
+
+
+def test_the_three_hooks_are_specified():
+    assert set(SPECS) == set(REGISTRY_OF)
+
+
+@pytest.mark.parametrize("name", sorted(REGISTRY_OF))
+def test_hookspec_docstring_states_its_signature(name):
+    fn = SPECS[name]
+    signature = f"{name}({', '.join(inspect.signature(fn).parameters)})"
+    doc = inspect.getdoc(fn) or ""
+    assert doc.splitlines()[0] == signature, f"first docstring line of {name} must be {signature!r}"
+
+
+@pytest.mark.parametrize("name", sorted(REGISTRY_OF))
+def test_hookspec_docstring_shows_how_to_call_register(name):
+    expected = _call_form(REGISTRY_OF[name].add)
+    assert expected in (inspect.getdoc(SPECS[name]) or ""), (
+        f"{name}'s docstring must show the call {expected!r} accepted by the registry")
+
+
+@pytest.mark.parametrize("name", sorted(REGISTRY_OF))
+def test_hookspec_bodies_are_docstring_only(name):
+    source = inspect.getsource(SPECS[name])
+    body = source.split('"""', 2)[2]  # whatever follows the docstring
+    assert body.strip() == "", f"{name} must have no code besides its docstring"
+
+
+def test_readme_plugin_section_shows_the_hooks():
+    text = README.read_text("utf-8") if README.is_file() else ""
+    match = re.search(r"^## Writing a plugin\s*$(.*?)(?=^## |\Z)", text, re.M | re.S)
+    if match is None:
+        pytest.skip("README.md has no '## Writing a plugin' section yet")
+    section = match.group(1)
+    missing = [name for name in SPECS if name not in section]
+    assert not missing, f"README's plugin section does not show: {', '.join(missing)}"
