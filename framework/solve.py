@@ -1,0 +1,94 @@
+"""One strategy on one route: build the problem, solve, evaluate, report.
+
+This is what ``emsbench solve`` runs; the study runner uses
+:func:`run_one` for every point of a study.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from . import __version__
+from .cycles import Cycle, resample
+from .errors import EmsbenchError
+from .evaluator import evaluate
+from .problem import Problem, Scenario
+from .results import RunResult, build_tree, metrics_table, write_results
+from .strategy import Strategy
+from .vehicle import Vehicle
+
+
+def build_problem(cycle: Cycle, vehicle: Vehicle, scenario: Scenario, dt_s: float = 1.0) -> Problem:
+    """Resample ``cycle`` to ``dt_s`` and build the problem; fail early if no mode can drive it."""
+    grid = resample(cycle, dt_s)
+    problem = Problem(grid, vehicle, scenario)
+    problem.check_drivable()
+    return problem
+
+
+def run_one(strategy: Strategy, problem: Problem, *, cycle_name: str | None = None,
+            equivalence_factor: float | None = None, sweep: dict | None = None) -> RunResult:
+    """Solve and evaluate; a strategy that raises becomes a ``failed`` result."""
+    name = cycle_name or problem.grid.name
+    t0 = time.perf_counter()
+    try:
+        decisions = strategy.solve(problem)
+    except EmsbenchError as exc:
+        return RunResult(strategy.name, name, problem.scenario.name, "failed", str(exc),
+                         solve_time_s=time.perf_counter() - t0, sweep=dict(sweep or {}))
+    elapsed = time.perf_counter() - t0
+    ev = evaluate(problem, decisions, equivalence_factor=equivalence_factor)
+    return RunResult(strategy.name, name, problem.scenario.name, ev.status, ev.message,
+                     metrics=ev.metrics, timeseries=ev.timeseries, solve_time_s=elapsed,
+                     sweep=dict(sweep or {}), info={"ledger": ev.ledger, **decisions.info})
+
+
+@dataclass
+class SolveOutcome:
+    """Result of :func:`run_solve`: the run and where it was written."""
+
+    result: RunResult
+    path: Path | None
+
+    def table(self) -> str:
+        text = metrics_table([self.result])
+        if self.path is not None:
+            text += f"\nwritten: {self.path}"
+        return text
+
+
+def run_solve(strategy: Strategy, cycle: Cycle, vehicle: Vehicle, soc_initial: float | None,
+              soc_final: float | None, dt_s: float = 1.0, out_dir: str | Path | None = None
+              ) -> SolveOutcome:
+    """Run one strategy on one cycle; write ``results.nc`` into ``out_dir`` if given.
+
+    Without SoC arguments the run is charge sustaining at 0.5 (or at the one
+    SoC given).
+    """
+    s0 = soc_initial if soc_initial is not None else (soc_final if soc_final is not None else 0.5)
+    sf = soc_final if soc_final is not None else s0
+    scenario = Scenario(soc_initial=float(s0), soc_final=float(sf), name="cs" if s0 == sf else "cd")
+    problem = build_problem(cycle, vehicle, scenario, dt_s)
+    result = run_one(strategy, problem, cycle_name=cycle.name)
+    path = None
+    if out_dir is not None:
+        attrs: dict[str, Any] = {
+            "title": f"emsbench solve: {strategy.name} on {cycle.name}",
+            "emsbench_version": __version__,
+            "vehicle_name": vehicle.name,
+            "vehicle_source": vehicle.source,
+            "vehicle_parameters": yaml.safe_dump(vehicle.parameters, sort_keys=False),
+            "cycle_source": cycle.source,
+            "strategy_options": json.dumps({strategy.name: strategy.options.model_dump()}),
+            "scenario": json.dumps({"name": scenario.name, "soc_initial": scenario.soc_initial,
+                                    "soc_final": scenario.soc_final}),
+        }
+        tree = build_tree([result], reference_strategy=strategy.name, attrs=attrs)
+        path = write_results(tree, Path(out_dir) / "results.nc")
+    return SolveOutcome(result, path)

@@ -1,0 +1,61 @@
+"""End to end: `emsbench solve` writes results.nc in the schema of DESIGN.md."""
+
+import subprocess
+import sys
+
+import numpy as np
+import xarray as xr
+
+from emsbench.evaluator import TIMESERIES_VARIABLES
+from emsbench.results import METRIC_VARIABLES
+
+
+def test_solve_writes_netcdf_schema(tmp_path):
+    out = tmp_path / "run"
+    proc = subprocess.run([sys.executable, "-m", "emsbench", "solve", "--strategy", "baseline_cdcs",
+                           "--cycle", "nedc", "-o", str(out)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert "fuel [g]" in proc.stdout and "baseline_cdcs" in proc.stdout
+    tree = xr.open_datatree(out / "results.nc")
+    root = tree.to_dataset()
+    for name in METRIC_VARIABLES:
+        assert root[name].dims == ("strategy", "cycle", "scenario"), name
+        assert "units" in root[name].attrs and root[name].attrs["long_name"]
+    assert str(root["status"].values.item()) == "ok"
+    for key in ("dt_s", "battery_capacity_ah", "vehicle_parameters", "emsbench_version", "strategy_options"):
+        assert key in root.attrs
+    ts = tree["timeseries/nedc"].to_dataset()
+    for name in TIMESERIES_VARIABLES:
+        assert ts[name].dims == ("strategy", "scenario", "time"), name
+        assert ts[name].attrs["units"] is not None
+    # the identities can be checked from the file alone
+    dt, q = root.attrs["dt_s"], root.attrs["battery_capacity_ah"] * 3600
+    s = ts.isel(strategy=0, scenario=0)
+    fuel = float(root["fuel_g"].values.item())
+    assert abs(float(s.fuel_rate_gps.sum()) * dt - fuel) < 1e-9 * fuel
+    soc = np.append(s.soc.values, float(root["soc_final"].values.item()))
+    np.testing.assert_allclose(np.diff(soc), -s.i_batt_a.values * dt / q, atol=1e-12)
+    np.testing.assert_allclose(s.p_req_w, s.p_wheel_front_w + s.p_wheel_rear_w + s.p_brake_w, atol=1e-3)
+
+
+def test_round_trip_is_identical(tmp_path):
+    from emsbench.results import open_results, write_results
+    from emsbench.solve import run_solve
+    from emsbench.registry import make_strategy, resolve_cycle, resolve_vehicle
+    outcome = run_solve(make_strategy("baseline_cdcs"), resolve_cycle("udds"), resolve_vehicle("spa_t8"),
+                        0.4, 0.4, 1.0, tmp_path)
+    tree = open_results(outcome.path)
+    path2 = write_results(tree, tmp_path / "again.nc")
+    again = open_results(path2)
+    assert tree.identical(again)
+
+
+def test_infeasible_cycle_is_one_line_exit_2(tmp_path):
+    csv = tmp_path / "rocket.csv"
+    csv.write_text("time_s,speed_kmh\n0,0\n1,60\n2,120\n3,120\n")
+    proc = subprocess.run([sys.executable, "-m", "emsbench", "solve", "--strategy", "baseline_cdcs",
+                           "--cycle", str(csv), "-o", str(tmp_path / "o")], capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert "interval 0" in proc.stderr and "kW" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()
