@@ -87,8 +87,8 @@ class BaselineCDCS(Strategy):
         """Engine and ISG torque that put ``p_front_w`` on the front wheels.
 
         The ISG takes ``p_charge_w`` (charging > 0) where the engine's limits
-        allow; while braking the engine runs at its drag torque (fuel cut) and
-        the ISG regenerates what it can.
+        allow; while braking the engine takes the braking torque down to its drag
+        torque (fuel cut-off) and the ISG regenerates the rest it can.
         """
         veh = problem.vehicle
         w_gb = problem.omega_gbin_radps[i, m]
@@ -107,7 +107,8 @@ class BaselineCDCS(Strategy):
         if braking:
             if problem.slip[i, m]:
                 return 0.0, 0.0
-            t_ice = t_drag
+            # engine drag first (down to fuel cut-off), the ISG regenerates the rest
+            t_ice = min(max(t_crank, t_drag), 0.0)
             t_isg = float(np.clip((t_crank - t_ice) / ratio, isg_lo, 0.0)) if veh.isg is not None else 0.0
             return t_ice, t_isg
         t_isg = float(np.clip(-p_charge_w / w_isg, isg_lo, isg_hi)) if (veh.isg is not None and w_isg > 0) else 0.0
