@@ -227,6 +227,123 @@ def operating_point(problem: Problem, idx, mode, t_ice, t_isg, t_erad) -> Operat
                           p_front, p_rear, p_neutral, p_brake, checks)
 
 
+@dataclass
+class BatteryTrajectory:
+    """Transitions and the SoC-dependent battery simulated forward (see :func:`battery_trajectory`)."""
+
+    ice_start: np.ndarray
+    erad_start: np.ndarray
+    erad_stop: np.ndarray
+    gear_shift: np.ndarray
+    transition_fuel_g: np.ndarray
+    e_ice_start_j: np.ndarray
+    e_sync_j: np.ndarray
+    t_sync_s: np.ndarray
+    p_base_w: np.ndarray  # steady terminal power per interval (machines, aux, engine start)
+    soc: np.ndarray  # (N+1,)
+    i_eff_mean_a: np.ndarray
+    p_batt_mean_w: np.ndarray
+    chem_j: np.ndarray
+    p_lo_w: np.ndarray
+    p_hi_w: np.ndarray
+    cap_fail: np.ndarray
+
+
+def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | None = None,
+                       initial_mode: int | None = None, soc_guess=None) -> BatteryTrajectory:
+    """Charge transition costs and integrate the SoC forward (thesis 4.27-4.30, 5.4).
+
+    Each interval's battery power is the machines' electrical power plus the
+    auxiliary load plus the engine-start energy spread over the interval; an
+    ERAD start or shutdown adds its synchronisation power (eq. 5.6) during the
+    first ``min(dt_sync, dt)`` of the interval.  Current, OCV and resistance
+    are taken at the SoC of the interval start (explicit Euler), the same
+    discrete model everywhere: this function is the one integrator used by
+    the evaluator and by strategies that match the evaluated SoC.
+
+    The recursion soc[i+1] = soc[i] - q(soc[i]) is solved as a fixed point
+    over the whole horizon (vectorised), which converges to the sequential
+    solution to round-off in a few sweeps (``soc_guess``, e.g. a planned
+    trajectory, speeds it up); a sequential pass is the fallback.
+    """
+    p, veh = problem, problem.vehicle
+    bat = veh.battery
+    n, dt = p.n_intervals, p.dt_s
+    mode = np.asarray(mode, dtype=np.int64)
+    init = p.initial_mode if initial_mode is None else initial_mode
+    prev = np.concatenate(([init], mode[:-1]))
+    ice_start = p.ice_start[prev, mode]
+    erad_start = p.erad_start[prev, mode]
+    erad_stop = p.erad_stop[prev, mode]
+    gear_shift = p.gear_shift[prev, mode]
+    trans_fuel_g = p.transition_fuel_g[prev, mode]
+    e_ice_start = np.where(ice_start, veh.transitions.ice_start_energy_j, 0.0)
+    e_sync = (np.where(erad_start, p.erad_start_energy_j, 0.0)
+              + np.where(erad_stop, p.erad_stop_energy_j, 0.0))
+    t_sync = np.where(erad_start | erad_stop, np.minimum(p.erad_sync_time_s, dt), 0.0)
+    has_sync = t_sync > 0
+    p_sync = np.where(has_sync, e_sync / np.where(has_sync, t_sync, 1.0), 0.0)
+    e_sync = np.where(has_sync, e_sync, 0.0)  # no speed, no energy
+    p_base = veh.aux_power_w + np.asarray(p_elec_w, dtype=float) + e_ice_start / dt
+    p_peak = p_base + p_sync
+    t_rest = dt - t_sync
+    s0 = p.scenario.soc_initial if soc_initial is None else float(soc_initial)
+    q_as = bat.capacity_as
+
+    sync_idx = np.flatnonzero(has_sync)
+
+    def charge_at(s):
+        """Charge drawn [A s] over each interval from interval-start SoC ``s`` (N,), and cap failures."""
+        u, r = comp.battery_ocv_r(bat, s, p_base)
+        disc = u * u - 4.0 * r * p_base
+        fail = disc < 0
+        if fail.any():
+            _, p_hi = comp.battery_power_limits_w(bat, s)
+            pb = np.where(fail, np.minimum(p_base, p_hi), p_base)
+            disc = np.maximum(u * u - 4.0 * r * pb, 0.0)
+        else:
+            pb = p_base
+        i1 = 2.0 * pb / (u + np.sqrt(disc))
+        q = np.where(i1 >= 0.0, i1, bat.coulombic_efficiency * i1) * t_rest
+        if sync_idx.size:
+            ss = s[sync_idx]
+            pk = p_peak[sync_idx]
+            i2 = comp.battery_current_a(bat, pk, ss)
+            bad = ~np.isfinite(i2)
+            if bad.any():
+                fail = fail.copy()
+                fail[sync_idx[bad]] = True
+                _, p_hi2 = comp.battery_power_limits_w(bat, ss)
+                i2 = np.where(bad, comp.battery_current_a(bat, np.minimum(pk, p_hi2), ss), i2)
+            q[sync_idx] += comp.battery_effective_current_a(bat, i2) * t_sync[sync_idx]
+        return q, fail
+
+    soc = np.full(n + 1, s0) if soc_guess is None else np.asarray(soc_guess, dtype=float).copy()
+    soc[0] = s0
+    converged = False
+    for _ in range(80):
+        charge, _fail = charge_at(soc[:-1])
+        new = np.empty(n + 1)
+        new[0] = s0
+        new[1:] = s0 - np.cumsum(charge) / q_as
+        delta = np.max(np.abs(new - soc))
+        soc = new
+        if delta <= 1e-14:
+            converged = True
+            break
+    if not converged:  # pragma: no cover - sequential fallback
+        for i in range(n):
+            c, _fail = charge_at(np.full(n, soc[i]))
+            soc[i + 1] = soc[i] - c[i] / q_as
+    charge, fail = charge_at(soc[:-1])
+    soc[1:] = s0 - np.cumsum(charge) / q_as
+    chem = bat.ocv_v(soc[:-1]) * charge
+    p_lo, p_hi = comp.battery_power_limits_w(bat, soc[:-1])
+    p_mean = p_base + p_sync * t_sync / dt
+    return BatteryTrajectory(ice_start, erad_start, erad_stop, gear_shift, trans_fuel_g, e_ice_start, e_sync,
+                             t_sync, p_base, soc, charge / dt, p_mean, chem, p_lo, p_hi, fail)
+
+
 def evaluate(problem: Problem, decisions: Decisions, *, equivalence_factor: float | None = None,
              soc_tolerance: float = 1e-9) -> Evaluation:
     """Simulate ``decisions`` forward on ``problem`` and judge them.
@@ -269,56 +386,12 @@ def evaluate(problem: Problem, decisions: Decisions, *, equivalence_factor: floa
     p_req = op.p_req
     p_brake = np.minimum(op.p_brake_raw, 0.0)
 
-    # transitions (5.4): previous mode of interval 0 is the key-off mode
-    prev = np.concatenate(([p.initial_mode], mode[:-1]))
-    ice_start = p.ice_start[prev, mode]
-    erad_start = p.erad_start[prev, mode]
-    erad_stop = p.erad_stop[prev, mode]
-    gear_shift = p.gear_shift[prev, mode]
-    trans_fuel_g = p.transition_fuel_g[prev, mode]
-    e_ice_start = np.where(ice_start, veh.transitions.ice_start_energy_j, 0.0)
-    e_sync = (np.where(erad_start, p.erad_start_energy_j, 0.0)
-              + np.where(erad_stop, p.erad_stop_energy_j, 0.0))
-    t_sync = np.where(erad_start | erad_stop, np.minimum(p.erad_sync_time_s, dt), 0.0)
-    p_sync = np.where(t_sync > 0, e_sync / np.where(t_sync > 0, t_sync, 1.0), 0.0)
-    e_sync = np.where(t_sync > 0, e_sync, 0.0)  # no speed, no energy
-
-    # battery, forward in time on the actual SoC
-    p_base = veh.aux_power_w + p_isg_el + p_erad_el + e_ice_start / dt
-    soc = np.empty(n + 1)
-    soc[0] = p.scenario.soc_initial
-    i_eff_mean = np.empty(n)
-    p_batt_mean = np.empty(n)
-    p_chem_e = np.empty(n)  # chemical energy per interval [J]
-    p_lo_arr = np.empty(n)
-    p_hi_arr = np.empty(n)
-    q_as = bat.capacity_as
-    cap_fail = np.zeros(n, dtype=bool)
-    for i in range(n):
-        s = soc[i]
-        p_lo, p_hi = comp.battery_power_limits_w(bat, s)
-        p_lo_arr[i], p_hi_arr[i] = p_lo, p_hi
-        ts = t_sync[i]
-        seg_p = (p_base[i] + p_sync[i], p_base[i]) if ts > 0 else (p_base[i],)
-        seg_t = (ts, dt - ts) if ts > 0 else (dt,)
-        charge = 0.0
-        chem = 0.0
-        energy = 0.0
-        for pw, tt in zip(seg_p, seg_t):
-            if tt <= 0:
-                continue
-            cur = float(comp.battery_current_a(bat, pw, s))
-            if not np.isfinite(cur):
-                cap_fail[i] = True
-                cur = float(comp.battery_current_a(bat, min(pw, p_hi), s))
-            ie = float(comp.battery_effective_current_a(bat, cur))
-            charge += ie * tt
-            chem += float(bat.ocv_v(s)) * ie * tt
-            energy += pw * tt
-        i_eff_mean[i] = charge / dt
-        p_batt_mean[i] = energy / dt
-        p_chem_e[i] = chem
-        soc[i + 1] = s - charge / q_as
+    # transitions (5.4) and the battery, forward in time on the actual SoC
+    bt = battery_trajectory(p, mode, p_isg_el + p_erad_el)
+    ice_start, erad_start, gear_shift = bt.ice_start, bt.erad_start, bt.gear_shift
+    trans_fuel_g, e_ice_start, e_sync = bt.transition_fuel_g, bt.e_ice_start_j, bt.e_sync_j
+    p_base, soc, i_eff_mean, p_batt_mean = bt.p_base_w, bt.soc, bt.i_eff_mean_a, bt.p_batt_mean_w
+    p_chem_e, p_lo_arr, p_hi_arr, cap_fail = bt.chem_j, bt.p_lo_w, bt.p_hi_w, bt.cap_fail
     flag(cap_fail, "battery power beyond what the cells can deliver", p_base, p_hi_arr)
     flag(p_base > p_hi_arr + _abs_tol(p_hi_arr), "battery discharge power above its limit", p_base, p_hi_arr)
     flag(p_base < p_lo_arr - _abs_tol(p_lo_arr), "battery charge power above its limit", p_base, p_lo_arr)
@@ -362,7 +435,7 @@ def evaluate(problem: Problem, decisions: Decisions, *, equivalence_factor: floa
     lam_eq = veh.equivalence_factor if equivalence_factor is None else float(equivalence_factor)
     target = p.scenario.soc_final
     u_mean = float(bat.ocv_v(0.5 * (soc[-1] + target)))
-    deficit_j = (target - soc[-1]) * q_as * u_mean
+    deficit_j = (target - soc[-1]) * bat.capacity_as * u_mean
     equivalent_fuel_g = fuel_g + lam_eq * deficit_j / lhv_jpg
     fuel_l = fuel_g / 1000.0 / eng.fuel_density_kgpl
     costate = decisions.costate

@@ -175,6 +175,38 @@ class Problem:
             self.erad_stop_energy_j = np.zeros(n)
 
     # ------------------------------------------------------------ helpers
+    def segment(self, start: int, stop: int, soc_initial: float, soc_final: float,
+                initial_mode: int | None = None) -> "Problem":
+        """The sub-problem of intervals ``start:stop`` with its own SoC boundary values.
+
+        Used by the solution split (thesis 5.7).  ``initial_mode`` is the mode
+        the vehicle is in when the segment starts (default: key off).
+        """
+        import copy
+        import dataclasses
+
+        n = self.n_intervals
+        if not 0 <= start < stop <= n:
+            raise ValueError(f"segment [{start}, {stop}) outside [0, {n})")
+        sub = copy.copy(self)
+        for key, value in vars(self).items():
+            if isinstance(value, np.ndarray) and value.ndim >= 1 and value.shape[0] == n \
+                    and key not in ("ice_start", "erad_start", "erad_stop", "downshift_gears",
+                                    "gear_shift", "transition_fuel_g"):
+                setattr(sub, key, value[start:stop])
+        g = self.grid
+        fields = {f.name: getattr(g, f.name) for f in dataclasses.fields(g)}
+        for name, value in fields.items():
+            if isinstance(value, np.ndarray) and value.shape[:1] == (n,):
+                fields[name] = value[start:stop]
+        sub.grid = dataclasses.replace(g, **{k: v for k, v in fields.items() if k != "dt_s"})
+        sub.scenario = dataclasses.replace(self.scenario, soc_initial=float(soc_initial),
+                                           soc_final=float(soc_final),
+                                           soc_min=self.soc_min, soc_max=self.soc_max)
+        if initial_mode is not None:
+            sub.initial_mode = int(initial_mode)
+        return sub
+
     @property
     def n_intervals(self) -> int:
         return self.speed_mps.size

@@ -82,6 +82,10 @@ class Map2D:
         y0, y1 = self.y[j], self.y[j + 1]
         u = (x - x0) / (x1 - x0)
         w = (y - y0) / (y1 - y0)
-        z = self.z
-        return ((1 - u) * (1 - w) * z[i, j] + u * (1 - w) * z[i + 1, j]
-                + (1 - u) * w * z[i, j + 1] + u * w * z[i + 1, j + 1])
+        z = self.z.ravel()
+        ny = self.y.size
+        k = i * ny + j
+        z00, z10, z01, z11 = z[k], z[k + ny], z[k + 1], z[k + ny + 1]
+        a = z00 + u * (z10 - z00)
+        b = z01 + u * (z11 - z01)
+        return a + w * (b - a)

@@ -1,0 +1,135 @@
+"""Costate -> plan: the DDP/ECMS solve at one costate (thesis 5.3-5.5), for a whole route or a segment.
+
+A :class:`DdpPlanner` holds the power-split candidates of its intervals, the
+battery evaluated at a fixed SoC (by default the mean of the segment's
+initial and final SoC, as the thesis does), per-interval battery power
+bounds, and optional restrictions of the modes (for logic-controlled
+variants).  Calling it with a costate returns a :class:`Plan`: the optimal
+mode sequence, the torques of the minimising split in each interval, and the
+SoC integrated back from the final SoC target (thesis 5.3) to give xi_0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InfeasibleError
+from ..problem import Problem
+from ..strategy import Decisions
+from ..vehicle import components as comp
+from .ddp import solve_modes, transition_costs
+from .split import SplitTable, minimise
+
+
+@dataclass
+class Plan:
+    """The solution at one costate."""
+
+    lam: float
+    decisions: Decisions
+    p_elec_w: np.ndarray  # (N,) machines' electrical power of the chosen split
+    planned_soc: np.ndarray  # (N+1,) integrated back from the final SoC target
+    planned_fuel_g: float
+    cost_j: float
+
+    @property
+    def planned_soc0(self) -> float:
+        return float(self.planned_soc[0])
+
+
+def battery_bounds(problem: Problem, soc_estimate, margin: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
+    """Per-interval battery power bounds [W] safe for SoC within ``margin`` of the estimate.
+
+    The upper bound also leaves room for an engine start's battery energy,
+    which the evaluator adds to the interval's power.
+    """
+    bat = problem.vehicle.battery
+    s = np.asarray(soc_estimate, dtype=float)
+    lows, highs = [], []
+    for d in (-margin, 0.0, margin):
+        lo, hi = comp.battery_power_limits_w(bat, np.clip(s + d, 0.0, 1.0))
+        lows.append(lo)
+        highs.append(hi)
+    start_w = problem.vehicle.transitions.ice_start_energy_j / problem.dt_s
+    return np.max(lows, axis=0), np.min(highs, axis=0) - start_w
+
+
+class DdpPlanner:
+    """DDP over operating modes with the ECMS split as stage cost, at any costate.
+
+    Parameters
+    ----------
+    problem
+        The (segment) problem.
+    table
+        Split candidates of exactly these intervals.
+    soc_ref
+        SoC at which the battery (U_oc, R_i) is evaluated for P_ech.
+    mode_mask
+        Optional (N, M) boolean restriction of the modes per interval.
+    with_transitions
+        Include transition costs in the DP decision (False: pure ECMS,
+        which picks the lowest Hamiltonian per interval).
+    """
+
+    def __init__(self, problem: Problem, table: SplitTable, soc_ref: float,
+                 mode_mask: np.ndarray | None = None, with_transitions: bool = True) -> None:
+        self.problem = problem
+        self.table = table
+        self.soc_ref = float(soc_ref)
+        self.p_ech = table.chemical_power_w(problem, self.soc_ref)
+        self.mode_mask = mode_mask
+        self.with_transitions = with_transitions
+        fuel_j, batt_j = transition_costs(problem)
+        self.transition_battery_j = batt_j
+        if not with_transitions:
+            fuel_j = np.zeros_like(fuel_j)
+            batt_j = np.zeros_like(batt_j)
+        self.fuel_j, self.batt_j = fuel_j, batt_j
+        n = problem.n_intervals
+        est = np.linspace(problem.scenario.soc_initial, problem.scenario.soc_final, n)
+        self.set_battery_bounds(*battery_bounds(problem, est))
+
+    def set_battery_bounds(self, p_lo_w, p_hi_w) -> None:
+        """Restrict candidates to battery power in [p_lo, p_hi] per interval."""
+        adm = self.table.admissible(p_lo_w, p_hi_w)
+        if self.mode_mask is not None:
+            adm &= self.mode_mask[:, :, None]
+        self.admissible = adm
+        self._fuel_masked = np.where(adm, self.table.p_fuel_w, np.inf)
+        self._ech_masked = np.where(adm, self.p_ech, 0.0)
+
+    def __call__(self, lam: float) -> Plan:
+        p = self.problem
+        veh = p.vehicle
+        n, dt = p.n_intervals, p.dt_s
+        ham = minimise(self._fuel_masked, self._ech_masked, None, lam)
+        path = solve_modes(ham.h_w, dt, self.fuel_j, self.batt_j, lam, p.initial_mode)
+        if not np.isfinite(path.cost_j):
+            bad = np.flatnonzero(~np.isfinite(ham.h_w).any(axis=1))
+            where = (f"; first interval without a feasible mode: {int(bad[0])} "
+                     f"(t = {p.grid.time_s[int(bad[0])]:g} s)") if bad.size else ""
+            raise InfeasibleError(f"no feasible mode sequence at costate {lam:g}{where}")
+        idx = np.arange(n)
+        modes = path.modes
+        k = ham.best[idx, modes]
+        t = self.table
+        dec = Decisions(modes, t.t_ice_nm[idx, modes, k], t.t_isg_nm[idx, modes, k],
+                        t.t_erad_nm[idx, modes, k], costate=float(lam))
+        p_batt = t.p_batt_w[idx, modes, k]
+        p_elec = p_batt - veh.aux_power_w
+        # SoC integrated back from the final target with the planning battery (thesis 5.3)
+        prev = np.concatenate(([p.initial_mode], modes[:-1]))
+        e_tr = self.transition_battery_j[idx, prev, modes]
+        cur = comp.battery_current_a(veh.battery, p_batt + e_tr / dt, self.soc_ref)
+        dsoc = comp.soc_step(veh.battery, np.nan_to_num(cur), dt)
+        planned = np.empty(n + 1)
+        planned[-1] = p.scenario.soc_final
+        planned[:-1] = p.scenario.soc_final - np.cumsum(dsoc[::-1])[::-1]
+        dec.planned_soc = planned
+        lhv_jpg = veh.engine.fuel_lhv_jpkg / 1000.0
+        fuel_g = float(np.sum(t.p_fuel_w[idx, modes, k]) * dt / lhv_jpg
+                       + np.sum(p.transition_fuel_g[prev, modes]))
+        return Plan(float(lam), dec, p_elec, planned, fuel_g, path.cost_j)

@@ -1,0 +1,245 @@
+"""Costate search and solution split around any costate planner (thesis 5.6-5.8).
+
+:func:`solve_with_costate` is the complete algorithm of thesis Figure 5.10
+for every strategy of the DDP/ECMS family: bisection on the costate until
+the SoC target is met (5.6), then, while the SoC trajectory leaves its
+window, the solution split (5.7): cut at the largest violation, pin the SoC
+there just inside the limit, and solve the parts with their own costates.
+
+What the bisection matches is a choice (``match``):
+
+``"evaluated"`` (default)
+    the final SoC that the shared evaluator's battery integrator computes
+    forward from the initial SoC with the SoC-dependent battery, so that
+    every strategy in a table meets the same target on the same model;
+``"planned"``
+    the thesis's own procedure: xi_0 of the backward integration from the
+    final SoC with the battery at the planning SoC.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Literal, Protocol
+
+import numpy as np
+
+from ..evaluator import battery_trajectory
+from ..problem import Problem
+from ..strategy import Decisions
+from .bisection import BisectionResult, Trial, bisect_costate
+from .planner import Plan, battery_bounds
+
+
+class Planner(Protocol):
+    problem: Problem
+
+    def __call__(self, lam: float) -> Plan: ...
+
+    def set_battery_bounds(self, p_lo_w, p_hi_w) -> None: ...
+
+
+@dataclass(frozen=True)
+class SearchSettings:
+    """Settings of the costate search and the solution split."""
+
+    match: Literal["evaluated", "planned"] = "evaluated"
+    soc_tolerance: float = 1e-3
+    max_iterations: int = 40
+    min_costate_step: float = 1e-5
+    costate_initial: float | None = None
+    costate_widen: float = 1.5
+    solution_split: bool = True
+    max_splits: int = 10
+    split_margin: float = 2e-3
+    battery_margin: float = 0.02
+    mix_at_jump: bool = True
+
+
+@dataclass
+class Segment:
+    start: int
+    stop: int
+    soc_initial: float
+    soc_final: float
+    initial_mode: int
+    result: BisectionResult | None = None
+    plan: Plan | None = None
+    trajectory: np.ndarray | None = None  # evaluated SoC (n+1,)
+
+
+@dataclass
+class SearchOutcome:
+    decisions: Decisions
+    segments: list[Segment]
+    first_search: BisectionResult
+    steps: int
+    step_times_s: list[float] = field(default_factory=list)
+
+
+def _solve_segment(problem: Problem, seg: Segment, make_planner: Callable[[Problem, int, int], Planner],
+                   settings: SearchSettings, lam0: float, step_times: list[float]) -> None:
+    sub = problem.segment(seg.start, seg.stop, seg.soc_initial, seg.soc_final, seg.initial_mode)
+    planner = make_planner(sub, seg.start, seg.stop)
+
+    def error_at(lam: float):
+        t0 = time.perf_counter()
+        plan = planner(lam)
+        guess = plan.planned_soc - plan.planned_soc[0] + seg.soc_initial
+        bt = battery_trajectory(sub, plan.decisions.mode, plan.p_elec_w, soc_guess=guess)
+        if settings.match == "evaluated":
+            err = bt.soc[-1] - seg.soc_final
+        else:
+            err = seg.soc_initial - plan.planned_soc0
+        step_times.append(time.perf_counter() - t0)
+        return err, (plan, bt)
+
+    lam = lam0
+    for _ in range(3):  # re-plan with battery bounds at the SoC actually reached, if needed
+        res = bisect_costate(error_at, lam0=lam, tol=settings.soc_tolerance, max_iter=settings.max_iterations,
+                             min_step=settings.min_costate_step, widen=settings.costate_widen)
+        plan, bt = res.best.solution
+        over = (bt.p_base_w > bt.p_hi_w + 1e-3) | (bt.p_base_w < bt.p_lo_w - 1e-3)
+        if not over.any():
+            break
+        planner.set_battery_bounds(*battery_bounds(sub, bt.soc[:-1], settings.battery_margin))
+        lam = res.lam
+    if (res.status == "target_missed" and settings.mix_at_jump and res.below is not None
+            and res.above is not None and abs(res.above.lam - res.below.lam) < settings.min_costate_step):
+        mixed = _mix_at_jump(sub, seg, res, settings)
+        if mixed is not None:
+            plan, bt = mixed
+    seg.result, seg.plan, seg.trajectory = res, plan, bt.soc
+
+
+def _mix_at_jump(sub: Problem, seg: Segment, res: BisectionResult, settings: SearchSettings):
+    """Join the two solutions either side of a jump of the SoC-costate relation (thesis 8.1).
+
+    At the jump costate both mode sequences are optimal (their costs agree
+    to the costate step); intervals [0, t) from the one below the target and
+    [t, N) from the one above give every SoC in between, so the interval t
+    is searched (bisection over t) for the join that meets the target.  Only
+    the join's own transition is new, and the evaluator charges it.
+    """
+    (pa, _), (pb, _) = res.below.solution, res.above.solution
+    da, db = pa.decisions, pb.decisions
+
+    def join(t: int) -> tuple[Plan, object]:
+        cat = lambda a, b: np.concatenate((a[:t], b[t:]))  # noqa: E731
+        dec = Decisions(cat(da.mode, db.mode), cat(da.t_ice_nm, db.t_ice_nm), cat(da.t_isg_nm, db.t_isg_nm),
+                        cat(da.t_erad_nm, db.t_erad_nm), costate=0.5 * (res.below.lam + res.above.lam))
+        dsoc = cat(np.diff(pa.planned_soc), np.diff(pb.planned_soc))
+        planned = np.empty(dsoc.size + 1)
+        planned[-1] = seg.soc_final
+        planned[:-1] = seg.soc_final - np.cumsum(dsoc[::-1])[::-1]
+        dec.planned_soc = planned
+        plan = Plan(float(dec.costate), dec, cat(pa.p_elec_w, pb.p_elec_w), planned,
+                    0.5 * (pa.planned_fuel_g + pb.planned_fuel_g), 0.5 * (pa.cost_j + pb.cost_j))
+        bt = battery_trajectory(sub, dec.mode, plan.p_elec_w)
+        err = bt.soc[-1] - seg.soc_final if settings.match == "evaluated" else seg.soc_initial - planned[0]
+        return err, (plan, bt)
+
+    lo, hi = 0, sub.n_intervals  # err(0) > 0 (all from above), err(N) < 0 (all from below)
+    best = None
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        err, sol = join(mid)
+        if best is None or abs(err) < abs(best[0]):
+            best = (err, sol, mid)
+        if abs(err) <= settings.soc_tolerance:
+            break
+        if err > 0:
+            lo = mid
+        else:
+            hi = mid
+    if best is None or abs(best[0]) > settings.soc_tolerance:
+        return None
+    err, (plan, bt), t = best
+    res.status = "ok"
+    res.message = (f"the SoC jumps across the target at costate {plan.lam:.7g}; the two optimal solutions "
+                   f"either side are joined at interval {t}")
+    plan.decisions.info["joined_at_interval"] = t
+    res.best = Trial(plan.lam, err, (plan, bt))
+    return plan, bt
+
+
+def solve_with_costate(problem: Problem, make_planner: Callable[[Problem, int, int], Planner],
+                       settings: SearchSettings) -> SearchOutcome:
+    """Bisection (5.6) plus solution split (5.7) for the planner family ``make_planner``.
+
+    ``make_planner(sub_problem, start, stop)`` returns a planner for the
+    intervals ``start:stop`` of ``problem``.
+    """
+    n = problem.n_intervals
+    lam0 = settings.costate_initial if settings.costate_initial is not None else problem.vehicle.equivalence_factor
+    step_times: list[float] = []
+    segments = [Segment(0, n, problem.scenario.soc_initial, problem.scenario.soc_final, problem.initial_mode)]
+    _solve_segment(problem, segments[0], make_planner, settings, lam0, step_times)
+    first = segments[0].result
+    lo, hi = problem.soc_min, problem.soc_max
+    splits = 0
+    while settings.solution_split:
+        soc = _trajectory(problem, segments, settings)
+        interior = soc[1:n]
+        excess = np.maximum(lo - interior, 0.0) + np.maximum(interior - hi, 0.0)
+        if excess.size == 0 or excess.max() <= 1e-9 or splits >= settings.max_splits:
+            break
+        tau = int(np.argmax(excess)) + 1
+        limit = lo + settings.split_margin if interior[tau - 1] < lo else hi - settings.split_margin
+        k = next(j for j, s in enumerate(segments) if s.start < tau < s.stop)
+        old = segments[k]
+        left = Segment(old.start, tau, old.soc_initial, limit, old.initial_mode)
+        right = Segment(tau, old.stop, limit, old.soc_final, old.initial_mode)
+        lam_seed = old.result.lam if old.result is not None else lam0
+        _solve_segment(problem, left, make_planner, settings, lam_seed, step_times)
+        right.initial_mode = int(left.plan.decisions.mode[-1])
+        _solve_segment(problem, right, make_planner, settings, lam_seed, step_times)
+        segments[k:k + 1] = [left, right]
+        splits += 1
+    return SearchOutcome(_assemble(problem, segments, settings), segments, first, len(step_times), step_times)
+
+
+def _trajectory(problem: Problem, segments: list[Segment], settings: SearchSettings) -> np.ndarray:
+    """The SoC trajectory the split checks: evaluated forward, or as planned."""
+    if settings.match == "planned":
+        return np.concatenate([s.plan.planned_soc[:-1] for s in segments] + [[segments[-1].plan.planned_soc[-1]]])
+    modes = np.concatenate([s.plan.decisions.mode for s in segments])
+    p_elec = np.concatenate([s.plan.p_elec_w for s in segments])
+    return battery_trajectory(problem, modes, p_elec).soc
+
+
+def _assemble(problem: Problem, segments: list[Segment], settings: SearchSettings) -> Decisions:
+    cat = lambda name: np.concatenate([getattr(s.plan.decisions, name) for s in segments])  # noqa: E731
+    costate = np.concatenate([np.full(s.stop - s.start, s.result.lam) for s in segments])
+    planned = np.concatenate([s.plan.planned_soc[:-1] for s in segments] + [[segments[-1].plan.planned_soc[-1]]])
+    dec = Decisions(cat("mode"), cat("t_ice_nm"), cat("t_isg_nm"), cat("t_erad_nm"),
+                    costate=costate if len(segments) > 1 else float(segments[0].result.lam),
+                    planned_soc=planned)
+    missed = [s for s in segments if s.result.status != "ok"]
+    if missed:
+        dec.status = "target_missed"
+        dec.message = "; ".join(s.result.message for s in missed)
+    first = segments[0].result if len(segments) == 1 else None
+    dt = problem.dt_s
+    joined = [s.plan.decisions.info.get("joined_at_interval") for s in segments]
+    notes = [s.result.message for s in segments if s.result.status == "ok" and s.result.message]
+    if notes and not missed:
+        dec.message = "; ".join(notes)
+    dec.info = {
+        "joined_at_interval": np.array([-1 if j is None else j + s.start for j, s in zip(joined, segments)]),
+        "match": settings.match,
+        "planned_soc0": float(segments[0].plan.planned_soc0),
+        "segment_costates": np.array([s.result.lam for s in segments]),
+        "segment_start_s": np.array([problem.grid.time_s[s.start] for s in segments]),
+        "split_times_s": np.array([problem.grid.time_s[s.start] for s in segments[1:]]),
+        "planned_fuel_g": float(sum(s.plan.planned_fuel_g for s in segments)),
+    }
+    if first is not None and first.below is not None:
+        dec.info["nearest_below_soc_error"] = first.below.error
+        dec.info["nearest_below_costate"] = first.below.lam
+    if first is not None and first.above is not None:
+        dec.info["nearest_above_soc_error"] = first.above.error
+        dec.info["nearest_above_costate"] = first.above.lam
+    del dt
+    return dec

@@ -1,0 +1,397 @@
+"""The ECMS power split (thesis 5.5): candidate tables per (interval, mode).
+
+For every interval and operating mode the feasible actuator torques are
+enumerated once per problem, and each candidate is reduced to two numbers:
+its battery terminal power ``p_batt_w`` (machines plus auxiliaries, eq. 5.19)
+and its fuel power ``p_fuel_w`` (eq. 5.17).  With the battery evaluated at a
+fixed SoC, the electrochemical power P_ech (eq. 5.18) grows monotonically with
+battery power, so the minimum of H = P_f + lambda P_ech (eq. 5.16) over the
+candidates is a cheap look-up per costate (DESIGN.md, Performance shape).
+
+The six calculation scenarios of 5.5:
+
+1. ICE on, neutral, ERAD off: the ISG charges from the engine at idle
+   speed (1-D grid over engine torque, T_ISG = -T_ICE / i_ISG).
+2. ICE on in gear, ERAD off: 1-D grid over engine torque; the ISG meets the
+   demand exactly (propulsion) or regenerates as far as its limit allows,
+   the brakes taking the rest (braking).
+3. ICE on, neutral, ERAD on: scenario 1 plus the ERAD meeting the demand
+   (propulsion) or regenerating at most its limit (braking).
+4. ICE on in gear, ERAD on: a 2-D grid over engine and ISG torque; the ERAD
+   closes the demand.  For each engine torque the ISG torque with the least
+   battery power is kept (for fixed fuel power and any lambda > 0 the least
+   battery power minimises H), so the mode becomes a 1-D search.
+5. ERAD only: the ERAD meets the demand (one candidate) or regenerates on a
+   grid between the demand and zero (braking; the brakes take the rest).
+6. All off: feasible only without positive demand (the brakes hold/slow the car).
+
+Candidate torque grids include the points where the ISG (or the engine) is
+idle exactly, so a pure-engine or pure-electric split is always a candidate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..problem import Problem
+from ..vehicle import components as comp
+
+_INF = np.inf
+
+
+@dataclass
+class SplitTable:
+    """Candidates per (interval, mode): arrays of shape (N, M, K).
+
+    ``feasible`` marks candidates that satisfy every limit except the
+    battery's; battery limits (SoC dependent) are applied by
+    :meth:`hamiltonian` through per-interval power bounds.
+    """
+
+    p_batt_w: np.ndarray
+    p_fuel_w: np.ndarray
+    t_ice_nm: np.ndarray
+    t_isg_nm: np.ndarray
+    t_erad_nm: np.ndarray
+    feasible: np.ndarray
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        return self.p_batt_w.shape
+
+    def segment(self, start: int, stop: int) -> "SplitTable":
+        """The candidates of intervals ``start:stop`` (views, no copy)."""
+        sl = slice(start, stop)
+        return SplitTable(self.p_batt_w[sl], self.p_fuel_w[sl], self.t_ice_nm[sl], self.t_isg_nm[sl],
+                          self.t_erad_nm[sl], self.feasible[sl])
+
+    def chemical_power_w(self, problem: Problem, soc) -> np.ndarray:
+        """P_ech of every candidate with the battery at ``soc`` (scalar or (N,)), eq. 5.18."""
+        bat = problem.vehicle.battery
+        s = np.asarray(soc, dtype=float)
+        s = s[:, None, None] if s.ndim == 1 else s
+        pb = np.where(self.feasible, self.p_batt_w, 0.0)
+        cur = comp.battery_current_a(bat, pb, s)
+        return np.where(self.feasible & np.isfinite(cur),
+                        comp.battery_chemical_power_w(bat, np.nan_to_num(cur), s), _INF)
+
+    def admissible(self, p_lo_w, p_hi_w) -> np.ndarray:
+        """Candidates feasible with battery power inside [p_lo, p_hi] (per interval (N,))."""
+        lo = np.asarray(p_lo_w, dtype=float).reshape(-1, 1, 1)
+        hi = np.asarray(p_hi_w, dtype=float).reshape(-1, 1, 1)
+        return self.feasible & (self.p_batt_w >= lo) & (self.p_batt_w <= hi)
+
+
+@dataclass
+class Hamiltonian:
+    """Minimised Hamiltonian per (interval, mode) at one costate."""
+
+    h_w: np.ndarray  # (N, M), +inf where the mode is infeasible
+    best: np.ndarray  # (N, M) index of the minimising candidate
+
+
+def minimise(p_fuel_w: np.ndarray, p_ech_w: np.ndarray, admissible: np.ndarray | None, lam: float) -> Hamiltonian:
+    """min over candidates of P_f + lambda P_ech; ties go to the lowest candidate index.
+
+    ``admissible`` may be None when ``p_fuel_w`` is already +inf at inadmissible candidates.
+    """
+    h = p_ech_w * lam
+    h += p_fuel_w
+    if admissible is not None:
+        h[~admissible] = _INF
+    best = np.argmin(h, axis=2)
+    return Hamiltonian(np.take_along_axis(h, best[..., None], axis=2)[..., 0], best)
+
+
+def _linspace_rows(lo, hi, k):
+    """(R, k) grid from per-row bounds lo..hi."""
+    f = np.linspace(0.0, 1.0, k)
+    return lo[:, None] + (hi - lo)[:, None] * f[None, :]
+
+
+class _MachineCurves:
+    """Fast electrical power of a machine at fixed speed per row, any torque.
+
+    The 2-D loss map is sampled once per row on a uniform torque grid between
+    the row's torque limits; torques in between are interpolated linearly.
+    """
+
+    def __init__(self, machine, omega_rows, n_grid: int = 241):
+        self.lo, self.hi = (np.asarray(x, dtype=float) for x in comp.machine_torque_limits_nm(machine, omega_rows))
+        self.n = n_grid
+        grid = _linspace_rows(self.lo, self.hi, n_grid)
+        self.values = comp.machine_electrical_power_w(machine, np.asarray(omega_rows)[:, None], grid)
+        self.step = np.where(self.hi > self.lo, (self.hi - self.lo) / (n_grid - 1), 1.0)
+
+    def __call__(self, rows, torque):
+        """Electrical power at ``torque`` for the given row indices (broadcast)."""
+        x = (torque - self.lo[rows]) / self.step[rows]
+        j = np.clip(np.floor(x).astype(np.int64), 0, self.n - 2)
+        f = np.clip(x - j, 0.0, 1.0)
+        v0 = self.values[rows, j]
+        v1 = self.values[rows, j + 1]
+        return v0 + f * (v1 - v0)
+
+
+def isg_lattice(t_drag, t_max, i_lo, i_hi, ratio, n_ice, n_isg):
+    """Engine and ISG torque grids of the three-actuator modes, on a common crank-torque lattice.
+
+    The engine grid has ``n_ice`` points from drag to full-load torque (step
+    d_ice); the ISG grid has step d_ice / (ratio q) with the smallest integer
+    q that makes it at least as fine as ``n_isg`` points over the ISG range,
+    and contains zero; the ISG limits are added as extra points.  Every
+    engine/ISG pair on the grids then lands on the crank-torque lattice
+    ``base + l * ratio * d_isg``, so everything that depends only on the crank
+    torque (front power, the ERAD torque closing the demand, its losses) is
+    computed once per lattice point instead of once per pair.
+
+    Returns per row: q, d_isg, k_min (first ISG grid index, ISG torque
+    k * d_isg) and the number of ISG grid points.
+    """
+    d_ice = (t_max - t_drag) / (n_ice - 1)
+    span = np.maximum(i_hi - i_lo, 1e-12)
+    d_target = span / (n_isg - 1)
+    q = np.maximum(1, np.ceil(d_ice / (ratio * d_target) - 1e-9)).astype(np.int64)
+    d_isg = np.where(d_ice > 0, d_ice / (ratio * q), d_target)
+    k_min = np.ceil(i_lo / d_isg - 1e-9).astype(np.int64)
+    k_max = np.floor(i_hi / d_isg + 1e-9).astype(np.int64)
+    return q, d_isg, k_min, k_max - k_min + 1
+
+
+def _three_actuator_envelope(p, rows, m, t_drag, t_max, i_lo, i_hi, p_req, braking, slip, w_gb, n_ice, n_isg,
+                             front_power, erad_power, tol):
+    """Least battery power over the ISG torque for every engine torque (scenario 4).
+
+    Returns (t_ice, t_isg, p_elec, t_erad, good), each (R, n_ice + 1); the
+    last column repeats the last engine torque and is marked infeasible
+    (padding to the table's width).
+    """
+    veh = p.vehicle
+    r = veh.isg_ratio
+    rear = veh.rear
+    n_rows = rows.size
+    t_ice = _linspace_rows(t_drag, t_max, n_ice)
+    if veh.isg is not None:
+        q, d_isg, k_min, k_cnt = isg_lattice(t_drag, t_max, i_lo, i_hi, r, n_ice, n_isg)
+    else:
+        q = np.ones(n_rows, dtype=np.int64)
+        d_isg = np.ones(n_rows)
+        k_min = np.zeros(n_rows, dtype=np.int64)
+        k_cnt = np.ones(n_rows, dtype=np.int64)
+    k_w = int(k_cnt.max())
+    n_lat = int((n_ice - 1) * q.max() + k_w)  # every j*q + kk fits
+    w_e = p.omega_erad_radps[rows]
+    e_lo, e_hi = (np.asarray(x, dtype=float) for x in comp.machine_torque_limits_nm(rear.machine, w_e))
+
+    def close(t_crank):
+        """ERAD torque, its electrical power and feasibility for crank torques (R, ...)."""
+        shape = (-1,) + (1,) * (t_crank.ndim - 1)
+        wg, w, lo, hi = (a.reshape(shape) for a in (w_gb, w_e, e_lo, e_hi))
+        pr, brk, sl = p_req.reshape(shape), braking.reshape(shape), slip.reshape(shape)
+        pfw = front_power(wg, t_crank)
+        p_rear = pr - pfw
+        safe = np.where(w > 0, w, 1.0)
+        t_e = np.where(w > 0, comp.reduction_input_power_w(rear, p_rear) / safe, 0.0)
+        t_e = np.where(brk, np.maximum(t_e, lo), t_e)
+        good = (t_e <= hi + 1e-9) & (t_e >= lo - 1e-9) & ((w > 0) | (np.abs(p_rear) <= tol))
+        good &= ~sl | (t_crank >= -1e-9)
+        t_e = np.clip(t_e, lo, hi)
+        if braking.any():
+            p_tot = pfw + comp.reduction_output_power_w(rear, t_e * w)
+            good &= ~brk | ((p_tot >= pr - tol) & (p_tot <= tol))
+        p_el = erad_power(rows.reshape(shape), t_e)
+        return np.where(good, p_el, _INF), t_e
+
+    # crank-torque lattice: base + l * r * d_isg
+    base = t_drag + r * k_min * d_isg
+    lat = base[:, None] + np.arange(n_lat)[None, :] * (r * d_isg)[:, None]
+    lat_p, lat_t = close(lat)
+    # ISG grid (k_min + kk) * d_isg, padded to k_w columns
+    kk = np.arange(k_w)
+    t_isg_grid = (k_min[:, None] + kk[None, :]) * d_isg[:, None]
+    valid = kk[None, :] < k_cnt[:, None]
+    t_isg_grid = np.where(valid, np.clip(t_isg_grid, i_lo[:, None], i_hi[:, None]), 0.0)
+    if veh.isg is not None:
+        w_isg = p.omega_isg_radps[rows, m]
+        p_isg = np.where(valid, comp.machine_electrical_power_w(veh.isg, w_isg[:, None], t_isg_grid), _INF)
+    else:
+        p_isg = np.where(valid, 0.0, _INF)
+    j = np.arange(n_ice, dtype=np.int64)
+    lat_best_base = j[None, :] * q[:, None]  # (R, n_ice) lattice index of ISG grid point kk = 0
+    flat = (lat_best_base + (np.arange(n_rows) * n_lat)[:, None])[:, :, None] + kk[None, None, :]
+    # the arg-min over the ISG grid runs in single precision (it only selects);
+    # the selected candidate's power is then taken in double precision
+    p_el = lat_p.astype(np.float32).ravel().take(flat)
+    p_el += p_isg.astype(np.float32)[:, None, :]  # +inf at padded ISG points
+    best = p_el.argmin(axis=2)
+    p_best = (np.take_along_axis(lat_p, lat_best_base + best, axis=1)
+              + np.take_along_axis(p_isg, best, axis=1))
+    t_isg_best = np.take_along_axis(t_isg_grid, best, axis=1)
+    t_e_best = np.take_along_axis(lat_t, lat_best_base + best, axis=1)
+    # the ISG limits themselves (off the lattice), evaluated directly
+    if veh.isg is not None:
+        for t_lim in (i_lo, i_hi):
+            tc = t_ice + r * t_lim[:, None]
+            pe, t_e = close(tc)
+            pe = pe + comp.machine_electrical_power_w(veh.isg, w_isg[:, None], np.broadcast_to(t_lim[:, None], tc.shape))
+            better = pe < p_best
+            p_best = np.where(better, pe, p_best)
+            t_isg_best = np.where(better, t_lim[:, None], t_isg_best)
+            t_e_best = np.where(better, t_e, t_e_best)
+    good = np.isfinite(p_best)
+    pad = lambda a, fill: np.concatenate((a, np.full((n_rows, 1), fill) if fill is not None else a[:, -1:]), axis=1)  # noqa: E731
+    return (pad(t_ice, None), pad(t_isg_best, None), pad(np.where(good, p_best, 0.0), 0.0),
+            pad(t_e_best, None), np.concatenate((good, np.zeros((n_rows, 1), dtype=bool)), axis=1))
+
+
+def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_regen: int = 41,
+                      exact_machine_losses: bool = False) -> SplitTable:
+    """Enumerate the power-split candidates of every (interval, mode).
+
+    Parameters
+    ----------
+    n_ice, n_isg
+        Grid sizes over engine and ISG torque (the 2-D grid of scenario 4
+        is ``n_ice x n_isg``, plus the idle-ISG column).
+    n_regen
+        Grid size over ERAD regenerative torque in ERAD-only braking.
+    exact_machine_losses
+        Evaluate the machine loss maps exactly for every candidate instead of
+        the per-interval torque curves (slower; for tests).
+    """
+    p, veh = problem, problem.vehicle
+    n, m_count = p.n_intervals, p.n_modes
+    k = n_ice + 1
+    shape = (n, m_count, k)
+    pb = np.zeros(shape)
+    pf = np.zeros(shape)
+    ti = np.zeros(shape)
+    ts = np.zeros(shape)
+    te = np.zeros(shape)
+    ok = np.zeros(shape, dtype=bool)
+    lhv_jpg = veh.engine.fuel_lhv_jpkg / 1000.0
+    aux = veh.aux_power_w
+    tol = 1e-3
+    r = veh.isg_ratio
+    has_isg = veh.isg is not None
+    has_rear = veh.rear is not None
+    rows_all = np.arange(n)
+
+    # --- ERAD per interval (shared by every ERAD-on mode)
+    if has_rear:
+        rear = veh.rear
+        w_e = p.omega_erad_radps
+        e_lo, e_hi = (np.asarray(x, dtype=float) for x in comp.machine_torque_limits_nm(rear.machine, w_e))
+        erad_curve = None if exact_machine_losses else _MachineCurves(rear.machine, w_e)
+
+        def erad_power(rows, torque):
+            if exact_machine_losses:
+                return comp.machine_electrical_power_w(rear.machine, np.broadcast_to(w_e[rows], np.shape(torque)), torque)
+            return erad_curve(rows, torque)
+
+        def erad_for(rows, p_rear_w, braking):
+            """ERAD torque delivering ``p_rear_w`` at the rear wheels; while braking, at most its regen limit."""
+            w = w_e[rows]
+            safe = np.where(w > 0, w, 1.0)
+            t = np.where(w > 0, comp.reduction_input_power_w(rear, p_rear_w) / safe, 0.0)
+            t = np.where(braking, np.maximum(t, e_lo[rows]), t)
+            good = (t <= e_hi[rows] + 1e-9) & (t >= e_lo[rows] - 1e-9) & ((w > 0) | (np.abs(p_rear_w) <= tol))
+            return np.clip(t, e_lo[rows], e_hi[rows]), good
+
+    def front_power(w_gb, t_crank):
+        return comp.gearbox_output_power_w(veh.gearbox, t_crank * w_gb, w_gb)
+
+    for md in p.modes:
+        m = md.index
+        rows = np.flatnonzero(p.allowed[:, m])
+        if rows.size == 0:
+            continue
+        p_req = p.p_req_w[rows, m]
+        braking = p_req < 0
+        if not md.ice_on:
+            if md.erad_on:  # scenario 5
+                w = w_e[rows]
+                safe = np.where(w > 0, w, 1.0)
+                t_req = np.where(w > 0, comp.reduction_input_power_w(veh.rear, p_req) / safe, 0.0)
+                t_min = np.maximum(t_req, e_lo[rows])
+                grid = np.where(braking[:, None], _linspace_rows(t_min, np.zeros_like(t_min), k), t_req[:, None])
+                good = np.where(braking[:, None], True, (t_req <= e_hi[rows] + 1e-9)[:, None])
+                good &= ((w > 0) | (np.abs(p_req) <= tol))[:, None]
+                grid = np.clip(grid, e_lo[rows][:, None], e_hi[rows][:, None])
+                te[rows, m] = grid
+                pb[rows, m] = aux + erad_power(rows[:, None], grid)
+                ok[rows, m] = good
+            else:  # scenario 6
+                ok[rows, m] = (p_req <= tol)[:, None]
+                pb[rows, m] = aux
+            continue
+
+        # engine on: speeds of this mode
+        w_c = p.omega_crank_radps[rows, m]
+        w_gb = p.omega_gbin_radps[rows, m]
+        w_isg = p.omega_isg_radps[rows, m]
+        slip = p.slip[rows, m]
+        t_drag, t_max = (np.asarray(x, dtype=float) for x in comp.engine_torque_limits_nm(veh.engine, w_c))
+        if has_isg:
+            i_lo, i_hi = (np.asarray(x, dtype=float) for x in comp.machine_torque_limits_nm(veh.isg, w_isg))
+        else:
+            i_lo = i_hi = np.zeros(rows.size)
+
+        def isg_power(torque, _rows=rows, _w=w_isg):
+            if not has_isg:
+                return np.zeros(np.shape(torque))
+            ww = np.broadcast_to(_w.reshape((-1,) + (1,) * (np.ndim(torque) - 1)), np.shape(torque))
+            return comp.machine_electrical_power_w(veh.isg, ww, torque)
+
+        if md.gear == 0:  # scenarios 1 and 3: ISG charges from the idling engine
+            t_top = np.minimum(t_max, -r * i_lo) if has_isg else np.zeros(rows.size)
+            t_ice = _linspace_rows(np.zeros(rows.size), np.maximum(t_top, 0.0), k)
+            t_isg = -t_ice / r if has_isg else np.zeros_like(t_ice)
+            good = np.ones_like(t_ice, dtype=bool)
+            p_elec = isg_power(t_isg)
+            if md.erad_on:
+                t_e, g_e = erad_for(rows, p_req, braking)
+                good &= g_e[:, None]
+                p_elec = p_elec + erad_power(rows, t_e)[:, None]
+                te[rows, m] = t_e[:, None]
+            else:
+                good &= (p_req <= tol)[:, None]
+        else:
+            # gearbox input torque that meets the front demand
+            safe_gb = np.where(w_gb > 0, w_gb, 1.0)
+            t_crank_req = np.where(w_gb > 0, comp.gearbox_input_power_w(veh.gearbox, p_req, w_gb) / safe_gb, 0.0)
+            t_ice = _linspace_rows(t_drag, t_max, n_ice)
+            if not md.erad_on:  # scenario 2
+                # extra candidate: ISG idle (engine alone), where the engine can do it
+                t_alone = np.clip(np.where(braking, np.maximum(t_crank_req, t_drag), t_crank_req), t_drag, t_max)
+                t_ice = np.concatenate((t_ice, t_alone[:, None]), axis=1)
+                if has_isg:
+                    t_isg_need = (t_crank_req[:, None] - t_ice) / r
+                    # braking: regenerate as much as the ISG can, the brakes take the rest
+                    t_isg_brk = np.clip(t_isg_need, i_lo[:, None], np.minimum(-t_ice / r, i_hi[:, None]))
+                    t_isg = np.where(braking[:, None], t_isg_brk, t_isg_need)
+                    t_isg = np.where(slip[:, None] & braking[:, None], -t_ice / r, t_isg)
+                else:
+                    t_isg = np.zeros_like(t_ice)
+                t_crank = t_ice + r * t_isg
+                good = (t_isg >= i_lo[:, None] - 1e-9) & (t_isg <= i_hi[:, None] + 1e-9)
+                good &= np.where(slip[:, None], t_crank >= -1e-9, True)
+                pfw = front_power(w_gb[:, None], t_crank)
+                good &= np.where(braking[:, None], (pfw >= p_req[:, None] - tol) & (pfw <= tol),
+                                 np.abs(pfw - p_req[:, None]) <= tol + 1e-7 * np.abs(p_req[:, None]))
+                p_elec = isg_power(np.clip(t_isg, i_lo[:, None], i_hi[:, None]))
+            else:  # scenario 4: 2-D grid over (engine, ISG); the ERAD closes the demand
+                t_ice, t_isg, p_elec, t_e, good = _three_actuator_envelope(
+                    p, rows, m, t_drag, t_max, i_lo, i_hi, p_req, braking, slip, w_gb, n_ice, n_isg,
+                    front_power, erad_power, tol)
+                te[rows, m] = t_e
+        ti[rows, m] = t_ice
+        ts[rows, m] = t_isg
+        fuel = comp.engine_fuel_rate_gps(veh.engine, w_c[:, None], t_ice)
+        pf[rows, m] = fuel * lhv_jpg
+        pb[rows, m] = aux + np.where(good, p_elec, 0.0)
+        ok[rows, m] = good
+
+    return SplitTable(pb, pf, ti, ts, te, ok)
