@@ -46,7 +46,7 @@ class BisectionResult:
 
 def bisect_costate(error_at: Callable[[float], tuple[float, Any]], *, lam0: float, tol: float = 1e-3,
                    max_iter: int = 40, min_step: float = 1e-7, widen: float = 1.5,
-                   lam_min: float = 1e-3, lam_max: float = 100.0) -> BisectionResult:
+                   lam_min: float = -50.0, lam_max: float = 100.0) -> BisectionResult:
     """Find lambda with |error(lambda)| <= tol.
 
     Parameters
@@ -60,7 +60,11 @@ def bisect_costate(error_at: Callable[[float], tuple[float, Any]], *, lam0: floa
         The three exit conditions: SoC tolerance, iteration limit (bracket
         search included), smallest costate step.
     lam_min, lam_max
-        Bounds of the bracket search.
+        Bounds of the bracket search.  The costate may become negative: a
+        target that can only be met by wasting energy (for instance a final
+        SoC at the window's floor on a route that ends with regenerative
+        braking) has a negative costate, at which the brakes take what
+        regeneration would have stored.
     """
     history: list[Trial] = []
 
@@ -86,10 +90,14 @@ def bisect_costate(error_at: Callable[[float], tuple[float, Any]], *, lam0: floa
     lo = t if t.error < 0 else None
     hi = t if t.error > 0 else None
     lam = lam0
+    down = abs(lam0) * (1.0 - 1.0 / widen)  # downward steps grow geometrically and may cross zero
     while lo is None or hi is None:
         if len(history) >= max_iter:
             return finish("target_missed", f"no costate bracket found in {max_iter} solves")
-        lam = lam * widen if lo is not None else lam / widen
+        if lo is not None:
+            lam = lam * widen if lam > 0 else lam + down
+        else:
+            lam, down = lam - down, down * widen
         if not lam_min <= lam <= lam_max:
             side = "reached even with the lowest" if lo is None else "reached even with the highest"
             return finish("target_missed", f"SoC target not {side} costate searched "

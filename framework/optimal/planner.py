@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InfeasibleError
+from ..evaluator import operating_point
 from ..problem import Problem
 from ..strategy import Decisions
 from ..vehicle import components as comp
@@ -33,6 +34,7 @@ class Plan:
     planned_soc: np.ndarray  # (N+1,) integrated back from the final SoC target
     planned_fuel_g: float
     cost_j: float
+    fuel_map_gps: np.ndarray | None = None  # (N,) engine fuel of the chosen split, transitions excluded
 
     @property
     def planned_soc0(self) -> float:
@@ -118,8 +120,11 @@ class DdpPlanner:
         t = self.table
         dec = Decisions(modes, t.t_ice_nm[idx, modes, k], t.t_isg_nm[idx, modes, k],
                         t.t_erad_nm[idx, modes, k], costate=float(lam))
-        p_batt = t.p_batt_w[idx, modes, k]
-        p_elec = p_batt - veh.aux_power_w
+        # the chosen split's powers, recomputed with the evaluator's exact physics (the candidate
+        # tables may interpolate machine losses on per-interval torque curves)
+        op = operating_point(p, idx, modes, dec.t_ice_nm, dec.t_isg_nm, dec.t_erad_nm)
+        p_elec = op.p_elec
+        p_batt = p_elec + veh.aux_power_w
         # SoC integrated back from the final target with the planning battery (thesis 5.3)
         prev = np.concatenate(([p.initial_mode], modes[:-1]))
         e_tr = self.transition_battery_j[idx, prev, modes]
@@ -129,7 +134,11 @@ class DdpPlanner:
         planned[-1] = p.scenario.soc_final
         planned[:-1] = p.scenario.soc_final - np.cumsum(dsoc[::-1])[::-1]
         dec.planned_soc = planned
-        lhv_jpg = veh.engine.fuel_lhv_jpkg / 1000.0
-        fuel_g = float(np.sum(t.p_fuel_w[idx, modes, k]) * dt / lhv_jpg
-                       + np.sum(p.transition_fuel_g[prev, modes]))
-        return Plan(float(lam), dec, p_elec, planned, fuel_g, path.cost_j)
+        fuel_map = op.fuel_rate_gps
+        return Plan(float(lam), dec, p_elec, planned, planned_fuel_g(p, modes, fuel_map), path.cost_j, fuel_map)
+
+
+def planned_fuel_g(problem: Problem, modes: np.ndarray, fuel_map_gps: np.ndarray) -> float:
+    """Fuel [g] of a mode sequence as planned: engine fuel plus transition fuel (5.4)."""
+    prev = np.concatenate(([problem.initial_mode], modes[:-1]))
+    return float(np.sum(fuel_map_gps) * problem.dt_s + np.sum(problem.transition_fuel_g[prev, modes]))

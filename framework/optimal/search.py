@@ -29,7 +29,7 @@ from ..evaluator import battery_trajectory
 from ..problem import Problem
 from ..strategy import Decisions
 from .bisection import BisectionResult, Trial, bisect_costate
-from .planner import Plan, battery_bounds
+from .planner import Plan, battery_bounds, planned_fuel_g
 
 
 class Planner(Protocol):
@@ -134,8 +134,9 @@ def _mix_at_jump(sub: Problem, seg: Segment, res: BisectionResult, settings: Sea
         planned[-1] = seg.soc_final
         planned[:-1] = seg.soc_final - np.cumsum(dsoc[::-1])[::-1]
         dec.planned_soc = planned
+        fuel_map = cat(pa.fuel_map_gps, pb.fuel_map_gps)
         plan = Plan(float(dec.costate), dec, cat(pa.p_elec_w, pb.p_elec_w), planned,
-                    0.5 * (pa.planned_fuel_g + pb.planned_fuel_g), 0.5 * (pa.cost_j + pb.cost_j))
+                    planned_fuel_g(sub, dec.mode, fuel_map), 0.5 * (pa.cost_j + pb.cost_j), fuel_map)
         bt = battery_trajectory(sub, dec.mode, plan.p_elec_w)
         err = bt.soc[-1] - seg.soc_final if settings.match == "evaluated" else seg.soc_initial - planned[0]
         return err, (plan, bt)
@@ -216,15 +217,22 @@ def _assemble(problem: Problem, segments: list[Segment], settings: SearchSetting
     dec = Decisions(cat("mode"), cat("t_ice_nm"), cat("t_isg_nm"), cat("t_erad_nm"),
                     costate=costate if len(segments) > 1 else float(segments[0].result.lam),
                     planned_soc=planned)
+    # the verdict is the whole route's: its final SoC against the scenario target (segments
+    # created by the split pin interior SoC values, which need not be met exactly)
+    soc = _trajectory(problem, segments, settings)
+    final_error = (soc[-1] - problem.scenario.soc_final if settings.match == "evaluated"
+                   else problem.scenario.soc_initial - soc[0])
     missed = [s for s in segments if s.result.status != "ok"]
-    if missed:
+    if abs(final_error) > settings.soc_tolerance:
         dec.status = "target_missed"
-        dec.message = "; ".join(s.result.message for s in missed)
+        dec.message = "; ".join(s.result.message for s in missed) or (
+            f"final SoC misses the target by {final_error:+.5f}")
+        missed = missed or segments
     first = segments[0].result if len(segments) == 1 else None
     dt = problem.dt_s
     joined = [s.plan.decisions.info.get("joined_at_interval") for s in segments]
     notes = [s.result.message for s in segments if s.result.status == "ok" and s.result.message]
-    if notes and not missed:
+    if notes and dec.status == "ok":
         dec.message = "; ".join(notes)
     dec.info = {
         "joined_at_interval": np.array([-1 if j is None else j + s.start for j, s in zip(joined, segments)]),

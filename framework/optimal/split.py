@@ -161,7 +161,7 @@ def isg_lattice(t_drag, t_max, i_lo, i_hi, ratio, n_ice, n_isg):
 
 
 def _three_actuator_envelope(p, rows, m, t_drag, t_max, i_lo, i_hi, p_req, braking, slip, w_gb, n_ice, n_isg,
-                             front_power, erad_power, tol):
+                             front_power, erad_power, tol, p_elec_min_w):
     """Least battery power over the ISG torque for every engine torque (scenario 4).
 
     Returns (t_ice, t_isg, p_elec, t_erad, good), each (R, n_ice + 1); the
@@ -225,6 +225,7 @@ def _three_actuator_envelope(p, rows, m, t_drag, t_max, i_lo, i_hi, p_req, braki
     # the selected candidate's power is then taken in double precision
     p_el = lat_p.astype(np.float32).ravel().take(flat)
     p_el += p_isg.astype(np.float32)[:, None, :]  # +inf at padded ISG points
+    p_el[p_el < p_elec_min_w] = np.inf  # beyond the battery's charge limit
     best = p_el.argmin(axis=2)
     p_best = (np.take_along_axis(lat_p, lat_best_base + best, axis=1)
               + np.take_along_axis(p_isg, best, axis=1))
@@ -236,6 +237,7 @@ def _three_actuator_envelope(p, rows, m, t_drag, t_max, i_lo, i_hi, p_req, braki
             tc = t_ice + r * t_lim[:, None]
             pe, t_e = close(tc)
             pe = pe + comp.machine_electrical_power_w(veh.isg, w_isg[:, None], np.broadcast_to(t_lim[:, None], tc.shape))
+            pe = np.where(pe < p_elec_min_w, _INF, pe)
             better = pe < p_best
             p_best = np.where(better, pe, p_best)
             t_isg_best = np.where(better, t_lim[:, None], t_isg_best)
@@ -247,7 +249,7 @@ def _three_actuator_envelope(p, rows, m, t_drag, t_max, i_lo, i_hi, p_req, braki
 
 
 def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_regen: int = 41,
-                      exact_machine_losses: bool = False) -> SplitTable:
+                      exact_machine_losses: bool = False, p_batt_min_w: float | None = None) -> SplitTable:
     """Enumerate the power-split candidates of every (interval, mode).
 
     Parameters
@@ -260,10 +262,17 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
     exact_machine_losses
         Evaluate the machine loss maps exactly for every candidate instead of
         the per-interval torque curves (slower; for tests).
+    p_batt_min_w
+        Lowest battery power [W] the three-actuator envelope may choose (the
+        least-battery-power split is taken among splits charging no harder than
+        this); default: the charge limit that holds over the whole SoC window.
     """
     p, veh = problem, problem.vehicle
     n, m_count = p.n_intervals, p.n_modes
     k = n_ice + 1
+    if p_batt_min_w is None:
+        soc_axis = np.linspace(p.soc_min, p.soc_max, 41)
+        p_batt_min_w = float(np.max(comp.battery_power_limits_w(veh.battery, soc_axis)[0]))
     shape = (n, m_count, k)
     pb = np.zeros(shape)
     pf = np.zeros(shape)
@@ -385,7 +394,7 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
             else:  # scenario 4: 2-D grid over (engine, ISG); the ERAD closes the demand
                 t_ice, t_isg, p_elec, t_e, good = _three_actuator_envelope(
                     p, rows, m, t_drag, t_max, i_lo, i_hi, p_req, braking, slip, w_gb, n_ice, n_isg,
-                    front_power, erad_power, tol)
+                    front_power, erad_power, tol, p_batt_min_w - aux)
                 te[rows, m] = t_e
         ti[rows, m] = t_ice
         ts[rows, m] = t_isg
