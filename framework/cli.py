@@ -1,7 +1,8 @@
 """The ``emsbench`` command line.
 
 Thin by design: each subcommand parses its arguments, calls the library and
-prints.  Exit codes: 0 success, 2 bad input (a one-line
+prints.  Exit codes: 0 success, 1 when any run of a study failed or was
+infeasible, 2 bad input (a one-line
 ``emsbench: error: ...`` naming the file, line or field; ``--debug`` shows
 the traceback instead), 130 when interrupted.
 """
@@ -147,6 +148,69 @@ def cmd_solve(args: argparse.Namespace) -> int:
     return 0
 
 
+def _workers(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of worker processes, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {n}")
+    return n
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """``emsbench run STUDY.yaml``: run a study; exit 1 if any run failed or was infeasible."""
+    from emsbench.executors import make_executor
+    from emsbench.study import load_study, run_study
+
+    study = load_study(args.study)
+    executor = make_executor(args.executor, workers=args.workers, scheduler=args.scheduler)
+    print(study.summary(), file=sys.stderr)
+    outcome = run_study(study, args.output, executor=executor, resume=args.resume,
+                        progress=not args.no_progress)
+    print(outcome.summary())
+    return outcome.exit_code
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    """``emsbench validate STUDY.yaml``: check a study file without running it."""
+    from emsbench.study import StudyError, load_study
+
+    try:
+        study = load_study(args.study)
+    except StudyError as exc:
+        for err in exc.errors:
+            print(f"{PROJECT_NAME}: error: {' '.join(str(err).split())}", file=sys.stderr)
+        return 2
+    print(f"{args.study}: ok; {study.summary()}")
+    return 0
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    """``emsbench plot RESULTS.nc [-o DIR]``: write the PNG figures of a results file."""
+    from pathlib import Path
+
+    from emsbench.plotting import plot_results
+    from emsbench.results import open_results
+
+    path = Path(args.results)
+    if not path.is_file():
+        raise InputError("results file not found", source=str(path))
+    try:
+        tree = open_results(path)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"cannot read results: {exc}", source=str(path)) from None
+    if "fuel_g" not in tree.to_dataset():
+        raise InputError("not an emsbench results file (no fuel_g at the root)", source=str(path))
+    out = Path(args.output) if args.output else path.parent / "figures"
+    report = plot_results(tree, out)
+    for p in report.written:
+        print(p)
+    for note in report.skipped:
+        print(f"note: {note}", file=sys.stderr)
+    return 0
+
+
 # ---------------------------------------------------------------------------
 # Parser and entry point
 # ---------------------------------------------------------------------------
@@ -195,7 +259,71 @@ def build_parser() -> argparse.ArgumentParser:
                    help="strategy option; VALUE is read as YAML (repeatable)")
     p.add_argument("-o", "--output", metavar="DIR", help="write results to DIR")
     p.set_defaults(func=cmd_solve)
+
+    p = sub.add_parser("run", help="run a study file (strategies x cycles x scenarios x sweeps)",
+                       description="Run a study: every strategy on every cycle, scenario and "
+                                   "sweep point, in parallel. Each finished run is saved at once "
+                                   "in DIR/runs; results.nc, table.md, table.csv and figures/ "
+                                   "are written at the end. Exit code 1 if any run failed or "
+                                   "was infeasible.")
+    p.add_argument("study", metavar="STUDY.yaml", help="study file")
+    p.add_argument("-o", "--output", metavar="DIR",
+                   help="output folder (default: runs/<study name> next to the study file)")
+    p.add_argument("--executor", choices=("local", "dask"), default="local",
+                   help="local worker processes (default) or Dask distributed")
+    p.add_argument("--workers", type=_workers, metavar="N",
+                   help="worker processes (default: one per core)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="Dask scheduler address (with --executor dask; default: a LocalCluster)")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the finished runs in DIR/runs and do only the missing or failed ones")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("validate", help="check a study file without running it",
+                       description="Check a study file: schema, strategy names and options, "
+                                   "cycles, vehicle and overrides, scenarios and sweeps. Every "
+                                   "problem is printed with its file, line and key.")
+    p.add_argument("study", metavar="STUDY.yaml", help="study file")
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("plot", help="write the figures of a results file",
+                       description="Write PNG figures of a results.nc: SoC trajectories, "
+                                   "actuators, bisection history, solution split, ERAD "
+                                   "synchronisation and fuel against electric energy.")
+    p.add_argument("results", metavar="RESULTS.nc", help="results file of `run` or `solve`")
+    p.add_argument("-o", "--output", metavar="DIR",
+                   help="folder for the figures (default: figures/ next to RESULTS.nc)")
+    p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser("bench", help="speed and memory figures of the fixed benchmark problems",
+                       description="Run the fixed benchmark problems several times and print the "
+                                   "median wall time, time per costate step, number of steps and "
+                                   "peak memory of each.")
+    p.add_argument("--json", metavar="FILE", help="also write the records as a JSON list to FILE")
+    p.add_argument("--repeat", type=_workers, default=5, metavar="N", help="timed runs per case (default 5)")
+    p.add_argument("--case", action="append", metavar="STRATEGY/CYCLE", help="run only this case (repeatable)")
+    p.set_defaults(func=cmd_bench)
     return parser
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    """``emsbench bench``: speed and memory figures of the fixed benchmark problems."""
+    from emsbench.bench import BENCH_CASES, format_records, run_bench, write_json
+
+    cases = BENCH_CASES
+    if args.case:
+        known = {c.label: c for c in BENCH_CASES}
+        unknown = [c for c in args.case if c not in known]
+        if unknown:
+            raise InputError(f"unknown benchmark case(s) {', '.join(unknown)}; known: {', '.join(known)}",
+                             field="--case")
+        cases = [known[c] for c in args.case]
+    records = run_bench(cases, args.repeat, progress=lambda msg: print(msg, file=sys.stderr))
+    print(format_records(records))
+    if args.json:
+        print(f"written: {write_json(records, args.json)}")
+    return 0
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
@@ -213,7 +341,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        0 on success, 2 for bad input or usage (argparse), 130 when interrupted.
+        0 on success, 1 when a run of a study failed, 2 for bad input or usage
+        (argparse), 130 when interrupted.
     """
     parser = build_parser()
     args = parser.parse_args(argv)
