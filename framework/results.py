@@ -9,6 +9,7 @@ attributes so a result file explains itself.
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 from dataclasses import dataclass, field
@@ -31,6 +32,9 @@ METRIC_VARIABLES: dict[str, tuple[str, str]] = {
     "gear_shifts": ("1", "changes between engaged gears"),
     "erad_starts": ("1", "ERAD engagements"),
     "costate": ("1", "costate (equivalence factor) of the strategy, mean over segments"),
+    "equivalence_factor": ("1", "equivalence factor that prices the SoC deviation in equivalent_fuel_g"),
+    "soc_target": ("1", "final-SoC target of the scenario"),
+    "distance_km": ("km", "distance driven"),
     "solve_time_s": ("s", "wall time of the strategy's solve"),
     "status": ("", "ok / failed / infeasible / target_missed"),
     "message": ("", "explanation of a non-ok status"),
@@ -63,11 +67,28 @@ def _unique(values: Sequence) -> list:
 
 
 def build_tree(results: Sequence[RunResult], *, reference_strategy: str | None = None,
-               attrs: dict[str, Any] | None = None) -> xr.DataTree:
+               attrs: dict[str, Any] | None = None, timeseries: bool = True,
+               internals: bool = False) -> xr.DataTree:
     """Assemble run results into the DataTree of DESIGN.md.
 
     ``delta_soc0_pct`` is computed against ``reference_strategy`` (default:
     the first strategy) for the same cycle, scenario and sweep point.
+
+    Parameters
+    ----------
+    results
+        The runs; their ``strategy``, ``cycle``, ``scenario`` and ``sweep``
+        keys become the coordinates.
+    reference_strategy
+        Strategy that ``delta_soc0_pct`` is relative to.
+    attrs
+        Root attributes (inputs, versions).
+    timeseries
+        Write the groups ``/timeseries/<cycle>``.
+    internals
+        Also write the strategies' internals (:func:`internals_datasets`):
+        ``/internals/<cycle>`` from ``RunResult.info`` and ``/ledger`` from
+        its energy ledger.
     """
     if not results:
         raise ValueError("no results to assemble")
@@ -109,7 +130,7 @@ def build_tree(results: Sequence[RunResult], *, reference_strategy: str | None =
     root.attrs.update({"reference_strategy": ref, **(attrs or {})})
 
     children: dict[str, xr.Dataset] = {}
-    for cyc in cycles:
+    for cyc in cycles if timeseries else ():
         runs = [r for r in results if r.cycle == cyc and r.timeseries is not None]
         if not runs:
             continue
@@ -140,7 +161,221 @@ def build_tree(results: Sequence[RunResult], *, reference_strategy: str | None =
         for ds in children.values():
             if k in ds.attrs and k not in root.attrs:
                 root.attrs[k] = ds.attrs[k]
+    if internals:
+        children.update(internals_datasets(results, strategies, scenarios, sweep_values))
     return xr.DataTree.from_dict({"/": root, **children})
+
+
+def _info_arrays(info: dict[str, Any]) -> tuple[dict[str, np.ndarray], dict[str, float]]:
+    """Split a run's ``info`` into 1-D numeric arrays and numeric scalars (the rest is skipped)."""
+    arrays: dict[str, np.ndarray] = {}
+    scalars: dict[str, float] = {}
+    for key, value in info.items():
+        if key == "ledger" or isinstance(value, (str, bytes, dict)) or value is None:
+            continue
+        arr = np.asarray(value)
+        if arr.dtype.kind not in "biuf":
+            continue
+        if arr.ndim == 0:
+            scalars[key] = float(arr)
+        elif arr.ndim == 1:
+            arrays[key] = arr.astype(float)
+    return arrays, scalars
+
+
+def internals_datasets(results: Sequence[RunResult], strategies: Sequence[str],
+                       scenarios: Sequence[str], sweep_values: dict[str, list]
+                       ) -> dict[str, xr.Dataset]:
+    """The groups ``/internals/<cycle>`` and ``/ledger`` of a results tree.
+
+    ``/internals/<cycle>`` holds what strategies report in ``Decisions.info``
+    (bisection history, split times, segment costates, ...): a numeric
+    scalar becomes a variable with dims (strategy, scenario[, sweeps]); a
+    1-D array one with the extra dim ``<key>_index``, NaN-padded to the
+    longest run.  ``/ledger`` holds the evaluator's energy ledger [J] with
+    the dims of the root metrics.
+    """
+    sweep_names = list(sweep_values)
+    sweep_shape = tuple(len(sweep_values[k]) for k in sweep_names)
+    base_dims = ["strategy", "scenario", *sweep_names]
+    base_coords = {"strategy": list(strategies), "scenario": list(scenarios), **sweep_values}
+
+    def pos(r: RunResult) -> tuple:
+        return (list(strategies).index(r.strategy), list(scenarios).index(r.scenario),
+                *(sweep_values[k].index(r.sweep.get(k)) for k in sweep_names))
+
+    out: dict[str, xr.Dataset] = {}
+    cycles = _unique([r.cycle for r in results])
+    for cyc in cycles:
+        runs = [r for r in results if r.cycle == cyc and r.info]
+        split = [(r, *_info_arrays(r.info)) for r in runs]
+        array_keys = _unique([k for _, a, _ in split for k in a])
+        scalar_keys = _unique([k for _, _, sc in split for k in sc if k not in array_keys])
+        if not array_keys and not scalar_keys:
+            continue
+        ds = xr.Dataset(coords=base_coords)
+        shape = (len(strategies), len(scenarios), *sweep_shape)
+        for key in array_keys:
+            n = max(a[key].size for _, a, _ in split if key in a)
+            buf = np.full(shape + (n,), np.nan)
+            for r, a, _ in split:
+                if key in a:
+                    buf[pos(r) + (slice(0, a[key].size),)] = a[key]
+            ds[key] = ([*base_dims, f"{key}_index"], buf,
+                       {"units": "", "long_name": f"strategy internal '{key}' (NaN-padded)"})
+        for key in scalar_keys:
+            buf = np.full(shape, np.nan)
+            for r, _, sc in split:
+                if key in sc:
+                    buf[pos(r)] = sc[key]
+            ds[key] = (base_dims, buf, {"units": "", "long_name": f"strategy internal '{key}'"})
+        out[f"internals/{cyc}"] = ds
+
+    ledgers = [r for r in results if isinstance(r.info.get("ledger"), dict)]
+    if ledgers:
+        cyc_list = _unique([r.cycle for r in results])
+        dims = ["strategy", "cycle", "scenario", *sweep_names]
+        shape = (len(strategies), len(cyc_list), len(scenarios), *sweep_shape)
+        terms = _unique([k for r in ledgers for k in r.info["ledger"]])
+        ds = xr.Dataset(coords={"strategy": list(strategies), "cycle": cyc_list,
+                                "scenario": list(scenarios), **sweep_values})
+        for term in terms:
+            buf = np.full(shape, np.nan)
+            for r in ledgers:
+                if term in r.info["ledger"]:
+                    k = pos(r)
+                    buf[(k[0], cyc_list.index(r.cycle), *k[1:])] = float(r.info["ledger"][term])
+            unit = "J" if term.endswith("_j") else ""
+            ds[term] = (dims, buf, {"units": unit, "long_name": f"energy ledger: {term}"})
+        out["ledger"] = ds
+    return out
+
+
+def equivalent_fuel_g(fuel_g: float, soc_final: float, soc_target: float, vehicle: Any,
+                      lam: float) -> float:
+    """Fuel corrected for the final-SoC deviation from the target [g] (DESIGN.md, Results).
+
+    ``fuel_g + lam (soc_target - soc_final) Q U_oc(mean SoC) / LHV``: the
+    battery energy by which the run ends off its target, priced with the
+    equivalence factor `lam` (dimensionless, H = P_f + lam P_ech) and the
+    fuel's lower heating value.  ``U_oc`` is taken at the mean of the final
+    SoC and the target.
+
+    Parameters
+    ----------
+    fuel_g
+        Fuel burnt [g].
+    soc_final, soc_target
+        Final SoC of the run and the scenario's target [-].
+    vehicle
+        The :class:`~emsbench.vehicle.Vehicle` of the run (battery capacity
+        and OCV, fuel LHV).
+    lam
+        Equivalence factor [-].
+    """
+    bat = vehicle.battery
+    u_mean = float(bat.ocv_v(0.5 * (soc_final + soc_target)))
+    deficit_j = (soc_target - soc_final) * bat.capacity_as * u_mean
+    return float(fuel_g + float(lam) * deficit_j / (vehicle.engine.fuel_lhv_jpkg / 1000.0))
+
+
+# ---------------------------------------------------------------------------
+# One run on disk (the study runner's per-run files)
+# ---------------------------------------------------------------------------
+
+_INFO_PREFIX = "info."
+
+
+def _json_safe(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value  # NaN and inf are written as JSON's NaN / Infinity (read back by json.loads)
+
+
+def run_to_dataset(result: RunResult, attrs: dict[str, Any] | None = None) -> xr.Dataset:
+    """One run as a NetCDF-safe dataset: time series, info arrays, the rest as JSON attributes.
+
+    The inverse is :func:`run_from_dataset`; floats round-trip exactly.
+    """
+    ds = result.timeseries.copy() if result.timeseries is not None else xr.Dataset()
+    extra: dict[str, Any] = {}
+    for key, value in result.info.items():
+        arr = None if isinstance(value, (str, bytes, dict)) or value is None else np.asarray(value)
+        if arr is not None and arr.ndim == 1 and arr.dtype.kind in "biuf":
+            ds[_INFO_PREFIX + key] = (f"{_INFO_PREFIX}{key}_index", arr)
+        elif arr is not None and arr.ndim == 0 and arr.dtype.kind in "biuf":
+            extra[key] = arr.item()
+        elif isinstance(value, (str, dict)):
+            extra[key] = value
+    metrics = {k: float(v) for k, v in result.metrics.items()}
+    ds.attrs.update({
+        "run_strategy": result.strategy, "run_cycle": result.cycle, "run_scenario": result.scenario,
+        "run_status": result.status, "run_message": result.message,
+        "run_solve_time_s": float(result.solve_time_s),
+        "run_metrics": json.dumps(metrics, allow_nan=True),
+        "run_sweep": json.dumps(_json_safe(result.sweep)),
+        "run_info": json.dumps(_json_safe(extra), allow_nan=True),
+        "run_has_timeseries": int(result.timeseries is not None),
+        "run_timeseries_attrs": json.dumps(_json_safe(dict(result.timeseries.attrs))
+                                           if result.timeseries is not None else {}),
+        **(attrs or {}),
+    })
+    return ds
+
+
+def run_from_dataset(ds: xr.Dataset) -> RunResult:
+    """Rebuild the :class:`RunResult` written by :func:`run_to_dataset`."""
+    a = ds.attrs
+    info: dict[str, Any] = json.loads(a.get("run_info", "{}"))
+    for name in list(ds.data_vars):
+        if name.startswith(_INFO_PREFIX):
+            info[name[len(_INFO_PREFIX):]] = np.asarray(ds[name].values)
+    timeseries = None
+    if int(a.get("run_has_timeseries", 0)):
+        keep = [v for v in ds.data_vars if not v.startswith(_INFO_PREFIX)]
+        timeseries = ds[keep]
+        timeseries.attrs = json.loads(a.get("run_timeseries_attrs", "{}"))
+    return RunResult(strategy=str(a["run_strategy"]), cycle=str(a["run_cycle"]),
+                     scenario=str(a["run_scenario"]), status=str(a["run_status"]),
+                     message=str(a.get("run_message", "")),
+                     metrics=json.loads(a.get("run_metrics", "{}")), timeseries=timeseries,
+                     solve_time_s=float(a.get("run_solve_time_s", float("nan"))),
+                     sweep=json.loads(a.get("run_sweep", "{}")), info=info)
+
+
+def write_run(result: RunResult, path: str | os.PathLike, attrs: dict[str, Any] | None = None) -> Path:
+    """Write one run to NetCDF atomically (see :func:`run_to_dataset`)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    ds = run_to_dataset(result, attrs)
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        ds.to_netcdf(tmp, engine="netcdf4")
+        _readable(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+    return path
+
+
+def read_run(path: str | os.PathLike) -> tuple[RunResult, dict[str, Any]]:
+    """Read a run written by :func:`write_run`: the result and the file's attributes."""
+    with xr.open_dataset(path, engine="netcdf4") as ds:
+        ds = ds.load()
+    return run_from_dataset(ds), dict(ds.attrs)
+
+
+def _readable(path: str) -> None:
+    """Give a temporary file the permissions of a normally created one (mkstemp makes it 0600)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(path, 0o666 & ~umask)
 
 
 def write_results(tree: xr.DataTree, path: str | os.PathLike) -> Path:
@@ -151,6 +386,7 @@ def write_results(tree: xr.DataTree, path: str | os.PathLike) -> Path:
     os.close(fd)
     try:
         tree.to_netcdf(tmp, engine="netcdf4")
+        _readable(tmp)
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):

@@ -1,0 +1,193 @@
+"""Where the runs of a study execute: local worker processes (default) or Dask distributed.
+
+Every executor has one method, ``run(fn, tasks)``: it calls ``fn(task)`` for
+each task somewhere else and yields ``(task, outcome)`` pairs as they finish,
+in completion order.  ``outcome`` is what ``fn`` returned, or the exception
+that kept it from returning (a worker process that died, a lost Dask
+worker).  The study runner's ``fn`` never raises itself, so the numbers do
+not depend on the executor: each run is one task computed by the same
+function in a fresh single-threaded process.
+
+Closing the generator early (or Ctrl-C in the caller) cancels what has not
+started and stops the workers.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import uuid
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from multiprocessing import get_context
+from typing import Any, TypeVar
+
+T = TypeVar("T")
+
+
+def default_workers() -> int:
+    """One worker per core."""
+    return max(1, os.cpu_count() or 1)
+
+
+def _ignore_sigint() -> None:
+    """Worker initialiser: Ctrl-C is the parent's to handle (it stops the workers)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+class SerialExecutor:
+    """Run the tasks one after the other in this process (for debugging and the Python API)."""
+
+    name = "serial"
+
+    def run(self, fn: Callable[[T], Any], tasks: Iterable[T]) -> Iterator[tuple[T, Any]]:
+        for task in tasks:
+            try:
+                yield task, fn(task)
+            except Exception as exc:  # noqa: BLE001 - reported like a dead worker
+                yield task, exc
+
+
+class LocalExecutor:
+    """Worker processes on this machine (``concurrent.futures.ProcessPoolExecutor``).
+
+    Parameters
+    ----------
+    workers
+        Number of processes (default: one per core); never more than tasks.
+    start_method
+        ``multiprocessing`` start method; ``spawn`` (default) gives each worker
+        a fresh interpreter, as Dask's workers have.
+    """
+
+    name = "local"
+
+    def __init__(self, workers: int | None = None, start_method: str = "spawn") -> None:
+        if workers is not None and workers < 1:
+            raise ValueError(f"workers must be >= 1, got {workers}")
+        self.workers = workers or default_workers()
+        self.start_method = start_method
+
+    def run(self, fn: Callable[[T], Any], tasks: Iterable[T]) -> Iterator[tuple[T, Any]]:
+        tasks = list(tasks)
+        if not tasks:
+            return
+        pool = ProcessPoolExecutor(max_workers=min(self.workers, len(tasks)),
+                                   mp_context=get_context(self.start_method),
+                                   initializer=_ignore_sigint)
+        futures = {pool.submit(fn, t): t for t in tasks}
+        pending = set(futures)
+        finished = False
+        try:
+            while pending:
+                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    exc = fut.exception()
+                    yield futures[fut], (exc if exc is not None else fut.result())
+            finished = True
+        finally:
+            if finished:
+                pool.shutdown(wait=True)
+            else:
+                for fut in pending:
+                    fut.cancel()
+                _terminate(pool)
+                pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _terminate(pool: ProcessPoolExecutor) -> None:
+    """Stop the pool's worker processes now (an interrupted study does not wait for them)."""
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        try:
+            proc.terminate()
+        except Exception:  # noqa: BLE001 - already gone
+            pass
+
+
+class DaskExecutor:
+    """Dask distributed: a ``LocalCluster`` of worker processes, or the user's scheduler.
+
+    Parameters
+    ----------
+    scheduler
+        Address of a running scheduler (``tcp://host:8786``); without one a
+        ``LocalCluster`` with `workers` single-threaded worker processes is
+        started and stopped again.  On a remote cluster the workers need
+        emsbench and the strategies' plugins installed, and any cycle or
+        vehicle file the study names at the same path.
+    workers
+        Worker processes of the local cluster (default: one per core).
+    """
+
+    name = "dask"
+
+    def __init__(self, scheduler: str | None = None, workers: int | None = None) -> None:
+        if workers is not None and workers < 1:
+            raise ValueError(f"workers must be >= 1, got {workers}")
+        self.scheduler = scheduler
+        self.workers = workers or default_workers()
+
+    def run(self, fn: Callable[[T], Any], tasks: Iterable[T]) -> Iterator[tuple[T, Any]]:
+        tasks = list(tasks)
+        if not tasks:
+            return
+        try:
+            from distributed import Client, LocalCluster, as_completed
+        except ImportError as exc:  # pragma: no cover - a dependency
+            from emsbench.errors import EmsbenchError
+            raise EmsbenchError("--executor dask needs the package 'distributed' "
+                                "(pip install 'dask[distributed]')") from exc
+        cluster = None
+        if self.scheduler is None:
+            cluster = LocalCluster(n_workers=min(self.workers, len(tasks)), threads_per_worker=1,
+                                   processes=True, dashboard_address=None,
+                                   silence_logs=logging.ERROR)
+            client = Client(cluster)
+        else:
+            try:
+                client = Client(self.scheduler, timeout="20s")
+            except (OSError, TimeoutError) as exc:
+                from emsbench.errors import InputError
+                raise InputError(f"cannot connect to the Dask scheduler: {exc}",
+                                 field=self.scheduler) from None
+        batch = uuid.uuid4().hex[:8]
+        futures = []
+        by_key = {}
+        try:
+            for i, t in enumerate(tasks):
+                fut = client.submit(fn, t, key=f"emsbench-{batch}-{i}", pure=False)
+                futures.append(fut)
+                by_key[fut.key] = t
+            for fut in as_completed(futures):
+                task = by_key[fut.key]
+                try:
+                    outcome = fut.result()
+                except Exception as exc:  # noqa: BLE001 - a lost worker, a cancelled task
+                    outcome = exc
+                fut.release()
+                yield task, outcome
+        finally:
+            try:
+                client.cancel(futures)
+            except Exception:  # noqa: BLE001 - the client may already be closing
+                pass
+            client.close()
+            if cluster is not None:
+                cluster.close()
+
+
+def make_executor(kind: str = "local", *, workers: int | None = None,
+                  scheduler: str | None = None):
+    """The executor for ``emsbench run --executor KIND``: ``local``, ``dask`` or ``serial``."""
+    if kind == "local":
+        if scheduler:
+            from emsbench.errors import InputError
+            raise InputError("--scheduler needs --executor dask", field="--scheduler")
+        return LocalExecutor(workers)
+    if kind == "dask":
+        return DaskExecutor(scheduler, workers)
+    if kind == "serial":
+        return SerialExecutor()
+    from emsbench.errors import InputError
+    raise InputError("unknown executor; known: local, dask, serial", field=kind)

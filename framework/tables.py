@@ -1,0 +1,247 @@
+"""Comparison tables of a results tree, in the layouts of the thesis.
+
+Both are reductions of the root dataset of ``results.nc`` (DESIGN.md,
+Results), so they can be rebuilt from the file alone:
+
+``ratios`` (thesis Tables 7.1-7.6)
+    One table per compared strategy, a block per scenario, rows cycle (x
+    sweep point); columns the fuel ratio, Δξ0 [%] (final SoC minus the
+    reference's, in percent: < 0 means the strategy used more electric
+    energy), and the ratios of ICE starts, gear shifts and ERAD starts, all
+    relative to the study's reference strategy.  An equivalent-fuel ratio
+    (SoC-corrected, one equivalence factor for all) is added, since a fuel
+    ratio alone favours whoever drains the battery more (thesis 8.1).
+``scenarios`` (thesis Tables 7.7-7.9)
+    A block per cycle x scenario (x sweep point), rows strategy; columns m_f
+    relative to the reference, the costate λ relative to the
+    ``costate_reference`` strategy, and the SoC-use difference
+    Δξ_ref − Δξ [%] with Δξ = ξ0 − ξf.
+
+``table.csv`` is the tidy table behind both: one row per strategy, cycle,
+scenario and sweep point with the absolute values and every ratio.
+A ratio whose reference is 0 is ``inf`` (or undefined, NaN, when both are 0).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+RATIO_METRICS = ("fuel_g", "equivalent_fuel_g", "ice_starts", "gear_shifts", "erad_starts")
+_BASE_DIMS = ("strategy", "cycle", "scenario")
+
+
+def _root(tree) -> xr.Dataset:
+    return tree.to_dataset() if isinstance(tree, xr.DataTree) else tree
+
+
+def _ratio(a: xr.DataArray, b: xr.DataArray) -> xr.DataArray:
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = a / b
+    return xr.where((a == 0) & (b == 0), np.nan, r)
+
+
+def sweep_dims(tree) -> list[str]:
+    """The dimensions of the root metrics besides strategy, cycle and scenario."""
+    ds = _root(tree)
+    return [d for d in ds["fuel_g"].dims if d not in _BASE_DIMS]
+
+
+def comparison_frame(tree, reference: str | None = None,
+                     costate_reference: str | None = None) -> pd.DataFrame:
+    """The tidy comparison table: absolute metrics and ratios to the reference strategy.
+
+    Parameters
+    ----------
+    tree
+        A results tree (or its root dataset).
+    reference
+        Strategy the ratios are relative to (default: the file's
+        ``reference_strategy``).
+    costate_reference
+        Strategy the ``costate_ratio`` is relative to (default: the file's
+        ``costate_reference``, else the reference).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Rows ordered cycle, scenario, sweep point, strategy.
+    """
+    ds = _root(tree)
+    ref = reference or ds.attrs.get("reference_strategy") or str(ds["strategy"].values[0])
+    cref = costate_reference or ds.attrs.get("costate_reference") or ref
+    r = ds.sel(strategy=ref)
+    out = xr.Dataset(coords={k: v for k, v in ds.coords.items()})
+    out["status"] = ds["status"]
+    for name in RATIO_METRICS:
+        out[name] = ds[name]
+        out[f"{name.removesuffix('_g')}_ratio"] = _ratio(ds[name], r[name])
+    out["delta_soc0_pct"] = ds["delta_soc0_pct"]
+    out["costate"] = ds["costate"]
+    out["costate_ratio"] = _ratio(ds["costate"], ds["costate"].sel(strategy=cref))
+    use = 100.0 * (ds["soc_initial"] - ds["soc_final"])
+    out["soc_use_pct"] = use
+    out["delta_soc_use_pct"] = use.sel(strategy=ref) - use
+    for name in ("fuel_l_per_100km", "soc_initial", "soc_final", "electric_energy_kwh",
+                 "equivalence_factor", "solve_time_s", "message"):
+        if name in ds:
+            out[name] = ds[name]
+    order = ["cycle", "scenario", *sweep_dims(ds), "strategy"]
+    frame = out.to_dataframe(dim_order=order).reset_index()
+    lead = order + [c for c in frame.columns if c in ds.coords and c not in order]
+    frame = frame[lead + [c for c in frame.columns if c not in lead]]
+    return frame.reset_index(drop=True)
+
+
+# ---------------------------------------------------------------------------
+# Markdown
+# ---------------------------------------------------------------------------
+
+def _num(value, fmt: str = "{:.3f}") -> str:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return str(value)
+    if np.isnan(v):
+        return "-"
+    if np.isinf(v):
+        return "inf" if v > 0 else "-inf"
+    return fmt.format(v)
+
+
+def _coord(value) -> str:
+    if isinstance(value, (float, np.floating)):
+        return f"{float(value):g}"
+    return str(value)
+
+
+def _md_table(headers: list[str], rows: list[list[str]], numeric: list[bool]) -> str:
+    lines = ["| " + " | ".join(headers) + " |",
+             "|" + "|".join("---:" if n else "---" for n in numeric) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def _scenario_title(ds: xr.Dataset, name: str) -> str:
+    try:
+        sc = json.loads(ds.attrs.get("scenarios", "{}")).get(name)
+    except (TypeError, ValueError):
+        sc = None
+    if not sc:
+        return f"**{name}**"
+    return f"**{name}** (SoC {sc['soc_initial']:g} → {sc['soc_final']:g})"
+
+
+def _sweep_columns(frame: pd.DataFrame, ds: xr.Dataset) -> list[str]:
+    dims = sweep_dims(ds)
+    extra = [c for c in ds.coords if c not in ds.dims and set(ds[c].dims) <= set(dims)]
+    return dims + extra
+
+
+def ratios_markdown(tree, reference: str | None = None) -> str:
+    """Tables 7.1-7.6: each strategy relative to the reference, a block per scenario."""
+    ds = _root(tree)
+    ref = reference or ds.attrs.get("reference_strategy")
+    frame = comparison_frame(ds, ref)
+    sweeps = _sweep_columns(frame, ds)
+    others = [s for s in map(str, ds["strategy"].values) if s != ref]
+    if not others:
+        return f"Only the reference strategy {ref!r} was run: no ratios to show."
+    headers = ["Drive cycle", *sweeps, "Fuel cons.", "Equiv. fuel", "Δξ0 [%]", "ICE starts",
+               "Gear shifts", "ERAD starts", "status"]
+    numeric = [False] + [True] * (len(headers) - 2) + [False]
+    blocks = []
+    for strat in others:
+        blocks.append(f"### {strat} relative to {ref}")
+        for scen in map(str, ds["scenario"].values):
+            sub = frame[(frame["strategy"] == strat) & (frame["scenario"] == scen)]
+            rows = [[str(r["cycle"]), *(_coord(r[c]) for c in sweeps),
+                     _num(r["fuel_ratio"]), _num(r["equivalent_fuel_ratio"]),
+                     _num(r["delta_soc0_pct"]), _num(r["ice_starts_ratio"], "{:.2f}"),
+                     _num(r["gear_shifts_ratio"], "{:.2f}"), _num(r["erad_starts_ratio"], "{:.2f}"),
+                     str(r["status"])] for _, r in sub.iterrows()]
+            blocks.append(_scenario_title(ds, scen) + "\n\n" + _md_table(headers, rows, numeric))
+    return "\n\n".join(blocks)
+
+
+def scenarios_markdown(tree, reference: str | None = None,
+                       costate_reference: str | None = None) -> str:
+    """Tables 7.7-7.9: per cycle and scenario, rows strategy with m_f, λ and the SoC-use difference."""
+    ds = _root(tree)
+    ref = reference or ds.attrs.get("reference_strategy")
+    cref = costate_reference or ds.attrs.get("costate_reference") or ref
+    frame = comparison_frame(ds, ref, cref)
+    sweeps = _sweep_columns(frame, ds)
+    strategies = [ref] + [s for s in map(str, ds["strategy"].values) if s != ref]
+    headers = ["Strategy", "m_f", "λ", "Δξ_ref − Δξ [%]", "status"]
+    blocks = [f"m_f relative to {ref}, λ relative to {cref}; Δξ = ξ0 − ξf."]
+    group_cols = ["cycle", "scenario", *sweeps]
+    for keys, sub in frame.groupby(group_cols, sort=False):
+        keys = keys if isinstance(keys, tuple) else (keys,)
+        title = _scenario_title(ds, str(keys[1])) + f" on {keys[0]}"
+        if sweeps:
+            title += " (" + ", ".join(f"{c} = {_coord(v)}" for c, v in zip(sweeps, keys[2:])) + ")"
+        rows = []
+        for strat in strategies:
+            r = sub[sub["strategy"] == strat].iloc[0]
+            name = f"{strat} (reference)" if strat == ref else strat
+            rows.append([name, _num(r["fuel_ratio"]), _num(r["costate_ratio"]),
+                         _num(r["delta_soc_use_pct"]), str(r["status"])])
+        blocks.append(title + "\n\n" + _md_table(headers, rows, [False, True, True, True, False]))
+    return "\n\n".join(blocks)
+
+
+def absolute_markdown(tree) -> str:
+    """Every run's absolute metrics (units in the header)."""
+    ds = _root(tree)
+    frame = comparison_frame(ds)
+    sweeps = _sweep_columns(frame, ds)
+    cols = [("fuel_g", "fuel [g]", "{:.1f}"), ("fuel_l_per_100km", "fuel [L/100km]", "{:.2f}"),
+            ("equivalent_fuel_g", "equiv. fuel [g]", "{:.1f}"), ("soc_initial", "SoC0 [-]", "{:.4f}"),
+            ("soc_final", "SoCf [-]", "{:.4f}"), ("electric_energy_kwh", "E_batt [kWh]", "{:.3f}"),
+            ("ice_starts", "ICE starts", "{:.0f}"), ("gear_shifts", "gear shifts", "{:.0f}"),
+            ("erad_starts", "ERAD starts", "{:.0f}"), ("costate", "λ [-]", "{:.4f}"),
+            ("solve_time_s", "solve [s]", "{:.2f}")]
+    headers = ["cycle", "scenario", *sweeps, "strategy", "status", *(c[1] for c in cols)]
+    numeric = [False] * (4 + len(sweeps)) + [True] * len(cols)
+    rows = [[str(r["cycle"]), str(r["scenario"]), *(_coord(r[c]) for c in sweeps),
+             str(r["strategy"]), str(r["status"]), *(_num(r[k], f) for k, _, f in cols)]
+            for _, r in frame.iterrows()]
+    text = _md_table(headers, rows, numeric)
+    notes = [f"- {r['strategy']} / {r['cycle']} / {r['scenario']}: {r['status']}: {r['message']}"
+             for _, r in frame.iterrows() if r["status"] != "ok" and "message" in frame]
+    return text + ("\n\n" + "\n".join(notes) if notes else "")
+
+
+def tables_markdown(tree, layout: str = "ratios", costate_reference: str | None = None) -> str:
+    """The whole ``table.md``: the chosen layout(s), then the absolute values."""
+    ds = _root(tree)
+    name = ds.attrs.get("study_name") or ds.attrs.get("title") or "results"
+    ref = ds.attrs.get("reference_strategy")
+    parts = [f"# {name}", f"Reference strategy: {ref}. "
+             f"Equivalent fuel uses one equivalence factor per cycle and scenario "
+             f"(the reference's costate, else the vehicle's default)."]
+    if layout in ("ratios", "both"):
+        parts += ["## Relative to the reference (thesis Tables 7.1-7.6)", ratios_markdown(ds, ref)]
+    if layout in ("scenarios", "both"):
+        parts += ["## Per scenario (thesis Tables 7.7-7.9)",
+                  scenarios_markdown(ds, ref, costate_reference)]
+    parts += ["## Absolute values", absolute_markdown(ds)]
+    return "\n\n".join(parts) + "\n"
+
+
+def write_tables(tree, out_dir: str | os.PathLike, layout: str = "ratios",
+                 costate_reference: str | None = None) -> list[Path]:
+    """Write ``table.md`` and ``table.csv`` into `out_dir`; returns their paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    md = out / "table.md"
+    md.write_text(tables_markdown(tree, layout, costate_reference), encoding="utf-8")
+    csv = out / "table.csv"
+    comparison_frame(tree, costate_reference=costate_reference).to_csv(csv, index=False)
+    return [md, csv]

@@ -1,0 +1,32 @@
+# A small study that finishes in well under a minute:
+#   emsbench run studies/quickstart.yaml
+# writes studies/runs/quickstart/{results.nc, table.md, table.csv, figures/}.
+name: quickstart
+description: >
+  The production-like rule-based controller on two short cycles, charge
+  sustaining and depleting, with the shipped battery and a larger one.
+vehicle:
+  name: spa_t8
+dt_s: 1.0
+strategies:
+  baseline:
+    strategy: baseline_cdcs
+reference: baseline
+cycles:
+  - nedc
+  - udds
+scenarios:
+  cs:
+    soc_initial: 0.5
+    soc_final: 0.5
+  depletion:
+    soc_initial: 0.9
+    soc_final: 0.3
+sweeps:
+  mode: grid
+  parameters:
+    vehicle.battery.capacity_ah: [26.82, 35.0]
+outputs:
+  tables: true
+  plots: true
+  timeseries: true

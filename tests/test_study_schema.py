@@ -1,0 +1,293 @@
+"""Study files: the strict schema, errors with file, line and key, expansion into runs."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from emsbench.errors import InputError
+from emsbench.study import StudyError, load_study
+
+STUDIES = Path(__file__).resolve().parents[1] / "studies"
+
+
+def write(tmp_path: Path, text: str, name: str = "study.yaml") -> Path:
+    path = tmp_path / name
+    path.write_text(textwrap.dedent(text).lstrip("\n"), encoding="utf-8")
+    return path
+
+
+def errors_of(path: Path) -> list[InputError]:
+    with pytest.raises(StudyError) as info:
+        load_study(path)
+    return info.value.errors
+
+
+def find(errors: list[InputError], field: str) -> InputError:
+    hits = [e for e in errors if e.field == field]
+    assert hits, f"no error about {field!r}; got {[(e.field, e.message) for e in errors]}"
+    return hits[0]
+
+
+MINIMAL = """
+strategies:
+  base: {strategy: baseline_cdcs}
+cycles: [nedc]
+"""
+
+
+def test_minimal_study_takes_the_documented_defaults(tmp_path):
+    study = load_study(write(tmp_path, MINIMAL, "mini.yaml"))
+    assert study.name == "mini"
+    assert study.vehicle == {"name": "spa_t8", "overrides": {}}
+    assert study.dt_s == 1.0
+    assert [s.name for s in study.scenarios] == ["cs"]
+    assert (study.scenarios[0].soc_initial, study.scenarios[0].soc_final) == (0.5, 0.5)
+    assert study.reference == "base"
+    assert study.default_output_dir() == tmp_path / "runs" / "mini"
+    tasks, points = study.expand()
+    assert len(tasks) == len(points) == 1
+
+
+def test_unknown_keys_are_reported_with_their_line_and_the_allowed_keys(tmp_path):
+    path = write(tmp_path, """
+        strategies:
+          base: {strategy: baseline_cdcs}
+        cycles:
+          - nedc
+          - {rout: udds}
+        outputs:
+          tabels: true
+        colour: red
+        """)
+    errors = errors_of(path)
+    err = find(errors, "cycles[1].rout")
+    assert err.line == 5 and err.source == str(path)
+    assert "unknown key" in err.message and "route" in err.message and "grade_pct" in err.message
+    assert find(errors, "outputs.tabels").line == 7
+    top = find(errors, "colour")
+    assert top.line == 8 and "strategies" in top.message
+
+
+def test_wrong_types_and_literals(tmp_path):
+    path = write(tmp_path, """
+        dt_s: fast
+        strategies:
+          base: {strategy: baseline_cdcs}
+        cycles: [nedc]
+        scenarios:
+          cs: {soc_initial: "0.5", soc_final: 1.5}
+        sweeps:
+          mode: gird
+          parameters: {vehicle.battery.capacity_ah: [30]}
+        """)
+    errors = errors_of(path)
+    assert find(errors, "dt_s").line == 1
+    assert "number" in find(errors, "dt_s").message
+    assert find(errors, "scenarios.cs.soc_initial").line == 6  # strict: no "0.5" -> 0.5
+    assert "less than or equal to 1" in find(errors, "scenarios.cs.soc_final").message
+    mode = find(errors, "sweeps.mode")
+    assert mode.line == 8 and "'grid' or 'zip'" in mode.message
+
+
+def test_strategy_names_and_options_are_checked_by_the_strategy(tmp_path):
+    path = write(tmp_path, """
+        strategies:
+          base:
+            strategy: baseline_cdcs
+            options:
+              ice_on_power_kw: -3
+              turbo: true
+          other:
+            strategy: no_such_strategy
+        cycles: [nedc]
+        """)
+    errors = errors_of(path)
+    bad = find(errors, "strategies.base.options.ice_on_power_kw")
+    assert bad.line == 5 and "greater than or equal to 0" in bad.message
+    unknown = find(errors, "strategies.base.options.turbo")
+    assert unknown.line == 6 and "unknown option" in unknown.message
+    assert "ice_off_power_kw" in unknown.message  # the allowed options are listed
+    name = find(errors, "strategies.other.strategy")
+    assert name.line == 8 and "baseline_cdcs" in name.message  # the known strategies
+
+
+def test_cycles_vehicle_scenarios_and_sweeps_are_resolved(tmp_path):
+    path = write(tmp_path, """
+        vehicle:
+          name: spa_t8
+          overrides: {battery.capacity_ahh: 30}
+        strategies:
+          base: {strategy: baseline_cdcs}
+        cycles:
+          - nosuchcycle
+          - "udds+hwfet*0"
+          - {path: missing.csv}
+        scenarios:
+          low: {soc_initial: 0.05, soc_final: 0.5}
+        sweeps:
+          parameters:
+            strategy.base.turbo: [1, 2]
+            strategy.nobody.x: [1]
+            engine.power: [1]
+        reference: nobody
+        """)
+    errors = errors_of(path)
+    cyc = find(errors, "cycles[0]")
+    assert cyc.line == 7 and "unknown cycle 'nosuchcycle'" in cyc.message and "nedc" in cyc.message
+    assert "repeat count" in find(errors, "cycles[1]").message
+    assert "not found" in find(errors, "cycles[2].path").message
+    over = find(errors, "vehicle.overrides.battery.capacity_ahh")
+    assert over.line == 3 and "capacity_ah" in over.message
+    assert find(errors, "sweeps.parameters.strategy.base.turbo").line == 14
+    assert "unknown strategy label" in find(errors, "sweeps.parameters.strategy.nobody.x").message
+    assert "vehicle.<dotted key>" in find(errors, "sweeps.parameters.engine.power").message
+    assert find(errors, "reference").line == 17
+    # errors are ordered by line
+    lines = [e.line for e in errors if e.line is not None]
+    assert lines == sorted(lines)
+
+
+def test_scenario_window_and_swept_vehicle_values_are_checked_against_the_vehicle(tmp_path):
+    path = write(tmp_path, """
+        strategies: [baseline_cdcs]
+        cycles: [nedc]
+        scenarios:
+          low: {soc_initial: 0.05, soc_final: 0.5}
+        sweeps:
+          mode: zip
+          parameters:
+            vehicle.battery.capacity_ah: [20, -30]
+            strategy.baseline_cdcs.ice_on_power_kw: [1, 2, 3]
+        """)
+    errors = errors_of(path)
+    low = find(errors, "scenarios.low.soc_initial")
+    assert low.line == 4 and "SoC window" in low.message
+    neg = find(errors, "sweeps.parameters.vehicle.battery.capacity_ah[1]")
+    assert neg.line == 8 and "> 0" in neg.message
+    assert "one length" in find(errors, "sweeps.parameters").message
+
+
+def test_invalid_yaml_names_the_line(tmp_path):
+    path = write(tmp_path, "strategies: {a: {}}\ncycles: [nedc]\n  bad: indent\n")
+    with pytest.raises(InputError) as info:
+        load_study(path)
+    assert info.value.line == 3 and "invalid YAML" in info.value.message
+
+
+def test_list_form_labels_and_duplicates(tmp_path):
+    path = write(tmp_path, """
+        strategies:
+          - baseline_cdcs
+          - {strategy: baseline_cdcs, label: eager, options: {ice_on_power_kw: 10}}
+          - {strategy: baseline_cdcs}
+        cycles: [nedc, nedc]
+        """)
+    errors = errors_of(path)
+    assert "used twice" in find(errors, "strategies[2]").message
+    assert "used twice" in find(errors, "cycles[1]").message
+
+
+def test_expansion_grid_zip_and_runs_shared_across_unrelated_sweeps(tmp_path):
+    grid = load_study(write(tmp_path, """
+        strategies:
+          base: {strategy: baseline_cdcs}
+          eager: {strategy: baseline_cdcs, options: {ice_on_power_kw: 10}}
+        cycles: [nedc, {route: [udds, hwfet], name: city_highway}, {route: "nedc*2", grade_pct: 2}]
+        scenarios:
+          cs: {soc_initial: 0.5, soc_final: 0.5}
+          cd: {soc_initial: 0.9, soc_final: 0.3}
+        sweeps:
+          parameters:
+            strategy.eager.ice_on_speed_kmh: [40, 60, 80]
+            vehicle.battery.capacity_ah: [26.82, 35]
+        """, "grid.yaml"))
+    assert [c.label for c in grid.cycles] == ["nedc", "city_highway", "nedc*2@2%"]
+    tasks, points = grid.expand()
+    assert len(points) == 2 * 3 * 2 * 3 * 2
+    # base does not depend on eager's option: one run per capacity, not three
+    assert len(tasks) == 3 * 2 * 2 * (1 + 3)
+    base_runs = {p.run_id for p in points if p.label == "base"}
+    assert len(base_runs) == 3 * 2 * 2
+    eager = [t for t in tasks if t.label == "eager"]
+    assert {t.options["ice_on_speed_kmh"] for t in eager} == {40, 60, 80}
+    assert all(t.options["ice_on_power_kw"] == 10 for t in eager)
+    assert {t.vehicle["overrides"]["battery.capacity_ah"] for t in tasks} == {26.82, 35.0}
+
+    zipped = load_study(write(tmp_path, """
+        strategies: [baseline_cdcs]
+        cycles: [nedc]
+        sweeps:
+          mode: zip
+          parameters:
+            vehicle.battery.capacity_ah: [26.82, 35]
+            strategy.baseline_cdcs.ice_on_power_kw: [20, 30]
+        """, "zip.yaml"))
+    assert zipped.sweep_dims == ["sweep"]
+    tasks, points = zipped.expand()
+    assert len(tasks) == 2
+    pairs = {(t.vehicle["overrides"]["battery.capacity_ah"], t.options["ice_on_power_kw"]) for t in tasks}
+    assert pairs == {(26.82, 20), (35.0, 30)}
+
+
+def test_run_ids_depend_on_the_inputs_only(tmp_path):
+    a = load_study(write(tmp_path, MINIMAL, "a.yaml"))
+    b = load_study(write(tmp_path, "description: other words\n" + textwrap.dedent(MINIMAL), "b.yaml"))
+    explicit = load_study(write(tmp_path, MINIMAL.replace(
+        "{strategy: baseline_cdcs}", "{strategy: baseline_cdcs, options: {ice_on_power_kw: 25.0}}"),
+        "c.yaml"))
+    changed = load_study(write(tmp_path, MINIMAL.replace(
+        "{strategy: baseline_cdcs}", "{strategy: baseline_cdcs, options: {ice_on_power_kw: 20.0}}"),
+        "d.yaml"))
+    ids = [s.expand()[0][0].inputs_hash for s in (a, b, explicit, changed)]
+    assert ids[0] == ids[1] == ids[2]  # a description or an explicit default changes nothing
+    assert ids[3] != ids[0]
+
+
+def test_shipped_studies_validate():
+    shipped = sorted(STUDIES.glob("*.yaml"))
+    assert any(p.name == "quickstart.yaml" for p in shipped)
+    for path in shipped:
+        load_study(path)
+
+
+def test_validate_command(tmp_path):
+    good = subprocess.run([sys.executable, "-m", "emsbench", "validate", str(STUDIES / "quickstart.yaml")],
+                          capture_output=True, text=True)
+    assert good.returncode == 0, good.stderr
+    assert "ok" in good.stdout and "8 distinct runs" in good.stdout
+    bad = write(tmp_path, """
+        strategies:
+          base: {strategy: baseline_cdcs, options: {nope: 1}}
+        cycles: [nedc, atlantis]
+        """)
+    proc = subprocess.run([sys.executable, "-m", "emsbench", "validate", str(bad)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 2
+    assert f"{bad}, line 2, 'strategies.base.options.nope'" in lines[0]
+    assert f"{bad}, line 3, 'cycles[1]'" in lines[1] and "atlantis" in lines[1]
+    run = subprocess.run([sys.executable, "-m", "emsbench", "run", str(bad), "-o", str(tmp_path / "o")],
+                         capture_output=True, text=True)
+    assert run.returncode == 2 and len(run.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_readme_example_validates(tmp_path):
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    section = readme.split("\n## Studies\n", 1)[1]
+    example = section.split("```yaml\n", 1)[1].split("```", 1)[0]
+    (tmp_path / "data").mkdir()
+    (tmp_path / "data" / "hill.csv").write_text("time_s,speed_kmh\n0,0\n1,5\n2,10\n3,10\n")
+    study = load_study(write(tmp_path, example, "readme.yaml"))
+    assert [s.label for s in study.strategies] == ["baseline", "eager", "ddp_ecms"]
+    assert [c.label for c in study.cycles] == ["nedc", "wltc_class3b*3", "city_highway",
+                                               "(udds+hwfet)*2", "hill", "nedc_uphill"]
+    assert study.costate_reference == "ddp_ecms"
+    # 6 cycles x 2 scenarios x 2 capacities for each strategy, x 3 options for eager only
+    assert study.summary().endswith("= 216 results, 120 distinct runs")
