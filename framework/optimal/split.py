@@ -249,7 +249,8 @@ def _three_actuator_envelope(p, rows, m, t_drag, t_max, i_lo, i_hi, p_req, braki
 
 
 def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_regen: int = 41,
-                      exact_machine_losses: bool = False, p_batt_min_w: float | None = None) -> SplitTable:
+                      exact_machine_losses: bool = False, p_batt_min_w: float | None = None,
+                      erad_torque_logic: bool = False) -> SplitTable:
     """Enumerate the power-split candidates of every (interval, mode).
 
     Parameters
@@ -266,6 +267,11 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
         Lowest battery power [W] the three-actuator envelope may choose (the
         least-battery-power split is taken among splits charging no harder than
         this); default: the charge limit that holds over the whole SoC window.
+    erad_torque_logic
+        In the modes with engine, gear and ERAD, set the ERAD torque by logic
+        instead of optimising it (thesis 6.1.1): engine and ISG give all the
+        demand up to the engine's limit, the ERAD the rest; braking, the ERAD
+        regenerates first.
     """
     p, veh = problem, problem.vehicle
     n, m_count = p.n_intervals, p.n_modes
@@ -368,11 +374,25 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
             else:
                 good &= (p_req <= tol)[:, None]
         else:
+            logic_rear = md.erad_on and erad_torque_logic
+            p_front_req = p_req
+            if logic_rear:
+                # ERAD torque by logic: the front axle gives all it can up to the engine's limit,
+                # the ERAD the rest; while braking the ERAD regenerates first
+                p_front_cap = front_power(w_gb, t_max * np.where(w_gb > 0, 1.0, 0.0))
+                w = w_e[rows]
+                safe = np.where(w > 0, w, 1.0)
+                t_brk = np.where(w > 0, np.maximum(comp.reduction_input_power_w(veh.rear, p_req) / safe,
+                                                   e_lo[rows]), 0.0)
+                p_rear_brk = comp.reduction_output_power_w(veh.rear, t_brk * w)
+                p_rear = np.where(braking, p_rear_brk, p_req - np.minimum(p_req, p_front_cap))
+                t_e_fixed, ok_e = erad_for(rows, p_rear, np.zeros_like(braking))
+                p_front_req = p_req - np.where(braking, p_rear_brk, p_rear)
             # gearbox input torque that meets the front demand
             safe_gb = np.where(w_gb > 0, w_gb, 1.0)
-            t_crank_req = np.where(w_gb > 0, comp.gearbox_input_power_w(veh.gearbox, p_req, w_gb) / safe_gb, 0.0)
+            t_crank_req = np.where(w_gb > 0, comp.gearbox_input_power_w(veh.gearbox, p_front_req, w_gb) / safe_gb, 0.0)
             t_ice = _linspace_rows(t_drag, t_max, n_ice)
-            if not md.erad_on:  # scenario 2
+            if not md.erad_on or logic_rear:  # scenario 2 (or scenario 4 with the ERAD set by logic)
                 # extra candidate: ISG idle (engine alone), where the engine can do it
                 t_alone = np.clip(np.where(braking, np.maximum(t_crank_req, t_drag), t_crank_req), t_drag, t_max)
                 t_ice = np.concatenate((t_ice, t_alone[:, None]), axis=1)
@@ -388,9 +408,14 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
                 good = (t_isg >= i_lo[:, None] - 1e-9) & (t_isg <= i_hi[:, None] + 1e-9)
                 good &= np.where(slip[:, None], t_crank >= -1e-9, True)
                 pfw = front_power(w_gb[:, None], t_crank)
-                good &= np.where(braking[:, None], (pfw >= p_req[:, None] - tol) & (pfw <= tol),
-                                 np.abs(pfw - p_req[:, None]) <= tol + 1e-7 * np.abs(p_req[:, None]))
+                pfr = p_front_req[:, None]
+                good &= np.where(braking[:, None], (pfw >= pfr - tol) & (pfw <= tol),
+                                 np.abs(pfw - pfr) <= tol + 1e-7 * np.abs(pfr))
                 p_elec = isg_power(np.clip(t_isg, i_lo[:, None], i_hi[:, None]))
+                if logic_rear:
+                    good &= ok_e[:, None]
+                    p_elec = p_elec + erad_power(rows, t_e_fixed)[:, None]
+                    te[rows, m] = t_e_fixed[:, None]
             else:  # scenario 4: 2-D grid over (engine, ISG); the ERAD closes the demand
                 t_ice, t_isg, p_elec, t_e, good = _three_actuator_envelope(
                     p, rows, m, t_drag, t_max, i_lo, i_hi, p_req, braking, slip, w_gb, n_ice, n_isg,

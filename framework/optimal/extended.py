@@ -1,0 +1,196 @@
+"""The extended-Hamiltonian DDP (thesis 6.1.5) and the forward replay of DDP decisions (6.2).
+
+Extended Hamiltonian
+    The transition's battery power (engine start, ERAD synchronisation) is
+    put inside the battery-loss computation of the power split for every
+    pair of consecutive modes, and the battery is evaluated at each node's
+    own SoC: the recursion runs backwards from the final SoC, so the optimal
+    tail of every node fixes the SoC at its end.  The stage cost then depends
+    on the (previous, current) mode pair: O(N_t N_om^2) per costate.  The
+    battery model of an interval is exactly the evaluator's (sync power during
+    the synchronisation time, engine-start energy over the interval).
+
+Replay
+    The discrete decisions (mode per interval) come from a look-up table of
+    DDP solutions at costates around the optimum; the continuous split is
+    chosen online by ECMS on the actual SoC in a forward simulation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InfeasibleError
+from ..evaluator import operating_point
+from ..problem import Problem
+from ..strategy import Decisions
+from ..vehicle import components as comp
+from .ddp import transition_costs
+from .planner import Plan, battery_bounds, planned_fuel_g
+from .split import SplitTable
+
+_INF = np.inf
+
+
+def _transition_kinds(problem: Problem) -> np.ndarray:
+    """(M, M) kind of battery transition: engine start (bit 0) and ERAD start (2) / stop (4)."""
+    return (problem.ice_start.astype(np.int64) + 2 * problem.erad_start.astype(np.int64)
+            + 4 * problem.erad_stop.astype(np.int64))
+
+
+def _interval_chem(bat, p_batt, extra_w, sync_w, t_sync, dt, soc):
+    """Charge [A s] and chemical power [W] of interval powers with the evaluator's sub-interval model."""
+    def eff_current(pw):
+        cur = comp.battery_current_a(bat, pw, soc)
+        return comp.battery_effective_current_a(bat, np.nan_to_num(cur, nan=np.inf)), np.isfinite(cur)
+
+    base = p_batt + extra_w
+    i1, ok1 = eff_current(base)
+    if np.any(t_sync > 0):
+        i2, ok2 = eff_current(base + sync_w)
+        charge = i1 * (dt - t_sync) + np.where(t_sync > 0, i2, 0.0) * t_sync
+        ok = ok1 & (ok2 | (t_sync <= 0))
+    else:
+        charge, ok = i1 * dt, ok1
+    return charge, bat.ocv_v(soc) * charge / dt, ok
+
+
+class ExtendedPlanner:
+    """DDP with the extended Hamiltonian (thesis 6.1.5); same interface as :class:`DdpPlanner`."""
+
+    def __init__(self, problem: Problem, table: SplitTable, mode_mask: np.ndarray | None = None) -> None:
+        self.problem = problem
+        self.table = table
+        self.mode_mask = mode_mask
+        self.fuel_j, _ = transition_costs(problem)
+        self.kind = _transition_kinds(problem)
+        est = np.linspace(problem.scenario.soc_initial, problem.scenario.soc_final, problem.n_intervals)
+        self.set_battery_bounds(*battery_bounds(problem, est))
+
+    def set_battery_bounds(self, p_lo_w, p_hi_w) -> None:
+        adm = self.table.admissible(p_lo_w, p_hi_w)
+        if self.mode_mask is not None:
+            adm &= self.mode_mask[:, :, None]
+        self.admissible = adm
+
+    def __call__(self, lam: float) -> Plan:
+        p = self.problem
+        veh = p.vehicle
+        bat = veh.battery
+        n, m, dt = p.n_intervals, p.n_modes, p.dt_s
+        t = self.table
+        q_as = bat.capacity_as
+        e_ice = veh.transitions.ice_start_energy_j
+        kinds = np.arange(8)
+        extra_w = np.where(kinds & 1, e_ice / dt, 0.0)[:, None, None]  # (8, 1, 1)
+        w_value = np.zeros((n + 1, m))  # cost-to-go given the previous mode
+        s_value = np.full((n + 1, m), p.scenario.soc_final)  # SoC at the start of interval n given prev mode
+        choice = np.empty((n, m), dtype=np.int64)
+        best_k = np.empty((n, 8, m), dtype=np.int64)
+        rows = np.arange(m)
+        kind = self.kind
+        for i in range(n - 1, -1, -1):
+            s_end = s_value[i + 1]  # (m,) SoC at the end of interval i when mode m is used in it
+            ts = p.erad_sync_time_s[i]
+            t_sync = np.minimum(ts, dt) if ts > 0 else 0.0
+            sync_w = np.zeros((8, 1, 1))
+            if t_sync > 0:
+                sync_w = np.where(kinds & 2, p.erad_start_energy_j[i] / t_sync,
+                                  np.where(kinds & 4, p.erad_stop_energy_j[i] / t_sync, 0.0))[:, None, None]
+                tsync = np.where((kinds & 6) > 0, t_sync, 0.0)[:, None, None]
+            else:
+                tsync = np.zeros((8, 1, 1))
+            pb = np.where(self.admissible[i], t.p_batt_w[i], 0.0)[None]  # (1, m, K)
+            charge, chem, ok = _interval_chem(bat, pb, extra_w, sync_w, tsync, dt, s_end[None, :, None])
+            h = np.where(self.admissible[i][None] & ok, t.p_fuel_w[i][None] + lam * chem, _INF)  # (8, m, K)
+            k = np.argmin(h, axis=2)
+            best_k[i] = k
+            h_min = np.take_along_axis(h, k[..., None], axis=2)[..., 0]  # (8, m)
+            dsoc = np.take_along_axis(charge, k[..., None], axis=2)[..., 0] / q_as  # (8, m) charge drawn
+            stage = h_min[kind, rows[None, :]] * dt  # (m_prev, m)
+            # transition battery energy is inside the stage cost (chem); the fuel part stays apart
+            tot = stage + self.fuel_j + w_value[i + 1][None, :]
+            a = np.argmin(tot, axis=1)
+            choice[i] = a
+            w_value[i] = tot[rows, a]
+            s_value[i] = s_end[a] + dsoc[kind[rows, a], a]
+        if not np.isfinite(w_value[0, p.initial_mode]):
+            raise InfeasibleError(f"no feasible mode sequence at costate {lam:g} (extended Hamiltonian)")
+        modes = np.empty(n, dtype=np.int64)
+        prev = p.initial_mode
+        for i in range(n):
+            modes[i] = choice[i, prev]
+            prev = modes[i]
+        prevs = np.concatenate(([p.initial_mode], modes[:-1]))
+        idx = np.arange(n)
+        k = best_k[idx, kind[prevs, modes], modes]
+        dec = Decisions(modes, t.t_ice_nm[idx, modes, k], t.t_isg_nm[idx, modes, k], t.t_erad_nm[idx, modes, k],
+                        costate=float(lam))
+        op = operating_point(p, idx, modes, dec.t_ice_nm, dec.t_isg_nm, dec.t_erad_nm)
+        planned = np.append(s_value[idx, prevs], p.scenario.soc_final)
+        dec.planned_soc = planned
+        return Plan(float(lam), dec, op.p_elec, planned, planned_fuel_g(p, modes, op.fuel_rate_gps),
+                    float(w_value[0, p.initial_mode]), op.fuel_rate_gps)
+
+
+def replay_forward(problem: Problem, table: SplitTable, modes: np.ndarray, lam: float) -> Decisions:
+    """Forward simulation with given modes and the split chosen online by ECMS on the actual SoC.
+
+    In each interval the candidate of the prescribed mode with the lowest
+    P_f + lambda P_ech at the current SoC (and inside the battery limits at
+    that SoC) is taken; if the prescribed mode has none, the feasible mode
+    with the lowest Hamiltonian is taken instead (recorded as an override).
+    The SoC advances with the evaluator's battery model.
+    """
+    p = problem
+    veh = p.vehicle
+    bat = veh.battery
+    n, dt = p.n_intervals, p.dt_s
+    kind = _transition_kinds(p)
+    e_ice = veh.transitions.ice_start_energy_j
+    soc = p.scenario.soc_initial
+    prev = p.initial_mode
+    out_modes = np.empty(n, dtype=np.int64)
+    ks = np.empty(n, dtype=np.int64)
+    overrides = 0
+    planned = np.empty(n + 1)
+    planned[0] = soc
+    for i in range(n):
+        lo, hi = comp.battery_power_limits_w(bat, soc)
+        hi = hi - e_ice / dt
+        ts = p.erad_sync_time_s[i]
+        t_sync = min(ts, dt) if ts > 0 else 0.0
+
+        def best_in(modes_try):
+            kd = kind[prev, modes_try]  # (r,)
+            extra = np.where(kd & 1, e_ice / dt, 0.0)[:, None]
+            if t_sync > 0:
+                sync = np.where(kd & 2, p.erad_start_energy_j[i] / t_sync,
+                                np.where(kd & 4, p.erad_stop_energy_j[i] / t_sync, 0.0))[:, None]
+                tsy = np.where((kd & 6) > 0, t_sync, 0.0)[:, None]
+            else:
+                sync = np.zeros_like(extra)
+                tsy = np.zeros_like(extra)
+            pb = table.p_batt_w[i, modes_try]
+            adm = table.feasible[i, modes_try] & (pb >= lo) & (pb <= hi)
+            charge, chem, ok = _interval_chem(bat, np.where(adm, pb, 0.0), extra, sync, tsy, dt, soc)
+            h = np.where(adm & ok, table.p_fuel_w[i, modes_try] + lam * chem, _INF)
+            flat = int(np.argmin(h))
+            r, k = divmod(flat, h.shape[1])
+            return h[r, k], modes_try[r], k, charge[r, k]
+
+        h, m, k, charge = best_in(np.array([modes[i]]))
+        if not np.isfinite(h):
+            h, m, k, charge = best_in(np.flatnonzero(p.allowed[i]))
+            overrides += 1
+            if not np.isfinite(h):
+                raise InfeasibleError(f"replay: no feasible control at interval {i} (SoC {soc:.4f})")
+        out_modes[i], ks[i] = m, k
+        soc = soc - charge / bat.capacity_as
+        planned[i + 1] = soc
+        prev = m
+    idx = np.arange(n)
+    dec = Decisions(out_modes, table.t_ice_nm[idx, out_modes, ks], table.t_isg_nm[idx, out_modes, ks],
+                    table.t_erad_nm[idx, out_modes, ks], costate=float(lam), planned_soc=planned)
+    dec.info["mode_overrides"] = overrides
+    return dec

@@ -1,0 +1,118 @@
+"""``ddp_ecms_extended`` (thesis 6.1.5) and ``ddp_ecms_replay`` (6.2, the f_Vsim,mod strategy).
+
+``ddp_ecms_extended``: the DDP/ECMS strategy with the transition's battery
+power inside the battery-loss computation for every mode pair and the
+battery at each node's own SoC (from its optimal tail): O(N_t N_om^2) stage
+costs per costate.
+
+``ddp_ecms_replay``: the discrete decisions (mode per interval) are taken
+from a look-up table of ``ddp_ecms`` solutions at costates around the
+optimum; the continuous split is done online by ECMS on the actual SoC in a
+forward simulation; the costate is iterated by bisection on the forward
+simulation until the final SoC meets the target, the mode sequence in each
+step being the table's entry with the nearest costate.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from pydantic import Field
+
+from emsbench import hookimpl
+from emsbench.evaluator import battery_trajectory, operating_point
+from emsbench.optimal.bisection import bisect_costate
+from emsbench.optimal.extended import ExtendedPlanner, replay_forward
+from emsbench.optimal.options import CostateSearchOptions, record_search, search_settings
+from emsbench.optimal.planner import DdpPlanner
+from emsbench.optimal.search import solve_with_costate
+from emsbench.optimal.split import build_split_table
+from emsbench.problem import Problem
+from emsbench.strategy import Decisions, Strategy
+
+
+def _table(problem: Problem, o):
+    t0 = time.perf_counter()
+    table = build_split_table(problem, n_ice=o.n_ice_torque, n_isg=o.n_isg_torque, n_regen=o.n_regen_torque)
+    return table, time.perf_counter() - t0
+
+
+class ExtendedOptions(CostateSearchOptions):
+    """Options of ``ddp_ecms_extended`` (as ``ddp_ecms``)."""
+
+
+class DdpEcmsExtended(Strategy):
+    """DDP/ECMS with the extended Hamiltonian: transition power in the battery losses, node SoC."""
+
+    name = "ddp_ecms_extended"
+    summary = "DDP/ECMS with transition power in the battery losses and the battery at each node's SoC (6.1.5)"
+    Options = ExtendedOptions
+
+    def solve(self, problem: Problem) -> Decisions:
+        table, build = _table(problem, self.options)
+        outcome = solve_with_costate(problem, lambda sub, a, b: ExtendedPlanner(sub, table.segment(a, b)),
+                                     search_settings(self.options))
+        return record_search(outcome.decisions, outcome, build)
+
+
+class ReplayOptions(CostateSearchOptions):
+    """Options of ``ddp_ecms_replay``."""
+
+    lookup_span: float = Field(0.1, gt=0, lt=1, description="relative costate range of the look-up table around "
+                               "the ddp_ecms optimum (entries from (1-span) to (1+span) times it)")
+    lookup_points: int = Field(21, ge=3, le=201, description="number of ddp_ecms solutions in the look-up table")
+
+
+class DdpEcmsReplay(Strategy):
+    """Discrete decisions from a table of ddp_ecms solutions, split by ECMS online on the actual SoC."""
+
+    name = "ddp_ecms_replay"
+    summary = "ddp_ecms mode decisions replayed forward with an online ECMS split on the actual SoC (6.2)"
+    Options = ReplayOptions
+
+    def solve(self, problem: Problem) -> Decisions:
+        o = self.options
+        table, build = _table(problem, o)
+        soc_ref = 0.5 * (problem.scenario.soc_initial + problem.scenario.soc_final)
+        reference = solve_with_costate(problem, lambda sub, a, b: DdpPlanner(sub, table.segment(a, b), soc_ref),
+                                       search_settings(o).__class__(**{**search_settings(o).__dict__,
+                                                                       "solution_split": False}))
+        lam0 = float(np.mean(reference.decisions.costate))
+        planner = DdpPlanner(problem, table, soc_ref)
+        costates = lam0 * np.linspace(1 - o.lookup_span, 1 + o.lookup_span, o.lookup_points)
+        lookup = [planner(c).decisions.mode for c in costates]
+        steps = []
+
+        def error_at(lam: float):
+            t0 = time.perf_counter()
+            j = int(np.argmin(np.abs(costates - lam)))
+            dec = replay_forward(problem, table, lookup[j], lam)
+            op = operating_point(problem, np.arange(problem.n_intervals), dec.mode, dec.t_ice_nm, dec.t_isg_nm,
+                                 dec.t_erad_nm)
+            soc = battery_trajectory(problem, dec.mode, op.p_elec).soc
+            steps.append(time.perf_counter() - t0)
+            dec.info["lookup_index"] = j
+            return soc[-1] - problem.scenario.soc_final, dec
+
+        res = bisect_costate(error_at, lam0=lam0, tol=o.soc_tolerance, max_iter=o.max_iterations,
+                             min_step=o.min_costate_step, widen=o.costate_widen)
+        dec: Decisions = res.best.solution
+        if res.status != "ok":
+            dec.status, dec.message = "target_missed", res.message
+        dec.info.update({
+            "bisection_costate": np.array([t.lam for t in res.history]),
+            "bisection_soc_error": np.array([t.error for t in res.history]),
+            "bisection_steps": len(res.history),
+            "step_median_s": float(np.median(steps)) if steps else float("nan"),
+            "build_time_s": build,
+            "reference_costate": lam0,
+            "lookup_costates": costates,
+        })
+        return dec
+
+
+@hookimpl
+def register_strategies(register):
+    register(DdpEcmsExtended)
+    register(DdpEcmsReplay)
