@@ -292,8 +292,27 @@ def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | No
 
     sync_idx = np.flatnonzero(has_sync)
 
+    def sync_at(s):
+        """Synchronisation time and power at SoC ``s``: where the battery cannot deliver (or take)
+        the rotor's energy within the ERAD's own synchronisation time, the synchronisation takes
+        as long as the battery's power limit needs, at most the interval."""
+        if not sync_idx.size:
+            return t_sync, p_peak, t_rest
+        ss = s[sync_idx]
+        p_lo_s, p_hi_s = comp.battery_power_limits_w(bat, ss)
+        e = e_sync[sync_idx]
+        base = p_base[sync_idx]
+        room = np.where(e > 0, p_hi_s - base, p_lo_s - base)  # > 0 on a start, < 0 on a shutdown
+        need = np.where(np.abs(room) > 1e-9, e / np.where(np.abs(room) > 1e-9, room, 1.0), np.inf)
+        ts = t_sync.copy()
+        ts[sync_idx] = np.minimum(dt, np.maximum(t_sync[sync_idx], np.where(need > 0, need, dt)))
+        pk = p_peak.copy()
+        pk[sync_idx] = base + e / ts[sync_idx]
+        return ts, pk, dt - ts
+
     def charge_at(s):
         """Charge drawn [A s] over each interval from interval-start SoC ``s`` (N,), and cap failures."""
+        t_sync, p_peak, t_rest = sync_at(s)
         u, r = comp.battery_ocv_r(bat, s, p_base)
         disc = u * u - 4.0 * r * p_base
         fail = disc < 0
@@ -337,6 +356,8 @@ def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | No
             soc[i + 1] = soc[i] - c[i] / q_as
     charge, fail = charge_at(soc[:-1])
     soc[1:] = s0 - np.cumsum(charge) / q_as
+    t_sync, p_peak, _ = sync_at(soc[:-1])
+    p_sync = np.where(has_sync, p_peak - p_base, 0.0)
     chem = bat.ocv_v(soc[:-1]) * charge
     p_lo, p_hi = comp.battery_power_limits_w(bat, soc[:-1])
     p_mean = p_base + p_sync * t_sync / dt

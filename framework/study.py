@@ -179,6 +179,9 @@ class ScenarioSpec(_Strict):
         "the other strategies' final-SoC target is the reference strategy's evaluated final SoC "
         "on the same cycle and sweep point (thesis 7.2: the production controller sets the "
         "depletion the others must match); soc_final is then the reference's own target"))
+    cycles: list[StrictStr] | None = Field(None, description=(
+        "run this scenario only on these cycles (labels as in `cycles`); default: on every cycle. "
+        "Cycle x scenario pairs left out are NaN with status 'not run' in the results"))
 
 
 SweepValue = StrictBool | StrictInt | StrictFloat | StrictStr
@@ -459,6 +462,10 @@ class ScenarioEntry:
     soc_min: float | None = None
     soc_max: float | None = None
     match_reference: bool = False
+    cycles: tuple[str, ...] | None = None
+
+    def applies_to(self, cycle_label: str) -> bool:
+        return self.cycles is None or cycle_label in self.cycles
 
     def scenario(self):
         from emsbench.problem import Scenario
@@ -602,8 +609,11 @@ class Study:
             for cyc in self.cycles:
                 cyc_hash = dict(cyc.spec(), file_sha256=[self.file_hashes.get(f) for f in cyc.files])
                 for sc in self.scenarios:
+                    if not sc.applies_to(cyc.label):
+                        continue
                     for st in self.strategies:
                         scenario, error = sc.spec(), None
+                        scenario.pop("cycles", None)
                         if sc.match_reference and st.label != self.reference:
                             if targets is None:
                                 continue
@@ -827,7 +837,13 @@ def study_from_tree(tree: dict, lines: dict[str, int] | None = None, *, text: st
         entry = ScenarioEntry(sname, float(sc.soc_initial), float(sc.soc_final),
                               None if sc.soc_min is None else float(sc.soc_min),
                               None if sc.soc_max is None else float(sc.soc_max),
-                              sc.match_reference)
+                              sc.match_reference, None if sc.cycles is None else tuple(sc.cycles))
+        if entry.cycles is not None:
+            known = [c.label for c in cycles]
+            for lab in entry.cycles:
+                if lab not in known:
+                    out.add(f"{key}.cycles", f"unknown cycle label {lab!r}; the study's cycles are: "
+                                             f"{', '.join(known)}")
         if vehicle is not None:
             try:
                 entry.scenario().validate(vehicle)

@@ -95,6 +95,8 @@ def comparison_frame(tree, reference: str | None = None,
     frame = out.to_dataframe(dim_order=order).reset_index()
     lead = order + [c for c in frame.columns if c in ds.coords and c not in order]
     frame = frame[lead + [c for c in frame.columns if c not in lead]]
+    if "message" in frame:  # combinations the study did not ask for (e.g. a scenario limited to some cycles)
+        frame = frame[~((frame["status"] == "missing") & (frame["message"] == "not run"))]
     return frame.reset_index(drop=True)
 
 
@@ -160,6 +162,8 @@ def ratios_markdown(tree, reference: str | None = None) -> str:
         blocks.append(f"### {strat} relative to {ref}")
         for scen in map(str, ds["scenario"].values):
             sub = frame[(frame["strategy"] == strat) & (frame["scenario"] == scen)]
+            if sub.empty:
+                continue
             rows = [[str(r["cycle"]), *(_coord(r[c]) for c in sweeps),
                      _num(r["fuel_ratio"]), _num(r["equivalent_fuel_ratio"]),
                      _num(r["delta_soc0_pct"]), _num(r["ice_starts_ratio"], "{:.2f}"),
@@ -188,6 +192,8 @@ def scenarios_markdown(tree, reference: str | None = None,
             title += " (" + ", ".join(f"{c} = {_coord(v)}" for c, v in zip(sweeps, keys[2:])) + ")"
         rows = []
         for strat in strategies:
+            if (sub["strategy"] == strat).sum() == 0:
+                continue
             r = sub[sub["strategy"] == strat].iloc[0]
             name = f"{strat} (reference)" if strat == ref else strat
             rows.append([name, _num(r["fuel_ratio"]), _num(r["costate_ratio"]),

@@ -60,8 +60,9 @@ class ReplayOptions(CostateSearchOptions):
     """Options of ``ddp_ecms_replay``."""
 
     lookup_span: float = Field(0.1, gt=0, lt=1, description="relative costate range of the look-up table around "
-                               "the ddp_ecms optimum (entries from (1-span) to (1+span) times it)")
-    lookup_points: int = Field(21, ge=3, le=201, description="number of ddp_ecms solutions in the look-up table")
+                               "the ddp_ecms optimum (entries from (1-span) to (1+span) times each segment's "
+                               "costate); the bisection iterates this factor")
+    lookup_points: int = Field(41, ge=3, le=201, description="number of ddp_ecms solutions in the look-up table")
 
 
 class DdpEcmsReplay(Strategy):
@@ -74,28 +75,45 @@ class DdpEcmsReplay(Strategy):
     def solve(self, problem: Problem) -> Decisions:
         o = self.options
         table, build = _table(problem, o)
-        soc_ref = 0.5 * (problem.scenario.soc_initial + problem.scenario.soc_final)
-        reference = solve_with_costate(problem, lambda sub, a, b: DdpPlanner(sub, table.segment(a, b), soc_ref),
-                                       search_settings(o).__class__(**{**search_settings(o).__dict__,
-                                                                       "solution_split": False}))
-        lam0 = float(np.mean(reference.decisions.costate))
-        planner = DdpPlanner(problem, table, soc_ref)
-        costates = lam0 * np.linspace(1 - o.lookup_span, 1 + o.lookup_span, o.lookup_points)
-        lookup = [planner(c).decisions.mode for c in costates]
+        settings = search_settings(o)
+
+        def make_planner(sub, a, b):
+            return DdpPlanner(sub, table.segment(a, b), 0.5 * (sub.scenario.soc_initial + sub.scenario.soc_final))
+
+        # the ddp_ecms optimum (with its solution split, so that the table respects the SoC window)
+        reference = solve_with_costate(problem, make_planner, settings)
+        segments = reference.segments
+        lam_ref = np.concatenate([np.full(sg.stop - sg.start, sg.result.lam) for sg in segments])
+        # look-up table: mode sequences at costates scaled around each segment's optimum
+        factors = np.linspace(1 - o.lookup_span, 1 + o.lookup_span, o.lookup_points)
+        lookup = []
+        for f in factors:
+            parts = []
+            for sg in segments:
+                sub = problem.segment(sg.start, sg.stop, sg.soc_initial, sg.soc_final, sg.initial_mode)
+                parts.append(make_planner(sub, sg.start, sg.stop)(sg.result.lam * f).decisions.mode)
+            lookup.append(np.concatenate(parts))
+        costates = factors
+        lam0 = 1.0
         steps = []
+        # a target at the window's edge is aimed at from inside, with half the tolerance
+        lo, hi = problem.soc_min, problem.soc_max
+        tol, aim = o.soc_tolerance, problem.scenario.soc_final
+        if aim - lo < tol or hi - aim < tol:
+            aim, tol = min(max(aim, lo + tol / 2), hi - tol / 2), tol / 2
 
         def error_at(lam: float):
             t0 = time.perf_counter()
             j = int(np.argmin(np.abs(costates - lam)))
-            dec = replay_forward(problem, table, lookup[j], lam)
+            dec = replay_forward(problem, table, lookup[j], lam * lam_ref)
             op = operating_point(problem, np.arange(problem.n_intervals), dec.mode, dec.t_ice_nm, dec.t_isg_nm,
                                  dec.t_erad_nm)
             soc = battery_trajectory(problem, dec.mode, op.p_elec).soc
             steps.append(time.perf_counter() - t0)
             dec.info["lookup_index"] = j
-            return soc[-1] - problem.scenario.soc_final, dec
+            return soc[-1] - aim, dec
 
-        res = bisect_costate(error_at, lam0=lam0, tol=o.soc_tolerance, max_iter=o.max_iterations,
+        res = bisect_costate(error_at, lam0=lam0, tol=tol, max_iter=o.max_iterations,
                              min_step=o.min_costate_step, widen=o.costate_widen)
         dec: Decisions = res.best.solution
         if res.status != "ok":
@@ -106,8 +124,9 @@ class DdpEcmsReplay(Strategy):
             "bisection_steps": len(res.history),
             "step_median_s": float(np.median(steps)) if steps else float("nan"),
             "build_time_s": build,
-            "reference_costate": lam0,
-            "lookup_costates": costates,
+            "reference_costate": float(np.mean(lam_ref)),
+            "lookup_factors": factors,
+            "costate_factor": res.lam,
         })
         return dec
 

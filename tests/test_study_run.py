@@ -58,8 +58,8 @@ def test_quickstart_runs_in_under_a_minute(quickstart):
     out, proc, elapsed = quickstart
     assert proc.returncode == 0, proc.stderr
     assert elapsed < 60.0
-    assert "8 ok" in proc.stdout and "0 failed" in proc.stdout
-    assert "8/8" in proc.stderr  # the progress bar reached the end
+    assert "16 ok" in proc.stdout and "0 failed" in proc.stdout
+    assert "16/16" in proc.stderr  # the progress bar reached the end
 
 
 def test_quickstart_results_have_the_documented_layout(quickstart):
@@ -71,7 +71,7 @@ def test_quickstart_results_have_the_documented_layout(quickstart):
     for name in METRIC_VARIABLES:
         assert root[name].dims == dims, name
         assert root[name].attrs["long_name"]
-    assert list(root["strategy"].values) == ["baseline"]
+    assert list(root["strategy"].values) == ["baseline", "ddp_ecms"]
     assert list(root["cycle"].values) == ["nedc", "udds"]
     assert list(root["scenario"].values) == ["cs", "depletion"]
     np.testing.assert_array_equal(root["vehicle.battery.capacity_ah"].values, [26.82, 35.0])
@@ -103,7 +103,7 @@ def test_quickstart_equivalent_fuel_uses_the_vehicle_default_when_the_reference_
     from emsbench.registry import resolve_vehicle
     out, proc, _ = quickstart
     root = open_results(out / "results.nc").to_dataset()
-    assert np.isnan(root["costate"].values).all()  # baseline_cdcs has no costate
+    assert np.isnan(root["costate"].sel(strategy="baseline").values).all()  # baseline_cdcs has no costate
     for q_ah in root["vehicle.battery.capacity_ah"].values:
         vehicle = resolve_vehicle("spa_t8", {"battery.capacity_ah": float(q_ah)})
         at = root.sel({"vehicle.battery.capacity_ah": q_ah, "strategy": "baseline"})
@@ -122,21 +122,24 @@ def test_quickstart_tables_and_figures(quickstart):
     assert "Absolute values" in table and "| nedc | cs | 26.82 | baseline | ok |" in table
     import pandas as pd
     frame = pd.read_csv(out / "table.csv")
-    assert len(frame) == 8
+    assert len(frame) == 16
     root = open_results(out / "results.nc").to_dataset()
-    burnt = frame["fuel_g"] > 0
-    assert (frame.loc[burnt, "fuel_ratio"] == 1.0).all()  # the reference against itself
-    row = frame[(frame.cycle == "udds") & (frame.scenario == "cs")].iloc[0]
+    base = frame[frame.strategy == "baseline"]
+    burnt = base["fuel_g"] > 0
+    assert (base.loc[burnt, "fuel_ratio"] == 1.0).all()  # the reference against itself
+    ddp = frame[frame.strategy == "ddp_ecms"]
+    assert (ddp["equivalent_fuel_ratio"] < 1.0).all()  # the optimiser burns less (SoC-corrected)
+    row = base[(base.cycle == "udds") & (base.scenario == "cs")].iloc[0]
     assert row["fuel_g"] == float(root["fuel_g"].sel(strategy="baseline", cycle="udds", scenario="cs")
                                   .isel({"vehicle.battery.capacity_ah": 0}))
     figures = sorted(p.name for p in (out / "figures").glob("*.png"))
     for name in ("soc_nedc_cs.png", "soc_udds_depletion.png", "actuators_udds_cs_baseline.png",
-                 "erad_sync.png", "fuel_vs_energy_nedc.png"):
+                 "erad_sync.png", "fuel_vs_energy_nedc.png", "bisection_nedc_cs.png"):
         assert name in figures
         image = matplotlib.image.imread(out / "figures" / name)
         assert image.shape[:2] == PNG_SHAPE
         assert image[..., :3].std() > 0.01  # not blank
-    assert "bisection figures skipped" in proc.stdout  # no strategy reports a bisection yet
+    assert "solution split figures skipped" in proc.stdout  # no run needed a split
 
 
 def test_plot_command_redraws_from_the_file_alone(quickstart, tmp_path):
@@ -145,7 +148,7 @@ def test_plot_command_redraws_from_the_file_alone(quickstart, tmp_path):
     assert proc.returncode == 0, proc.stderr
     again = sorted(p.name for p in (tmp_path / "figs").glob("*.png"))
     assert again == sorted(p.name for p in (out / "figures").glob("*.png"))
-    assert "bisection" in proc.stderr  # the skipped figures are named
+    assert "solution split" in proc.stderr  # the skipped figures are named
     bad = emsbench("plot", str(tmp_path / "nothing.nc"))
     assert bad.returncode == 2 and "not found" in bad.stderr
 

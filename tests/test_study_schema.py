@@ -259,7 +259,7 @@ def test_validate_command(tmp_path):
     good = subprocess.run([sys.executable, "-m", "emsbench", "validate", str(STUDIES / "quickstart.yaml")],
                           capture_output=True, text=True)
     assert good.returncode == 0, good.stderr
-    assert "ok" in good.stdout and "8 distinct runs" in good.stdout
+    assert "ok" in good.stdout and "16 distinct runs" in good.stdout
     bad = write(tmp_path, """
         strategies:
           base: {strategy: baseline_cdcs, options: {nope: 1}}
@@ -291,3 +291,32 @@ def test_the_readme_example_validates(tmp_path):
     assert study.costate_reference == "ddp_ecms"
     # 6 cycles x 2 scenarios x 2 capacities for each strategy, x 3 options for eager only
     assert study.summary().endswith("= 216 results, 120 distinct runs")
+
+
+@pytest.mark.parametrize("name", ["quickstart", "thesis_tables", "production_comparison", "solution_split"])
+def test_shipped_studies_validate(name):
+    from emsbench.study import load_study
+    study = load_study(STUDIES / f"{name}.yaml")
+    assert study.expand()
+
+
+def test_scenario_limited_to_cycles(tmp_path):
+    from emsbench.study import load_study
+    path = write(tmp_path, """
+        strategies: [baseline_cdcs]
+        cycles: [nedc, udds]
+        scenarios:
+          cs: {soc_initial: 0.5, soc_final: 0.5}
+          cd: {soc_initial: 0.9, soc_final: 0.3, cycles: [udds]}
+        """)
+    tasks, _ = load_study(path).expand()
+    combos = {(t.cycle_label, t.scenario["name"]) for t in tasks}
+    assert combos == {("nedc", "cs"), ("udds", "cs"), ("udds", "cd")}
+    bad = write(tmp_path, """
+        strategies: [baseline_cdcs]
+        cycles: [nedc]
+        scenarios:
+          cd: {soc_initial: 0.9, soc_final: 0.3, cycles: [atlantis]}
+        """)
+    proc = subprocess.run([sys.executable, "-m", "emsbench", "validate", str(bad)], capture_output=True, text=True)
+    assert proc.returncode == 2 and "'scenarios.cd.cycles'" in proc.stderr and "atlantis" in proc.stderr

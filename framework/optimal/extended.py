@@ -133,14 +133,16 @@ class ExtendedPlanner:
                     float(w_value[0, p.initial_mode]), op.fuel_rate_gps)
 
 
-def replay_forward(problem: Problem, table: SplitTable, modes: np.ndarray, lam: float) -> Decisions:
+def replay_forward(problem: Problem, table: SplitTable, modes: np.ndarray, lam) -> Decisions:
     """Forward simulation with given modes and the split chosen online by ECMS on the actual SoC.
 
     In each interval the candidate of the prescribed mode with the lowest
-    P_f + lambda P_ech at the current SoC (and inside the battery limits at
-    that SoC) is taken; if the prescribed mode has none, the feasible mode
-    with the lowest Hamiltonian is taken instead (recorded as an override).
-    The SoC advances with the evaluator's battery model.
+    P_f + lambda P_ech at the current SoC (inside the battery limits at that
+    SoC, and keeping the SoC inside its window) is taken; if the prescribed
+    mode has none, the feasible mode with the lowest Hamiltonian is taken
+    instead (recorded as an override).
+    The SoC advances with the evaluator's battery model.  ``lam`` is a
+    costate or one per interval.
     """
     p = problem
     veh = p.vehicle
@@ -148,6 +150,7 @@ def replay_forward(problem: Problem, table: SplitTable, modes: np.ndarray, lam: 
     n, dt = p.n_intervals, p.dt_s
     kind = _transition_kinds(p)
     e_ice = veh.transitions.ice_start_energy_j
+    lam_i = np.broadcast_to(np.asarray(lam, dtype=float), (n,))
     soc = p.scenario.soc_initial
     prev = p.initial_mode
     out_modes = np.empty(n, dtype=np.int64)
@@ -174,7 +177,10 @@ def replay_forward(problem: Problem, table: SplitTable, modes: np.ndarray, lam: 
             pb = table.p_batt_w[i, modes_try]
             adm = table.feasible[i, modes_try] & (pb >= lo) & (pb <= hi)
             charge, chem, ok = _interval_chem(bat, np.where(adm, pb, 0.0), extra, sync, tsy, dt, soc)
-            h = np.where(adm & ok, table.p_fuel_w[i, modes_try] + lam * chem, _INF)
+            # SoC guard: never leave the window (a forward controller knows its SoC)
+            soc_next = soc - charge / bat.capacity_as
+            ok = ok & (soc_next >= p.soc_min) & (soc_next <= p.soc_max)
+            h = np.where(adm & ok, table.p_fuel_w[i, modes_try] + lam_i[i] * chem, _INF)
             flat = int(np.argmin(h))
             r, k = divmod(flat, h.shape[1])
             return h[r, k], modes_try[r], k, charge[r, k]
@@ -191,6 +197,7 @@ def replay_forward(problem: Problem, table: SplitTable, modes: np.ndarray, lam: 
         prev = m
     idx = np.arange(n)
     dec = Decisions(out_modes, table.t_ice_nm[idx, out_modes, ks], table.t_isg_nm[idx, out_modes, ks],
-                    table.t_erad_nm[idx, out_modes, ks], costate=float(lam), planned_soc=planned)
+                    table.t_erad_nm[idx, out_modes, ks], costate=lam_i.copy() if np.ndim(lam) else float(lam),
+                    planned_soc=planned)
     dec.info["mode_overrides"] = overrides
     return dec

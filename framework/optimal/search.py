@@ -83,13 +83,22 @@ def _solve_segment(problem: Problem, seg: Segment, make_planner: Callable[[Probl
     sub = problem.segment(seg.start, seg.stop, seg.soc_initial, seg.soc_final, seg.initial_mode)
     planner = make_planner(sub, seg.start, seg.stop)
 
+    # a target at (or within the tolerance of) a window limit is aimed at from inside the window,
+    # with half the tolerance, so that meeting it never leaves the window
+    lo, hi = problem.soc_min, problem.soc_max
+    tol = settings.soc_tolerance
+    aim = seg.soc_final
+    if settings.match == "evaluated" and (aim - lo < tol or hi - aim < tol):
+        aim = min(max(aim, lo + tol / 2), hi - tol / 2)
+        tol = tol / 2
+
     def error_at(lam: float):
         t0 = time.perf_counter()
         plan = planner(lam)
         guess = plan.planned_soc - plan.planned_soc[0] + seg.soc_initial
         bt = battery_trajectory(sub, plan.decisions.mode, plan.p_elec_w, soc_guess=guess)
         if settings.match == "evaluated":
-            err = bt.soc[-1] - seg.soc_final
+            err = bt.soc[-1] - aim
         else:
             err = seg.soc_initial - plan.planned_soc0
         step_times.append(time.perf_counter() - t0)
@@ -97,7 +106,7 @@ def _solve_segment(problem: Problem, seg: Segment, make_planner: Callable[[Probl
 
     lam = lam0
     for _ in range(3):  # re-plan with battery bounds at the SoC actually reached, if needed
-        res = bisect_costate(error_at, lam0=lam, tol=settings.soc_tolerance, max_iter=settings.max_iterations,
+        res = bisect_costate(error_at, lam0=lam, tol=tol, max_iter=settings.max_iterations,
                              min_step=settings.min_costate_step, widen=settings.costate_widen)
         plan, bt = res.best.solution
         over = (bt.p_base_w > bt.p_hi_w + 1e-3) | (bt.p_base_w < bt.p_lo_w - 1e-3)
@@ -107,56 +116,73 @@ def _solve_segment(problem: Problem, seg: Segment, make_planner: Callable[[Probl
         lam = res.lam
     if (res.status == "target_missed" and settings.mix_at_jump and res.below is not None
             and res.above is not None and abs(res.above.lam - res.below.lam) < settings.min_costate_step):
-        mixed = _mix_at_jump(sub, seg, res, settings)
+        mixed = _mix_at_jump(sub, seg, res, settings, aim, tol)
         if mixed is not None:
             plan, bt = mixed
     seg.result, seg.plan, seg.trajectory = res, plan, bt.soc
 
 
-def _mix_at_jump(sub: Problem, seg: Segment, res: BisectionResult, settings: SearchSettings):
+def _mix_at_jump(sub: Problem, seg: Segment, res: BisectionResult, settings: SearchSettings,
+                 aim: float, tol: float):
     """Join the two solutions either side of a jump of the SoC-costate relation (thesis 8.1).
 
     At the jump costate both mode sequences are optimal (their costs agree
-    to the costate step); intervals [0, t) from the one below the target and
-    [t, N) from the one above give every SoC in between, so the interval t
-    is searched (bisection over t) for the join that meets the target.  Only
-    the join's own transition is new, and the evaluator charges it.
+    to the costate step); intervals [0, t) from one and [t, N) from the other
+    give every SoC in between, so the interval t is searched (bisection over
+    t) for the join that meets the target.  Both orders are tried and the one
+    whose SoC stays inside the window is kept.  Only the join's own
+    transition is new, and the evaluator charges it.
     """
-    (pa, _), (pb, _) = res.below.solution, res.above.solution
-    da, db = pa.decisions, pb.decisions
+    below, above = res.below.solution[0], res.above.solution[0]
+    lam_mid = 0.5 * (res.below.lam + res.above.lam)
+    lo_soc, hi_soc = sub.soc_min, sub.soc_max
 
-    def join(t: int) -> tuple[Plan, object]:
+    def join(first: Plan, second: Plan, t: int) -> tuple[float, tuple]:
+        """Intervals [0, t) of ``first`` and [t, N) of ``second``."""
+        da, db = first.decisions, second.decisions
         cat = lambda a, b: np.concatenate((a[:t], b[t:]))  # noqa: E731
         dec = Decisions(cat(da.mode, db.mode), cat(da.t_ice_nm, db.t_ice_nm), cat(da.t_isg_nm, db.t_isg_nm),
-                        cat(da.t_erad_nm, db.t_erad_nm), costate=0.5 * (res.below.lam + res.above.lam))
-        dsoc = cat(np.diff(pa.planned_soc), np.diff(pb.planned_soc))
+                        cat(da.t_erad_nm, db.t_erad_nm), costate=lam_mid)
+        dsoc = cat(np.diff(first.planned_soc), np.diff(second.planned_soc))
         planned = np.empty(dsoc.size + 1)
         planned[-1] = seg.soc_final
         planned[:-1] = seg.soc_final - np.cumsum(dsoc[::-1])[::-1]
         dec.planned_soc = planned
-        fuel_map = cat(pa.fuel_map_gps, pb.fuel_map_gps)
-        plan = Plan(float(dec.costate), dec, cat(pa.p_elec_w, pb.p_elec_w), planned,
-                    planned_fuel_g(sub, dec.mode, fuel_map), 0.5 * (pa.cost_j + pb.cost_j), fuel_map)
+        fuel_map = cat(first.fuel_map_gps, second.fuel_map_gps)
+        plan = Plan(lam_mid, dec, cat(first.p_elec_w, second.p_elec_w), planned,
+                    planned_fuel_g(sub, dec.mode, fuel_map), 0.5 * (first.cost_j + second.cost_j), fuel_map)
         bt = battery_trajectory(sub, dec.mode, plan.p_elec_w)
-        err = bt.soc[-1] - seg.soc_final if settings.match == "evaluated" else seg.soc_initial - planned[0]
+        err = bt.soc[-1] - aim if settings.match == "evaluated" else seg.soc_initial - planned[0]
         return err, (plan, bt)
 
-    lo, hi = 0, sub.n_intervals  # err(0) > 0 (all from above), err(N) < 0 (all from below)
-    best = None
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        err, sol = join(mid)
-        if best is None or abs(err) < abs(best[0]):
-            best = (err, sol, mid)
-        if abs(err) <= settings.soc_tolerance:
-            break
-        if err > 0:
-            lo = mid
-        else:
-            hi = mid
-    if best is None or abs(best[0]) > settings.soc_tolerance:
+    def search(first: Plan, second: Plan, sign: float):
+        """Bisection over the join interval; ``sign`` is the sign of the error with t = 0."""
+        lo, hi = 0, sub.n_intervals
+        best = None
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            err, sol = join(first, second, mid)
+            if best is None or abs(err) < abs(best[0]):
+                best = (err, sol, mid)
+            if abs(err) <= tol:
+                break
+            if err * sign > 0:
+                lo = mid
+            else:
+                hi = mid
+        return best
+
+    # both orders of the join meet the target somewhere; keep the one that stays inside the window
+    found = []
+    for first, second, sign in ((below, above, 1.0), (above, below, -1.0)):
+        best = search(first, second, sign)
+        if best is not None and abs(best[0]) <= tol:
+            soc = best[1][1].soc
+            excess = float(np.max(np.maximum(lo_soc - soc, 0.0) + np.maximum(soc - hi_soc, 0.0)))
+            found.append((excess, abs(best[0]), best))
+    if not found:
         return None
-    err, (plan, bt), t = best
+    err, (plan, bt), t = min(found, key=lambda f: (f[0], f[1]))[2]
     res.status = "ok"
     res.message = (f"the SoC jumps across the target at costate {plan.lam:.7g}; the two optimal solutions "
                    f"either side are joined at interval {t}")
@@ -178,6 +204,7 @@ def solve_with_costate(problem: Problem, make_planner: Callable[[Problem, int, i
     segments = [Segment(0, n, problem.scenario.soc_initial, problem.scenario.soc_final, problem.initial_mode)]
     _solve_segment(problem, segments[0], make_planner, settings, lam0, step_times)
     first = segments[0].result
+    before_split = _trajectory(problem, segments, settings)
     lo, hi = problem.soc_min, problem.soc_max
     splits = 0
     while settings.solution_split:
@@ -185,6 +212,12 @@ def solve_with_costate(problem: Problem, make_planner: Callable[[Problem, int, i
         interior = soc[1:n]
         excess = np.maximum(lo - interior, 0.0) + np.maximum(interior - hi, 0.0)
         if excess.size == 0 or excess.max() <= 1e-9 or splits >= settings.max_splits:
+            break
+        # a violation at an existing split point means that segment missed its pinned SoC by more
+        # than the margin; only points inside a segment can be split further
+        for s in segments[1:]:
+            excess[s.start - 1] = 0.0
+        if excess.max() <= 1e-9:
             break
         tau = int(np.argmax(excess)) + 1
         limit = lo + settings.split_margin if interior[tau - 1] < lo else hi - settings.split_margin
@@ -195,10 +228,15 @@ def solve_with_costate(problem: Problem, make_planner: Callable[[Problem, int, i
         lam_seed = old.result.lam if old.result is not None else lam0
         _solve_segment(problem, left, make_planner, settings, lam_seed, step_times)
         right.initial_mode = int(left.plan.decisions.mode[-1])
+        if settings.match == "evaluated":  # continue from where the left part really ends
+            right.soc_initial = float(left.trajectory[-1])
         _solve_segment(problem, right, make_planner, settings, lam_seed, step_times)
         segments[k:k + 1] = [left, right]
         splits += 1
-    return SearchOutcome(_assemble(problem, segments, settings), segments, first, len(step_times), step_times)
+    decisions = _assemble(problem, segments, settings)
+    if len(segments) > 1:  # thesis Figure 7.6: the trajectory before the split
+        decisions.info["soc_before_split"] = before_split
+    return SearchOutcome(decisions, segments, first, len(step_times), step_times)
 
 
 def _trajectory(problem: Problem, segments: list[Segment], settings: SearchSettings) -> np.ndarray:
