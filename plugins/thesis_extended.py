@@ -116,6 +116,11 @@ class DdpEcmsReplay(Strategy):
         res = bisect_costate(error_at, lam0=lam0, tol=tol, max_iter=o.max_iterations,
                              min_step=o.min_costate_step, widen=o.costate_widen)
         dec: Decisions = res.best.solution
+        if (res.status != "ok" and o.mix_at_jump and res.below is not None and res.above is not None
+                and res.below.solution.info["lookup_index"] != res.above.solution.info["lookup_index"]):
+            joined = self._join(problem, table, lookup, res, lam_ref, aim, tol)
+            if joined is not None:
+                dec, res.status = joined, "ok"
         if res.status != "ok":
             dec.status, dec.message = "target_missed", res.message
         dec.info.update({
@@ -128,6 +133,39 @@ class DdpEcmsReplay(Strategy):
             "lookup_factors": factors,
             "costate_factor": res.lam,
         })
+        return dec
+
+
+    @staticmethod
+    def _join(problem, table, lookup, res, lam_ref, aim, tol):
+        """Where the final SoC jumps between two look-up entries, take the modes of one entry up to
+        interval t and of the other after it (the split still online), t found by bisection."""
+        a, b = res.below.solution, res.above.solution
+        ma, mb = lookup[a.info["lookup_index"]], lookup[b.info["lookup_index"]]
+        lam = 0.5 * (res.below.lam + res.above.lam) * lam_ref
+
+        def run(t):
+            dec = replay_forward(problem, table, np.concatenate((ma[:t], mb[t:])), lam)
+            op = operating_point(problem, np.arange(problem.n_intervals), dec.mode, dec.t_ice_nm, dec.t_isg_nm,
+                                 dec.t_erad_nm)
+            return battery_trajectory(problem, dec.mode, op.p_elec).soc[-1] - aim, dec
+
+        lo, hi = 0, problem.n_intervals  # t = 0: all from above (error > 0); t = N: all from below
+        best = None
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            err, dec = run(mid)
+            if best is None or abs(err) < abs(best[0]):
+                best = (err, dec, mid)
+            if abs(err) <= tol:
+                break
+            lo, hi = (mid, hi) if err > 0 else (lo, mid)
+        if best is None or abs(best[0]) > tol:
+            return None
+        err, dec, t = best
+        dec.message = (f"the final SoC jumps between look-up entries {a.info['lookup_index']} and "
+                       f"{b.info['lookup_index']}; their mode sequences are joined at interval {t}")
+        dec.info["joined_at_interval"] = t
         return dec
 
 
