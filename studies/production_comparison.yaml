@@ -14,6 +14,7 @@ strategies:
   baseline_cdcs:
   ddp_ecms:
   ddp_ecms_replay:
+  aecms:            # beyond the thesis: adaptive ECMS without route preview
 reference: baseline_cdcs
 cycles:
   - {route: "udds+hwfet+wltc_class3b", name: commute}

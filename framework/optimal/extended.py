@@ -144,13 +144,33 @@ def replay_forward(problem: Problem, table: SplitTable, modes: np.ndarray, lam) 
     The SoC advances with the evaluator's battery model.  ``lam`` is a
     costate or one per interval.
     """
+    return forward_ecms(problem, table, lam, modes=modes)
+
+
+def forward_ecms(problem: Problem, table: SplitTable, costate, modes: np.ndarray | None = None) -> Decisions:
+    """Forward simulation choosing the split (and, without ``modes``, the mode) online by ECMS.
+
+    ``costate`` is a float, one value per interval, or a callable
+    ``costate(i, soc) -> float`` called once per interval in time order with
+    the SoC at the interval start (an online costate controller).  Without
+    prescribed ``modes`` the mode with the lowest H dt plus the transition
+    fuel it can see now (from the previous interval's mode) is taken; the
+    transitions' battery energy is inside P_ech through the interval battery
+    model.  Candidates that would leave the SoC window are never taken.
+    """
     p = problem
     veh = p.vehicle
     bat = veh.battery
     n, dt = p.n_intervals, p.dt_s
     kind = _transition_kinds(p)
     e_ice = veh.transitions.ice_start_energy_j
-    lam_i = np.broadcast_to(np.asarray(lam, dtype=float), (n,))
+    fuel_tr_j = p.transition_fuel_g * (veh.engine.fuel_lhv_jpkg / 1000.0)
+    if callable(costate):
+        lam_of = costate
+    else:
+        lam_arr = np.broadcast_to(np.asarray(costate, dtype=float), (n,))
+        lam_of = lambda i, soc: float(lam_arr[i])  # noqa: E731
+    lam_used = np.empty(n)
     soc = p.scenario.soc_initial
     prev = p.initial_mode
     out_modes = np.empty(n, dtype=np.int64)
@@ -159,12 +179,14 @@ def replay_forward(problem: Problem, table: SplitTable, modes: np.ndarray, lam) 
     planned = np.empty(n + 1)
     planned[0] = soc
     for i in range(n):
+        lam = float(lam_of(i, soc))
+        lam_used[i] = lam
         lo, hi = comp.battery_power_limits_w(bat, soc)
         hi = hi - e_ice / dt
         ts = p.erad_sync_time_s[i]
         t_sync = min(ts, dt) if ts > 0 else 0.0
 
-        def best_in(modes_try):
+        def best_in(modes_try, with_transition_fuel):
             kd = kind[prev, modes_try]  # (r,)
             extra = np.where(kd & 1, e_ice / dt, 0.0)[:, None]
             if t_sync > 0:
@@ -180,24 +202,32 @@ def replay_forward(problem: Problem, table: SplitTable, modes: np.ndarray, lam) 
             # SoC guard: never leave the window (a forward controller knows its SoC)
             soc_next = soc - charge / bat.capacity_as
             ok = ok & (soc_next >= p.soc_min) & (soc_next <= p.soc_max)
-            h = np.where(adm & ok, table.p_fuel_w[i, modes_try] + lam_i[i] * chem, _INF)
+            h = np.where(adm & ok, table.p_fuel_w[i, modes_try] + lam * chem, _INF) * dt
+            if with_transition_fuel:
+                h = h + fuel_tr_j[prev, modes_try][:, None]
             flat = int(np.argmin(h))
             r, k = divmod(flat, h.shape[1])
             return h[r, k], modes_try[r], k, charge[r, k]
 
-        h, m, k, charge = best_in(np.array([modes[i]]))
-        if not np.isfinite(h):
-            h, m, k, charge = best_in(np.flatnonzero(p.allowed[i]))
-            overrides += 1
+        allowed = np.flatnonzero(p.allowed[i])
+        if modes is not None:
+            h, m, k, charge = best_in(np.array([modes[i]]), False)
             if not np.isfinite(h):
-                raise InfeasibleError(f"replay: no feasible control at interval {i} (SoC {soc:.4f})")
+                h, m, k, charge = best_in(allowed, False)
+                overrides += 1
+        else:
+            h, m, k, charge = best_in(allowed, True)
+        if not np.isfinite(h):
+            raise InfeasibleError(f"no feasible control at interval {i} (t = {p.grid.time_s[i]:g} s, "
+                                  f"SoC {soc:.4f})")
         out_modes[i], ks[i] = m, k
         soc = soc - charge / bat.capacity_as
         planned[i + 1] = soc
         prev = m
     idx = np.arange(n)
+    constant = not callable(costate) and np.ndim(costate) == 0
     dec = Decisions(out_modes, table.t_ice_nm[idx, out_modes, ks], table.t_isg_nm[idx, out_modes, ks],
-                    table.t_erad_nm[idx, out_modes, ks], costate=lam_i.copy() if np.ndim(lam) else float(lam),
+                    table.t_erad_nm[idx, out_modes, ks], costate=float(costate) if constant else lam_used,
                     planned_soc=planned)
     dec.info["mode_overrides"] = overrides
     return dec
