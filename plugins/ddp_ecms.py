@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import time
 
+from pydantic import Field
+
 from emsbench import hookimpl
 from emsbench.optimal.options import CostateSearchOptions, record_search, search_settings
 from emsbench.optimal.planner import DdpPlanner
@@ -25,7 +27,12 @@ from emsbench.strategy import Decisions, Strategy
 
 
 class DdpEcmsOptions(CostateSearchOptions):
-    """Options of ``ddp_ecms``: power-split resolution, costate search and solution split."""
+    """Options of ``ddp_ecms``: power-split resolution, costate search, solution split, driveability."""
+
+    min_ice_on_s: float = Field(0.0, ge=0, le=600, description="driveability: shortest engine run [s], "
+                                "enforced exactly by a dwell counter in the DP state (0 = off, as in the thesis)")
+    min_gear_dwell_s: float = Field(0.0, ge=0, le=600, description="driveability: shortest time an engaged gear "
+                                    "is held [s], enforced exactly (0 = off, as in the thesis)")
 
 
 class DdpEcms(Strategy):
@@ -43,7 +50,8 @@ class DdpEcms(Strategy):
 
         def make_planner(sub: Problem, start: int, stop: int) -> DdpPlanner:
             soc_ref = 0.5 * (sub.scenario.soc_initial + sub.scenario.soc_final)
-            return DdpPlanner(sub, table.segment(start, stop), soc_ref)
+            return DdpPlanner(sub, table.segment(start, stop), soc_ref, min_ice_on_s=o.min_ice_on_s,
+                              min_gear_dwell_s=o.min_gear_dwell_s)
 
         outcome = solve_with_costate(problem, make_planner, search_settings(o))
         return record_search(outcome.decisions, outcome, build)

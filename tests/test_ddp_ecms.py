@@ -137,3 +137,20 @@ def test_full_depletion_records_planned_and_evaluated(spa_t8):
     assert ev.timeseries.soc.values.min() >= p.soc_min - 1e-9
     # the thesis's planned xi_0 (battery at the mean SoC) differs from the real initial SoC
     assert "planned_soc0" in d.info and abs(d.info["planned_soc0"] - 0.95) > 1e-4
+
+
+@pytest.mark.parametrize("opts", [{"min_ice_on_s": 20.0}, {"min_gear_dwell_s": 5.0},
+                                  {"min_ice_on_s": 10.0, "min_gear_dwell_s": 4.0}])
+def test_driveability_minimums_are_enforced_exactly(spa_t8, cs_runs, opts):
+    from emsbench.optimal.ddp import dwell_ok
+    p, d0, ev0 = cs_runs["nedc"]
+    d = make_strategy("ddp_ecms", opts).solve(p)
+    ev = evaluate(p, d, equivalence_factor=ev0.metrics["costate"])
+    assert ev.status in ("ok", "target_missed"), ev.message
+    a = int(np.ceil(opts.get("min_ice_on_s", 0.0) / p.dt_s))
+    g = int(np.ceil(opts.get("min_gear_dwell_s", 0.0) / p.dt_s))
+    assert dwell_ok(p.ice_on, p.gear, d.mode, a, g, p.initial_mode)
+    # the unconstrained optimum breaks at least one of the minimums, and obeying them costs fuel
+    assert not dwell_ok(p.ice_on, p.gear, d0.mode, a, g, p.initial_mode)
+    ref = evaluate(p, d0, equivalence_factor=ev0.metrics["costate"])
+    assert ev.metrics["equivalent_fuel_g"] >= ref.metrics["equivalent_fuel_g"] * (1 - 1e-3)

@@ -20,7 +20,7 @@ from ..evaluator import operating_point
 from ..problem import Problem
 from ..strategy import Decisions
 from ..vehicle import components as comp
-from .ddp import solve_modes, transition_costs
+from .ddp import dwell_ok, solve_modes, solve_modes_dwell, transition_costs
 from .split import SplitTable, minimise
 
 
@@ -74,16 +74,22 @@ class DdpPlanner:
     with_transitions
         Include transition costs in the DP decision (False: pure ECMS,
         which picks the lowest Hamiltonian per interval).
+    min_ice_on_s, min_gear_dwell_s
+        Driveability: shortest engine run and gear hold [s], enforced exactly
+        by dwell counters in the DP state (0: off, as in the thesis).
     """
 
     def __init__(self, problem: Problem, table: SplitTable, soc_ref: float,
-                 mode_mask: np.ndarray | None = None, with_transitions: bool = True) -> None:
+                 mode_mask: np.ndarray | None = None, with_transitions: bool = True,
+                 min_ice_on_s: float = 0.0, min_gear_dwell_s: float = 0.0) -> None:
         self.problem = problem
         self.table = table
         self.soc_ref = float(soc_ref)
         self.p_ech = table.chemical_power_w(problem, self.soc_ref)
         self.mode_mask = mode_mask
         self.with_transitions = with_transitions
+        self.min_ice_on = int(np.ceil(min_ice_on_s / problem.dt_s - 1e-9)) if min_ice_on_s > 0 else 0
+        self.min_gear = int(np.ceil(min_gear_dwell_s / problem.dt_s - 1e-9)) if min_gear_dwell_s > 0 else 0
         fuel_j, batt_j = transition_costs(problem)
         self.transition_battery_j = batt_j
         if not with_transitions:
@@ -93,6 +99,13 @@ class DdpPlanner:
         n = problem.n_intervals
         est = np.linspace(problem.scenario.soc_initial, problem.scenario.soc_final, n)
         self.set_battery_bounds(*battery_bounds(problem, est))
+
+    def accepts(self, modes: np.ndarray) -> bool:
+        """Whether a mode sequence meets this planner's own constraints (the dwell times)."""
+        if not (self.min_ice_on or self.min_gear):
+            return True
+        p = self.problem
+        return dwell_ok(p.ice_on, p.gear, modes, self.min_ice_on, self.min_gear, p.initial_mode)
 
     def set_battery_bounds(self, p_lo_w, p_hi_w) -> None:
         """Restrict candidates to battery power in [p_lo, p_hi] per interval."""
@@ -108,7 +121,11 @@ class DdpPlanner:
         veh = p.vehicle
         n, dt = p.n_intervals, p.dt_s
         ham = minimise(self._fuel_masked, self._ech_masked, None, lam)
-        path = solve_modes(ham.h_w, dt, self.fuel_j, self.batt_j, lam, p.initial_mode)
+        if self.min_ice_on or self.min_gear:
+            path = solve_modes_dwell(ham.h_w, dt, self.fuel_j, self.batt_j, lam, p.initial_mode, p.ice_on, p.gear,
+                                     self.min_ice_on, self.min_gear)
+        else:
+            path = solve_modes(ham.h_w, dt, self.fuel_j, self.batt_j, lam, p.initial_mode)
         if not np.isfinite(path.cost_j):
             bad = np.flatnonzero(~np.isfinite(ham.h_w).any(axis=1))
             where = (f"; first interval without a feasible mode: {int(bad[0])} "

@@ -116,14 +116,14 @@ def _solve_segment(problem: Problem, seg: Segment, make_planner: Callable[[Probl
         lam = res.lam
     if (res.status == "target_missed" and settings.mix_at_jump and res.below is not None
             and res.above is not None and abs(res.above.lam - res.below.lam) < settings.min_costate_step):
-        mixed = _mix_at_jump(sub, seg, res, settings, aim, tol)
+        mixed = _mix_at_jump(sub, seg, res, settings, aim, tol, getattr(planner, "accepts", None))
         if mixed is not None:
             plan, bt = mixed
     seg.result, seg.plan, seg.trajectory = res, plan, bt.soc
 
 
 def _mix_at_jump(sub: Problem, seg: Segment, res: BisectionResult, settings: SearchSettings,
-                 aim: float, tol: float):
+                 aim: float, tol: float, accepts=None):
     """Join the two solutions either side of a jump of the SoC-costate relation (thesis 8.1).
 
     At the jump costate both mode sequences are optimal (their costs agree
@@ -156,7 +156,12 @@ def _mix_at_jump(sub: Problem, seg: Segment, res: BisectionResult, settings: Sea
         return err, (plan, bt)
 
     def search(first: Plan, second: Plan, sign: float):
-        """Bisection over the join interval; ``sign`` is the sign of the error with t = 0."""
+        """Bisection over the join interval; ``sign`` is the sign of the error with t = 0.
+
+        With ``accepts`` (a planner's own constraints on mode sequences, e.g.
+        minimum dwell times) the join must also pass it: the intervals next to
+        the bisection's answer are scanned for the nearest one that does.
+        """
         lo, hi = 0, sub.n_intervals
         best = None
         while hi - lo > 1:
@@ -170,7 +175,16 @@ def _mix_at_jump(sub: Problem, seg: Segment, res: BisectionResult, settings: Sea
                 lo = mid
             else:
                 hi = mid
-        return best
+        if best is None or accepts is None or accepts(best[1][0].decisions.mode):
+            return best
+        t0 = best[2]
+        for d in range(1, 400):
+            for t in (t0 - d, t0 + d):
+                if 0 < t < sub.n_intervals:
+                    err, sol = join(first, second, t)
+                    if abs(err) <= tol and accepts(sol[0].decisions.mode):
+                        return err, sol, t
+        return None
 
     # both orders of the join meet the target somewhere; keep the one that stays inside the window
     found = []

@@ -62,3 +62,27 @@ def test_ddp_ties_are_deterministic():
     a = solve_modes(h, 1.0, fuel, batt, 1.0, 0)
     b = solve_modes(h, 1.0, fuel, batt, 1.0, 0)
     assert list(a.modes) == list(b.modes) == [0, 0, 0, 0]
+
+
+@given(small_dp(), st.data())
+@settings(max_examples=200)
+def test_dwell_ddp_equals_brute_force_over_admissible_sequences(case, data):
+    from emsbench.optimal.ddp import dwell_ok, solve_modes_dwell
+    h, fuel, batt, lam, dt, init = case
+    n, m = h.shape
+    ice_on = np.array(data.draw(st.lists(st.booleans(), min_size=m, max_size=m)))
+    gear = np.array(data.draw(st.lists(st.integers(0, 2), min_size=m, max_size=m)))
+    gear = np.where(ice_on, gear, 0)
+    a_min = data.draw(st.integers(0, 3))
+    g_min = data.draw(st.integers(0, 3))
+    path = solve_modes_dwell(h, dt, fuel, batt, lam, init, ice_on, gear, a_min, g_min)
+    ok = [seq for seq in itertools.product(range(m), repeat=n)
+          if dwell_ok(ice_on, gear, np.array(seq), a_min, g_min, init)]
+    best = min(path_cost(h, dt, fuel, batt, lam, init, np.array(seq)) for seq in ok)
+    assert np.isclose(path.cost_j, best, rtol=1e-12, atol=1e-9) or (np.isinf(best) and np.isinf(path.cost_j))
+    if np.isfinite(best):
+        assert dwell_ok(ice_on, gear, path.modes, a_min, g_min, init)
+    # with no minimum it is the plain DDP
+    plain = solve_modes(h, dt, fuel, batt, lam, init)
+    free = solve_modes_dwell(h, dt, fuel, batt, lam, init, ice_on, gear, 0, 0)
+    assert np.isclose(free.cost_j, plain.cost_j, rtol=1e-12, atol=1e-9)

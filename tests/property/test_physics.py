@@ -37,7 +37,7 @@ def test_battery_current_inverts_power(u, r_d, r_c, eta, frac):
         abs(float(comp.battery_terminal_power_w(bat, i, 0.5)) - p) <= 1e-9 * max(abs(p), 1.0)
     # SoC moves against the current
     step = float(comp.soc_step(bat, i, 1.0))
-    assert np.sign(step) == -np.sign(i) or i == 0
+    assert np.sign(step) == -np.sign(i) or abs(i) < 1e-12  # (sub-normal currents underflow to 0)
     # chemical power is never less than the terminal power: the battery creates no energy
     assert float(comp.battery_chemical_power_w(bat, i, 0.5)) >= p - 1e-9 * max(abs(p), 1.0)
     # beyond the maximum power point there is no current
