@@ -381,40 +381,10 @@ def read_study_tree(path: str | os.PathLike) -> tuple[dict, dict[str, int], str]
         If the file cannot be read, is not valid YAML (with the line of the
         syntax error), has duplicate or non-name keys, or is not a mapping.
     """
-    from emsbench.vehicle.loader import _plain, _YamlLoader  # the line-recording YAML reader
+    from emsbench.vehicle.loader import read_yaml_tree  # the line-recording YAML reader
 
-    path = Path(path)
+    tree, lines, text = read_yaml_tree(path, "study")
     source = str(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise InputError(f"cannot read study file: {exc.strerror or exc}", source=source) from None
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise InputError(f"not UTF-8 text ({exc.reason} at byte {exc.start})", source=source,
-                         line=raw[:exc.start].count(b"\n") + 1) from None
-    loader = None
-    try:
-        loader = _YamlLoader(text)
-        loader.name = source
-        node = loader.get_single_node()
-        if node is None:
-            raise InputError("empty study file", source=source)
-        lines: dict[str, int] = {}
-        tree = _plain(node, "", lines, loader, [0], 0)
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        what = ", ".join(str(s) for s in (exc.context, exc.problem) if s) or str(exc)
-        raise InputError(f"invalid YAML: {what}", source=source,
-                         line=mark.line + 1 if mark else None) from None
-    except yaml.YAMLError as exc:
-        raise InputError(f"invalid YAML: {exc}", source=source) from None
-    except RecursionError:
-        raise InputError("the YAML document is too deeply nested", source=source) from None
-    finally:
-        if loader is not None:
-            loader.dispose()
     if not isinstance(tree, dict):
         raise InputError("a study file must be a mapping of keys such as name, strategies, cycles",
                          source=source, line=1)

@@ -24,8 +24,7 @@ from pydantic import Field
 
 from emsbench import hookimpl
 from emsbench.optimal.extended import forward_ecms
-from emsbench.optimal.options import SplitGridOptions
-from emsbench.optimal.split import build_split_table
+from emsbench.optimal.options import SplitGridOptions, build_table
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions, Strategy
 
@@ -54,7 +53,7 @@ class Aecms(Strategy):
 
     def solve(self, problem: Problem) -> Decisions:
         o = self.options
-        table = build_split_table(problem, n_ice=o.n_ice_torque, n_isg=o.n_isg_torque, n_regen=o.n_regen_torque)
+        table, _ = build_table(problem, o)
         s0, sf = problem.scenario.soc_initial, problem.scenario.soc_final
         mode = o.reference if o.reference != "auto" else ("constant" if sf == s0 else "distance")
         if mode == "constant":

@@ -13,15 +13,12 @@ matching of the planned xi_0.
 
 from __future__ import annotations
 
-import time
-
 from pydantic import Field
 
 from emsbench import hookimpl
-from emsbench.optimal.options import CostateSearchOptions, record_search, search_settings
+from emsbench.optimal.options import CostateSearchOptions, build_table, record_search, search_settings
 from emsbench.optimal.planner import DdpPlanner
 from emsbench.optimal.search import solve_with_costate
-from emsbench.optimal.split import build_split_table
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions, Strategy
 
@@ -44,9 +41,7 @@ class DdpEcms(Strategy):
 
     def solve(self, problem: Problem) -> Decisions:
         o = self.options
-        t0 = time.perf_counter()
-        table = build_split_table(problem, n_ice=o.n_ice_torque, n_isg=o.n_isg_torque, n_regen=o.n_regen_torque)
-        build = time.perf_counter() - t0
+        table, build = build_table(problem, o)
 
         def make_planner(sub: Problem, start: int, stop: int) -> DdpPlanner:
             soc_ref = 0.5 * (sub.scenario.soc_initial + sub.scenario.soc_final)

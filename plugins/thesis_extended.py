@@ -24,18 +24,11 @@ from emsbench import hookimpl
 from emsbench.evaluator import battery_trajectory, operating_point
 from emsbench.optimal.bisection import bisect_costate
 from emsbench.optimal.extended import ExtendedPlanner, replay_forward
-from emsbench.optimal.options import CostateSearchOptions, record_search, search_settings
+from emsbench.optimal.options import CostateSearchOptions, build_table, record_search, search_settings
 from emsbench.optimal.planner import DdpPlanner
 from emsbench.optimal.search import solve_with_costate
-from emsbench.optimal.split import build_split_table
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions, Strategy
-
-
-def _table(problem: Problem, o):
-    t0 = time.perf_counter()
-    table = build_split_table(problem, n_ice=o.n_ice_torque, n_isg=o.n_isg_torque, n_regen=o.n_regen_torque)
-    return table, time.perf_counter() - t0
 
 
 class ExtendedOptions(CostateSearchOptions):
@@ -50,7 +43,7 @@ class DdpEcmsExtended(Strategy):
     Options = ExtendedOptions
 
     def solve(self, problem: Problem) -> Decisions:
-        table, build = _table(problem, self.options)
+        table, build = build_table(problem, self.options)
         outcome = solve_with_costate(problem, lambda sub, a, b: ExtendedPlanner(sub, table.segment(a, b)),
                                      search_settings(self.options))
         return record_search(outcome.decisions, outcome, build)
@@ -74,7 +67,7 @@ class DdpEcmsReplay(Strategy):
 
     def solve(self, problem: Problem) -> Decisions:
         o = self.options
-        table, build = _table(problem, o)
+        table, build = build_table(problem, o)
         settings = search_settings(o)
 
         def make_planner(sub, a, b):

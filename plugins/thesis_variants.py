@@ -21,7 +21,6 @@ the result.
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 from pydantic import Field
@@ -29,19 +28,12 @@ from pydantic import Field
 from emsbench import hookimpl
 from emsbench.optimal.logic import (erad_logic_mask, gear_logic_gears, gear_logic_mask, ice_logic_mask,
                                     ice_logic_states, solve_with_soc_rules)
-from emsbench.optimal.options import CostateSearchOptions, record_search, search_settings
+from emsbench.optimal.options import CostateSearchOptions, build_table, record_search, search_settings
 from emsbench.optimal.planner import DdpPlanner
 from emsbench.optimal.search import solve_with_costate
-from emsbench.optimal.split import build_split_table
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions, Strategy
 from emsbench.vehicle import components as comp
-
-
-def _table(problem: Problem, o, **kw):
-    t0 = time.perf_counter()
-    table = build_split_table(problem, n_ice=o.n_ice_torque, n_isg=o.n_isg_torque, n_regen=o.n_regen_torque, **kw)
-    return table, time.perf_counter() - t0
 
 
 def _soc_ref(sub: Problem) -> float:
@@ -69,7 +61,7 @@ class Ecms(Strategy):
     Options = EcmsOptions
 
     def solve(self, problem: Problem) -> Decisions:
-        table, build = _table(problem, self.options)
+        table, build = build_table(problem, self.options)
         outcome = solve_with_costate(
             problem, lambda sub, a, b: DdpPlanner(sub, table.segment(a, b), _soc_ref(sub), with_transitions=False),
             search_settings(self.options))
@@ -118,7 +110,7 @@ class EradStartLogic(Strategy):
         o = self.options
         p_thr, v_thr = erad_thresholds(problem, o.erad_power_threshold_kw, o.erad_speed_threshold_kmh)
         mask = erad_logic_mask(problem, p_thr, v_thr)
-        table, build = _table(problem, o, erad_torque_logic=self.torque_logic)
+        table, build = build_table(problem, o, erad_torque_logic=self.torque_logic)
         outcome = solve_with_costate(
             problem, lambda sub, a, b: DdpPlanner(sub, table.segment(a, b), _soc_ref(sub), mode_mask=mask[a:b]),
             search_settings(o))
@@ -185,7 +177,7 @@ class IceStartLogic(Strategy):
         speeds = o.speed_axis_kmh or speeds
         socs = o.soc_axis or socs
         power = o.power_on_kw or power
-        table, build = _table(problem, o)
+        table, build = build_table(problem, o)
         # electric driving must be possible where the logic keeps the engine off
         veh = problem.vehicle
         ev_modes = np.flatnonzero(~problem.ice_on)
@@ -233,7 +225,7 @@ class GearLogic(Strategy):
         if len(socs) != len(o.shift_min_rpm):
             from emsbench.errors import InputError
             raise InputError("shift_soc_axis and shift_min_rpm need the same length", field="shift_min_rpm")
-        table, build = _table(problem, o)
+        table, build = build_table(problem, o)
 
         def mask_for(soc):
             return gear_logic_mask(problem, gear_logic_gears(problem, soc, socs, o.shift_min_rpm, o.shift_max_load))

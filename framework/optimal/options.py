@@ -7,6 +7,7 @@ same way, so their results read alike.
 
 from __future__ import annotations
 
+import time
 from typing import Literal
 
 import numpy as np
@@ -14,6 +15,7 @@ from pydantic import Field
 
 from ..strategy import Decisions, StrategyOptions
 from .search import SearchSettings
+from .split import SplitTable, build_split_table
 
 
 class SplitGridOptions(StrategyOptions):
@@ -67,3 +69,11 @@ def record_search(dec: Decisions, outcome, build_time_s: float) -> Decisions:
         "build_time_s": build_time_s,
     })
     return dec
+
+
+def build_table(problem, options: SplitGridOptions, **kwargs) -> tuple[SplitTable, float]:
+    """The power-split candidates at the options' resolution, and the time it took [s]."""
+    t0 = time.perf_counter()
+    table = build_split_table(problem, n_ice=options.n_ice_torque, n_isg=options.n_isg_torque,
+                              n_regen=options.n_regen_torque, **kwargs)
+    return table, time.perf_counter() - t0

@@ -292,7 +292,6 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
     r = veh.isg_ratio
     has_isg = veh.isg is not None
     has_rear = veh.rear is not None
-    rows_all = np.arange(n)
 
     # --- ERAD per interval (shared by every ERAD-on mode)
     if has_rear:

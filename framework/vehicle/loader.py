@@ -117,8 +117,11 @@ def _plain(node: yaml.Node, key: str, lines: dict[str, int], loader: _YamlLoader
                          field=key or None) from None
 
 
-def read_vehicle_tree(path: str | PathLike) -> tuple[dict, dict[str, int]]:
-    """Parse a vehicle YAML file into a plain tree and the line of every dotted key.
+def read_yaml_tree(path: str | PathLike, what: str = "vehicle") -> tuple[dict, dict[str, int], str]:
+    """Parse a YAML file into a plain tree, the line of every dotted key, and its text.
+
+    The line-recording reader shared by vehicle and study files; ``what``
+    names the kind of file in messages.
 
     Raises
     ------
@@ -131,7 +134,7 @@ def read_vehicle_tree(path: str | PathLike) -> tuple[dict, dict[str, int]]:
     try:
         raw = path.read_bytes()
     except OSError as exc:
-        raise InputError(f"cannot read vehicle file: {exc.strerror or exc}", source=source) from None
+        raise InputError(f"cannot read {what} file: {exc.strerror or exc}", source=source) from None
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -143,7 +146,7 @@ def read_vehicle_tree(path: str | PathLike) -> tuple[dict, dict[str, int]]:
         loader.name = source
         node = loader.get_single_node()
         if node is None:
-            raise InputError("empty vehicle file", source=source)
+            raise InputError(f"empty {what} file", source=source)
         lines: dict[str, int] = {}
         tree = _plain(node, "", lines, loader, [0], 0)
     except yaml.MarkedYAMLError as exc:
@@ -160,6 +163,12 @@ def read_vehicle_tree(path: str | PathLike) -> tuple[dict, dict[str, int]]:
     finally:
         if loader is not None:
             loader.dispose()
+    return tree, lines, text
+
+
+def read_vehicle_tree(path: str | PathLike) -> tuple[dict, dict[str, int]]:
+    """Parse a vehicle YAML file into a plain tree and the line of every dotted key (see :func:`read_yaml_tree`)."""
+    tree, lines, _ = read_yaml_tree(path, "vehicle")
     return tree, lines
 
 
