@@ -349,19 +349,7 @@ def run_from_dataset(ds: xr.Dataset) -> RunResult:
 
 def write_run(result: RunResult, path: str | os.PathLike, attrs: dict[str, Any] | None = None) -> Path:
     """Write one run to NetCDF atomically (see :func:`run_to_dataset`)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    ds = run_to_dataset(result, attrs)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        ds.to_netcdf(tmp, engine="netcdf4")
-        _readable(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-    return path
+    return _write_netcdf_atomic(run_to_dataset(result, attrs), path)
 
 
 def read_run(path: str | os.PathLike) -> tuple[RunResult, dict[str, Any]]:
@@ -380,12 +368,17 @@ def _readable(path: str) -> None:
 
 def write_results(tree: xr.DataTree, path: str | os.PathLike) -> Path:
     """Write ``tree`` to NetCDF atomically: a failure leaves no half-written file."""
+    return _write_netcdf_atomic(tree, path)
+
+
+def _write_netcdf_atomic(obj, path: str | os.PathLike) -> Path:
+    """Write a Dataset or DataTree to a temporary file beside ``path``, then rename it into place."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
-        tree.to_netcdf(tmp, engine="netcdf4")
+        obj.to_netcdf(tmp, engine="netcdf4")
         _readable(tmp)
         os.replace(tmp, path)
     finally:
