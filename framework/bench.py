@@ -9,8 +9,15 @@ its number of steps.  Peak memory is measured in one further run with
 tracemalloc (Python and numpy allocations).
 
 Targets (issue tracker): ``ddp_ecms`` on WLTC class 3b within 1.0 s median,
-20 ms per bisection step and 1 GiB.  A benchmark reports figures; it does not
-fail a test suite.
+20 ms per bisection step and 1 GiB; ``global_dp`` on WLTC class 3b with 1001
+SoC points over the window and all 20 modes within 60 s and 4 GiB (one run,
+timed while tracemalloc traces it, so the figure is on the safe side).  A
+benchmark reports figures; it does not fail a test suite.
+
+Grid convergence (:data:`CONVERGENCE`): ``global_dp`` on NEDC, charge
+sustaining, at N, 2N and 4N SoC points over the window (no band
+refinement): the evaluated fuel and the DP's own cost-to-go at each, and the
+change from the coarser grid.
 """
 
 from __future__ import annotations
@@ -44,6 +51,7 @@ class BenchCase:
     soc: float = 0.5
     dt_s: float = 1.0
     targets: dict = field(default_factory=dict)  # e.g. {"median_s": 1.0, "step_median_s": 0.02, "peak_mib": 1024}
+    repeat: int | None = None  # fixed number of timed runs (1: one run, timed and traced together)
 
     @property
     def label(self) -> str:
@@ -56,7 +64,12 @@ BENCH_CASES: list[BenchCase] = [
     BenchCase("ddp_ecms", "wltc_class3b", targets={"median_s": 1.0, "step_median_s": 0.02, "peak_mib": 1024.0}),
     BenchCase("baseline_cdcs", "wltc_class3b"),
     BenchCase("ddp_ecms_extended", "wltc_class3b", targets={"ratio_to_ddp_ecms": 30.0}),
+    BenchCase("global_dp", "wltc_class3b", options={"soc_points": 1001, "refine": 0}, repeat=1,
+              targets={"median_s": 60.0, "peak_mib": 4096.0}),
 ]
+
+#: Grid convergence of global_dp: (cycle, SoC points N, 2N, 4N).
+CONVERGENCE: tuple[str, tuple[int, ...]] = ("nedc", (501, 1001, 2001))
 
 
 def run_case(case: BenchCase, repeat: int = 5) -> dict[str, Any]:
@@ -65,19 +78,32 @@ def run_case(case: BenchCase, repeat: int = 5) -> dict[str, Any]:
     problem = build_problem(resolve_cycle(case.cycle), vehicle, Scenario(case.soc, case.soc), case.dt_s)
     times, steps, step_medians = [], [], []
     decisions = None
-    for _ in range(repeat):
-        strategy = make_strategy(case.strategy, case.options)
-        t0 = time.perf_counter()
-        decisions = strategy.solve(problem)
-        times.append(time.perf_counter() - t0)
+    repeat = case.repeat or repeat
+    if case.repeat == 1:  # one (long) run: timed while traced
+        tracemalloc.start()
+        try:
+            t0 = time.perf_counter()
+            decisions = make_strategy(case.strategy, case.options).solve(problem)
+            times.append(time.perf_counter() - t0)
+            _, peak = tracemalloc.get_traced_memory()
+        finally:
+            tracemalloc.stop()
         steps.append(decisions.info.get("bisection_steps", 0))
         step_medians.append(decisions.info.get("step_median_s", float("nan")))
-    tracemalloc.start()
-    try:
-        make_strategy(case.strategy, case.options).solve(problem)
-        _, peak = tracemalloc.get_traced_memory()
-    finally:
-        tracemalloc.stop()
+    else:
+        for _ in range(repeat):
+            strategy = make_strategy(case.strategy, case.options)
+            t0 = time.perf_counter()
+            decisions = strategy.solve(problem)
+            times.append(time.perf_counter() - t0)
+            steps.append(decisions.info.get("bisection_steps", 0))
+            step_medians.append(decisions.info.get("step_median_s", float("nan")))
+        tracemalloc.start()
+        try:
+            make_strategy(case.strategy, case.options).solve(problem)
+            _, peak = tracemalloc.get_traced_memory()
+        finally:
+            tracemalloc.stop()
     ev = evaluate(problem, decisions)
     record: dict[str, Any] = {
         "strategy": case.strategy, "cycle": case.cycle, "vehicle": case.vehicle, "dt_s": case.dt_s,
@@ -88,6 +114,8 @@ def run_case(case: BenchCase, repeat: int = 5) -> dict[str, Any]:
         "status": ev.status, "fuel_g": ev.metrics["fuel_g"],
         "soc_error": ev.metrics["soc_final"] - case.soc,
     }
+    if "soc_points" in decisions.info:
+        record["soc_points"] = int(decisions.info["soc_points"])
     for key, limit in case.targets.items():
         record[f"target_{key}"] = limit
         if key in record:
@@ -110,6 +138,50 @@ def run_bench(cases: list[BenchCase] | None = None, repeat: int = 5, progress=No
             r["ratio_to_ddp_ecms"] = r["median_s"] / base if base else None
             r["meets_ratio_to_ddp_ecms"] = bool(base and r["ratio_to_ddp_ecms"] <= r["target_ratio_to_ddp_ecms"])
     return records
+
+
+def run_convergence(cycle: str | None = None, points: tuple[int, ...] | None = None,
+                    progress=None) -> list[dict[str, Any]]:
+    """global_dp at each SoC resolution (no band refinement), charge sustaining at 0.5: one record each."""
+    cyc, pts = CONVERGENCE
+    cycle, points = cycle or cyc, points or pts
+    problem = build_problem(resolve_cycle(cycle), resolve_vehicle("spa_t8"), Scenario(0.5, 0.5), 1.0)
+    records: list[dict[str, Any]] = []
+    for n in points:
+        if progress is not None:
+            progress(f"bench: grid convergence, global_dp/{cycle} at {n} SoC points ...")
+        t0 = time.perf_counter()
+        d = make_strategy("global_dp", {"soc_points": n, "refine": 0}).solve(problem)
+        elapsed = time.perf_counter() - t0
+        ev = evaluate(problem, d)
+        rec = {"kind": "convergence", "strategy": "global_dp", "cycle": cycle, "soc_points": n,
+               "soc_grid_step": d.info["soc_grid_step"], "solve_s": elapsed, "status": ev.status,
+               "fuel_g": ev.metrics["fuel_g"], "equivalent_fuel_g": ev.metrics["equivalent_fuel_g"],
+               "soc_final": ev.metrics["soc_final"], "dp_value_g": d.info["dp_value_g"]}
+        if records:
+            prev = records[-1]
+            rec["change_fuel_g"] = rec["fuel_g"] - prev["fuel_g"]
+            rec["change_dp_value_g"] = rec["dp_value_g"] - prev["dp_value_g"]
+        records.append(rec)
+    return records
+
+
+def format_convergence(records: list[dict[str, Any]]) -> str:
+    """Plain-text table of the grid-convergence records."""
+    if not records:
+        return ""
+    head = ["SoC points", "step [-]", "fuel [g]", "change [g]", "equiv. fuel [g]", "DP cost-to-go [g]",
+            "change [g]", "solve [s]", "status"]
+    rows = [[str(r["soc_points"]), f"{r['soc_grid_step']:.2e}", f"{r['fuel_g']:.2f}",
+             f"{r['change_fuel_g']:+.2f}" if "change_fuel_g" in r else "-", f"{r['equivalent_fuel_g']:.2f}",
+             f"{r['dp_value_g']:.2f}", f"{r['change_dp_value_g']:+.2f}" if "change_dp_value_g" in r else "-",
+             f"{r['solve_s']:.1f}", r["status"]] for r in records]
+    widths = [max(len(h), *(len(row[j]) for row in rows)) for j, h in enumerate(head)]
+    title = (f"grid convergence: global_dp on {records[0]['cycle']}, charge sustaining at 0.5, "
+             "uniform grid over the SoC window, no band refinement")
+    lines = [title, "  ".join(h.ljust(w) for h, w in zip(head, widths)), "  ".join("-" * w for w in widths)]
+    lines += ["  ".join(c.ljust(w) for c, w in zip(row, widths)) for row in rows]
+    return "\n".join(lines)
 
 
 def format_records(records: list[dict[str, Any]]) -> str:

@@ -299,17 +299,21 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="speed and memory figures of the fixed benchmark problems",
                        description="Run the fixed benchmark problems several times and print the "
                                    "median wall time, time per costate step, number of steps and "
-                                   "peak memory of each.")
+                                   "peak memory of each; then the grid convergence of global_dp "
+                                   "(fuel at N, 2N and 4N SoC points on NEDC).")
     p.add_argument("--json", metavar="FILE", help="also write the records as a JSON list to FILE")
     p.add_argument("--repeat", type=_workers, default=5, metavar="N", help="timed runs per case (default 5)")
-    p.add_argument("--case", action="append", metavar="STRATEGY/CYCLE", help="run only this case (repeatable)")
+    p.add_argument("--case", action="append", metavar="STRATEGY/CYCLE", help="run only this case (repeatable; "
+                   "skips the grid convergence)")
+    p.add_argument("--no-convergence", action="store_true", help="skip the grid convergence of global_dp")
     p.set_defaults(func=cmd_bench)
     return parser
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
     """``emsbench bench``: speed and memory figures of the fixed benchmark problems."""
-    from emsbench.bench import BENCH_CASES, format_records, run_bench, write_json
+    from emsbench.bench import (BENCH_CASES, format_convergence, format_records, run_bench, run_convergence,
+                                write_json)
 
     cases = BENCH_CASES
     if args.case:
@@ -319,8 +323,14 @@ def cmd_bench(args: argparse.Namespace) -> int:
             raise InputError(f"unknown benchmark case(s) {', '.join(unknown)}; known: {', '.join(known)}",
                              field="--case")
         cases = [known[c] for c in args.case]
-    records = run_bench(cases, args.repeat, progress=lambda msg: print(msg, file=sys.stderr))
+    progress = lambda msg: print(msg, file=sys.stderr)  # noqa: E731
+    records = run_bench(cases, args.repeat, progress=progress)
     print(format_records(records))
+    if not args.case and not args.no_convergence:
+        conv = run_convergence(progress=progress)
+        print()
+        print(format_convergence(conv))
+        records = records + conv
     if args.json:
         print(f"written: {write_json(records, args.json)}")
     return 0

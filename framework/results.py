@@ -36,10 +36,15 @@ METRIC_VARIABLES: dict[str, tuple[str, str]] = {
     "soc_target": ("1", "final-SoC target of the scenario"),
     "distance_km": ("km", "distance driven"),
     "solve_time_s": ("s", "wall time of the strategy's solve"),
+    "gap_to_optimum_pct": ("%", "equivalent fuel above global_dp's on the same cycle, scenario and sweep point "
+                           "(only when global_dp is in the study; < 0 within the SoC grid's resolution)"),
     "status": ("", "ok / failed / infeasible / target_missed"),
     "message": ("", "explanation of a non-ok status"),
 }
 STRING_METRICS = ("status", "message")
+#: The registered strategy whose equivalent fuel is the optimum of ``gap_to_optimum_pct``.
+OPTIMUM_STRATEGY = "global_dp"
+USABLE_STATUS = ("ok", "target_missed")
 
 
 @dataclass
@@ -68,7 +73,7 @@ def _unique(values: Sequence) -> list:
 
 def build_tree(results: Sequence[RunResult], *, reference_strategy: str | None = None,
                attrs: dict[str, Any] | None = None, timeseries: bool = True,
-               internals: bool = False) -> xr.DataTree:
+               internals: bool = False, optimum: str | None = None) -> xr.DataTree:
     """Assemble run results into the DataTree of DESIGN.md.
 
     ``delta_soc0_pct`` is computed against ``reference_strategy`` (default:
@@ -89,6 +94,11 @@ def build_tree(results: Sequence[RunResult], *, reference_strategy: str | None =
         Also write the strategies' internals (:func:`internals_datasets`):
         ``/internals/<cycle>`` from ``RunResult.info`` and ``/ledger`` from
         its energy ledger.
+    optimum
+        Label of the strategy that is the global optimum (a ``global_dp``
+        run; default: the label ``global_dp`` if present).  With it the root
+        gets ``gap_to_optimum_pct`` for every strategy, and the attribute
+        ``optimum_strategy``.
     """
     if not results:
         raise ValueError("no results to assemble")
@@ -121,6 +131,17 @@ def build_tree(results: Sequence[RunResult], *, reference_strategy: str | None =
     # Δξ0 against the reference strategy (thesis sign convention, forward form)
     ref_i = strategies.index(ref)
     arrays["delta_soc0_pct"] = 100.0 * (arrays["soc_final"] - arrays["soc_final"][ref_i:ref_i + 1])
+    # distance from the global optimum, where global_dp ran on the same cycle, scenario and sweep point
+    optimum = optimum or (OPTIMUM_STRATEGY if OPTIMUM_STRATEGY in strategies else None)
+    if optimum is not None and optimum in strategies:
+        g = strategies.index(optimum)
+        usable = np.isin(strings["status"], USABLE_STATUS)
+        opt = np.where(usable[g:g + 1], arrays["equivalent_fuel_g"][g:g + 1], np.nan)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            gap = 100.0 * (arrays["equivalent_fuel_g"] - opt) / opt
+        arrays["gap_to_optimum_pct"] = np.where(usable, gap, np.nan)
+    else:
+        del arrays["gap_to_optimum_pct"]
 
     root = xr.Dataset(coords=coords)
     for name, arr in {**arrays, **strings}.items():
@@ -128,6 +149,8 @@ def build_tree(results: Sequence[RunResult], *, reference_strategy: str | None =
         values = arr.astype(str) if name in STRING_METRICS else arr
         root[name] = (dims, values, {"units": units, "long_name": long_name})
     root.attrs.update({"reference_strategy": ref, **(attrs or {})})
+    if "gap_to_optimum_pct" in arrays:
+        root.attrs["optimum_strategy"] = optimum
 
     children: dict[str, xr.Dataset] = {}
     for cyc in cycles if timeseries else ():

@@ -32,6 +32,8 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from .results import OPTIMUM_STRATEGY
+
 RATIO_METRICS = ("fuel_g", "equivalent_fuel_g", "ice_starts", "gear_shifts", "erad_starts")
 _BASE_DIMS = ("strategy", "cycle", "scenario")
 
@@ -82,6 +84,8 @@ def comparison_frame(tree, reference: str | None = None,
         out[name] = ds[name]
         out[f"{name.removesuffix('_g')}_ratio"] = _ratio(ds[name], r[name])
     out["delta_soc0_pct"] = ds["delta_soc0_pct"]
+    if "gap_to_optimum_pct" in ds:
+        out["gap_to_optimum_pct"] = ds["gap_to_optimum_pct"]
     out["costate"] = ds["costate"]
     out["costate_ratio"] = _ratio(ds["costate"], ds["costate"].sel(strategy=cref))
     use = 100.0 * (ds["soc_initial"] - ds["soc_final"])
@@ -213,6 +217,8 @@ def absolute_markdown(tree) -> str:
             ("ice_starts", "ICE starts", "{:.0f}"), ("gear_shifts", "gear shifts", "{:.0f}"),
             ("erad_starts", "ERAD starts", "{:.0f}"), ("costate", "λ [-]", "{:.4f}"),
             ("solve_time_s", "solve [s]", "{:.2f}")]
+    if "gap_to_optimum_pct" in frame:
+        cols.insert(3, ("gap_to_optimum_pct", "gap to optimum [%]", "{:+.2f}"))
     headers = ["cycle", "scenario", *sweeps, "strategy", "status", *(c[1] for c in cols)]
     numeric = [False] * (4 + len(sweeps)) + [True] * len(cols)
     rows = [[str(r["cycle"]), str(r["scenario"]), *(_coord(r[c]) for c in sweeps),
@@ -222,6 +228,36 @@ def absolute_markdown(tree) -> str:
     notes = [f"- {r['strategy']} / {r['cycle']} / {r['scenario']}: {r['status']}: {r['message']}"
              for _, r in frame.iterrows() if r["status"] != "ok" and "message" in frame]
     return text + ("\n\n" + "\n".join(notes) if notes else "")
+
+
+def gap_markdown(tree) -> str:
+    """Distance of every strategy from ``global_dp`` [%]: a block per scenario (and sweep point), cycles as columns."""
+    ds = _root(tree)
+    if "gap_to_optimum_pct" not in ds:
+        return ""
+    frame = comparison_frame(ds)
+    sweeps = _sweep_columns(frame, ds)
+    cycles = [str(c) for c in ds["cycle"].values]
+    optimum = ds.attrs.get("optimum_strategy", OPTIMUM_STRATEGY)
+    strategies = [s for s in map(str, ds["strategy"].values) if s != optimum]
+    blocks = [f"Equivalent fuel above the global optimum ({optimum}: global_dp on its SoC grid), in %; "
+              "the last row is the optimum itself in g."]
+    for keys, sub in frame.groupby(["scenario", *sweeps], sort=False):
+        keys = keys if isinstance(keys, tuple) else (keys,)
+        present = [c for c in cycles if (sub["cycle"] == c).any()]
+        title = _scenario_title(ds, str(keys[0]))
+        if sweeps:
+            title += " (" + ", ".join(f"{c} = {_coord(v)}" for c, v in zip(sweeps, keys[1:])) + ")"
+
+        def cell(strat, cyc, col, fmt):
+            hit = sub[(sub["strategy"] == strat) & (sub["cycle"] == cyc)]
+            return _num(hit.iloc[0][col], fmt) if len(hit) else "-"
+
+        rows = [[strat, *(cell(strat, c, "gap_to_optimum_pct", "{:+.2f}") for c in present)] for strat in strategies]
+        rows.append([f"{optimum} [g]", *(cell(optimum, c, "equivalent_fuel_g", "{:.1f}")
+                                                    for c in present)])
+        blocks.append(title + "\n\n" + _md_table(["Strategy", *present], rows, [False] + [True] * len(present)))
+    return "\n\n".join(blocks)
 
 
 def tables_markdown(tree, layout: str = "ratios", costate_reference: str | None = None) -> str:
@@ -237,6 +273,8 @@ def tables_markdown(tree, layout: str = "ratios", costate_reference: str | None 
     if layout in ("scenarios", "both"):
         parts += ["## Per scenario (thesis Tables 7.7-7.9)",
                   scenarios_markdown(ds, ref, costate_reference)]
+    if "gap_to_optimum_pct" in ds:
+        parts += ["## Distance from the global optimum", gap_markdown(ds)]
     parts += ["## Absolute values", absolute_markdown(ds)]
     return "\n\n".join(parts) + "\n"
 

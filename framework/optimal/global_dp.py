@@ -1,0 +1,449 @@
+"""Full dynamic programming over SoC and operating mode: the global optimum (beyond the thesis, 9.2).
+
+State
+    The SoC at the start of an interval, on a uniform grid over the
+    scenario's SoC window, and the operating mode of the previous interval
+    (it decides the transition costs).  The vehicle starts key-off.
+Control
+    The operating mode of the interval and its power-split candidate: the
+    same candidates as ``ddp_ecms`` (:func:`~emsbench.optimal.split.build_split_table`),
+    with those that another candidate of the same (interval, mode) beats in
+    both fuel and battery power removed (they can never be optimal: the
+    charge drawn grows monotonically with battery power at every SoC).
+Dynamics
+    The evaluator's battery: explicit Euler from the interval-start SoC with
+    the SoC-dependent open-circuit voltage, the resistance of the power's
+    direction and the coulombic efficiency (thesis eq. 4.27-4.30); the
+    battery power limits at that SoC; the SoC window.  A transition's
+    battery power (engine-start energy over the interval, ERAD
+    synchronisation power during its synchronisation time) is inside the
+    interval's battery current, exactly as the evaluator charges it.  With a
+    transition the DP evaluates two candidates of the mode at every grid
+    SoC: the optimum without the transition and the most-charging one
+    (boundary); the read-out evaluates all.
+Cost
+    Fuel only [g]: the candidates' fuel plus the transition fuel of engine
+    starts and downshifts.  No costate, no equivalence factor.
+Final SoC
+    At or above the target.  The set of states from which the target can be
+    reached is bounded below by a boundary line (Sundstrom, Ambuhl and
+    Guzzella, "On implementation of dynamic programming for optimal control
+    problems with final state constraints", Oil Gas Sci. Technol. 65, 2010):
+    the lowest SoC per (time, previous mode) from which the target is still
+    reachable, computed exactly backwards by inverting the battery step of
+    the most-charging candidate, together with its cost.  Values between the
+    boundary and the first grid point above it are interpolated from the
+    boundary point, so the grid neither leaks infeasible states nor erodes
+    the feasible set by a cell per interval (what +inf terminal costs with
+    plain interpolation do).
+Read-out
+    Forward from the initial SoC on the actual SoC: in every interval the
+    mode and candidate with the least stage cost plus interpolated
+    cost-to-go, the stage computed with the evaluator's interval model
+    (transition power inside the battery current), over all candidates of
+    the table.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from ..errors import InfeasibleError
+from ..evaluator import operating_point
+from ..problem import Problem
+from ..strategy import Decisions
+from ..vehicle import components as comp
+from .extended import _transition_kinds
+from .split import SplitTable
+
+_INF = np.inf
+
+
+def pareto_mask(p_batt_w: np.ndarray, fuel: np.ndarray, feasible: np.ndarray, p_lo_strict_w: np.ndarray) -> np.ndarray:
+    """(N, M, K) candidates not dominated in (battery power, fuel) within their (interval, mode).
+
+    A candidate is dropped when another of the same (interval, mode) has no
+    more battery power and strictly less fuel, and that other one is
+    admissible wherever the dropped one is: its battery power is at or above
+    ``p_lo_strict_w[i]``, the tightest charging limit over the SoC window
+    (all candidates are under the same discharge limit).
+    """
+    pb = np.where(feasible, p_batt_w, _INF)
+    pf = np.where(feasible, fuel, _INF)
+    order = np.lexsort((pf, pb), axis=-1)
+    pb_s = np.take_along_axis(pb, order, axis=2)
+    pf_s = np.take_along_axis(pf, order, axis=2)
+    can_dominate = pb_s >= np.asarray(p_lo_strict_w).reshape(-1, 1, 1)
+    running = np.minimum.accumulate(np.where(can_dominate, pf_s, _INF), axis=2)
+    before = np.concatenate([np.full(running.shape[:2] + (1,), _INF), running[:, :, :-1]], axis=2)
+    # equal battery power: the lexsort puts the cheapest first, the rest are dominated
+    margin = 1e-9 * np.maximum(1.0, np.abs(np.where(np.isfinite(before), before, 0.0)))
+    keep_s = np.isfinite(pb_s) & (~np.isfinite(before) | (pf_s < before - margin))
+    keep = np.zeros_like(keep_s)
+    np.put_along_axis(keep, order, keep_s, axis=2)
+    return keep
+
+
+def exact_candidates(problem: Problem, table: SplitTable) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Battery power [W], fuel [g/s] and feasibility of every table candidate with the evaluator's physics.
+
+    The split tables interpolate the machines' loss maps along torque (a few
+    W off in the three-actuator modes); the DP and its read-out use the
+    evaluator's :func:`~emsbench.evaluator.operating_point` instead, so its
+    SoC trajectory is the evaluator's.
+    """
+    i, m, k = np.nonzero(table.feasible)
+    op = operating_point(problem, i, m, table.t_ice_nm[i, m, k], table.t_isg_nm[i, m, k], table.t_erad_nm[i, m, k])
+    p_batt = np.full(table.shape, np.nan)
+    fuel = np.full(table.shape, np.nan)
+    feasible = np.zeros(table.shape, dtype=bool)
+    p_batt[i, m, k] = op.p_elec + problem.vehicle.aux_power_w
+    fuel[i, m, k] = op.fuel_rate_gps
+    feasible[i, m, k] = op.feasible()
+    return p_batt, fuel, feasible
+
+
+@dataclass
+class _Battery:
+    """Battery quantities on the SoC grid (S,)."""
+
+    u_v: np.ndarray
+    r_dis_ohm: np.ndarray
+    r_chg_ohm: np.ndarray
+    p_lo_w: np.ndarray
+    p_hi_w: np.ndarray
+
+
+def _charge_as(bat, p_w, u, r_dis, r_chg, dt):
+    """Charge drawn [A s] at terminal power ``p_w`` over ``dt`` (eq. 4.30, coulombic efficiency), NaN if impossible."""
+    r = np.where(p_w >= 0.0, r_dis, r_chg)
+    disc = u * u - 4.0 * r * p_w
+    cur = 2.0 * p_w / (u + np.sqrt(np.where(disc >= 0.0, disc, np.nan)))
+    return np.where(cur >= 0.0, cur, bat.coulombic_efficiency * cur) * dt
+
+
+def interval_charge_as(bat, p_w, extra_w, e_sync_j, t_sync_s, dt, soc):
+    """Charge drawn [A s] over an interval and whether the cells can deliver it: the evaluator's model.
+
+    ``p_w`` is the candidate's terminal power (machines and auxiliaries),
+    ``extra_w`` the engine-start power spread over the interval, ``e_sync_j``
+    the ERAD synchronisation energy delivered in the first ``t_sync_s``
+    (0: none).  Where the battery's power limit cannot take base plus
+    synchronisation power, the synchronisation is stretched to the limit, at
+    most the interval (:func:`emsbench.evaluator.battery_trajectory`).
+    Battery quantities at ``soc``, the interval-start SoC; all arguments
+    broadcast.
+    """
+    s = np.asarray(soc, dtype=float)
+    base = np.asarray(p_w, dtype=float) + extra_w
+    u = bat.ocv_v(s)
+    r_d, r_c = bat.r_discharge_ohm(s), bat.r_charge_ohm(s)
+    t_sync = np.asarray(t_sync_s, dtype=float)
+    has = t_sync > 0
+    if not np.any(has):
+        q = _charge_as(bat, base, u, r_d, r_c, dt)
+        return np.nan_to_num(q, nan=0.0), np.isfinite(q)
+    e = np.where(has, e_sync_j, 0.0)
+    lo, hi = comp.battery_power_limits_w(bat, s)
+    room = np.where(e > 0, hi - base, lo - base)
+    big = np.abs(room) > 1e-9
+    need = np.where(big, e / np.where(big, room, 1.0), np.inf)
+    ts = np.where(has, np.minimum(dt, np.maximum(t_sync, np.where(need > 0, need, dt))), 0.0)
+    peak = base + np.where(has, e / np.where(has, ts, 1.0), 0.0)
+    q1 = _charge_as(bat, base, u, r_d, r_c, dt - ts)
+    q2 = np.where(has, _charge_as(bat, peak, u, r_d, r_c, ts), 0.0)
+    q = q1 + q2
+    return np.nan_to_num(q, nan=0.0), np.isfinite(q)
+
+
+def _battery_at(bat, soc) -> tuple:
+    s = np.asarray(soc, dtype=float)
+    lo, hi = comp.battery_power_limits_w(bat, s)
+    return bat.ocv_v(s), bat.r_discharge_ohm(s), bat.r_charge_ohm(s), lo, hi
+
+
+class ValueFunction:
+    """Cost-to-go on the SoC grid with a boundary point per column (mode)."""
+
+    def __init__(self, soc_min: float, step: float, n_points: int) -> None:
+        self.s0 = soc_min
+        self.h = step
+        self.n = n_points
+        self.grid = soc_min + step * np.arange(n_points)
+
+    def __call__(self, values: np.ndarray, b: np.ndarray, vb: np.ndarray, x: np.ndarray, cols) -> np.ndarray:
+        """Interpolate ``values`` (S, M) with boundary (``b``, ``vb``) (M,) at ``x`` in columns ``cols``.
+
+        Below a column's boundary the value is +inf.  In the grid cell whose
+        lower point is infeasible the value is interpolated between the
+        boundary point and the upper grid point.  ``x`` must lie in the
+        window (callers mask the rest).
+        """
+        m = values.shape[1]
+        with np.errstate(invalid="ignore"):
+            pos = (x - self.s0) / self.h
+            pos = np.where(pos >= 0.0, pos, 0.0)  # NaN and below-window queries: masked by the callers
+            j = np.minimum(pos.astype(np.int64), self.n - 2)
+            f = pos - j
+            idx = j * m + cols
+            flat = values.reshape(-1)
+            lo = np.take(flat, idx)
+            hi = np.take(flat, idx + m)
+            out = hi - lo
+            out *= f
+            out += lo
+        bad = ~(out < _INF)  # inf or NaN: an infeasible neighbour, handled on this (small) subset
+        if bad.any():
+            shape = out.shape
+            out = out.reshape(-1)
+            sel = np.flatnonzero(bad)
+            xb = np.broadcast_to(x, shape).reshape(-1)[sel]
+            cb = np.broadcast_to(cols, shape).reshape(-1)[sel]
+            jb, fb = np.broadcast_to(j, shape).reshape(-1)[sel], np.broadcast_to(f, shape).reshape(-1)[sel]
+            lob, hib = lo.reshape(-1)[sel], hi.reshape(-1)[sel]
+            bc, vbc = b[cb], vb[cb]
+            s_lo = self.s0 + jb * self.h
+            with np.errstate(invalid="ignore", divide="ignore"):
+                g = (xb - bc) / np.maximum(s_lo + self.h - bc, 1e-300)
+                from_b = np.where(g > 0.0, vbc + g * (hib - vbc), vbc)
+            # on a feasible grid point its own value; in the boundary's cell (lower point below the
+            # boundary) from the boundary point; an infeasible point above the boundary (a hole the
+            # window's top can leave) stays infeasible
+            res = np.where(np.isfinite(lob) & (fb <= 0.0), lob,
+                           np.where(~np.isfinite(lob) & (s_lo < bc) & (xb >= bc - 1e-12), from_b, _INF))
+            out[sel] = np.where(res < _INF, res, _INF)
+            out = out.reshape(shape)
+        return out
+
+
+@dataclass
+class GlobalSolution:
+    """Result of :func:`solve_global`."""
+
+    decisions: Decisions
+    value_g: float  # DP cost-to-go at the initial state [g]
+    grid: np.ndarray  # the SoC grid
+    values_g: np.ndarray  # (N+1, S, M) cost-to-go [g] on the grid per previous mode
+    boundary_soc: np.ndarray  # (N+1, M) lowest SoC from which the target is reachable, per previous mode
+    boundary_value_g: np.ndarray  # (N+1, M) cost-to-go at the boundary [g]
+    backward_time_s: float
+    forward_time_s: float
+    recoveries: int  # read-out steps where no option had a finite cost-to-go (max charge taken)
+    fuel_g: float  # fuel of the read-out [g] (candidates and transitions, the evaluator's figures)
+
+
+def solve_global(problem: Problem, table: SplitTable, soc_points: int,
+                 progress: Callable[[int, int], None] | None = None) -> GlobalSolution:
+    """Global optimum of fuel with the final SoC at or above the target (module docstring)."""
+    p = problem
+    veh = p.vehicle
+    bat = veh.battery
+    n, m, dt = p.n_intervals, p.n_modes, p.dt_s
+    q_as = bat.capacity_as
+    e_ice_j = veh.transitions.ice_start_energy_j
+    target = p.scenario.soc_final
+    soc_min, soc_max = p.soc_min, p.soc_max
+    step = (soc_max - soc_min) / (soc_points - 1)
+    vf = ValueFunction(soc_min, step, soc_points)
+    grid = vf.grid
+    u, r_d, r_c, lo_w, hi_w = _battery_at(bat, grid)
+    u2 = u * u
+    hi_start_w = hi_w - e_ice_j / dt  # the forward_ecms rule: room for an engine start in every interval
+    kind = _transition_kinds(p)
+    fuel_tr_g = p.transition_fuel_g
+    p_batt_all, fuel_gps, feasible = exact_candidates(p, table)
+    keep = pareto_mask(p_batt_all, fuel_gps, feasible, np.full(n, float(np.max(lo_w))))
+    fuel_g_all = fuel_gps * dt
+    rows = np.arange(m)
+
+    def transition_powers(i, kd):
+        """Engine-start power over the interval, ERAD synchronisation energy and time, for kinds ``kd``."""
+        extra = np.where(kd & 1, e_ice_j / dt, 0.0)
+        ts = p.erad_sync_time_s[i]
+        t_sync = min(ts, dt) if ts > 0 else 0.0
+        e_sync = np.where(kd & 2, p.erad_start_energy_j[i], np.where(kd & 4, p.erad_stop_energy_j[i], 0.0))
+        tsy = np.where(((kd & 6) > 0) & (e_sync != 0.0), t_sync, 0.0)
+        return extra, e_sync, tsy
+
+    def _invert(s_end, p_w, extra, sync, tsy):
+        """Start SoC whose interval (candidate power ``p_w`` plus transition) ends at ``s_end``."""
+        s_st = np.asarray(s_end, dtype=float).copy()
+        for _ in range(4):  # the charge hardly depends on the SoC: each pass gains ~3 digits
+            charge, _ = interval_charge_as(bat, p_w, extra, sync, tsy, dt,
+                                           np.clip(np.nan_to_num(s_st, nan=1.0, posinf=1.0), 0.0, 1.0))
+            s_st = s_end + charge / q_as
+        return np.nan_to_num(s_st, nan=_INF)
+
+    def _admissible_at(s_st, p_w, extra):
+        """Battery limits at the start SoC (the engine-start room kept as everywhere) and the window."""
+        lo, hi = comp.battery_power_limits_w(bat, np.clip(np.nan_to_num(s_st, posinf=1.0), 0.0, 1.0))
+        return np.isfinite(s_st) & (p_w >= lo) & (p_w <= hi - e_ice_j / dt) & (s_st <= soc_max + eps)
+
+    eps = 1e-12
+    values = np.empty((n + 1, soc_points, m))
+    bnd = np.empty((n + 1, m))
+    bnd_v = np.empty((n + 1, m))
+    values[n] = np.where(grid >= target - 1e-12, 0.0, _INF)[:, None]
+    bnd[n], bnd_v[n] = target, 0.0
+    t0 = time.perf_counter()
+    for i in range(n - 1, -1, -1):
+        v_next, b_next, vb_next = values[i + 1], bnd[i + 1], bnd_v[i + 1]
+        mi, ki = np.nonzero(keep[i])  # candidates sorted by mode
+        pb = p_batt_all[i, mi, ki]
+        fuel = fuel_g_all[i, mi, ki]
+        # --- the interval without a transition: G0[s, mode] over all candidates
+        g0 = np.full((soc_points, m), _INF)
+        b0 = np.full(m, _INF)
+        vb0 = np.full(m, _INF)
+        kstar = np.full((soc_points, m), -1)  # G0's optimal candidate (index into mi/ki)
+        cb = np.full(m, -1)  # the most-charging candidate at the boundary
+        if mi.size:
+            # eq. 4.30 at every grid SoC: dSoC = 2 P f_c dt / (Q (U + sqrt(U^2 - 4 R P)))
+            dis = pb >= 0.0
+            r4p = np.where(dis, 4.0 * pb, 0.0)[None, :] * r_d[:, None]
+            r4p += np.where(dis, 0.0, 4.0 * pb)[None, :] * r_c[:, None]
+            with np.errstate(invalid="ignore"):
+                den = np.sqrt(np.subtract(u2[:, None], r4p, out=r4p), out=r4p)
+            den += u[:, None]
+            s_next = (2.0 * dt / q_as) * np.where(dis, 1.0, bat.coulombic_efficiency) * pb / den
+            np.subtract(grid[:, None], s_next, out=s_next)
+            # battery limits at the grid SoC, the window (NaN, impossible currents, fail every test)
+            ok = (s_next >= soc_min - eps) & (s_next <= soc_max + eps)
+            ok &= pb[None, :] >= lo_w[:, None]
+            ok &= pb[None, :] <= hi_start_w[:, None]
+            val = vf(v_next, b_next, vb_next, s_next, mi[None, :])
+            val += fuel[None, :]
+            val[~ok] = _INF
+            starts = np.flatnonzero(np.r_[True, mi[1:] != mi[:-1]])
+            gmin = np.minimum.reduceat(val, starts, axis=1)
+            g0[:, mi[starts]] = gmin
+            n_c = mi.size
+            seg = np.repeat(np.arange(starts.size), np.diff(np.r_[starts, n_c]))
+            score = np.where((val == gmin[:, seg]) & (val < _INF), n_c - np.arange(n_c), 0)
+            first_min = n_c - np.maximum.reduceat(score, starts, axis=1)
+            kstar[:, mi[starts]] = np.where(first_min < n_c, first_min, -1)
+            # boundary: the start SoC from which each candidate lands on the next boundary
+            bt = b_next[mi]
+            s_st = _invert(bt, pb, 0.0, 0.0, 0.0)
+            cb_ok = _admissible_at(s_st, pb, np.zeros_like(pb)) & np.isfinite(bt)
+            s_key = np.where(cb_ok, s_st, _INF)
+            order = np.lexsort((fuel, s_key, mi))
+            first = order[np.flatnonzero(np.r_[True, mi[order][1:] != mi[order][:-1]])]
+            fin = np.isfinite(s_key[first])
+            b0[mi[first]] = s_key[first]
+            vb0[mi[first]] = np.where(fin, fuel[first] + vb_next[mi[first]], _INF)
+            cb[mi[first]] = np.where(fin, first, -1)
+        low = b0 < soc_min + eps  # not binding: the grid's lowest point is feasible
+        b0 = np.where(low, soc_min, b0)
+        vb0 = np.where(low, g0[0], vb0)
+        # --- with a transition from the previous mode: its battery power inside the interval's current.
+        # Two candidates are evaluated exactly at every grid SoC: G0's optimum and the most-charging one
+        # (so every state above the transition's boundary keeps a feasible option).
+        g_kind = np.full((8, soc_points, m), _INF)
+        g_kind[0] = g0
+        kind_b = np.full((8, m), _INF)  # boundary of each (kind, mode)
+        kind_vb = np.full((8, m), _INF)
+        kind_b[0], kind_vb[0] = b0, vb0
+        feasible_modes = np.zeros(m, dtype=bool)
+        feasible_modes[mi] = True
+        for kd in np.unique(kind):
+            if kd == 0 or not mi.size:
+                continue
+            cols = rows[(kind == kd).any(axis=0) & feasible_modes]
+            if not cols.size:
+                continue
+            ex, sy, tsy = transition_powers(i, np.array(kd))
+
+            def option(cand, soc_, col):
+                """Exact value of candidate ``cand`` (index into mi/ki, -1: none) from ``soc_`` in mode ``col``."""
+                valid = cand >= 0
+                cc = np.where(valid, cand, 0)
+                pbc = pb[cc]
+                charge, okc = interval_charge_as(bat, pbc, ex, sy, tsy, dt, soc_)
+                s_nx = soc_ - charge / q_as
+                lo_s, hi_s = comp.battery_power_limits_w(bat, soc_)
+                okk = (valid & okc & (pbc >= lo_s) & (pbc <= hi_s - e_ice_j / dt)
+                       & (s_nx >= soc_min - eps) & (s_nx <= soc_max + eps))
+                v = vf(v_next, b_next, vb_next, np.where(okk, s_nx, soc_min), col) + fuel[cc]
+                return np.where(okk, v, _INF)
+
+            gk = option(kstar[:, cols], grid[:, None], cols[None, :])
+            # where the optimum without the transition no longer reaches a feasible state: the most-charging one
+            rr, cc_ = np.nonzero(~(gk < _INF) & (cb[cols] >= 0)[None, :])
+            if rr.size:
+                gk[rr, cc_] = np.minimum(gk[rr, cc_], option(cb[cols][cc_], grid[rr], cols[cc_]))
+            g_kind[kd][:, cols] = gk
+            cbc = cb[cols]
+            okb = cbc >= 0
+            cbi = np.where(okb, cbc, 0)
+            b_end = b_next[cols]
+            s_b = _invert(b_end, pb[cbi], ex, sy, tsy)
+            okb &= _admissible_at(s_b, pb[cbi], ex) & np.isfinite(b_end)
+            kind_b[kd, cols] = np.where(okb, s_b, _INF)
+            kind_vb[kd, cols] = np.where(okb, fuel[cbi] + vb_next[cols], _INF)
+            lowk = kind_b[kd, cols] < soc_min + eps
+            kind_b[kd, cols] = np.where(lowk, soc_min, kind_b[kd, cols])
+            kind_vb[kd, cols] = np.where(lowk, g_kind[kd][0, cols], kind_vb[kd, cols])
+        # V[s, prev] = min over mode of transition fuel + G_kind(prev, mode)[s, mode]
+        sel = g_kind[kind, :, rows[None, :]]  # (M_prev, M, S)
+        tot = sel + fuel_tr_g[:, :, None]
+        values[i] = np.min(tot, axis=1).T
+        bb = kind_b[kind, rows[None, :]]  # (M_prev, M)
+        bv = kind_vb[kind, rows[None, :]] + fuel_tr_g
+        bv = np.where(np.isfinite(bb), bv, _INF)
+        order = np.lexsort((bv, bb), axis=1)[:, 0]
+        b_i = bb[rows, order]
+        vb_i = bv[rows, order]
+        low = b_i < soc_min + eps
+        bnd[i] = np.where(low, soc_min, b_i)
+        bnd_v[i] = np.where(low, values[i, 0], vb_i)
+        if progress is not None:
+            progress(n - i, n)
+    t_back = time.perf_counter() - t0
+
+    # --- forward read-out on the actual SoC
+    t1 = time.perf_counter()
+    soc = p.scenario.soc_initial
+    prev = p.initial_mode
+    v0 = float(vf(values[0], bnd[0], bnd_v[0], np.array([soc]), np.array([prev]))[0])
+    if not np.isfinite(v0):
+        raise InfeasibleError(f"global_dp: the final SoC {target:g} cannot be reached from the initial SoC "
+                              f"{soc:g} within the window [{soc_min:g}, {soc_max:g}]")
+    modes = np.empty(n, dtype=np.int64)
+    ks = np.empty(n, dtype=np.int64)
+    planned = np.empty(n + 1)
+    planned[0] = soc
+    recoveries = 0
+    fuel_total_g = 0.0
+    for i in range(n):
+        mi, ki = np.nonzero(feasible[i])
+        pb = p_batt_all[i, mi, ki]
+        extra, sync, tsy = transition_powers(i, kind[prev, mi])
+        lo, hi = comp.battery_power_limits_w(bat, soc)
+        adm = (pb >= lo) & (pb <= hi - e_ice_j / dt)
+        charge, okc = interval_charge_as(bat, np.where(adm, pb, 0.0), extra, sync, tsy, dt, soc)
+        s_next = soc - charge / q_as
+        ok = adm & okc & (s_next >= soc_min) & (s_next <= soc_max)
+        cost = vf(values[i + 1], bnd[i + 1], bnd_v[i + 1], np.clip(s_next, soc_min, soc_max), mi)
+        cost = np.where(ok, cost + fuel_g_all[i, mi, ki] + fuel_tr_g[prev, mi], _INF)
+        c = int(np.argmin(cost))
+        if not np.isfinite(cost[c]):
+            if not ok.any():
+                raise InfeasibleError(f"global_dp: no feasible control at interval {i} "
+                                      f"(t = {p.grid.time_s[i]:g} s, SoC {soc:.5f})")
+            recoveries += 1  # off the grid's reach by round-off: charge as hard as possible
+            c = int(np.argmax(np.where(ok, s_next, -_INF)))
+        modes[i], ks[i] = mi[c], ki[c]
+        fuel_total_g += float(fuel_g_all[i, mi[c], ki[c]] + fuel_tr_g[prev, mi[c]])
+        soc = float(s_next[c])
+        planned[i + 1] = soc
+        prev = int(mi[c])
+    t_fwd = time.perf_counter() - t1
+    idx = np.arange(n)
+    dec = Decisions(modes, table.t_ice_nm[idx, modes, ks], table.t_isg_nm[idx, modes, ks],
+                    table.t_erad_nm[idx, modes, ks], planned_soc=planned)
+    return GlobalSolution(dec, v0, grid, values, bnd, bnd_v, t_back, t_fwd, recoveries, fuel_total_g)

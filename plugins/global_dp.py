@@ -1,0 +1,109 @@
+"""``global_dp``: the global optimum by full dynamic programming (beyond the thesis, its future work 9.2).
+
+Dynamic programming over the SoC (a grid over the scenario's window) and the
+operating mode, with the ``ddp_ecms`` power-split candidates, the transition
+costs and the evaluator's SoC-dependent battery; the final SoC at or above
+the target through an exact boundary line.  The method is described in
+:mod:`emsbench.optimal.global_dp`.  It is the yardstick of the studies'
+``gap_to_optimum_pct``.
+
+Band refinement (``refine``): the grid's resolution limits the figure (the
+DP's cost-to-go converges from above as the grid is refined, see ``emsbench
+bench``).  After the solve over the whole window, each refinement pass puts
+the same number of grid points over the SoC band the solution used, widened
+by ``band_margin`` on both sides, and solves again.  The narrower window is a
+restriction of the problem, so the refined solution is feasible; it is kept
+only when its SoC stays clear of the band's artificial edges (else the band
+is widened and tried again) and its fuel is not higher.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+from pydantic import Field
+
+from emsbench import hookimpl
+from emsbench.optimal.global_dp import solve_global
+from emsbench.optimal.options import SplitGridOptions, build_table
+from emsbench.problem import Problem
+from emsbench.strategy import Decisions, Strategy
+
+
+class GlobalDpOptions(SplitGridOptions):
+    """Options of ``global_dp``."""
+
+    soc_points: int = Field(1001, ge=11, le=20001, description="SoC grid points over the scenario's SoC window "
+                            "(uniform, both ends included)")
+    refine: int = Field(1, ge=0, le=5, description="band-refinement passes: the same number of points over "
+                        "the SoC band the solution used (0 = the window's grid only)")
+    band_margin: float = Field(0.02, gt=0, le=0.5, description="SoC added below and above the used band in a "
+                               "refinement pass (doubled when the solution touches the band's edge)")
+
+
+def _with_window(problem: Problem, lo: float, hi: float) -> Problem:
+    sub = copy.copy(problem)
+    sub.soc_min, sub.soc_max = float(lo), float(hi)
+    return sub
+
+
+class GlobalDp(Strategy):
+    """Global optimum of fuel by DP over (SoC grid, previous mode)."""
+
+    name = "global_dp"
+    summary = "global optimum: dynamic programming over SoC grid and mode with the ddp_ecms candidates"
+    Options = GlobalDpOptions
+
+    def solve(self, problem: Problem) -> Decisions:
+        o = self.options
+        p = problem
+        table, build = build_table(p, o)
+        sol = solve_global(p, table, o.soc_points)
+        passes = [(p.soc_min, p.soc_max, sol.fuel_g, True)]
+        backward = sol.backward_time_s
+        margin = o.band_margin
+        done = 0
+        while done < o.refine:
+            soc = sol.decisions.planned_soc
+            lo = max(p.soc_min, float(soc.min()) - margin)
+            hi = min(p.soc_max, float(soc.max()) + margin)
+            if lo <= p.soc_min and hi >= p.soc_max:
+                break  # the band is the window
+            cand = solve_global(_with_window(p, lo, hi), table, o.soc_points)
+            backward += cand.backward_time_s
+            s = cand.decisions.planned_soc
+            step = (hi - lo) / (o.soc_points - 1)
+            touches = (lo > p.soc_min and s.min() < lo + step) or (hi < p.soc_max and s.max() > hi - step)
+            better = cand.fuel_g <= sol.fuel_g + 1e-9
+            passes.append((lo, hi, cand.fuel_g, bool(better and not touches)))
+            if touches:
+                margin *= 2.0  # the band's edge was binding: not the window's optimum, widen
+                continue
+            done += 1
+            if better:
+                sol = cand
+            else:
+                break
+        dec = sol.decisions
+        dec.info.update({
+            "soc_points": o.soc_points,
+            "soc_grid_step": float(sol.grid[1] - sol.grid[0]),
+            "soc_grid_min": float(sol.grid[0]),
+            "soc_grid_max": float(sol.grid[-1]),
+            "dp_value_g": sol.value_g,
+            "readout_fuel_g": sol.fuel_g,
+            "refine_band_min": np.array([q[0] for q in passes]),
+            "refine_band_max": np.array([q[1] for q in passes]),
+            "refine_fuel_g": np.array([q[2] for q in passes]),
+            "build_time_s": build,
+            "backward_time_s": backward,
+            "forward_time_s": sol.forward_time_s,
+            "readout_recoveries": sol.recoveries,
+        })
+        return dec
+
+
+@hookimpl
+def register_strategies(register):
+    register(GlobalDp)
