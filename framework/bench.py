@@ -10,8 +10,8 @@ tracemalloc (Python and numpy allocations).
 
 Targets (issue tracker): ``ddp_ecms`` on WLTC class 3b within 1.0 s median,
 20 ms per bisection step and 1 GiB; ``global_dp`` on WLTC class 3b with 1001
-SoC points over the window and all 20 modes within 60 s and 4 GiB (one run,
-timed while tracemalloc traces it, so the figure is on the safe side).  A
+SoC points over the window and all 20 modes within 60 s and 4 GiB (one timed
+run, then the traced one).  A
 benchmark reports figures; it does not fail a test suite.
 
 Grid convergence (:data:`CONVERGENCE`): ``global_dp`` on NEDC, charge
@@ -51,7 +51,7 @@ class BenchCase:
     soc: float = 0.5
     dt_s: float = 1.0
     targets: dict = field(default_factory=dict)  # e.g. {"median_s": 1.0, "step_median_s": 0.02, "peak_mib": 1024}
-    repeat: int | None = None  # fixed number of timed runs (1: one run, timed and traced together)
+    repeat: int | None = None  # fixed number of timed runs for a long case (default: the command's --repeat)
 
     @property
     def label(self) -> str:
@@ -79,31 +79,19 @@ def run_case(case: BenchCase, repeat: int = 5) -> dict[str, Any]:
     times, steps, step_medians = [], [], []
     decisions = None
     repeat = case.repeat or repeat
-    if case.repeat == 1:  # one (long) run: timed while traced
-        tracemalloc.start()
-        try:
-            t0 = time.perf_counter()
-            decisions = make_strategy(case.strategy, case.options).solve(problem)
-            times.append(time.perf_counter() - t0)
-            _, peak = tracemalloc.get_traced_memory()
-        finally:
-            tracemalloc.stop()
+    for _ in range(repeat):
+        strategy = make_strategy(case.strategy, case.options)
+        t0 = time.perf_counter()
+        decisions = strategy.solve(problem)
+        times.append(time.perf_counter() - t0)
         steps.append(decisions.info.get("bisection_steps", 0))
         step_medians.append(decisions.info.get("step_median_s", float("nan")))
-    else:
-        for _ in range(repeat):
-            strategy = make_strategy(case.strategy, case.options)
-            t0 = time.perf_counter()
-            decisions = strategy.solve(problem)
-            times.append(time.perf_counter() - t0)
-            steps.append(decisions.info.get("bisection_steps", 0))
-            step_medians.append(decisions.info.get("step_median_s", float("nan")))
-        tracemalloc.start()
-        try:
-            make_strategy(case.strategy, case.options).solve(problem)
-            _, peak = tracemalloc.get_traced_memory()
-        finally:
-            tracemalloc.stop()
+    tracemalloc.start()
+    try:
+        make_strategy(case.strategy, case.options).solve(problem)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
     ev = evaluate(problem, decisions)
     record: dict[str, Any] = {
         "strategy": case.strategy, "cycle": case.cycle, "vehicle": case.vehicle, "dt_s": case.dt_s,
@@ -128,7 +116,7 @@ def run_bench(cases: list[BenchCase] | None = None, repeat: int = 5, progress=No
     records = []
     for case in cases if cases is not None else BENCH_CASES:
         if progress is not None:
-            progress(f"bench: {case.label} x{repeat} ...")
+            progress(f"bench: {case.label} x{case.repeat or repeat} ...")
         records.append(run_case(case, repeat))
     # relative targets: a case's median against ddp_ecms's on the same cycle
     ref = {r["cycle"]: r["median_s"] for r in records if r["strategy"] == "ddp_ecms"}

@@ -36,12 +36,15 @@ METRIC_VARIABLES: dict[str, tuple[str, str]] = {
     "soc_target": ("1", "final-SoC target of the scenario"),
     "distance_km": ("km", "distance driven"),
     "solve_time_s": ("s", "wall time of the strategy's solve"),
-    "gap_to_optimum_pct": ("%", "equivalent fuel above global_dp's on the same cycle, scenario and sweep point "
-                           "(only when global_dp is in the study; < 0 within the SoC grid's resolution)"),
     "status": ("", "ok / failed / infeasible / target_missed"),
     "message": ("", "explanation of a non-ok status"),
 }
 STRING_METRICS = ("status", "message")
+#: Root variables present only in some results: when a global_dp run is among them.
+OPTIONAL_METRIC_VARIABLES: dict[str, tuple[str, str]] = {
+    "gap_to_optimum_pct": ("%", "equivalent fuel above global_dp's on the same cycle, scenario and sweep point "
+                           "(< 0 within the SoC grid's resolution)"),
+}
 #: The registered strategy whose equivalent fuel is the optimum of ``gap_to_optimum_pct``.
 OPTIMUM_STRATEGY = "global_dp"
 USABLE_STATUS = ("ok", "target_missed")
@@ -140,12 +143,10 @@ def build_tree(results: Sequence[RunResult], *, reference_strategy: str | None =
         with np.errstate(invalid="ignore", divide="ignore"):
             gap = 100.0 * (arrays["equivalent_fuel_g"] - opt) / opt
         arrays["gap_to_optimum_pct"] = np.where(usable, gap, np.nan)
-    else:
-        del arrays["gap_to_optimum_pct"]
 
     root = xr.Dataset(coords=coords)
     for name, arr in {**arrays, **strings}.items():
-        units, long_name = METRIC_VARIABLES[name]
+        units, long_name = {**METRIC_VARIABLES, **OPTIONAL_METRIC_VARIABLES}[name]
         values = arr.astype(str) if name in STRING_METRICS else arr
         root[name] = (dims, values, {"units": units, "long_name": long_name})
     root.attrs.update({"reference_strategy": ref, **(attrs or {})})

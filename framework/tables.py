@@ -240,7 +240,8 @@ def gap_markdown(tree) -> str:
     cycles = [str(c) for c in ds["cycle"].values]
     optimum = ds.attrs.get("optimum_strategy", OPTIMUM_STRATEGY)
     strategies = [s for s in map(str, ds["strategy"].values) if s != optimum]
-    blocks = [f"Equivalent fuel above the global optimum ({optimum}: global_dp on its SoC grid), in %; "
+    what = "global_dp" if optimum == OPTIMUM_STRATEGY else f"{optimum}, a global_dp run"
+    blocks = [f"Equivalent fuel above the global optimum ({what} on its SoC grid), in %; "
               "the last row is the optimum itself in g."]
     for keys, sub in frame.groupby(["scenario", *sweeps], sort=False):
         keys = keys if isinstance(keys, tuple) else (keys,)

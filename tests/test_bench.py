@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from emsbench.cli import main
 
 
@@ -21,3 +23,17 @@ def test_bench_json_records(tmp_path, capsys):
 def test_bench_unknown_case_is_bad_input(capsys):
     assert main(["bench", "--case", "nosuch/case"]) == 2
     assert "known:" in capsys.readouterr().err
+
+
+def test_grid_convergence_records_and_the_dp_cost_falls_as_the_grid_is_refined():
+    from emsbench.bench import format_convergence, run_convergence
+    records = run_convergence("jp1015_dpm", (51, 101, 201))
+    assert [r["soc_points"] for r in records] == [51, 101, 201]
+    assert all(r["status"] == "ok" for r in records)
+    steps = [r["soc_grid_step"] for r in records]
+    assert steps[0] == pytest.approx(2 * steps[1]) and steps[1] == pytest.approx(2 * steps[2])
+    dp = [r["dp_value_g"] for r in records]
+    assert dp[0] > dp[1] > dp[2]  # the DP cost-to-go converges from above (interpolation blurs the optimum)
+    assert records[1]["change_fuel_g"] == records[1]["fuel_g"] - records[0]["fuel_g"]
+    text = format_convergence(records)
+    assert "grid convergence" in text and "201" in text

@@ -107,17 +107,6 @@ def exact_candidates(problem: Problem, table: SplitTable) -> tuple[np.ndarray, n
     return p_batt, fuel, feasible
 
 
-@dataclass
-class _Battery:
-    """Battery quantities on the SoC grid (S,)."""
-
-    u_v: np.ndarray
-    r_dis_ohm: np.ndarray
-    r_chg_ohm: np.ndarray
-    p_lo_w: np.ndarray
-    p_hi_w: np.ndarray
-
-
 def _charge_as(bat, p_w, u, r_dis, r_chg, dt):
     """Charge drawn [A s] at terminal power ``p_w`` over ``dt`` (eq. 4.30, coulombic efficiency), NaN if impossible."""
     r = np.where(p_w >= 0.0, r_dis, r_chg)
@@ -252,6 +241,7 @@ def solve_global(problem: Problem, table: SplitTable, soc_points: int,
     grid = vf.grid
     u, r_d, r_c, lo_w, hi_w = _battery_at(bat, grid)
     u2 = u * u
+    lo_max, hi_start_min = float(np.max(lo_w)), float(np.min(hi_w - e_ice_j / dt))
     hi_start_w = hi_w - e_ice_j / dt  # the forward_ecms rule: room for an engine start in every interval
     kind = _transition_kinds(p)
     fuel_tr_g = p.transition_fuel_g
@@ -311,13 +301,20 @@ def solve_global(problem: Problem, table: SplitTable, soc_points: int,
             den += u[:, None]
             s_next = (2.0 * dt / q_as) * np.where(dis, 1.0, bat.coulombic_efficiency) * pb / den
             np.subtract(grid[:, None], s_next, out=s_next)
-            # battery limits at the grid SoC, the window (NaN, impossible currents, fail every test)
-            ok = (s_next >= soc_min - eps) & (s_next <= soc_max + eps)
-            ok &= pb[None, :] >= lo_w[:, None]
-            ok &= pb[None, :] <= hi_start_w[:, None]
             val = vf(v_next, b_next, vb_next, s_next, mi[None, :])
             val += fuel[None, :]
-            val[~ok] = _INF
+            val[np.isnan(s_next)] = _INF  # beyond what the cells can deliver
+            # the window: only rows within reach of an edge can leave it
+            reach = 1.5 * float(np.nanmax(np.abs(s_next[[0, -1]] - grid[[0, -1], None]), initial=0.0)) + step
+            edge = np.flatnonzero((grid < soc_min + reach) | (grid > soc_max - reach))
+            if edge.size:
+                sn = s_next[edge]
+                val[edge] = np.where((sn >= soc_min - eps) & (sn <= soc_max + eps), val[edge], _INF)
+            # battery limits at the grid SoC: only candidates near a limit somewhere on the grid
+            near = np.flatnonzero((pb < lo_max) | (pb > hi_start_min))
+            if near.size:
+                pn = pb[near][None, :]
+                val[:, near] = np.where((pn >= lo_w[:, None]) & (pn <= hi_start_w[:, None]), val[:, near], _INF)
             starts = np.flatnonzero(np.r_[True, mi[1:] != mi[:-1]])
             gmin = np.minimum.reduceat(val, starts, axis=1)
             g0[:, mi[starts]] = gmin

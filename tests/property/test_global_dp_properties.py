@@ -74,10 +74,9 @@ def _segment(spa_t8, start, soc0, window=None):
 
 
 def _with_target(problem, target):
-    import dataclasses
-    sub = problem.segment(0, problem.n_intervals, problem.scenario.soc_initial, target,
-                          initial_mode=problem.initial_mode)
-    return sub if sub.scenario.soc_final == target else dataclasses.replace(sub)
+    """The same intervals, initial SoC and initial mode, with another final-SoC target."""
+    return problem.segment(0, problem.n_intervals, problem.scenario.soc_initial, target,
+                           initial_mode=problem.initial_mode)
 
 
 @settings(max_examples=30)
