@@ -492,6 +492,48 @@ def plot_fuel_vs_energy(tree: xr.DataTree, cycle: str) -> tuple[Figure | None, s
     return fig, ""
 
 
+def plot_gap(tree: xr.DataTree, scenario: str) -> tuple[Figure | None, str]:
+    """Gap to the global optimum [%] per strategy and cycle (studies with global_dp).
+
+    With sweeps, the first sweep point is drawn (its label is in the title).
+    """
+    root = tree.to_dataset()
+    if "gap_to_optimum_pct" not in root:
+        return None, f"gap {scenario}: no global_dp in the study"
+    optimum = root.attrs.get("optimum_strategy", "global_dp")
+    gap = root["gap_to_optimum_pct"].sel(scenario=scenario)
+    point = _sweep_points(root)[0]
+    gap = gap.isel(point) if point else gap
+    strategies = [str(s) for s in root["strategy"].values if str(s) != optimum]
+    cycles = [str(c) for c in root["cycle"].values]
+    values = np.array([[float(gap.sel(strategy=s, cycle=c)) for c in cycles] for s in strategies])
+    if not np.isfinite(values).any():
+        return None, f"gap {scenario}: no finished pair of a strategy and the optimum"
+    fig, axes = _new_figure()
+    ax = axes[0, 0]
+    width = 0.8 / max(len(cycles), 1)
+    x = np.arange(len(strategies))
+    palette = _colors(cycles)
+    for j, cyc in enumerate(cycles):
+        v = values[:, j]
+        bars = ax.bar(x + (j - (len(cycles) - 1) / 2) * width, np.nan_to_num(v), width, label=cyc,
+                      color=palette[cyc])
+        for rect, val in zip(bars, v):
+            if np.isfinite(val):
+                ax.annotate(f"{val:+.2f}", (rect.get_x() + rect.get_width() / 2, max(val, 0.0)),
+                            textcoords="offset points", xytext=(0, 2), ha="center", fontsize=7)
+    ax.axhline(0.0, color="black", lw=0.8)
+    ax.set_xticks(x, strategies)
+    ax.set_ylabel("equivalent fuel above the optimum [%]")
+    title = f"Gap to the global optimum ({optimum}), scenario {scenario}"
+    if point:
+        title += f" ({_point_label(root, point)})"
+    ax.set_title(title)
+    ax.grid(True, axis="y", alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig, ""
+
+
 # ---------------------------------------------------------------------------
 # All of them
 # ---------------------------------------------------------------------------
@@ -542,6 +584,9 @@ def plot_results(tree_or_path: xr.DataTree | str | os.PathLike, out_dir: str | o
                 emit(plot_solution_split(tree, cyc, scen, strat),
                      f"solution_split_{_slug(cyc)}_{_slug(scen)}_{_slug(strat)}.png")
         emit(plot_fuel_vs_energy(tree, cyc), f"fuel_vs_energy_{_slug(cyc)}.png")
+    if "gap_to_optimum_pct" in root:
+        for scen in scenarios:
+            emit(plot_gap(tree, scen), f"gap_to_optimum_{_slug(scen)}.png")
     emit(plot_erad_sync(tree), "erad_sync.png")
     report.skipped = _compact(report.skipped)
     return report

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import textwrap
 
+import matplotlib.image
 import numpy as np
 import pytest
 
 from emsbench.errors import InfeasibleError
 from emsbench.evaluator import evaluate
 from emsbench.executors import LocalExecutor
+from emsbench.plotting import DPI, FIGSIZE_IN, plot_results
 from emsbench.registry import get_strategy, make_strategy
 from emsbench.results import open_results
 from emsbench.solve import run_one
@@ -100,6 +102,10 @@ def test_studies_get_the_gap_to_the_optimum(tmp_path):
     assert ds["gap_to_optimum_pct"].attrs["units"] == "%"
     table = (tmp_path / "out" / "table.md").read_text()
     assert "## Distance from the global optimum" in table and "optimum [g]" in table
+    report = plot_results(tree, tmp_path / "fig")
+    png = tmp_path / "fig" / "gap_to_optimum_cs.png"
+    assert png in report.written
+    assert matplotlib.image.imread(png).shape[:2] == (int(FIGSIZE_IN[1] * DPI), int(FIGSIZE_IN[0] * DPI))
 
 
 def test_no_gap_without_global_dp(nedc_problem, nedc_baseline):
