@@ -139,7 +139,8 @@ def build_tree(results: Sequence[RunResult], *, reference_strategy: str | None =
     if optimum is not None and optimum in strategies:
         g = strategies.index(optimum)
         usable = np.isin(strings["status"], USABLE_STATUS)
-        opt = np.where(usable[g:g + 1], arrays["equivalent_fuel_g"][g:g + 1], np.nan)
+        opt = arrays["equivalent_fuel_g"][g:g + 1]
+        opt = np.where(usable[g:g + 1] & (opt > 0), opt, np.nan)  # no relative gap to a zero or negative optimum
         with np.errstate(invalid="ignore", divide="ignore"):
             gap = 100.0 * (arrays["equivalent_fuel_g"] - opt) / opt
         arrays["gap_to_optimum_pct"] = np.where(usable, gap, np.nan)

@@ -9,7 +9,10 @@ Control
     same candidates as ``ddp_ecms`` (:func:`~emsbench.optimal.split.build_split_table`),
     with those that another candidate of the same (interval, mode) beats in
     both fuel and battery power removed (they can never be optimal: the
-    charge drawn grows monotonically with battery power at every SoC).
+    charge drawn grows monotonically with battery power at every SoC; the
+    one exception, a winner that would push the SoC over the window's top
+    where the loser would not, can occur only within one interval's charge
+    of the upper limit, and the read-out considers every candidate).
 Dynamics
     The evaluator's battery: explicit Euler from the interval-start SoC with
     the SoC-dependent open-circuit voltage, the resistance of the power's
