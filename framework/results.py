@@ -42,8 +42,8 @@ METRIC_VARIABLES: dict[str, tuple[str, str]] = {
 STRING_METRICS = ("status", "message")
 #: Root variables present only in some results: when a global_dp run is among them.
 OPTIONAL_METRIC_VARIABLES: dict[str, tuple[str, str]] = {
-    "gap_to_optimum_pct": ("%", "equivalent fuel above global_dp's on the same cycle, scenario and sweep point "
-                           "(< 0 within the SoC grid's resolution)"),
+    "gap_to_optimum_pct": ("%", "equivalent fuel above global_dp's fuel on the same cycle, scenario and sweep "
+                           "point (< 0 within the SoC grid's resolution)"),
 }
 #: The registered strategy whose equivalent fuel is the optimum of ``gap_to_optimum_pct``.
 OPTIMUM_STRATEGY = "global_dp"
@@ -139,8 +139,12 @@ def build_tree(results: Sequence[RunResult], *, reference_strategy: str | None =
     if optimum is not None and optimum in strategies:
         g = strategies.index(optimum)
         usable = np.isin(strings["status"], USABLE_STATUS)
-        opt = arrays["equivalent_fuel_g"][g:g + 1]
-        opt = np.where(usable[g:g + 1] & (opt > 0), opt, np.nan)  # no relative gap to a zero or negative optimum
+        # the optimum's figure: its fuel, with no credit for SoC left above the target (global_dp ends
+        # above it only where using the charge would not save fuel, so the surplus is worth nothing here)
+        sl = slice(g, g + 1)
+        above = arrays["soc_final"][sl] >= arrays["soc_target"][sl] - 1e-9
+        opt = np.where(above, arrays["fuel_g"][sl], arrays["equivalent_fuel_g"][sl])
+        opt = np.where(usable[sl] & (opt > 0), opt, np.nan)  # no relative gap to a zero or negative optimum
         with np.errstate(invalid="ignore", divide="ignore"):
             gap = 100.0 * (arrays["equivalent_fuel_g"] - opt) / opt
         arrays["gap_to_optimum_pct"] = np.where(usable, gap, np.nan)

@@ -241,8 +241,9 @@ def gap_markdown(tree) -> str:
     optimum = ds.attrs.get("optimum_strategy", OPTIMUM_STRATEGY)
     strategies = [s for s in map(str, ds["strategy"].values) if s != optimum]
     what = "global_dp" if optimum == OPTIMUM_STRATEGY else f"{optimum}, a global_dp run"
-    blocks = [f"Equivalent fuel above the global optimum ({what} on its SoC grid), in %; "
-              "the last row is the optimum itself in g."]
+    blocks = [f"Equivalent fuel above the fuel of the global optimum ({what} on its SoC grid), in %; "
+              "the last row is the optimum's fuel in g.  The optimum ends at or above the SoC target and gets "
+              "no credit for a surplus (it keeps charge only where using it would not save fuel)."]
     for keys, sub in frame.groupby(["scenario", *sweeps], sort=False):
         keys = keys if isinstance(keys, tuple) else (keys,)
         present = [c for c in cycles if (sub["cycle"] == c).any()]
@@ -255,7 +256,7 @@ def gap_markdown(tree) -> str:
             return _num(hit.iloc[0][col], fmt) if len(hit) else "-"
 
         rows = [[strat, *(cell(strat, c, "gap_to_optimum_pct", "{:+.2f}") for c in present)] for strat in strategies]
-        rows.append([f"{optimum} [g]", *(cell(optimum, c, "equivalent_fuel_g", "{:.1f}")
+        rows.append([f"{optimum} fuel [g]", *(cell(optimum, c, "fuel_g", "{:.1f}")
                                                     for c in present)])
         blocks.append(title + "\n\n" + _md_table(["Strategy", *present], rows, [False] + [True] * len(present)))
     return "\n\n".join(blocks)

@@ -94,14 +94,19 @@ def test_studies_get_the_gap_to_the_optimum(tmp_path):
     assert ds.attrs["optimum_strategy"] == "optimum"
     gap = ds["gap_to_optimum_pct"].sel(cycle="jp1015_dpm", scenario="cs")
     eq = ds["equivalent_fuel_g"].sel(cycle="jp1015_dpm", scenario="cs")
-    assert float(gap.sel(strategy="optimum")) == 0.0
+    sel = dict(cycle="jp1015_dpm", scenario="cs", strategy="optimum")
+    assert float(ds["soc_final"].sel(sel)) >= 0.5 - 1e-12  # global_dp ends at or above the target
+    opt = float(ds["fuel_g"].sel(sel))  # its figure: its fuel, no credit for a surplus
+    assert float(gap.sel(strategy="optimum")) == pytest.approx(100 * (float(eq.sel(strategy="optimum")) / opt - 1),
+                                                               rel=1e-12)
+    assert abs(float(gap.sel(strategy="optimum"))) < 0.05
     for s in ("baseline", "ddp_ecms"):
-        want = 100 * (float(eq.sel(strategy=s)) / float(eq.sel(strategy="optimum")) - 1)
+        want = 100 * (float(eq.sel(strategy=s)) / opt - 1)
         assert float(gap.sel(strategy=s)) == pytest.approx(want, rel=1e-12)
     assert float(gap.sel(strategy="baseline")) > float(gap.sel(strategy="ddp_ecms"))
     assert ds["gap_to_optimum_pct"].attrs["units"] == "%"
     table = (tmp_path / "out" / "table.md").read_text()
-    assert "## Distance from the global optimum" in table and "optimum [g]" in table
+    assert "## Distance from the global optimum" in table and "optimum fuel [g]" in table
     report = plot_results(tree, tmp_path / "fig")
     png = tmp_path / "fig" / "gap_to_optimum_cs.png"
     assert png in report.written
