@@ -20,6 +20,9 @@ is widened and tried again) and its fuel is not higher.
 from __future__ import annotations
 
 import copy
+import multiprocessing
+import sys
+from contextlib import contextmanager
 
 import numpy as np
 from pydantic import Field
@@ -48,6 +51,22 @@ def _with_window(problem: Problem, lo: float, hi: float) -> Problem:
     return sub
 
 
+@contextmanager
+def _progress(total_intervals: int, passes: int):
+    """A progress bar on stderr for an interactive ``emsbench solve`` (main process and a terminal only:
+    study workers and tests stay quiet, the study runner shows its own bar)."""
+    if not (sys.stderr.isatty() and multiprocessing.current_process().name == "MainProcess"):
+        yield None
+        return
+    from tqdm import tqdm
+    bar = tqdm(total=total_intervals * (1 + passes), desc="global_dp backward pass", unit="interval",
+               file=sys.stderr, leave=False)
+    try:
+        yield lambda done, n: bar.update(1)
+    finally:
+        bar.close()
+
+
 class GlobalDp(Strategy):
     """Global optimum of fuel by DP over (SoC grid, previous mode)."""
 
@@ -59,7 +78,12 @@ class GlobalDp(Strategy):
         o = self.options
         p = problem
         table, build = build_table(p, o)
-        sol = solve_global(p, table, o.soc_points)
+        with _progress(p.n_intervals, o.refine) as progress:
+            return self._solve(p, table, build, progress)
+
+    def _solve(self, p: Problem, table, build: float, progress) -> Decisions:
+        o = self.options
+        sol = solve_global(p, table, o.soc_points, progress=progress)
         passes = [(p.soc_min, p.soc_max, sol.fuel_g, True)]
         backward = sol.backward_time_s
         margin = o.band_margin
@@ -70,7 +94,7 @@ class GlobalDp(Strategy):
             hi = min(p.soc_max, float(soc.max()) + margin)
             if lo <= p.soc_min and hi >= p.soc_max:
                 break  # the band is the window
-            cand = solve_global(_with_window(p, lo, hi), table, o.soc_points)
+            cand = solve_global(_with_window(p, lo, hi), table, o.soc_points, progress=progress)
             backward += cand.backward_time_s
             s = cand.decisions.planned_soc
             step = (hi - lo) / (o.soc_points - 1)
