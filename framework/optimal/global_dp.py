@@ -118,7 +118,7 @@ def _charge_as(bat, p_w, u, r_dis, r_chg, dt):
     return np.where(cur >= 0.0, cur, bat.coulombic_efficiency * cur) * dt
 
 
-def interval_charge_as(bat, p_w, extra_w, e_sync_j, t_sync_s, dt, soc):
+def interval_charge_as(bat, p_w, extra_w, e_sync_j, t_sync_s, dt, soc, at=None):
     """Charge drawn [A s] over an interval and whether the cells can deliver it: the evaluator's model.
 
     ``p_w`` is the candidate's terminal power (machines and auxiliaries),
@@ -127,20 +127,18 @@ def interval_charge_as(bat, p_w, extra_w, e_sync_j, t_sync_s, dt, soc):
     (0: none).  Where the battery's power limit cannot take base plus
     synchronisation power, the synchronisation is stretched to the limit, at
     most the interval (:func:`emsbench.evaluator.battery_trajectory`).
-    Battery quantities at ``soc``, the interval-start SoC; all arguments
-    broadcast.
+    Battery quantities at ``soc``, the interval-start SoC (or ``at``: their
+    values there from :func:`_battery_at`); all arguments broadcast.
     """
     s = np.asarray(soc, dtype=float)
     base = np.asarray(p_w, dtype=float) + extra_w
-    u = bat.ocv_v(s)
-    r_d, r_c = bat.r_discharge_ohm(s), bat.r_charge_ohm(s)
+    u, r_d, r_c, lo, hi = _battery_at(bat, s) if at is None else at
     t_sync = np.asarray(t_sync_s, dtype=float)
     has = t_sync > 0
     if not np.any(has):
         q = _charge_as(bat, base, u, r_d, r_c, dt)
         return np.nan_to_num(q, nan=0.0), np.isfinite(q)
     e = np.where(has, e_sync_j, 0.0)
-    lo, hi = comp.battery_power_limits_w(bat, s)
     room = np.where(e > 0, hi - base, lo - base)
     big = np.abs(room) > 1e-9
     need = np.where(big, e / np.where(big, room, 1.0), np.inf)
@@ -244,6 +242,8 @@ def solve_global(problem: Problem, table: SplitTable, soc_points: int,
     grid = vf.grid
     u, r_d, r_c, lo_w, hi_w = _battery_at(bat, grid)
     u2 = u * u
+    grid_at_flat = (u, r_d, r_c, lo_w, hi_w)
+    grid_at = tuple(q[:, None] for q in grid_at_flat)
     lo_max, hi_start_min = float(np.max(lo_w)), float(np.min(hi_w - e_ice_j / dt))
     hi_start_w = hi_w - e_ice_j / dt  # the forward_ecms rule: room for an engine start in every interval
     kind = _transition_kinds(p)
@@ -265,7 +265,7 @@ def solve_global(problem: Problem, table: SplitTable, soc_points: int,
     def _invert(s_end, p_w, extra, sync, tsy):
         """Start SoC whose interval (candidate power ``p_w`` plus transition) ends at ``s_end``."""
         s_st = np.asarray(s_end, dtype=float).copy()
-        for _ in range(4):  # the charge hardly depends on the SoC: each pass gains ~3 digits
+        for _ in range(3):  # the charge hardly depends on the SoC: each pass gains ~3 digits
             charge, _ = interval_charge_as(bat, p_w, extra, sync, tsy, dt,
                                            np.clip(np.nan_to_num(s_st, nan=1.0, posinf=1.0), 0.0, 1.0))
             s_st = s_end + charge / q_as
@@ -358,24 +358,25 @@ def solve_global(problem: Problem, table: SplitTable, soc_points: int,
                 continue
             ex, sy, tsy = transition_powers(i, np.array(kd))
 
-            def option(cand, soc_, col):
+            def option(cand, soc_, col, at):
                 """Exact value of candidate ``cand`` (index into mi/ki, -1: none) from ``soc_`` in mode ``col``."""
                 valid = cand >= 0
                 cc = np.where(valid, cand, 0)
                 pbc = pb[cc]
-                charge, okc = interval_charge_as(bat, pbc, ex, sy, tsy, dt, soc_)
+                charge, okc = interval_charge_as(bat, pbc, ex, sy, tsy, dt, soc_, at)
                 s_nx = soc_ - charge / q_as
-                lo_s, hi_s = comp.battery_power_limits_w(bat, soc_)
+                lo_s, hi_s = at[3], at[4]
                 okk = (valid & okc & (pbc >= lo_s) & (pbc <= hi_s - e_ice_j / dt)
                        & (s_nx >= soc_min - eps) & (s_nx <= soc_max + eps))
                 v = vf(v_next, b_next, vb_next, np.where(okk, s_nx, soc_min), col) + fuel[cc]
                 return np.where(okk, v, _INF)
 
-            gk = option(kstar[:, cols], grid[:, None], cols[None, :])
+            gk = option(kstar[:, cols], grid[:, None], cols[None, :], grid_at)
             # where the optimum without the transition no longer reaches a feasible state: the most-charging one
             rr, cc_ = np.nonzero(~(gk < _INF) & (cb[cols] >= 0)[None, :])
             if rr.size:
-                gk[rr, cc_] = np.minimum(gk[rr, cc_], option(cb[cols][cc_], grid[rr], cols[cc_]))
+                gk[rr, cc_] = np.minimum(gk[rr, cc_], option(cb[cols][cc_], grid[rr], cols[cc_],
+                                                             tuple(q[rr] for q in grid_at_flat)))
             g_kind[kd][:, cols] = gk
             cbc = cb[cols]
             okb = cbc >= 0
