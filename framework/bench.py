@@ -38,6 +38,7 @@ from .evaluator import evaluate
 from .problem import Scenario
 from .registry import make_strategy, resolve_cycle, resolve_vehicle
 from .solve import build_problem
+from .text import format_table
 
 
 @dataclass(frozen=True)
@@ -164,12 +165,9 @@ def format_convergence(records: list[dict[str, Any]]) -> str:
              f"{r['change_fuel_g']:+.2f}" if "change_fuel_g" in r else "-", f"{r['equivalent_fuel_g']:.2f}",
              f"{r['dp_value_g']:.2f}", f"{r['change_dp_value_g']:+.2f}" if "change_dp_value_g" in r else "-",
              f"{r['solve_s']:.1f}", r["status"]] for r in records]
-    widths = [max(len(h), *(len(row[j]) for row in rows)) for j, h in enumerate(head)]
     title = (f"grid convergence: global_dp on {records[0]['cycle']}, charge sustaining at 0.5, "
              "uniform grid over the SoC window, no band refinement")
-    lines = [title, "  ".join(h.ljust(w) for h, w in zip(head, widths)), "  ".join("-" * w for w in widths)]
-    lines += ["  ".join(c.ljust(w) for c, w in zip(row, widths)) for row in rows]
-    return "\n".join(lines)
+    return title + "\n" + format_table(head, rows)
 
 
 def format_records(records: list[dict[str, Any]]) -> str:
@@ -182,12 +180,8 @@ def format_records(records: list[dict[str, Any]]) -> str:
         rows.append([f"{r['strategy']}/{r['cycle']}", str(r["intervals"]), f"{r['median_s']:.3f}",
                      "-" if step is None else f"{step * 1e3:.1f}", str(r["steps"]), f"{r['peak_mib']:.1f}",
                      r["status"], ", ".join(f"{m} ok" if "MISSED" not in m else m for m in met) or "-"])
-    widths = [max(len(h), *(len(row[j]) for row in rows)) for j, h in enumerate(header)]
-    lines = ["  ".join(h.ljust(w) for h, w in zip(header, widths)), "  ".join("-" * w for w in widths)]
-    lines += ["  ".join(c.ljust(w) for c, w in zip(row, widths)) for row in rows]
-    lines.append(f"emsbench {__version__}, Python {platform.python_version()}, numpy {np.__version__}, "
-                 f"{platform.machine()}")
-    return "\n".join(lines)
+    return (format_table(header, rows) + f"\nemsbench {__version__}, Python {platform.python_version()}, "
+            f"numpy {np.__version__}, {platform.machine()}")
 
 
 def write_json(records: list[dict[str, Any]], path: str | Path) -> Path:

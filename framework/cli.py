@@ -22,6 +22,7 @@ import yaml
 
 from emsbench import PROJECT_NAME, __version__
 from emsbench.errors import EmsbenchError, InputError
+from emsbench.text import format_table
 
 KINDS = ("strategies", "cycles", "vehicles")
 DEFAULT_VEHICLE = "spa_t8"
@@ -31,18 +32,6 @@ DESCRIPTION_WIDTH = 72  # characters of a description shown in `emsbench list` t
 # ---------------------------------------------------------------------------
 # Output helpers
 # ---------------------------------------------------------------------------
-
-def format_table(headers: Sequence[str], rows: Sequence[Sequence[Any]],
-                 numeric: Sequence[bool] | None = None) -> str:
-    """Plain-text table with aligned columns; `numeric` columns are right-aligned."""
-    numeric = list(numeric or [False] * len(headers))
-    cells = [[str(h) for h in headers]] + [["" if c is None else str(c) for c in r] for r in rows]
-    widths = [max(len(r[i]) for r in cells) for i in range(len(headers))]
-    lines = ["  ".join(c.rjust(w) if num else c.ljust(w)
-                       for c, w, num in zip(row, widths, numeric)).rstrip() for row in cells]
-    lines.insert(1, "  ".join("-" * w for w in widths))
-    return "\n".join(lines)
-
 
 def _print_json(obj: Any) -> None:
     print(json.dumps(obj, indent=2, ensure_ascii=False))

@@ -19,6 +19,8 @@ from typing import Any, Sequence
 import numpy as np
 import xarray as xr
 
+from .text import format_table
+
 #: Metric variables of the root dataset: units and long names.
 METRIC_VARIABLES: dict[str, tuple[str, str]] = {
     "fuel_g": ("g", "fuel mass incl. transition fuel"),
@@ -445,11 +447,7 @@ def metrics_table(results: Sequence[RunResult]) -> str:
                 row.append(fmt.format(v) if np.isfinite(v) else "-")
         rows.append(row)
     header = [c[1] for c in cols]
-    widths = [max(len(h), *(len(r[j]) for r in rows)) for j, h in enumerate(header)]
-    lines = ["  ".join(h.ljust(w) for h, w in zip(header, widths)),
-             "  ".join("-" * w for w in widths)]
-    lines += ["  ".join(c.rjust(w) if j > 3 else c.ljust(w) for j, (c, w) in enumerate(zip(r, widths)))
-              for r in rows]
+    lines = [format_table(header, rows, [j > 3 for j in range(len(header))])]
     for r in results:
         if r.message and r.status != "ok":
             lines.append(f"{r.strategy}/{r.cycle}/{r.scenario}: {r.message}")
