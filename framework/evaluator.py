@@ -249,6 +249,23 @@ class BatteryTrajectory:
     cap_fail: np.ndarray
 
 
+def sync_stretch(e_sync_j, t_sync_s, p_base_w, p_lo_w, p_hi_w, dt_s):
+    """Synchronisation time [s] and battery peak power [W] of ERAD synchronisations (eq. 5.6, 5.9).
+
+    The rotor's energy ``e_sync_j`` (> 0 on a start, < 0 on a shutdown) is
+    delivered in the ERAD's own synchronisation time ``t_sync_s`` on top of
+    the interval's base power; where the battery's power limit cannot take
+    that, the synchronisation takes as long as the limit needs, at most the
+    interval.  Every argument broadcasts; each entry must have a
+    synchronisation (``t_sync_s > 0``).
+    """
+    room = np.where(e_sync_j > 0, p_hi_w - p_base_w, p_lo_w - p_base_w)  # > 0 on a start, < 0 on a shutdown
+    big = np.abs(room) > 1e-9
+    need = np.where(big, e_sync_j / np.where(big, room, 1.0), np.inf)
+    ts = np.minimum(dt_s, np.maximum(t_sync_s, np.where(need > 0, need, dt_s)))
+    return ts, p_base_w + e_sync_j / ts
+
+
 def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | None = None,
                        initial_mode: int | None = None, soc_guess=None) -> BatteryTrajectory:
     """Charge transition costs and integrate the SoC forward (thesis 4.27-4.30, 5.4).
@@ -298,16 +315,11 @@ def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | No
         as long as the battery's power limit needs, at most the interval."""
         if not sync_idx.size:
             return t_sync, p_peak, t_rest
-        ss = s[sync_idx]
-        p_lo_s, p_hi_s = comp.battery_power_limits_w(bat, ss)
-        e = e_sync[sync_idx]
-        base = p_base[sync_idx]
-        room = np.where(e > 0, p_hi_s - base, p_lo_s - base)  # > 0 on a start, < 0 on a shutdown
-        need = np.where(np.abs(room) > 1e-9, e / np.where(np.abs(room) > 1e-9, room, 1.0), np.inf)
+        p_lo_s, p_hi_s = comp.battery_power_limits_w(bat, s[sync_idx])
         ts = t_sync.copy()
-        ts[sync_idx] = np.minimum(dt, np.maximum(t_sync[sync_idx], np.where(need > 0, need, dt)))
         pk = p_peak.copy()
-        pk[sync_idx] = base + e / ts[sync_idx]
+        ts[sync_idx], pk[sync_idx] = sync_stretch(e_sync[sync_idx], t_sync[sync_idx], p_base[sync_idx],
+                                                  p_lo_s, p_hi_s, dt)
         return ts, pk, dt - ts
 
     def charge_at(s):

@@ -56,7 +56,7 @@ from typing import Callable
 import numpy as np
 
 from ..errors import InfeasibleError
-from ..evaluator import operating_point
+from ..evaluator import operating_point, sync_stretch
 from ..problem import Problem
 from ..strategy import Decisions
 from ..vehicle import components as comp
@@ -138,12 +138,8 @@ def interval_charge_as(bat, p_w, extra_w, e_sync_j, t_sync_s, dt, soc, at=None):
     if not np.any(has):
         q = _charge_as(bat, base, u, r_d, r_c, dt)
         return np.nan_to_num(q, nan=0.0), np.isfinite(q)
-    e = np.where(has, e_sync_j, 0.0)
-    room = np.where(e > 0, hi - base, lo - base)
-    big = np.abs(room) > 1e-9
-    need = np.where(big, e / np.where(big, room, 1.0), np.inf)
-    ts = np.where(has, np.minimum(dt, np.maximum(t_sync, np.where(need > 0, need, dt))), 0.0)
-    peak = base + np.where(has, e / np.where(has, ts, 1.0), 0.0)
+    ts, peak = sync_stretch(np.where(has, e_sync_j, 0.0), np.where(has, t_sync, dt), base, lo, hi, dt)
+    ts = np.where(has, ts, 0.0)
     q1 = _charge_as(bat, base, u, r_d, r_c, dt - ts)
     q2 = np.where(has, _charge_as(bat, peak, u, r_d, r_c, ts), 0.0)
     q = q1 + q2
