@@ -38,6 +38,30 @@ def _transition_kinds(problem: Problem) -> np.ndarray:
             + 4 * problem.erad_stop.astype(np.int64))
 
 
+def transition_battery(problem: Problem, i: int, kinds):
+    """Battery side of transitions of ``kinds`` (see :func:`_transition_kinds`) in interval ``i``.
+
+    Returns the engine-start power spread over the interval [W], the ERAD
+    synchronisation energy [J] (> 0 start, < 0 shutdown) and its time
+    [s], ``min(dt_sync, dt)``, 0 where there is no synchronisation energy;
+    arrays of the shape of ``kinds``.
+    """
+    p = problem
+    dt = p.dt_s
+    kd = np.asarray(kinds)
+    extra_w = np.where(kd & 1, p.vehicle.transitions.ice_start_energy_j / dt, 0.0)
+    ts = p.erad_sync_time_s[i]
+    t_sync = min(ts, dt) if ts > 0 else 0.0
+    e_sync = np.where(kd & 2, p.erad_start_energy_j[i], np.where(kd & 4, p.erad_stop_energy_j[i], 0.0))
+    t_sync_s = np.where(((kd & 6) > 0) & (e_sync != 0.0), t_sync, 0.0)
+    return extra_w, e_sync, t_sync_s
+
+
+def _sync_power_w(e_sync_j, t_sync_s):
+    """Synchronisation power [W] over its time (0 where there is none)."""
+    return np.where(t_sync_s > 0, e_sync_j / np.where(t_sync_s > 0, t_sync_s, 1.0), 0.0)
+
+
 def _interval_chem(bat, p_batt, extra_w, sync_w, t_sync, dt, soc):
     """Charge [A s] and chemical power [W] of interval powers with the evaluator's sub-interval model."""
     def eff_current(pw):
@@ -80,9 +104,7 @@ class ExtendedPlanner:
         n, m, dt = p.n_intervals, p.n_modes, p.dt_s
         t = self.table
         q_as = bat.capacity_as
-        e_ice = veh.transitions.ice_start_energy_j
         kinds = np.arange(8)
-        extra_w = np.where(kinds & 1, e_ice / dt, 0.0)[:, None, None]  # (8, 1, 1)
         w_value = np.zeros((n + 1, m))  # cost-to-go given the previous mode
         s_value = np.full((n + 1, m), p.scenario.soc_final)  # SoC at the start of interval n given prev mode
         choice = np.empty((n, m), dtype=np.int64)
@@ -91,15 +113,8 @@ class ExtendedPlanner:
         kind = self.kind
         for i in range(n - 1, -1, -1):
             s_end = s_value[i + 1]  # (m,) SoC at the end of interval i when mode m is used in it
-            ts = p.erad_sync_time_s[i]
-            t_sync = np.minimum(ts, dt) if ts > 0 else 0.0
-            sync_w = np.zeros((8, 1, 1))
-            if t_sync > 0:
-                sync_w = np.where(kinds & 2, p.erad_start_energy_j[i] / t_sync,
-                                  np.where(kinds & 4, p.erad_stop_energy_j[i] / t_sync, 0.0))[:, None, None]
-                tsync = np.where((kinds & 6) > 0, t_sync, 0.0)[:, None, None]
-            else:
-                tsync = np.zeros((8, 1, 1))
+            extra_w, e_sync, tsync = (x[:, None, None] for x in transition_battery(p, i, kinds))  # (8, 1, 1)
+            sync_w = _sync_power_w(e_sync, tsync)
             pb = np.where(self.admissible[i], t.p_batt_w[i], 0.0)[None]  # (1, m, K)
             charge, chem, ok = _interval_chem(bat, pb, extra_w, sync_w, tsync, dt, s_end[None, :, None])
             h = np.where(self.admissible[i][None] & ok, t.p_fuel_w[i][None] + lam * chem, _INF)  # (8, m, K)
@@ -183,19 +198,10 @@ def forward_ecms(problem: Problem, table: SplitTable, costate, modes: np.ndarray
         lam_used[i] = lam
         lo, hi = comp.battery_power_limits_w(bat, soc)
         hi = hi - e_ice / dt
-        ts = p.erad_sync_time_s[i]
-        t_sync = min(ts, dt) if ts > 0 else 0.0
 
         def best_in(modes_try, with_transition_fuel):
-            kd = kind[prev, modes_try]  # (r,)
-            extra = np.where(kd & 1, e_ice / dt, 0.0)[:, None]
-            if t_sync > 0:
-                sync = np.where(kd & 2, p.erad_start_energy_j[i] / t_sync,
-                                np.where(kd & 4, p.erad_stop_energy_j[i] / t_sync, 0.0))[:, None]
-                tsy = np.where((kd & 6) > 0, t_sync, 0.0)[:, None]
-            else:
-                sync = np.zeros_like(extra)
-                tsy = np.zeros_like(extra)
+            extra, e_sync, tsy = (x[:, None] for x in transition_battery(p, i, kind[prev, modes_try]))
+            sync = _sync_power_w(e_sync, tsy)
             pb = table.p_batt_w[i, modes_try]
             adm = table.feasible[i, modes_try] & (pb >= lo) & (pb <= hi)
             charge, chem, ok = _interval_chem(bat, np.where(adm, pb, 0.0), extra, sync, tsy, dt, soc)

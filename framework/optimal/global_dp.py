@@ -60,7 +60,7 @@ from ..evaluator import operating_point, sync_stretch
 from ..problem import Problem
 from ..strategy import Decisions
 from ..vehicle import components as comp
-from .extended import _transition_kinds
+from .extended import _transition_kinds, transition_battery
 from .split import SplitTable
 
 _INF = np.inf
@@ -112,10 +112,8 @@ def exact_candidates(problem: Problem, table: SplitTable) -> tuple[np.ndarray, n
 
 def _charge_as(bat, p_w, u, r_dis, r_chg, dt):
     """Charge drawn [A s] at terminal power ``p_w`` over ``dt`` (eq. 4.30, coulombic efficiency), NaN if impossible."""
-    r = np.where(p_w >= 0.0, r_dis, r_chg)
-    disc = u * u - 4.0 * r * p_w
-    cur = 2.0 * p_w / (u + np.sqrt(np.where(disc >= 0.0, disc, np.nan)))
-    return np.where(cur >= 0.0, cur, bat.coulombic_efficiency * cur) * dt
+    cur = comp.battery_current_from_ocv_a(p_w, u, np.where(np.asarray(p_w) >= 0.0, r_dis, r_chg))
+    return comp.battery_effective_current_a(bat, cur) * dt
 
 
 def interval_charge_as(bat, p_w, extra_w, e_sync_j, t_sync_s, dt, soc, at=None):
@@ -237,7 +235,6 @@ def solve_global(problem: Problem, table: SplitTable, soc_points: int,
     vf = ValueFunction(soc_min, step, soc_points)
     grid = vf.grid
     u, r_d, r_c, lo_w, hi_w = _battery_at(bat, grid)
-    u2 = u * u
     grid_at_flat = (u, r_d, r_c, lo_w, hi_w)
     grid_at = tuple(q[:, None] for q in grid_at_flat)
     lo_max, hi_start_min = float(np.max(lo_w)), float(np.min(hi_w - e_ice_j / dt))
@@ -248,15 +245,6 @@ def solve_global(problem: Problem, table: SplitTable, soc_points: int,
     keep = pareto_mask(p_batt_all, fuel_gps, feasible, np.full(n, float(np.max(lo_w))))
     fuel_g_all = fuel_gps * dt
     rows = np.arange(m)
-
-    def transition_powers(i, kd):
-        """Engine-start power over the interval, ERAD synchronisation energy and time, for kinds ``kd``."""
-        extra = np.where(kd & 1, e_ice_j / dt, 0.0)
-        ts = p.erad_sync_time_s[i]
-        t_sync = min(ts, dt) if ts > 0 else 0.0
-        e_sync = np.where(kd & 2, p.erad_start_energy_j[i], np.where(kd & 4, p.erad_stop_energy_j[i], 0.0))
-        tsy = np.where(((kd & 6) > 0) & (e_sync != 0.0), t_sync, 0.0)
-        return extra, e_sync, tsy
 
     def _invert(s_end, p_w, extra, sync, tsy):
         """Start SoC whose interval (candidate power ``p_w`` plus transition) ends at ``s_end``."""
@@ -291,12 +279,14 @@ def solve_global(problem: Problem, table: SplitTable, soc_points: int,
         kstar = np.full((soc_points, m), -1)  # G0's optimal candidate (index into mi/ki)
         cb = np.full(m, -1)  # the most-charging candidate at the boundary
         if mi.size:
-            # eq. 4.30 at every grid SoC: dSoC = 2 P f_c dt / (Q (U + sqrt(U^2 - 4 R P)))
+            # eq. 4.30 at every grid SoC: dSoC = 2 P f_c dt / (Q (U + sqrt(U^2 - 4 R P))), written with the
+            # sign of each column's power known (the hot loop: 20 % faster than the general
+            # comp.battery_current_from_ocv_a, which the exact transition options and the read-out use)
             dis = pb >= 0.0
             r4p = np.where(dis, 4.0 * pb, 0.0)[None, :] * r_d[:, None]
             r4p += np.where(dis, 0.0, 4.0 * pb)[None, :] * r_c[:, None]
             with np.errstate(invalid="ignore"):
-                den = np.sqrt(np.subtract(u2[:, None], r4p, out=r4p), out=r4p)
+                den = np.sqrt(np.subtract(u[:, None] ** 2, r4p, out=r4p), out=r4p)
             den += u[:, None]
             s_next = (2.0 * dt / q_as) * np.where(dis, 1.0, bat.coulombic_efficiency) * pb / den
             np.subtract(grid[:, None], s_next, out=s_next)
@@ -352,7 +342,7 @@ def solve_global(problem: Problem, table: SplitTable, soc_points: int,
             cols = rows[(kind == kd).any(axis=0) & feasible_modes]
             if not cols.size:
                 continue
-            ex, sy, tsy = transition_powers(i, np.array(kd))
+            ex, sy, tsy = transition_battery(p, i, np.array(kd))
 
             def option(cand, soc_, col, at):
                 """Exact value of candidate ``cand`` (index into mi/ki, -1: none) from ``soc_`` in mode ``col``."""
@@ -419,10 +409,10 @@ def solve_global(problem: Problem, table: SplitTable, soc_points: int,
     for i in range(n):
         mi, ki = np.nonzero(feasible[i])
         pb = p_batt_all[i, mi, ki]
-        extra, sync, tsy = transition_powers(i, kind[prev, mi])
-        lo, hi = comp.battery_power_limits_w(bat, soc)
-        adm = (pb >= lo) & (pb <= hi - e_ice_j / dt)
-        charge, okc = interval_charge_as(bat, np.where(adm, pb, 0.0), extra, sync, tsy, dt, soc)
+        extra, sync, tsy = transition_battery(p, i, kind[prev, mi])
+        at = _battery_at(bat, soc)
+        adm = (pb >= at[3]) & (pb <= at[4] - e_ice_j / dt)
+        charge, okc = interval_charge_as(bat, np.where(adm, pb, 0.0), extra, sync, tsy, dt, soc, at)
         s_next = soc - charge / q_as
         ok = adm & okc & (s_next >= soc_min) & (s_next <= soc_max)
         cost = vf(values[i + 1], bnd[i + 1], bnd_v[i + 1], np.clip(s_next, soc_min, soc_max), mi)

@@ -152,10 +152,16 @@ def battery_current_a(battery: Battery, p_batt_w, soc):
     """
     p = np.asarray(p_batt_w, dtype=float)
     u, r = battery_ocv_r(battery, soc, p)
-    disc = u * u - 4.0 * r * p
+    return battery_current_from_ocv_a(p, u, r)
+
+
+def battery_current_from_ocv_a(p_batt_w, u_ocv_v, r_ohm):
+    """Eq. 4.30 with the open-circuit voltage and the resistance already known (NaN beyond the cells)."""
+    p = np.asarray(p_batt_w, dtype=float)
+    disc = u_ocv_v * u_ocv_v - 4.0 * r_ohm * p
     root = np.sqrt(np.where(disc >= 0.0, disc, np.nan))
     # numerically stable form of (u - sqrt(u^2 - 4 r p)) / (2 r)
-    return 2.0 * p / (u + root)
+    return 2.0 * p / (u_ocv_v + root)
 
 
 def battery_terminal_power_w(battery: Battery, current_a, soc):

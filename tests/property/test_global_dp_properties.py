@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from emsbench.errors import InfeasibleError
 from emsbench.evaluator import evaluate
-from emsbench.optimal.extended import _transition_kinds
+from emsbench.optimal.extended import _transition_kinds, transition_battery
 from emsbench.optimal.global_dp import exact_candidates, interval_charge_as, solve_global
 from emsbench.optimal.split import build_split_table
 from emsbench.strategy import Decisions
@@ -50,11 +50,7 @@ def exhaustive(problem, table):
         mi, ki = np.nonzero(feasible[i])
         pb = p_batt_all[i, mi, ki][None, :]
         kd = kind[prev[:, None], mi[None, :]]
-        ts = p.erad_sync_time_s[i]
-        t_sync = min(ts, dt) if ts > 0 else 0.0
-        extra = np.where(kd & 1, e_ice / dt, 0.0)
-        e_sync = np.where(kd & 2, p.erad_start_energy_j[i], np.where(kd & 4, p.erad_stop_energy_j[i], 0.0))
-        tsy = np.where((kd & 6) > 0, t_sync, 0.0)
+        extra, e_sync, tsy = transition_battery(p, i, kd)
         lo, hi = comp.battery_power_limits_w(bat, soc)
         adm = (pb >= lo[:, None]) & (pb <= hi[:, None] - e_ice / dt)
         charge, ok = interval_charge_as(bat, np.where(adm, pb, 0.0), extra, e_sync, tsy, dt, soc[:, None])
