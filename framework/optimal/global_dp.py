@@ -221,8 +221,17 @@ class GlobalSolution:
 
 
 def solve_global(problem: Problem, table: SplitTable, soc_points: int,
-                 progress: Callable[[int, int], None] | None = None) -> GlobalSolution:
-    """Global optimum of fuel with the final SoC at or above the target (module docstring)."""
+                 progress: Callable[[int, int], None] | None = None,
+                 transition_neighbours: int | None = 2) -> GlobalSolution:
+    """Global optimum of fuel with the final SoC at or above the target (module docstring).
+
+    ``transition_neighbours``: with a mode change, the backward pass evaluates
+    the no-transition optimum and this many candidates either side of it (and
+    every candidate where none of those is feasible); ``None``: every
+    candidate everywhere (exact, slower).
+    """
+    offsets = () if transition_neighbours is None else tuple(
+        d for k in range(1, transition_neighbours + 1) for d in (-k, k))
     p = problem
     veh = p.vehicle
     bat = veh.battery
@@ -278,6 +287,8 @@ def solve_global(problem: Problem, table: SplitTable, soc_points: int,
         vb0 = np.full(m, _INF)
         kstar = np.full((soc_points, m), -1)  # G0's optimal candidate (index into mi/ki)
         cb = np.full(m, -1)  # the most-charging candidate at the boundary
+        seg_start = np.zeros(m, dtype=np.int64)  # each mode's candidates: mi[seg_start:seg_end]
+        seg_end = np.zeros(m, dtype=np.int64)
         if mi.size:
             # eq. 4.30 at every grid SoC: dSoC = 2 P f_c dt / (Q (U + sqrt(U^2 - 4 R P))), written with the
             # sign of each column's power known (the hot loop: 20 % faster than the general
@@ -305,6 +316,8 @@ def solve_global(problem: Problem, table: SplitTable, soc_points: int,
                 pn = pb[near][None, :]
                 val[:, near] = np.where((pn >= lo_w[:, None]) & (pn <= hi_start_w[:, None]), val[:, near], _INF)
             starts = np.flatnonzero(np.r_[True, mi[1:] != mi[:-1]])
+            seg_start[mi[starts]] = starts
+            seg_end[mi[starts]] = np.r_[starts[1:], mi.size]
             gmin = np.minimum.reduceat(val, starts, axis=1)
             g0[:, mi[starts]] = gmin
             n_c = mi.size
@@ -357,13 +370,14 @@ def solve_global(problem: Problem, table: SplitTable, soc_points: int,
                 v = vf(v_next, b_next, vb_next, np.where(okk, s_nx, soc_min), col) + fuel[cc]
                 return np.where(okk, v, _INF)
 
-            gk = option(kstar[:, cols], grid[:, None], cols[None, :], grid_at)
-            # where the optimum without the transition no longer reaches a feasible state: the most-charging one
-            rr, cc_ = np.nonzero(~(gk < _INF) & (cb[cols] >= 0)[None, :])
-            if rr.size:
-                gk[rr, cc_] = np.minimum(gk[rr, cc_], option(cb[cols][cc_], grid[rr], cols[cc_],
-                                                             tuple(q[rr] for q in grid_at_flat)))
-            g_kind[kd][:, cols] = gk
+            # G0's optimum and its neighbours along the mode's candidates: over a long horizon the
+            # transition's battery power moves the optimum by a candidate or two
+            ks_c = kstar[:, cols]
+            lo_c, hi_c = seg_start[cols][None, :], seg_end[cols][None, :] - 1
+            gk = option(ks_c, grid[:, None], cols[None, :], grid_at)
+            for d in offsets:
+                near_c = np.where(ks_c >= 0, np.clip(ks_c + d, lo_c, hi_c), -1)
+                gk = np.minimum(gk, option(near_c, grid[:, None], cols[None, :], grid_at))
             cbc = cb[cols]
             okb = cbc >= 0
             cbi = np.where(okb, cbc, 0)
@@ -372,6 +386,18 @@ def solve_global(problem: Problem, table: SplitTable, soc_points: int,
             okb &= _admissible_at(s_b, pb[cbi], ex) & np.isfinite(b_end)
             kind_b[kd, cols] = np.where(okb, s_b, _INF)
             kind_vb[kd, cols] = np.where(okb, fuel[cbi] + vb_next[cols], _INF)
+            # where none of those reaches a feasible state (next to the boundary, or where only the
+            # transition's own energy makes the mode feasible): every candidate of the mode
+            todo = ~(gk < _INF) if transition_neighbours is not None else np.ones_like(gk, dtype=bool)
+            rr, cc_ = np.nonzero(todo & (seg_end[cols] > seg_start[cols])[None, :]
+                                 & (grid[:, None] >= kind_b[kd, cols][None, :] - step))
+            if rr.size:
+                c_sub = cols[cc_][:, None]
+                cand = seg_start[c_sub] + np.arange(int(np.max(seg_end[cols] - seg_start[cols])))[None, :]
+                cand = np.where(cand < seg_end[c_sub], cand, -1)
+                at_r = tuple(q[rr][:, None] for q in grid_at_flat)
+                gk[rr, cc_] = np.minimum(gk[rr, cc_], option(cand, grid[rr][:, None], c_sub, at_r).min(axis=1))
+            g_kind[kd][:, cols] = gk
             lowk = kind_b[kd, cols] < soc_min + eps
             kind_b[kd, cols] = np.where(lowk, soc_min, kind_b[kd, cols])
             kind_vb[kd, cols] = np.where(lowk, g_kind[kd][0, cols], kind_vb[kd, cols])

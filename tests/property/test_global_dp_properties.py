@@ -95,11 +95,12 @@ def test_global_dp_matches_exhaustive_search(spa_t8, start, soc0, u):
                                        table.t_erad_nm[idx, m_j, k_j]))
     assert ev_best.ok and ev_best.metrics["fuel_g"] == pytest.approx(best, rel=1e-12)
     assert ev_best.metrics["soc_final"] == pytest.approx(s_end[j], abs=1e-12)
-    # 2.5e-6 SoC per grid step.  A few steps before the end the cost-to-go is a staircase over the
-    # candidates (one step per candidate that still reaches the target; the steps smooth out over a long
-    # horizon), which linear interpolation on any grid blurs where a query falls next to a step: the
-    # tolerance below is about one candidate's fuel step, 0.05 g or 1 %.
-    sol = solve_global(prob, table, soc_points=4801)
+    # 3e-7 SoC per grid step, every candidate evaluated with a mode change.  A few steps before the end
+    # the cost-to-go is a staircase over the candidates (one step per candidate that still reaches the
+    # target; the steps smooth out over a long horizon), which linear interpolation on any grid blurs
+    # where a query falls next to a step: the tolerance below is about one candidate's fuel step,
+    # 0.05 g or 1 %.
+    sol = solve_global(prob, table, soc_points=40001, transition_neighbours=None)
     ev = evaluate(prob, sol.decisions)
     assert ev.ok, ev.message
     assert sol.recoveries == 0
