@@ -43,6 +43,7 @@ TIMESERIES_VARIABLES: dict[str, tuple[str, str]] = {
     "p_wheel_front_w": ("W", "power delivered to the front wheels"),
     "p_wheel_rear_w": ("W", "power delivered to the rear wheels"),
     "p_brake_w": ("W", "friction brake power (<= 0)"),
+    "p_shaft_inertia_w": ("W", "power into the kinetic energy of the crankshaft, gearbox input and ERAD rotor"),
     "p_batt_w": ("W", "battery terminal power, interval mean (discharge > 0)"),
     "i_batt_a": ("A", "battery current, interval mean, charge-effective (coulombic efficiency on charge)"),
     "soc": ("1", "state of charge at interval start"),
@@ -51,7 +52,8 @@ TIMESERIES_VARIABLES: dict[str, tuple[str, str]] = {
 
 LEDGER_TERMS = ("fuel_j", "battery_chemical_j", "loss_ice_j", "loss_isg_j", "loss_erad_j",
                 "loss_slip_j", "loss_gearbox_j", "loss_egb_j", "loss_battery_j", "aux_j",
-                "transition_j", "brake_j", "wheel_j", "road_load_j", "inertial_j")
+                "transition_j", "brake_j", "wheel_j", "road_load_j", "shaft_inertia_j", "inertial_j",
+                "kinetic_transition_j", "kinetic_total_j", "loss_transition_j", "shaft_fuel_j")
 
 
 @dataclass(frozen=True)
@@ -121,6 +123,8 @@ class OperatingPoint:
     p_neutral: np.ndarray
     p_brake_raw: np.ndarray
     checks: list
+    p_shaft_inertia: np.ndarray  # into the kinetic energy of the crankshaft, gearbox input and ERAD rotor
+    p_inertia_erad: np.ndarray  # the ERAD rotor's part of it
 
     @property
     def p_elec(self) -> np.ndarray:
@@ -141,7 +145,9 @@ def operating_point(problem: Problem, idx, mode, t_ice, t_isg, t_erad) -> Operat
     The front path is crank -> launch element (slips in 1st gear below idle)
     -> gearbox -> front wheels (eq. 5.12-5.13); the rear path ERAD -> EGB ->
     rear wheels (5.14-5.15); the brakes take what the actuators leave of a
-    negative demand.
+    negative demand.  Each shaft's inertia torque acts on that shaft
+    (eq. 4.11-4.20): the crankshaft's before the launch element, the gearbox
+    input's before the gear mesh, the ERAD rotor's before the EGB.
     """
     p, veh = problem, problem.vehicle
     eng = veh.engine
@@ -179,6 +185,11 @@ def operating_point(problem: Problem, idx, mode, t_ice, t_isg, t_erad) -> Operat
     w_isg = p.omega_isg_radps[idx, mode]
     w_erad = np.where(erad_on, p.omega_erad_radps[idx], 0.0)
     p_req = p.p_req_w[idx, mode]
+    # inertia power of the shafts upstream of the gear mesh and of the EGB (on their own shafts)
+    tau_crank = p.tau_inertia_crank_nm[idx, mode]
+    p_j_crank = p.p_inertia_crank_w[idx, mode]
+    p_j_gbin = p.p_inertia_gbin_w[idx, mode]
+    p_j_erad = np.where(erad_on, p.p_inertia_erad_w[idx], 0.0)
 
     t_min, t_max = comp.engine_torque_limits_nm(eng, w_crank)
     flag(ice_on & (t_ice > t_max + 1e-6), "engine torque above full load", t_ice, t_max)
@@ -199,23 +210,25 @@ def operating_point(problem: Problem, idx, mode, t_ice, t_isg, t_erad) -> Operat
         flag(erad_on & (t_erad < lo - 1e-6), "ERAD torque below its limit", t_erad, lo)
         p_erad_el = np.where(erad_on, comp.machine_electrical_power_w(veh.rear.machine, w_erad, t_erad), 0.0)
         p_erad = t_erad * w_erad
-        p_rear = np.where(erad_on, comp.reduction_output_power_w(veh.rear, p_erad), 0.0)
+        p_rear = np.where(erad_on, comp.reduction_output_power_w(veh.rear, p_erad - p_j_erad), 0.0)
     else:
         p_erad_el = np.zeros(mode.shape)
         p_erad = np.zeros(mode.shape)
         p_rear = np.zeros(mode.shape)
 
-    t_crank = t_ice + veh.isg_ratio * t_isg
+    # torque the crankshaft passes on (to the launch element and gearbox) after its own inertia torque
+    t_clutch = t_ice + veh.isg_ratio * t_isg - tau_crank
     in_gear = ice_on & (gear > 0)
     neutral_on = ice_on & (gear == 0)
-    flag(neutral_on & (np.abs(t_crank) > 1e-6), "net crank torque in neutral (nothing takes it)",
-         t_crank, 0)
-    flag(slip & (t_crank < -1e-6), "negative crank torque through a slipping launch element",
-         t_crank, 0)
-    p_gbin = np.where(in_gear, t_crank * w_gbin, 0.0)
-    p_slip = np.where(slip, t_crank * (w_crank - w_gbin), 0.0)
+    flag(neutral_on & (np.abs(t_clutch) > 1e-6), "net crank torque in neutral (nothing takes it)",
+         t_clutch, 0)
+    flag(slip & (t_clutch < -1e-6), "negative crank torque through a slipping launch element",
+         t_clutch, 0)
+    p_gbin = np.where(in_gear, t_clutch * w_gbin - p_j_gbin, 0.0)  # into the gear mesh
+    p_slip = np.where(slip, t_clutch * (w_crank - w_gbin), 0.0)
     p_front = np.where(in_gear, comp.gearbox_output_power_w(veh.gearbox, p_gbin, w_gbin), 0.0)
-    p_neutral = np.where(neutral_on, t_crank * w_crank, 0.0)
+    p_neutral = np.where(neutral_on, t_clutch * w_crank, 0.0)
+    p_shaft_inertia = np.where(ice_on, p_j_crank, 0.0) + np.where(in_gear, p_j_gbin, 0.0) + p_j_erad
 
     p_brake = p_req - p_front - p_rear
     tol = _abs_tol(p_req)
@@ -224,7 +237,7 @@ def operating_point(problem: Problem, idx, mode, t_ice, t_isg, t_erad) -> Operat
     flag((p_req < 0) & (p_brake < p_req - tol), "actuators propel while braking", p_front + p_rear, 0)
     return OperatingPoint(mode, ice_on, erad_on, gear, t_ice, t_isg, t_erad, w_crank, w_gbin, slip,
                           p_req, fuel_rate, p_ice, p_isg, p_erad, p_isg_el, p_erad_el, p_gbin, p_slip,
-                          p_front, p_rear, p_neutral, p_brake, checks)
+                          p_front, p_rear, p_neutral, p_brake, checks, p_shaft_inertia, p_j_erad)
 
 
 @dataclass
@@ -247,6 +260,8 @@ class BatteryTrajectory:
     p_lo_w: np.ndarray
     p_hi_w: np.ndarray
     cap_fail: np.ndarray
+    prev_mode: np.ndarray  # mode of the interval before each one (the initial mode first)
+    shaft_fuel_g: np.ndarray  # the part of transition_fuel_g that pays for shaft kinetic energy
 
 
 def sync_stretch(e_sync_j, t_sync_s, p_base_w, p_lo_w, p_hi_w, dt_s):
@@ -270,6 +285,11 @@ def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | No
                        initial_mode: int | None = None, soc_guess=None) -> BatteryTrajectory:
     """Charge transition costs and integrate the SoC forward (thesis 4.27-4.30, 5.4).
 
+    Transition fuel: the engine-start fuel, the downshift fuel per gear
+    stepped down from the last engaged gear (:meth:`Problem.shift_sequence`)
+    and the fuel for the front shafts' kinetic energy
+    (:meth:`Problem.shaft_energy_charged_j`).
+
     Each interval's battery power is the machines' electrical power plus the
     auxiliary load plus the engine-start energy spread over the interval; an
     ERAD start or shutdown adds its synchronisation power (eq. 5.6) during the
@@ -292,8 +312,10 @@ def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | No
     ice_start = p.ice_start[prev, mode]
     erad_start = p.erad_start[prev, mode]
     erad_stop = p.erad_stop[prev, mode]
-    gear_shift = p.gear_shift[prev, mode]
-    trans_fuel_g = p.transition_fuel_g[prev, mode]
+    downshift_gears, gear_shift = p.shift_sequence(mode, init)
+    shaft_fuel_g = p.shaft_fuel_g[np.arange(n), prev, mode]
+    trans_fuel_g = (ice_start * veh.transitions.ice_start_fuel_g
+                    + downshift_gears * veh.transitions.downshift_fuel_g_per_gear + shaft_fuel_g)
     e_ice_start = np.where(ice_start, veh.transitions.ice_start_energy_j, 0.0)
     e_sync = (np.where(erad_start, p.erad_start_energy_j, 0.0)
               + np.where(erad_stop, p.erad_stop_energy_j, 0.0))
@@ -374,7 +396,7 @@ def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | No
     p_lo, p_hi = comp.battery_power_limits_w(bat, soc[:-1])
     p_mean = p_base + p_sync * t_sync / dt
     return BatteryTrajectory(ice_start, erad_start, erad_stop, gear_shift, trans_fuel_g, e_ice_start, e_sync,
-                             t_sync, p_base, soc, charge / dt, p_mean, chem, p_lo, p_hi, fail)
+                             t_sync, p_base, soc, charge / dt, p_mean, chem, p_lo, p_hi, fail, prev, shaft_fuel_g)
 
 
 def evaluate(problem: Problem, decisions: Decisions, *, equivalence_factor: float | None = None,
@@ -437,6 +459,15 @@ def evaluate(problem: Problem, decisions: Decisions, *, equivalence_factor: floa
     lhv_jpg = eng.fuel_lhv_jpkg / 1000.0
     fuel_rate_total = fuel_rate + trans_fuel_g / dt
     fuel_g = float(np.sum(fuel_rate_total) * dt)
+    # kinetic energy stored in the shafts at the mode changes (the engine start's rise to idle, the
+    # ERAD synchronisation and every gear change included), from the boundary speeds
+    prev = bt.prev_mode
+    e_crank_jump, e_gbin_jump = p.shaft_energy_change_j(idx, prev, mode)
+    e_erad_jump = np.zeros(n)
+    if veh.rear is not None:
+        j_sync = veh.rear.machine.inertia_kgm2 + veh.rear.reduction_inertia_kgm2 / veh.rear.reduction_ratio ** 2
+        w_sync2 = p.omega_erad_boundary_radps[:-1] ** 2
+        e_erad_jump = 0.5 * j_sync * w_sync2 * (bt.erad_start.astype(float) - bt.erad_stop)
     ledger = {
         "fuel_j": fuel_g * lhv_jpg,
         "battery_chemical_j": float(np.sum(p_chem_e)),
@@ -445,21 +476,30 @@ def evaluate(problem: Problem, decisions: Decisions, *, equivalence_factor: floa
         "loss_erad_j": float(np.sum(p_erad_el - np.where(erad_on, p_erad, 0.0)) * dt),
         "loss_slip_j": float(np.sum(p_slip) * dt),
         "loss_gearbox_j": float(np.sum(p_gbin - p_front) * dt),
-        "loss_egb_j": float(np.sum(np.where(erad_on, p_erad, 0.0) - p_rear) * dt),
+        "loss_egb_j": float(np.sum(np.where(erad_on, p_erad - op.p_inertia_erad, 0.0) - p_rear) * dt),
         "loss_battery_j": float(np.sum(p_chem_e - p_batt_mean * dt)),
         "aux_j": float(veh.aux_power_w * n * dt),
         "transition_j": float(np.sum(trans_fuel_g) * lhv_jpg + np.sum(e_ice_start) + np.sum(e_sync)),
         "brake_j": float(-np.sum(p_brake) * dt),
         "wheel_j": float(np.sum(p_req) * dt),
         "road_load_j": float(np.sum(p.road_load_w) * dt),
+        "shaft_inertia_j": float(np.sum(op.p_shaft_inertia) * dt),
+        "kinetic_transition_j": float(np.sum(e_crank_jump) + np.sum(e_gbin_jump) + np.sum(e_erad_jump)),
+        "shaft_fuel_j": float(np.sum(bt.shaft_fuel_g) * lhv_jpg),
     }
-    ledger["inertial_j"] = ledger["wheel_j"] - ledger["road_load_j"]
+    # kinetic energy of everything that turns: in the intervals (vehicle and wheels in the wheel
+    # demand, the shafts on their own) and at the mode changes; from rest to rest it sums to zero
+    ledger["inertial_j"] = ledger["wheel_j"] - ledger["road_load_j"] + ledger["shaft_inertia_j"]
+    ledger["kinetic_total_j"] = ledger["inertial_j"] + ledger["kinetic_transition_j"]
+    # what the transitions cost beyond the kinetic energy they store: >= 0 unless a change
+    # creates energy (as it may with shaft_kinetic_energy: ignored)
+    ledger["loss_transition_j"] = ledger["transition_j"] - ledger["kinetic_transition_j"]
     # crank power in neutral has nowhere to go; it is ~0 when feasible, keep it visible
     ledger["neutral_crank_j"] = float(np.sum(p_neutral) * dt)
     supplied = ledger["fuel_j"] + ledger["battery_chemical_j"]
     used = (sum(ledger[k] for k in ("loss_ice_j", "loss_isg_j", "loss_erad_j", "loss_slip_j",
                                     "loss_gearbox_j", "loss_egb_j", "loss_battery_j", "aux_j",
-                                    "transition_j", "brake_j", "wheel_j"))
+                                    "transition_j", "brake_j", "wheel_j", "shaft_inertia_j"))
             + ledger["neutral_crank_j"])
     ledger["residual_j"] = supplied - used
 
@@ -505,6 +545,7 @@ def evaluate(problem: Problem, decisions: Decisions, *, equivalence_factor: floa
         "t_ice_nm": t_ice, "t_isg_nm": t_isg, "t_erad_nm": t_erad,
         "p_ice_w": p_ice, "p_isg_w": p_isg, "p_erad_w": p_erad,
         "p_wheel_front_w": p_front, "p_wheel_rear_w": p_rear, "p_brake_w": p_brake,
+        "p_shaft_inertia_w": op.p_shaft_inertia,
         "p_batt_w": p_batt_mean, "i_batt_a": i_eff_mean * 1.0, "soc": soc[:-1],
         "fuel_rate_gps": fuel_rate_total,
     }

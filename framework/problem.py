@@ -67,12 +67,31 @@ class Problem:
     slip : (N, M) launch element slipping (1st gear below idle)
     omega_isg_radps : (N, M) ISG speed
     omega_erad_radps : (N,) ERAD speed when engaged
-    extra_inertia_kgm2 : (N, M) powertrain inertia reflected to the wheels
-    t_req_nm, p_req_w : (N, M) wheel torque and power demand (eq. 4.4, 4.9)
+    extra_inertia_kgm2 : (N, M) powertrain inertia at the axle beside the wheels' (the rear
+        reduction while coupled)
+    t_req_nm, p_req_w : (N, M) torque and power demand at the wheels (eq. 4.4, 4.9): vehicle,
+        wheels and axle-side inertia, and the road load
     road_load_w : (N,) power of the road load alone (air, rolling, grade)
+    omega_crank_boundary_radps, omega_gbin_boundary_radps : (N+1, M) shaft speeds at the
+        interval boundaries (see :meth:`_shaft_speeds`)
+    omega_erad_boundary_radps : (N+1,) ERAD speed at the boundaries while coupled
+    p_inertia_crank_w, p_inertia_gbin_w : (N, M) power into the kinetic energy of the
+        crankshaft (engine + ISG) and of the gearbox input within an interval, 1/2 J
+        (w_end^2 - w_start^2) / dt; it acts on its own shaft, upstream of the gear mesh
+        (eq. 4.11-4.15)
+    tau_inertia_crank_nm : (N, M) the crankshaft's inertia torque at its operating speed
+    p_inertia_erad_w : (N,) the same for the ERAD rotor while coupled, upstream of the
+        reduction (eq. 4.18)
     allowed : (N, M) mode mechanically possible (speeds in range, prescribed gear)
     initial_mode : index of the all-off mode the vehicle starts in (key off)
+    transition_fuel_g : (N, M, M) fuel of a change (previous mode, new mode) into interval n:
+        the fixed engine-start and downshift fuel (5.4) plus, with
+        ``shaft_kinetic_energy: charged``, the shafts' kinetic energy (:meth:`shaft_energy_charged_j`)
     """
+
+    #: arrays indexed by mode (or mode pair) alone, never cut by :meth:`segment`
+    _MODE_ARRAYS = frozenset(("ice_on", "erad_on", "gear", "ice_start", "erad_start", "erad_stop",
+                              "downshift_gears", "gear_shift", "fixed_transition_fuel_g"))
 
     def __init__(self, grid: QuasiStaticGrid, vehicle: Vehicle, scenario: Scenario) -> None:
         scenario.validate(vehicle)
@@ -114,23 +133,30 @@ class Problem:
         self.omega_erad_radps = (self.omega_wheel_radps * vehicle.rear.reduction_ratio
                                  if vehicle.rear is not None else np.zeros(n))
 
-        # reflected inertia (mode dependent): crank side only when rigidly coupled
-        j_crank = eng.inertia_kgm2
-        if vehicle.isg is not None:
-            j_crank += vehicle.isg.inertia_kgm2 * vehicle.isg_ratio ** 2
-        total_ratio_sq = (ratios * gb.final_drive_ratio) ** 2  # (M,)
-        j = np.zeros((n, m))
-        j += np.where(in_gear, gb.inertia_kgm2 * total_ratio_sq, 0.0)[None, :]
-        j += np.where(slip, 0.0, np.where(in_gear, j_crank * total_ratio_sq, 0.0)[None, :])
+        # inertia where it sits (thesis eq. 4.11-4.21 written shaft by shaft): the vehicle, the
+        # wheels and the rear reduction (while coupled) at the axle, in the wheel demand; the
+        # crankshaft (engine + ISG) and the gearbox input upstream of the gear mesh, the ERAD rotor
+        # upstream of its reduction, so their inertia power is not passed through an efficiency
+        self._shaft_speeds(vehicle, ratios * gb.final_drive_ratio, in_gear)
+        j_axle = np.zeros((n, m))
         if vehicle.rear is not None:
-            rear = vehicle.rear
-            j_rear = rear.machine.inertia_kgm2 * rear.reduction_ratio ** 2 + rear.reduction_inertia_kgm2
-            j += np.where(self.erad_on, j_rear, 0.0)[None, :]
-        self.extra_inertia_kgm2 = j
+            j_axle += np.where(self.erad_on, vehicle.rear.reduction_inertia_kgm2, 0.0)[None, :]
+        self.extra_inertia_kgm2 = j_axle
         self.t_req_nm = comp.wheel_torque_demand_nm(ch, v[:, None], self.accel_mps2[:, None],
-                                                    self.grade_rad[:, None], j)
+                                                    self.grade_rad[:, None], j_axle)
         self.p_req_w = self.t_req_nm * self.omega_wheel_radps[:, None]
         self.road_load_w = comp.road_load_force_n(ch, v, self.grade_rad) * v
+        dt = self.dt_s
+        e_crank = 0.5 * self.j_crank_kgm2 * np.diff(self.omega_crank_boundary_radps ** 2, axis=0)
+        self.p_inertia_crank_w = e_crank / dt
+        safe_crank = np.where(crank > 0, crank, 1.0)
+        self.tau_inertia_crank_nm = np.where(crank > 0, self.p_inertia_crank_w / safe_crank, 0.0)
+        self.p_inertia_gbin_w = (0.5 * gb.inertia_kgm2 / dt) * np.diff(self.omega_gbin_boundary_radps ** 2, axis=0)
+        if vehicle.rear is not None:
+            self.p_inertia_erad_w = ((0.5 * vehicle.rear.machine.inertia_kgm2 / dt)
+                                     * np.diff(self.omega_erad_boundary_radps ** 2))
+        else:
+            self.p_inertia_erad_w = np.zeros(n)
 
         # mechanically possible modes
         allowed = np.ones((n, m), dtype=bool)
@@ -160,8 +186,15 @@ class Problem:
         self.downshift_gears = np.where(engaged, np.maximum(g_prev - g_new, 0), 0)
         self.gear_shift = engaged & (g_prev != g_new)
         tr = vehicle.transitions
-        self.transition_fuel_g = (self.ice_start * tr.ice_start_fuel_g
-                                  + self.downshift_gears * tr.downshift_fuel_g_per_gear)
+        self.fixed_transition_fuel_g = (self.ice_start * tr.ice_start_fuel_g
+                                        + self.downshift_gears * tr.downshift_fuel_g_per_gear)
+        self.shaft_fuel_efficiency = comp.engine_peak_efficiency(eng)
+        if tr.charges_shaft_energy:
+            self.shaft_fuel_g = self.shaft_energy_charged_j(np.arange(n)) / (
+                self.shaft_fuel_efficiency * eng.fuel_lhv_jpkg / 1000.0)
+        else:
+            self.shaft_fuel_g = np.zeros((n, m, m))
+        self.transition_fuel_g = self.shaft_fuel_g + self.fixed_transition_fuel_g[None, :, :]
         if vehicle.rear is not None:
             self._sync_curve = erad_sync_curve(vehicle.rear)
             w_sync = self.omega_wheel_start_radps * vehicle.rear.reduction_ratio
@@ -173,6 +206,107 @@ class Problem:
             self.erad_sync_time_s = np.zeros(n)
             self.erad_start_energy_j = np.zeros(n)
             self.erad_stop_energy_j = np.zeros(n)
+
+    # ------------------------------------------------------------ shaft kinetic energy
+    def _shaft_speeds(self, vehicle: Vehicle, total_ratio: np.ndarray, in_gear: np.ndarray) -> None:
+        """Shaft speeds at the interval boundaries, per mode (N+1, M) [rad/s].
+
+        At boundary k the vehicle has the speed v_k (interval k's start, the
+        previous interval's end).  In gear the gearbox input turns at
+        v_k i_gb i_fd / r; the crankshaft with it, except in 1st gear with a
+        launch element, where it never turns slower than idle (the element
+        slips); in neutral the crankshaft idles; with the engine off both stand
+        still.  A coupled ERAD turns at v_k i_egb / r.  The speed at a boundary
+        depends only on v_k and the mode, so within one mode the kinetic energy
+        of consecutive intervals telescopes, and a change of mode changes it by
+        the difference of the two modes' speeds at the same boundary.
+        """
+        eng, gb = vehicle.engine, vehicle.gearbox
+        r = vehicle.chassis.wheel_radius_m
+        v_b = np.append(np.asarray(self.grid.speed_start_mps, dtype=float),
+                        float(np.asarray(self.grid.speed_end_mps)[-1]) if self.n_intervals else 0.0)
+        w_wh = v_b / r
+        gbin = np.where(in_gear[None, :], np.outer(w_wh, total_ratio), 0.0)
+        crank = gbin.copy()
+        if gb.launch_slip:
+            first = in_gear & (self.gear == 1)
+            crank[:, first] = np.maximum(crank[:, first], eng.idle_speed_radps)
+        crank[:, self.ice_on & (self.gear == 0)] = eng.idle_speed_radps
+        self.omega_gbin_boundary_radps = gbin
+        self.omega_crank_boundary_radps = crank
+        self.omega_erad_boundary_radps = (w_wh * vehicle.rear.reduction_ratio if vehicle.rear is not None
+                                          else np.zeros_like(w_wh))
+        self.j_crank_kgm2 = eng.inertia_kgm2 + (vehicle.isg.inertia_kgm2 * vehicle.isg_ratio ** 2
+                                                 if vehicle.isg is not None else 0.0)
+
+    def shift_sequence(self, modes, initial_mode: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Gears stepped down and gear changes per interval, following the last engaged gear.
+
+        A shift is a change between the last engaged gear and the gear of an
+        interval: neutral or engine-off intervals in between do not reset it
+        while the vehicle moves (6th, neutral, 3rd is a downshift by three
+        gears), a stop outside a gear does.  Returns ``(downshift_gears,
+        gear_shift)``, (N,) each; with no neutral in between these are the
+        mode pairs' :attr:`downshift_gears` and :attr:`gear_shift`.
+        """
+        modes = np.asarray(modes, dtype=np.int64)
+        init = self.initial_mode if initial_mode is None else int(initial_mode)
+        gears = self.gear[modes].tolist()
+        standing = (np.asarray(self.grid.speed_start_mps, dtype=float) <= 0.0).tolist()
+        last = int(self.gear[init])
+        prev_gear = last
+        down = np.zeros(modes.size, dtype=np.int64)
+        shift = np.zeros(modes.size, dtype=bool)
+        for k, g in enumerate(gears):
+            if prev_gear == 0 and standing[k]:
+                last = 0
+            if g > 0:
+                if last > 0:
+                    down[k] = max(last - g, 0)
+                    shift[k] = last != g
+                last = g
+            prev_gear = g
+        return down, shift
+
+    def shaft_energy_change_j(self, boundary, prev, new) -> tuple[np.ndarray, np.ndarray]:
+        """Kinetic energy change [J] of the crankshaft and of the gearbox input at a mode change.
+
+        ``boundary`` k is the start of interval k, ``prev`` the mode of
+        interval k-1 and ``new`` that of interval k (all broadcast).  Returns
+        ``(crank_j, gbin_j)``: 1/2 J (w_new^2 - w_prev^2) of each shaft, the
+        whole change (an engine start counts from rest).
+        """
+        k = np.asarray(boundary)
+        wc, wg = self.omega_crank_boundary_radps, self.omega_gbin_boundary_radps
+        crank = 0.5 * self.j_crank_kgm2 * (wc[k, new] ** 2 - wc[k, prev] ** 2)
+        gbin = 0.5 * self.vehicle.gearbox.inertia_kgm2 * (wg[k, new] ** 2 - wg[k, prev] ** 2)
+        return crank, gbin
+
+    def shaft_energy_charged_j(self, boundary, prev=None, new=None) -> np.ndarray:
+        """Mechanical energy [J] an actuator must add to the front shafts at a mode change.
+
+        Model (``transitions.shaft_kinetic_energy: charged``): an increase of a
+        shaft's kinetic energy is supplied by the engine, which runs after
+        every change that speeds a front shaft up, and is charged as fuel at
+        the engine's peak brake efficiency (:attr:`shaft_fuel_efficiency`); a
+        decrease is dissipated (clutch slip, engine friction), never
+        recovered.  An engine start counts from idle speed: the start cost
+        (``ice_start_energy_j``) brings the crankshaft from rest to idle (where
+        it is less than the kinetic energy at idle, the rest is charged here).
+        Each shaft is charged on its own (no exchange through a clutch is
+        credited).  ``prev``/``new`` default to every pair: shape
+        ``(len(boundary), M, M)``.
+        """
+        k = np.asarray(boundary)
+        if prev is None:
+            k = k[..., None, None]
+            prev = np.arange(self.n_modes)[:, None]
+            new = np.arange(self.n_modes)[None, :]
+        crank, gbin = self.shaft_energy_change_j(k, prev, new)
+        start = ~self.ice_on[prev] & self.ice_on[new]
+        e_idle = 0.5 * self.j_crank_kgm2 * self.vehicle.engine.idle_speed_radps ** 2
+        crank = np.where(start, crank - min(e_idle, self.vehicle.transitions.ice_start_energy_j), crank)
+        return np.maximum(crank, 0.0) + np.maximum(gbin, 0.0)
 
     # ------------------------------------------------------------ helpers
     def segment(self, start: int, stop: int, soc_initial: float, soc_final: float,
@@ -191,9 +325,10 @@ class Problem:
         sub = copy.copy(self)
         for key, value in vars(self).items():
             if isinstance(value, np.ndarray) and value.ndim >= 1 and value.shape[0] == n \
-                    and key not in ("ice_start", "erad_start", "erad_stop", "downshift_gears",
-                                    "gear_shift", "transition_fuel_g"):
+                    and key not in self._MODE_ARRAYS:
                 setattr(sub, key, value[start:stop])
+            elif key.endswith("_boundary_radps"):
+                setattr(sub, key, value[start:stop + 1])
         g = self.grid
         fields = {f.name: getattr(g, f.name) for f in dataclasses.fields(g)}
         for name, value in fields.items():
@@ -250,14 +385,14 @@ class Problem:
             t = comp.engine_torque_limits_nm(veh.engine, w)[1]
             if veh.isg is not None:
                 t = t + veh.isg_ratio * comp.machine_torque_limits_nm(veh.isg, w * veh.isg_ratio)[1]
-            p_in = t * self.omega_gbin_radps[:, in_gear]
-            front[:, in_gear] = comp.gearbox_output_power_w(veh.gearbox, p_in,
-                                                            self.omega_gbin_radps[:, in_gear])
+            front[:, in_gear] = comp.front_wheel_power_w(veh.gearbox, t, self.omega_gbin_radps[:, in_gear],
+                                                         self.tau_inertia_crank_nm[:, in_gear],
+                                                         self.p_inertia_gbin_w[:, in_gear])
         rear = np.zeros(n)
         if veh.rear is not None:
             w = self.omega_erad_radps
             t = comp.machine_torque_limits_nm(veh.rear.machine, w)[1]
-            rear = comp.reduction_output_power_w(veh.rear, t * w)
+            rear = comp.rear_wheel_power_w(veh.rear, t, w, self.p_inertia_erad_w)
         total = front + np.where(self.erad_on[None, :], rear[:, None], 0.0)
         return np.where(self.allowed, total, -np.inf)
 

@@ -100,16 +100,20 @@ class BaselineCDCS(Strategy):
             isg_lo, isg_hi = (float(x) for x in comp.machine_torque_limits_nm(veh.isg, w_isg))
         else:
             w_isg, isg_lo, isg_hi = 0.0, 0.0, 0.0
+        tau = float(problem.tau_inertia_crank_nm[i, m])
         if problem.gear[m] == 0 or w_gb <= 0.0:
             t_crank = 0.0
         else:
-            t_crank = float(comp.gearbox_input_power_w(veh.gearbox, p_front_w, w_gb)) / w_gb
+            t_crank = float(comp.crank_torque_for_front_power_nm(veh.gearbox, p_front_w, w_gb, tau,
+                                                                 problem.p_inertia_gbin_w[i, m]))
         if braking:
-            if problem.slip[i, m]:
-                return 0.0, 0.0
-            # engine drag first (down to fuel cut-off), the ISG regenerates the rest
+            if problem.slip[i, m]:  # the launch element passes nothing: the crank holds its own inertia
+                return (0.0, tau / ratio) if veh.isg is not None else (tau, 0.0)
+            # engine drag first (down to fuel cut-off), the ISG regenerates the rest (or, where the
+            # crankshaft speeds up while the car brakes, drives it)
             t_ice = min(max(t_crank, t_drag), 0.0)
-            t_isg = float(np.clip((t_crank - t_ice) / ratio, isg_lo, 0.0)) if veh.isg is not None else 0.0
+            top = 0.0 if t_crank <= t_ice else isg_hi
+            t_isg = float(np.clip((t_crank - t_ice) / ratio, isg_lo, top)) if veh.isg is not None else 0.0
             return t_ice, t_isg
         t_isg = float(np.clip(-p_charge_w / w_isg, isg_lo, isg_hi)) if (veh.isg is not None and w_isg > 0) else 0.0
         t_ice = t_crank - ratio * t_isg
@@ -134,7 +138,9 @@ class BaselineCDCS(Strategy):
             w_gb = problem.omega_gbin_radps[i, m]
             t_max = float(veh.engine.max_torque_nm(w_c))
             p_req = max(problem.p_req_w[i, m], 0.0)
-            t_need = (float(comp.gearbox_input_power_w(veh.gearbox, p_req, w_gb)) / w_gb) if w_gb > 0 else 0.0
+            t_need = float(comp.crank_torque_for_front_power_nm(veh.gearbox, p_req, w_gb,
+                                                                problem.tau_inertia_crank_nm[i, m],
+                                                                problem.p_inertia_gbin_w[i, m]))
             cands.append((g, w_c, t_need <= o.shift_max_load * t_max, t_max * w_c - t_need * w_c))
         good = [c for c in cands if c[2] and c[1] >= o.shift_min_rpm * RPM]
         first = max(good, key=lambda c: c[0])[0] if good else (
@@ -151,12 +157,15 @@ class BaselineCDCS(Strategy):
             m = problem.mode_index(False, True, 0)
             p_req = problem.p_req_w[i, m]
             w = problem.omega_erad_radps[i]
+            pj_e = float(problem.p_inertia_erad_w[i])
             if w > 0:
-                t = float(comp.reduction_input_power_w(veh.rear, p_req)) / w
+                t = float(comp.erad_torque_for_rear_power_nm(veh.rear, p_req, w, pj_e))
                 lo, _ = comp.machine_torque_limits_nm(veh.rear.machine, w)
                 if p_req < 0:
                     t = max(t, float(lo))
-                    ev += [(m, 0.0, 0.0, t * f) for f in (1.0, 0.6, 0.3, 0.0)]
+                    # from the full regeneration to none (the rotor's own inertia torque at most)
+                    t_zero = min(float(comp.erad_torque_for_rear_power_nm(veh.rear, 0.0, w, pj_e)), 0.0)
+                    ev += [(m, 0.0, 0.0, t_zero + (t - t_zero) * f) for f in (1.0, 0.6, 0.3, 0.0)]
                 else:
                     ev.append((m, 0.0, 0.0, t))
             else:
@@ -182,22 +191,24 @@ class BaselineCDCS(Strategy):
                 w = problem.omega_erad_radps[i]
                 if w <= 0:
                     continue
+                pj_e = float(problem.p_inertia_erad_w[i])
                 lo, hi = (float(x) for x in comp.machine_torque_limits_nm(veh.rear.machine, w))
                 if braking:
-                    t_e = max(float(comp.reduction_input_power_w(veh.rear, p_req)) / w, lo)
-                    p_r = float(comp.reduction_output_power_w(veh.rear, t_e * w))
+                    t_e = max(float(comp.erad_torque_for_rear_power_nm(veh.rear, p_req, w, pj_e)), lo)
+                    p_r = float(comp.rear_wheel_power_w(veh.rear, t_e, w, pj_e))
                     t_ice, t_isg = self._front_split(problem, i, m, p_req - p_r, 0.0, True)
                     ice.append((m, t_ice, t_isg, t_e))
                     continue
                 # ERAD boosts what the front axle (engine at full load + ISG) cannot deliver
                 for share in (1.0, 0.5, 0.0):
-                    p_r_max = float(comp.reduction_output_power_w(veh.rear, hi * w))
+                    p_r_max = float(comp.rear_wheel_power_w(veh.rear, hi, w, pj_e))
                     p_r = min(p_req, p_r_max) * (1.0 - share)
                     t_ice, t_isg = self._front_split(problem, i, m, p_req - p_r, 0.0, False)
                     w_gb = problem.omega_gbin_radps[i, m]
-                    p_gbin = (t_ice + veh.isg_ratio * t_isg) * w_gb
-                    short = p_req - float(comp.gearbox_output_power_w(veh.gearbox, p_gbin, w_gb))
-                    t_e = float(comp.reduction_input_power_w(veh.rear, short)) / w
+                    p_front = float(comp.front_wheel_power_w(veh.gearbox, t_ice + veh.isg_ratio * t_isg, w_gb,
+                                                             problem.tau_inertia_crank_nm[i, m],
+                                                             problem.p_inertia_gbin_w[i, m]))
+                    t_e = float(comp.erad_torque_for_rear_power_nm(veh.rear, p_req - p_front, w, pj_e))
                     ice.append((m, t_ice, t_isg, t_e))
         if not moving and problem.ice_on.any():
             m_n = problem.mode_index(True, False, 0)

@@ -72,7 +72,12 @@ def test_planned_and_evaluated_agree_with_an_soc_independent_battery(spa_t8):
     d0 = make_strategy("ddp_ecms").solve(p0)
     ev0 = evaluate(p0, d0)
     soc = np.append(ev0.timeseries.soc.values, ev0.metrics["soc_final"])
-    np.testing.assert_allclose(soc - soc[0], d0.planned_soc - d0.planned_soc[0], atol=1e-9)
+    # except at the interval where two solutions are joined (its new transition is the evaluator's)
+    steps, planned_steps = np.diff(soc), np.diff(d0.planned_soc)
+    joined = np.atleast_1d(d0.info.get("joined_at_interval", []))
+    keep = np.ones(steps.size, dtype=bool)
+    keep[joined[joined >= 0].astype(int)] = False
+    np.testing.assert_allclose(steps[keep], planned_steps[keep], atol=1e-12)
 
 
 def test_solution_split_keeps_soc_in_a_tightened_window(spa_t8, cs_runs):

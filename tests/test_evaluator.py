@@ -78,14 +78,20 @@ def _flat_cycle(v_kmh, n=6):
 
 def _cruise_decisions(p, modes):
     """Torques meeting the demand with the engine alone (ERAD idle) for the given modes."""
+    from emsbench.vehicle import components as comp
     veh = p.vehicle
     d = Decisions.zeros(p.n_intervals, modes)
     for i, m in enumerate(d.mode):
         if p.gear[m] > 0:
-            from emsbench.vehicle import components as comp
-            w = p.omega_gbin_radps[i, m]
-            d.t_ice_nm[i] = float(comp.gearbox_input_power_w(veh.gearbox, p.p_req_w[i, m], w)) / w
+            d.t_ice_nm[i] = float(comp.crank_torque_for_front_power_nm(
+                veh.gearbox, p.p_req_w[i, m], p.omega_gbin_radps[i, m], p.tau_inertia_crank_nm[i, m],
+                p.p_inertia_gbin_w[i, m]))
     return d
+
+
+def _shaft_speed_radps(veh, v_mps, gear):
+    """Gearbox input speed in ``gear`` at ``v_mps``, from the parameters alone."""
+    return v_mps / veh.chassis.wheel_radius_m * veh.gearbox.final_drive_ratio * veh.gearbox.ratios[gear - 1]
 
 
 def test_transition_costs_charged(spa_t8):
@@ -98,26 +104,90 @@ def test_transition_costs_charged(spa_t8):
     ev = evaluate(p, d)
     assert ev.status == "ok", ev.message
     tr = spa_t8.transitions
-    fuel_map = float(np.sum(ev.timeseries.fuel_rate_gps.values)) - (tr.ice_start_fuel_g + 2 * tr.downshift_fuel_g_per_gear)
+    assert tr.shaft_kinetic_energy == "charged" and tr.downshift_fuel_g_per_gear == 0.0
+    # the shafts' kinetic energy from the parameters: the start spins the crank from idle to 5th
+    # gear's speed and the gearbox input from rest; the downshift speeds both from 5th to 3rd
+    j_crank = spa_t8.engine.inertia_kgm2 + spa_t8.isg.inertia_kgm2 * spa_t8.isg_ratio ** 2
+    j_gb = spa_t8.gearbox.inertia_kgm2
+    v = 60.0 / 3.6
+    w5, w3, w_idle = _shaft_speed_radps(spa_t8, v, 5), _shaft_speed_radps(spa_t8, v, 3), spa_t8.engine.idle_speed_radps
+    e_shaft = 0.5 * j_crank * (w5 ** 2 - w_idle ** 2) + 0.5 * j_gb * w5 ** 2 + 0.5 * (j_crank + j_gb) * (w3 ** 2 - w5 ** 2)
+    lhv = spa_t8.engine.fuel_lhv_jpkg / 1000
+    eta = p.shaft_fuel_efficiency
+    assert 0.30 < eta < 0.40
+    shaft_fuel_g = e_shaft / (eta * lhv)
+    fuel_map = float(np.sum(ev.timeseries.fuel_rate_gps.values)) - tr.ice_start_fuel_g - shaft_fuel_g
     op = operating_point(p, np.arange(6), d.mode, d.t_ice_nm, d.t_isg_nm, d.t_erad_nm)
     assert fuel_map == pytest.approx(float(np.sum(op.fuel_rate_gps)), rel=1e-12)
     assert (ev.metrics["ice_starts"], ev.metrics["gear_shifts"], ev.metrics["erad_starts"]) == (1, 2, 1)
-    # transition energy: start fuel, downshift fuel, start battery energy, ERAD start and stop
-    lhv = spa_t8.engine.fuel_lhv_jpkg / 1000
+    assert ev.ledger["shaft_fuel_j"] == pytest.approx(shaft_fuel_g * lhv, rel=1e-12)
+    # transition energy: start fuel and battery energy, the shafts' fuel, ERAD start and stop
     e_sync = p.erad_start_energy_j[4] + p.erad_stop_energy_j[5]
-    expected = (tr.ice_start_fuel_g + 2 * tr.downshift_fuel_g_per_gear) * lhv + tr.ice_start_energy_j + e_sync
+    expected = (tr.ice_start_fuel_g + shaft_fuel_g) * lhv + tr.ice_start_energy_j + e_sync
     assert ev.ledger["transition_j"] == pytest.approx(expected, rel=1e-12)
     assert e_sync > 0  # start draws J w^2 / (2 eta), the stop returns only eta of it
+    # stored: crank and gearbox input at 5th gear's speed (the 3rd-gear part is returned by the
+    # upshift back to 5th, and dissipated); the ERAD rotor's energy came and went
+    assert ev.ledger["kinetic_transition_j"] == pytest.approx(0.5 * (j_crank + j_gb) * w5 ** 2, rel=1e-9)
+    assert ev.ledger["loss_transition_j"] > 0
 
 
-def test_upshift_is_free(spa_t8):
+def test_upshift_charges_nothing_and_returns_nothing(spa_t8):
     p = Problem(resample(_flat_cycle(60.0, 3), 1.0), spa_t8, Scenario(0.5, 0.5))
     seq = [p.mode_index(True, False, 3), p.mode_index(True, False, 5), p.mode_index(True, False, 6)]
     ev = evaluate(p, _cruise_decisions(p, seq))
     assert ev.metrics["gear_shifts"] == 2
+    j_crank = spa_t8.engine.inertia_kgm2 + spa_t8.isg.inertia_kgm2 * spa_t8.isg_ratio ** 2
+    w3 = _shaft_speed_radps(spa_t8, 60 / 3.6, 3)
+    e_start = 0.5 * j_crank * (w3 ** 2 - spa_t8.engine.idle_speed_radps ** 2) + 0.5 * spa_t8.gearbox.inertia_kgm2 * w3 ** 2
+    lhv = spa_t8.engine.fuel_lhv_jpkg / 1000
     assert ev.ledger["transition_j"] == pytest.approx(
-        spa_t8.transitions.ice_start_fuel_g * spa_t8.engine.fuel_lhv_jpkg / 1000
-        + spa_t8.transitions.ice_start_energy_j)
+        spa_t8.transitions.ice_start_fuel_g * lhv + spa_t8.transitions.ice_start_energy_j
+        + e_start / p.shaft_fuel_efficiency)
+
+
+def test_shifts_through_neutral_follow_the_last_engaged_gear(spa_t8):
+    """6th, neutral, 3rd is a downshift by three gears (the thesis's cost), counted as a shift."""
+    from emsbench.registry import resolve_vehicle
+    veh = resolve_vehicle("spa_t8", {"transitions.downshift_fuel_g_per_gear": 0.2})
+    p = Problem(resample(_flat_cycle(70.0, 4), 1.0), veh, Scenario(0.5, 0.5))
+    g6, n0, g3 = p.mode_index(True, False, 6), p.mode_index(True, False, 0), p.mode_index(True, False, 3)
+    down, shift = p.shift_sequence(np.array([g6, n0, n0, g3]))
+    assert down.tolist() == [0, 0, 0, 3] and shift.tolist() == [False, False, False, True]
+    ev = evaluate(p, _cruise_decisions(p, [g6, n0, n0, g3]))
+    assert ev.metrics["gear_shifts"] == 1
+    direct = evaluate(p, _cruise_decisions(p, [g6, g6, g6, g3]))
+    assert direct.metrics["gear_shifts"] == 1
+    through_neutral_fuel = ev.metrics["fuel_g"] - float(np.sum(operating_point(
+        p, np.arange(4), ev.decisions.mode, ev.decisions.t_ice_nm, ev.decisions.t_isg_nm,
+        ev.decisions.t_erad_nm).fuel_rate_gps))
+    # start + 3 gears of downshift fuel + the shafts' energy, which neutral makes dearer (the
+    # crank drops to idle and must be brought up again from there)
+    assert through_neutral_fuel > veh.transitions.ice_start_fuel_g + 3 * 0.2
+    # a stop outside a gear forgets the gear
+    stop = Cycle("stop", np.arange(7.0), np.array([20, 10, 0, 0, 0, 5, 10]) / 3.6, source="test")
+    ps = Problem(resample(stop, 1.0), veh, Scenario(0.5, 0.5))
+    g2, g1 = ps.mode_index(True, False, 2), ps.mode_index(True, False, 1)
+    n0 = ps.mode_index(True, False, 0)
+    down, shift = ps.shift_sequence(np.array([g2, n0, n0, n0, g1, g1]))
+    assert down.tolist() == [0] * 6 and not shift.any()
+
+
+def test_ignored_convention_lets_a_gear_engagement_create_energy(spa_t8):
+    """With ``shaft_kinetic_energy: ignored`` (the thesis's convention) engaging a gear at speed is
+    free; the ledger shows the energy it creates as a negative transition loss."""
+    from emsbench.registry import resolve_vehicle
+    veh = resolve_vehicle("spa_t8", {"transitions.shaft_kinetic_energy": "ignored"})
+    p = Problem(resample(_flat_cycle(30.0, 3), 1.0), veh, Scenario(0.5, 0.5))
+    g1 = p.mode_index(True, False, 1)
+    ev = evaluate(p, _cruise_decisions(p, [g1, g1, g1]))
+    assert ev.ledger["shaft_fuel_j"] == 0.0
+    assert ev.ledger["loss_transition_j"] < -10e3  # 1st gear at 60 km/h: over 10 kJ from nothing
+    assert abs(ev.ledger["residual_j"]) <= 1e-6 * ev.ledger["fuel_j"]
+    charged = evaluate(Problem(p.grid, spa_t8, p.scenario), _cruise_decisions(Problem(p.grid, spa_t8, p.scenario),
+                                                                              [g1, g1, g1]))
+    assert charged.ledger["loss_transition_j"] > 0
+    assert charged.metrics["fuel_g"] > ev.metrics["fuel_g"]
 
 
 def test_prescribed_gear_restricts_modes(spa_t8):

@@ -32,7 +32,10 @@ def test_contract():
 def jp_runs(spa_t8):
     p = make_problem(spa_t8, "jp1015_dpm", 0.5, **WINDOW)
     out = {}
-    for name, opts in [("global_dp", {"soc_points": 1601, "refine": 0}), ("ddp_ecms", {}), ("baseline_cdcs", {}),
+    # ddp_ecms with a tight SoC tolerance: ending 1e-3 below the target is priced at the vehicle's
+    # default factor (2.8), below the route's marginal cost of charge (about 3.1), which is worth 0.1 %
+    for name, opts in [("global_dp", {"soc_points": 1601, "refine": 0}), ("ddp_ecms", {"soc_tolerance": 1e-4}),
+                       ("baseline_cdcs", {}),
                        ("ecms", {}), ("aecms", {})]:
         d = make_strategy(name, opts).solve(p)
         out[name] = (d, evaluate(p, d, equivalence_factor=spa_t8.equivalence_factor))

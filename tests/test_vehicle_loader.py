@@ -125,7 +125,8 @@ def test_spa_t8_values(t8):
     assert b.ocv_v(0.4) == pytest.approx(337.728) and b.r_charge_ohm(0.0) == pytest.approx(0.312234)
     assert (b.soc_min, b.soc_max, b.voltage_min_v, b.voltage_max_v) == (0.15, 0.95, 270, 400)
     assert t8.aux_power_w == 700 and t8.equivalence_factor == 2.8
-    assert t8.transitions.ice_start_energy_j == 2000 and t8.transitions.downshift_fuel_g_per_gear == 0.2
+    assert t8.transitions.ice_start_energy_j == 2000 and t8.transitions.downshift_fuel_g_per_gear == 0.0
+    assert t8.transitions.shaft_kinetic_energy == "charged"
     # the parameter tree is kept as a plain dict, map entries with their file names
     assert t8.parameters["battery"]["capacity_ah"] == 26.82
     assert t8.parameters["engine"]["fuel_map"]["file"].endswith("fuel_map_DERIVED.csv")

@@ -27,7 +27,7 @@ class ModePath:
 
 
 def transition_costs(problem: Problem, interval_slice: slice | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Fuel energy (M, M) [J] and battery energy (N, M, M) [J] of every mode change (5.4).
+    """Fuel energy (N, M, M) [J] and battery energy (N, M, M) [J] of every mode change (5.4) into interval n.
 
     The battery energy of a change into interval n is priced by the costate
     (``fuel + lambda * battery``), the fuel part at the fuel's heating value.
@@ -47,8 +47,9 @@ def solve_modes(h_w: np.ndarray, dt_s: float, fuel_j: np.ndarray, batt_j: np.nda
     h_w
         (N, M) minimised Hamiltonian [W]; +inf marks infeasible nodes.
     fuel_j, batt_j
-        Transition costs: (M, M) fuel energy and (N, M, M) battery energy of a
-        change (previous mode, new mode) into interval n.
+        Transition costs: (N, M, M) fuel energy (or (M, M), the same in every
+        interval) and (N, M, M) battery energy of a change (previous mode, new
+        mode) into interval n.
     lam
         Costate pricing the battery energy of transitions.
     initial_mode
@@ -85,7 +86,8 @@ def path_cost(h_w: np.ndarray, dt_s: float, fuel_j: np.ndarray, batt_j: np.ndarr
     modes = np.asarray(modes, dtype=np.int64)
     prev = np.concatenate(([initial_mode], modes[:-1]))
     idx = np.arange(modes.size)
-    return float(np.sum(h_w[idx, modes]) * dt_s + np.sum(fuel_j[prev, modes])
+    fuel = fuel_j[idx, prev, modes] if fuel_j.ndim == 3 else fuel_j[prev, modes]
+    return float(np.sum(h_w[idx, modes]) * dt_s + np.sum(fuel)
                  + lam * np.sum(batt_j[idx, prev, modes]))
 
 

@@ -124,7 +124,7 @@ class ExtendedPlanner:
             dsoc = np.take_along_axis(charge, k[..., None], axis=2)[..., 0] / q_as  # (8, m) charge drawn
             stage = h_min[kind, rows[None, :]] * dt  # (m_prev, m)
             # transition battery energy is inside the stage cost (chem); the fuel part stays apart
-            tot = stage + self.fuel_j + w_value[i + 1][None, :]
+            tot = stage + self.fuel_j[i] + w_value[i + 1][None, :]
             a = np.argmin(tot, axis=1)
             choice[i] = a
             w_value[i] = tot[rows, a]
@@ -210,7 +210,7 @@ def forward_ecms(problem: Problem, table: SplitTable, costate, modes: np.ndarray
             ok = ok & (soc_next >= p.soc_min) & (soc_next <= p.soc_max)
             h = np.where(adm & ok, table.p_fuel_w[i, modes_try] + lam * chem, _INF) * dt
             if with_transition_fuel:
-                h = h + fuel_tr_j[prev, modes_try][:, None]
+                h = h + fuel_tr_j[i, prev, modes_try][:, None]
             flat = int(np.argmin(h))
             r, k = divmod(flat, h.shape[1])
             return h[r, k], modes_try[r], k, charge[r, k]

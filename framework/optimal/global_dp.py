@@ -26,7 +26,9 @@ Dynamics
     (boundary); the read-out evaluates all.
 Cost
     Fuel only [g]: the candidates' fuel plus the transition fuel of engine
-    starts and downshifts.  No costate, no equivalence factor.
+    starts and downshifts and of the front shafts' kinetic energy at mode
+    changes (:attr:`Problem.transition_fuel_g`).  No costate, no equivalence
+    factor.
 Final SoC
     At or above the target.  The set of states from which the target can be
     reached is bounded below by a boundary line (Sundstrom, Ambuhl and
@@ -403,10 +405,10 @@ def solve_global(problem: Problem, table: SplitTable, soc_points: int,
             kind_vb[kd, cols] = np.where(lowk, g_kind[kd][0, cols], kind_vb[kd, cols])
         # V[s, prev] = min over mode of transition fuel + G_kind(prev, mode)[s, mode]
         sel = g_kind[kind, :, rows[None, :]]  # (M_prev, M, S)
-        tot = sel + fuel_tr_g[:, :, None]
+        tot = sel + fuel_tr_g[i][:, :, None]
         values[i] = np.min(tot, axis=1).T
         bb = kind_b[kind, rows[None, :]]  # (M_prev, M)
-        bv = kind_vb[kind, rows[None, :]] + fuel_tr_g
+        bv = kind_vb[kind, rows[None, :]] + fuel_tr_g[i]
         bv = np.where(np.isfinite(bb), bv, _INF)
         order = np.lexsort((bv, bb), axis=1)[:, 0]
         b_i = bb[rows, order]
@@ -442,7 +444,7 @@ def solve_global(problem: Problem, table: SplitTable, soc_points: int,
         s_next = soc - charge / q_as
         ok = adm & okc & (s_next >= soc_min) & (s_next <= soc_max)
         cost = vf(values[i + 1], bnd[i + 1], bnd_v[i + 1], np.clip(s_next, soc_min, soc_max), mi)
-        cost = np.where(ok, cost + fuel_g_all[i, mi, ki] + fuel_tr_g[prev, mi], _INF)
+        cost = np.where(ok, cost + fuel_g_all[i, mi, ki] + fuel_tr_g[i, prev, mi], _INF)
         c = int(np.argmin(cost))
         if not np.isfinite(cost[c]):
             if not ok.any():
@@ -451,7 +453,7 @@ def solve_global(problem: Problem, table: SplitTable, soc_points: int,
             recoveries += 1  # off the grid's reach by round-off: charge as hard as possible
             c = int(np.argmax(np.where(ok, s_next, -_INF)))
         modes[i], ks[i] = mi[c], ki[c]
-        fuel_total_g += float(fuel_g_all[i, mi[c], ki[c]] + fuel_tr_g[prev, mi[c]])
+        fuel_total_g += float(fuel_g_all[i, mi[c], ki[c]] + fuel_tr_g[i, prev, mi[c]])
         soc = float(s_next[c])
         planned[i + 1] = soc
         prev = int(mi[c])

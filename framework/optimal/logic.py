@@ -26,8 +26,8 @@ def front_power_max_w(problem: Problem) -> np.ndarray:
     """(N, M) largest front-wheel power of the engine alone (its full-load torque through the gearbox)."""
     veh = problem.vehicle
     t_max = veh.engine.max_torque_nm(problem.omega_crank_radps)
-    p_in = t_max * problem.omega_gbin_radps
-    out = comp.gearbox_output_power_w(veh.gearbox, p_in, problem.omega_gbin_radps)
+    out = comp.front_wheel_power_w(veh.gearbox, t_max, problem.omega_gbin_radps, problem.tau_inertia_crank_nm,
+                                   problem.p_inertia_gbin_w)
     return np.where(problem.ice_on[None, :] & (problem.gear[None, :] > 0), out, 0.0)
 
 
@@ -113,9 +113,9 @@ def gear_logic_gears(problem: Problem, soc: np.ndarray, soc_axis, min_rpm, max_l
         m = problem.mode_index(True, False, g)
         ok = problem.allowed[:, m]
         w_gb = problem.omega_gbin_radps[:, m]
-        safe = np.where(w_gb > 0, w_gb, 1.0)
-        t_need = np.where(w_gb > 0, comp.gearbox_input_power_w(veh.gearbox, np.maximum(problem.p_req_w[:, m], 0),
-                                                                w_gb) / safe, 0.0)
+        t_need = comp.crank_torque_for_front_power_nm(veh.gearbox, np.maximum(problem.p_req_w[:, m], 0), w_gb,
+                                                      problem.tau_inertia_crank_nm[:, m],
+                                                      problem.p_inertia_gbin_w[:, m])
         t_max = veh.engine.max_torque_nm(problem.omega_crank_radps[:, m])
         good = ok & ~chosen & (problem.omega_crank_radps[:, m] >= rpm_min) & (t_need <= max_load * t_max)
         gears[good] = g

@@ -158,4 +158,5 @@ class DdpPlanner:
 def planned_fuel_g(problem: Problem, modes: np.ndarray, fuel_map_gps: np.ndarray) -> float:
     """Fuel [g] of a mode sequence as planned: engine fuel plus transition fuel (5.4)."""
     prev = np.concatenate(([problem.initial_mode], modes[:-1]))
-    return float(np.sum(fuel_map_gps) * problem.dt_s + np.sum(problem.transition_fuel_g[prev, modes]))
+    idx = np.arange(modes.size)
+    return float(np.sum(fuel_map_gps) * problem.dt_s + np.sum(problem.transition_fuel_g[idx, prev, modes]))

@@ -162,6 +162,7 @@ def isg_lattice(t_drag, t_max, i_lo, i_hi, ratio, n_ice, n_isg):
 
 def _three_actuator_envelope(p, rows, m, t_drag, t_max, i_lo, i_hi, p_req, braking, slip, w_gb, n_ice, n_isg,
                              front_power, erad_power, tol, p_elec_min_w):
+    # front_power(rows_shape, t_crank): front-wheel power of crank torques (R, ...), inertia included
     """Least battery power over the ISG torque for every engine torque (scenario 4).
 
     Returns (t_ice, t_isg, p_elec, t_erad, good), each (R, n_ice + 1); the
@@ -183,23 +184,24 @@ def _three_actuator_envelope(p, rows, m, t_drag, t_max, i_lo, i_hi, p_req, braki
     k_w = int(k_cnt.max())
     n_lat = int((n_ice - 1) * q.max() + k_w)  # every j*q + kk fits
     w_e = p.omega_erad_radps[rows]
+    pj_e = p.p_inertia_erad_w[rows]
+    tau_c = p.tau_inertia_crank_nm[rows, m]
     e_lo, e_hi = (np.asarray(x, dtype=float) for x in comp.machine_torque_limits_nm(rear.machine, w_e))
 
     def close(t_crank):
         """ERAD torque, its electrical power and feasibility for crank torques (R, ...)."""
         shape = (-1,) + (1,) * (t_crank.ndim - 1)
-        wg, w, lo, hi = (a.reshape(shape) for a in (w_gb, w_e, e_lo, e_hi))
+        w, lo, hi, pje, tc = (a.reshape(shape) for a in (w_e, e_lo, e_hi, pj_e, tau_c))
         pr, brk, sl = p_req.reshape(shape), braking.reshape(shape), slip.reshape(shape)
-        pfw = front_power(wg, t_crank)
+        pfw = front_power(shape, t_crank)
         p_rear = pr - pfw
-        safe = np.where(w > 0, w, 1.0)
-        t_e = np.where(w > 0, comp.reduction_input_power_w(rear, p_rear) / safe, 0.0)
+        t_e = comp.erad_torque_for_rear_power_nm(rear, p_rear, w, pje)
         t_e = np.where(brk, np.maximum(t_e, lo), t_e)
         good = (t_e <= hi + 1e-9) & (t_e >= lo - 1e-9) & ((w > 0) | (np.abs(p_rear) <= tol))
-        good &= ~sl | (t_crank >= -1e-9)
+        good &= ~sl | (t_crank - tc >= -1e-9)
         t_e = np.clip(t_e, lo, hi)
         if braking.any():
-            p_tot = pfw + comp.reduction_output_power_w(rear, t_e * w)
+            p_tot = pfw + comp.rear_wheel_power_w(rear, t_e, w, pje)
             good &= ~brk | ((p_tot >= pr - tol) & (p_tot <= tol))
         p_el = erad_power(rows.reshape(shape), t_e)
         return np.where(good, p_el, _INF), t_e
@@ -308,14 +310,11 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
         def erad_for(rows, p_rear_w, braking):
             """ERAD torque delivering ``p_rear_w`` at the rear wheels; while braking, at most its regen limit."""
             w = w_e[rows]
-            safe = np.where(w > 0, w, 1.0)
-            t = np.where(w > 0, comp.reduction_input_power_w(rear, p_rear_w) / safe, 0.0)
+            t = comp.erad_torque_for_rear_power_nm(rear, p_rear_w, w, p.p_inertia_erad_w[rows])
             t = np.where(braking, np.maximum(t, e_lo[rows]), t)
             good = (t <= e_hi[rows] + 1e-9) & (t >= e_lo[rows] - 1e-9) & ((w > 0) | (np.abs(p_rear_w) <= tol))
             return np.clip(t, e_lo[rows], e_hi[rows]), good
 
-    def front_power(w_gb, t_crank):
-        return comp.gearbox_output_power_w(veh.gearbox, t_crank * w_gb, w_gb)
 
     for md in p.modes:
         m = md.index
@@ -327,10 +326,14 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
         if not md.ice_on:
             if md.erad_on:  # scenario 5
                 w = w_e[rows]
-                safe = np.where(w > 0, w, 1.0)
-                t_req = np.where(w > 0, comp.reduction_input_power_w(veh.rear, p_req) / safe, 0.0)
+                pje = p.p_inertia_erad_w[rows]
+                t_req = comp.erad_torque_for_rear_power_nm(veh.rear, p_req, w, pje)
                 t_min = np.maximum(t_req, e_lo[rows])
-                grid = np.where(braking[:, None], _linspace_rows(t_min, np.zeros_like(t_min), k), t_req[:, None])
+                # braking: from the demand (or the regeneration limit) to no rear power at all, at most
+                # zero torque (the rotor's own inertia torque, where it decelerates)
+                t_zero = comp.erad_torque_for_rear_power_nm(veh.rear, np.zeros_like(p_req), w, pje)
+                t_top = np.maximum(t_min, np.minimum(t_zero, 0.0))
+                grid = np.where(braking[:, None], _linspace_rows(t_min, t_top, k), t_req[:, None])
                 good = np.where(braking[:, None], True, (t_req <= e_hi[rows] + 1e-9)[:, None])
                 good &= ((w > 0) | (np.abs(p_req) <= tol))[:, None]
                 grid = np.clip(grid, e_lo[rows][:, None], e_hi[rows][:, None])
@@ -347,6 +350,13 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
         w_gb = p.omega_gbin_radps[rows, m]
         w_isg = p.omega_isg_radps[rows, m]
         slip = p.slip[rows, m]
+        tau_c = p.tau_inertia_crank_nm[rows, m]
+        pj_gb = p.p_inertia_gbin_w[rows, m]
+
+        def front_power(shape, t_crank, _w=w_gb, _tau=tau_c, _pj=pj_gb):
+            """Front-wheel power of crank torques (R, ...) in this mode's rows, shafts' inertia on their shafts."""
+            return comp.front_wheel_power_w(veh.gearbox, t_crank, _w.reshape(shape), _tau.reshape(shape),
+                                            _pj.reshape(shape))
         t_drag, t_max = (np.asarray(x, dtype=float) for x in comp.engine_torque_limits_nm(veh.engine, w_c))
         if has_isg:
             i_lo, i_hi = (np.asarray(x, dtype=float) for x in comp.machine_torque_limits_nm(veh.isg, w_isg))
@@ -378,18 +388,20 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
             if logic_rear:
                 # ERAD torque by logic: the front axle gives all it can up to the engine's limit,
                 # the ERAD the rest; while braking the ERAD regenerates first
-                p_front_cap = front_power(w_gb, t_max * np.where(w_gb > 0, 1.0, 0.0))
+                p_front_cap = np.where(w_gb > 0, front_power((-1,), t_max), 0.0)
                 w = w_e[rows]
-                safe = np.where(w > 0, w, 1.0)
-                t_brk = np.where(w > 0, np.maximum(comp.reduction_input_power_w(veh.rear, p_req) / safe,
+                pje = p.p_inertia_erad_w[rows]
+                t_brk = np.where(w > 0, np.maximum(comp.erad_torque_for_rear_power_nm(veh.rear, p_req, w, pje),
                                                    e_lo[rows]), 0.0)
-                p_rear_brk = comp.reduction_output_power_w(veh.rear, t_brk * w)
+                p_rear_brk = np.where(w > 0, comp.rear_wheel_power_w(veh.rear, t_brk, w, pje), 0.0)
                 p_rear = np.where(braking, p_rear_brk, p_req - np.minimum(p_req, p_front_cap))
                 t_e_fixed, ok_e = erad_for(rows, p_rear, np.zeros_like(braking))
                 p_front_req = p_req - np.where(braking, p_rear_brk, p_rear)
             # gearbox input torque that meets the front demand
-            safe_gb = np.where(w_gb > 0, w_gb, 1.0)
-            t_crank_req = np.where(w_gb > 0, comp.gearbox_input_power_w(veh.gearbox, p_front_req, w_gb) / safe_gb, 0.0)
+            t_crank_req = comp.crank_torque_for_front_power_nm(veh.gearbox, p_front_req, w_gb, tau_c, pj_gb)
+            # crank torque that passes no power to the front wheels (its inertia alone)
+            t_crank_zero = comp.crank_torque_for_front_power_nm(veh.gearbox, np.zeros_like(p_front_req), w_gb,
+                                                                tau_c, pj_gb)
             t_ice = _linspace_rows(t_drag, t_max, n_ice)
             if not md.erad_on or logic_rear:  # scenario 2 (or scenario 4 with the ERAD set by logic)
                 # extra candidate: ISG idle (engine alone), where the engine can do it
@@ -398,15 +410,16 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
                 if has_isg:
                     t_isg_need = (t_crank_req[:, None] - t_ice) / r
                     # braking: regenerate as much as the ISG can, the brakes take the rest
-                    t_isg_brk = np.clip(t_isg_need, i_lo[:, None], np.minimum(-t_ice / r, i_hi[:, None]))
+                    t_isg_brk = np.clip(t_isg_need, i_lo[:, None],
+                                        np.minimum((t_crank_zero[:, None] - t_ice) / r, i_hi[:, None]))
                     t_isg = np.where(braking[:, None], t_isg_brk, t_isg_need)
-                    t_isg = np.where(slip[:, None] & braking[:, None], -t_ice / r, t_isg)
+                    t_isg = np.where(slip[:, None] & braking[:, None], (tau_c[:, None] - t_ice) / r, t_isg)
                 else:
                     t_isg = np.zeros_like(t_ice)
                 t_crank = t_ice + r * t_isg
                 good = (t_isg >= i_lo[:, None] - 1e-9) & (t_isg <= i_hi[:, None] + 1e-9)
-                good &= np.where(slip[:, None], t_crank >= -1e-9, True)
-                pfw = front_power(w_gb[:, None], t_crank)
+                good &= np.where(slip[:, None], t_crank - tau_c[:, None] >= -1e-9, True)
+                pfw = front_power((-1, 1), t_crank)
                 pfr = p_front_req[:, None]
                 good &= np.where(braking[:, None], (pfw >= pfr - tol) & (pfw <= tol),
                                  np.abs(pfw - pfr) <= tol + 1e-7 * np.abs(pfr))

@@ -69,6 +69,21 @@ def engine_fuel_rate_gps(engine: Engine, omega_radps, torque_nm):
     return np.maximum(np.where(t >= 0.0, fuel, zero_fuel * frac), 0.0)
 
 
+def engine_peak_efficiency(engine: Engine, n_points: int = 121) -> float:
+    """Highest brake efficiency T omega / (fuel rate LHV) of the engine [-], over idle..max speed and 0..full load.
+
+    The price of mechanical energy the engine adds outside its operating
+    point (the kinetic energy of a shaft it speeds up at a mode change): the
+    least fuel it can make that energy with.
+    """
+    w = np.linspace(engine.idle_speed_radps, engine.max_speed_radps, n_points)
+    t_max = np.asarray(engine.max_torque_nm(w), dtype=float)
+    t = t_max[:, None] * np.linspace(0.0, 1.0, n_points)[None, 1:]
+    fuel_w = engine_fuel_rate_gps(engine, w[:, None], t) * engine.fuel_lhv_jpkg / 1000.0
+    eta = np.where(fuel_w > 0.0, t * w[:, None] / np.where(fuel_w > 0.0, fuel_w, 1.0), 0.0)
+    return float(np.max(eta))
+
+
 def engine_torque_limits_nm(engine: Engine, omega_radps):
     """(minimum, maximum) brake torque [Nm]: drag torque and full-load torque."""
     w = np.asarray(omega_radps, dtype=float)
@@ -121,6 +136,42 @@ def gearbox_input_power_w(gearbox: Gearbox, p_out_w, omega_in_radps):
     """Inverse of :func:`gearbox_output_power_w`: input power for a wheel power."""
     return (_directional_input_w(gearbox.efficiency, p_out_w)
             + gearbox.spin_loss_nm * np.asarray(omega_in_radps, dtype=float))
+
+
+def front_wheel_power_w(gearbox: Gearbox, t_crank_nm, omega_gbin_radps, tau_inertia_crank_nm=0.0,
+                        p_inertia_gbin_w=0.0):
+    """Front-wheel power [W] of a net crank torque (engine plus ISG) in gear, eq. 4.11-4.17.
+
+    The crankshaft's own inertia torque ``tau_inertia_crank_nm`` and the
+    gearbox input's inertia power ``p_inertia_gbin_w`` are taken on their
+    shafts, upstream of the gear mesh; what is left passes the launch element
+    (torque) and the gearbox (efficiency in the direction of the flow).
+    """
+    w = np.asarray(omega_gbin_radps, dtype=float)
+    t_clutch = np.asarray(t_crank_nm, dtype=float) - tau_inertia_crank_nm
+    return gearbox_output_power_w(gearbox, t_clutch * w - p_inertia_gbin_w, w)
+
+
+def crank_torque_for_front_power_nm(gearbox: Gearbox, p_front_w, omega_gbin_radps, tau_inertia_crank_nm=0.0,
+                                    p_inertia_gbin_w=0.0):
+    """Inverse of :func:`front_wheel_power_w`: net crank torque [Nm] for a front-wheel power (0 at standstill)."""
+    w = np.asarray(omega_gbin_radps, dtype=float)
+    safe = np.where(w > 0, w, 1.0)
+    t = (gearbox_input_power_w(gearbox, p_front_w, w) + p_inertia_gbin_w) / safe + tau_inertia_crank_nm
+    return np.where(w > 0, t, 0.0)
+
+
+def rear_wheel_power_w(rear: RearDrive, t_erad_nm, omega_erad_radps, p_inertia_erad_w=0.0):
+    """Rear-wheel power [W] of an ERAD torque: the rotor's inertia power first, then the EGB (eq. 4.18-4.20)."""
+    return reduction_output_power_w(rear, np.asarray(t_erad_nm, dtype=float) * omega_erad_radps
+                                    - p_inertia_erad_w)
+
+
+def erad_torque_for_rear_power_nm(rear: RearDrive, p_rear_w, omega_erad_radps, p_inertia_erad_w=0.0):
+    """Inverse of :func:`rear_wheel_power_w` [Nm] (0 at standstill)."""
+    w = np.asarray(omega_erad_radps, dtype=float)
+    safe = np.where(w > 0, w, 1.0)
+    return np.where(w > 0, (reduction_input_power_w(rear, p_rear_w) + p_inertia_erad_w) / safe, 0.0)
 
 
 def reduction_output_power_w(rear: RearDrive, p_in_w):

@@ -461,10 +461,12 @@ def _vehicle(tree: Any, ctx: Context, source: str) -> Vehicle:
                          reduction_efficiency=r["reduction_efficiency"],
                          reduction_inertia_kgm2=r["reduction_inertia_kgm2"],
                          sync_efficiency=r["sync_efficiency"], sync_step_s=r["sync_step_s"])
+    engine = _engine(ctx, p["engine"])
+    tr = p["transitions"]
     return Vehicle(
         name=p["name"], description=p["description"], chassis=Chassis(**p["chassis"]),
-        engine=_engine(ctx, p["engine"]), gearbox=Gearbox(**g), battery=_battery(ctx, p["battery"]),
-        aux_power_w=p["auxiliary"]["power_w"], transitions=Transitions(**p["transitions"]),
+        engine=engine, gearbox=Gearbox(**g), battery=_battery(ctx, p["battery"]),
+        aux_power_w=p["auxiliary"]["power_w"], transitions=Transitions(**tr),
         equivalence_factor=p["strategy_defaults"]["equivalence_factor"],
         isg=isg, isg_ratio=p["isg"]["ratio"] if p["isg"] is not None else 1.0, rear=rear,
         source=source, parameters=copy.deepcopy(tree))

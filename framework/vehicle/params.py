@@ -130,11 +130,23 @@ class Battery:
 
 @dataclass(frozen=True, eq=False)
 class Transitions:
-    """Transition costs between operating modes (thesis 5.4)."""
+    """Transition costs between operating modes (thesis 5.4).
+
+    ``shaft_kinetic_energy`` is ``"charged"`` (default: a mode change that
+    speeds up a front shaft pays for its kinetic energy, see
+    :class:`emsbench.problem.Problem`) or ``"ignored"`` (the thesis's and
+    DPM's convention: such changes are free, so an optimiser that chooses
+    gears can create energy).
+    """
 
     ice_start_fuel_g: float
-    ice_start_energy_j: float  # battery terminal energy of one engine start
-    downshift_fuel_g_per_gear: float
+    ice_start_energy_j: float  # battery terminal energy of one engine start (rest to idle speed)
+    downshift_fuel_g_per_gear: float  # fixed fuel per gear stepped down
+    shaft_kinetic_energy: str = "charged"
+
+    @property
+    def charges_shaft_energy(self) -> bool:
+        return self.shaft_kinetic_energy == "charged"
 
 
 @dataclass(frozen=True, eq=False)

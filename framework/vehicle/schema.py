@@ -1,8 +1,8 @@
 """Schema of the vehicle YAML format: allowed keys, value types and physical ranges.
 
 The schema is a tree of :class:`Section` objects whose leaves are
-:class:`Number`, :class:`NumberList`, :class:`Flag`, :class:`Text` and
-:class:`MapRef` specs.  :func:`validate` checks a parsed YAML tree against it
+:class:`Number`, :class:`NumberList`, :class:`Flag`, :class:`Choice`,
+:class:`Text` and :class:`MapRef` specs.  :func:`validate` checks a parsed YAML tree against it
 and reports the first problem as an :class:`~emsbench.errors.InputError`
 naming the file, the line and the dotted key.  Cross-field rules (idle below
 maximum speed, SoC window, map contents) are checked by the loader.
@@ -111,6 +111,15 @@ class Text:
 
 
 @dataclass(frozen=True)
+class Choice:
+    """One of a fixed set of words (``options``)."""
+
+    options: tuple[str, ...]
+    optional: bool = False
+    default: str | None = None
+
+
+@dataclass(frozen=True)
 class MapRef:
     """Reference to a map CSV: ``{file: <path>, <column key>: <CSV column name>, ...}``."""
 
@@ -209,6 +218,7 @@ VEHICLE = Section({
         "ice_start_fuel_g": NON_NEGATIVE,
         "ice_start_energy_j": NON_NEGATIVE,
         "downshift_fuel_g_per_gear": NON_NEGATIVE,
+        "shaft_kinetic_energy": Choice(("charged", "ignored"), optional=True, default="charged"),
     }),
     "strategy_defaults": Section({"equivalence_factor": POSITIVE}),
 })
@@ -292,6 +302,10 @@ def validate(value: Any, spec: Any, key: str, ctx: Context) -> Any:
     if isinstance(spec, Flag):
         if not isinstance(value, bool):
             ctx.error(key, f"must be true or false; got {_shown(value)}")
+        return value
+    if isinstance(spec, Choice):
+        if not isinstance(value, str) or value not in spec.options:
+            ctx.error(key, f"must be one of {', '.join(spec.options)}; got {_shown(value)}")
         return value
     if isinstance(spec, Text):
         if not isinstance(value, str) or (spec.nonempty and not value.strip()):

@@ -56,7 +56,7 @@ def exhaustive(problem, table):
         charge, ok = interval_charge_as(bat, np.where(adm, pb, 0.0), extra, e_sync, tsy, dt, soc[:, None])
         s_next = soc[:, None] - charge / bat.capacity_as
         ok &= adm & (s_next >= p.soc_min) & (s_next <= p.soc_max)
-        f_next = fuel[:, None] + fuel_gps[i, mi, ki][None, :] * dt + p.transition_fuel_g[prev[:, None], mi]
+        f_next = fuel[:, None] + fuel_gps[i, mi, ki][None, :] * dt + p.transition_fuel_g[i, prev[:, None], mi]
         r, c = np.nonzero(ok)
         soc, fuel, prev = s_next[r, c], f_next[r, c], mi[c]
         hist_m = np.column_stack([hist_m[r], mi[c]])

@@ -61,20 +61,6 @@ def test_road_load_grows_with_speed_mass_and_grade(v1, dv, m, dm, g, dg):
         assert comp.road_load_force_n(c2, v1, g) > f
 
 
-def test_reflected_inertia_grows_with_each_engaged_path(nedc_problem):
-    p = nedc_problem
-    j = p.extra_inertia_kgm2
-    off = p.mode_index(False, False, 0)
-    ev = p.mode_index(False, True, 0)
-    assert np.all(j[:, off] == 0)
-    assert np.all(j[:, ev] > j[:, off])
-    for g in range(1, p.vehicle.gearbox.n_gears + 1):
-        a, b = p.mode_index(True, False, g), p.mode_index(True, True, g)
-        assert np.all(j[:, b] > j[:, a])
-        assert np.all(j[:, a] > 0)
-        assert np.all(j[~p.slip[:, a], a] > j[~p.slip[:, a], p.mode_index(True, False, 0)])
-
-
 @given(p_in=st.floats(-2e5, 2e5, **finite), eta=st.floats(0.5, 1.0), spin=st.floats(0, 5),
        w=st.floats(0, 700))
 def test_transmissions_create_no_energy(p_in, eta, spin, w):

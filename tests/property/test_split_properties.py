@@ -51,8 +51,8 @@ def test_pure_modes_are_always_candidates(problem, table):
     has_alone = (np.abs(table.t_isg_nm[:, g]) < 1e-12) & table.feasible[:, g]
     veh = problem.vehicle
     w_gb = problem.omega_gbin_radps[:, g]
-    safe = np.where(w_gb > 0, w_gb, 1.0)
-    t_need = comp.gearbox_input_power_w(veh.gearbox, problem.p_req_w[:, g], w_gb) / safe
+    t_need = comp.crank_torque_for_front_power_nm(veh.gearbox, problem.p_req_w[:, g], w_gb,
+                                                  problem.tau_inertia_crank_nm[:, g], problem.p_inertia_gbin_w[:, g])
     t_max = veh.engine.max_torque_nm(problem.omega_crank_radps[:, g])
     want = problem.allowed[:, g] & (problem.p_req_w[:, g] > 0) & (t_need <= t_max) & ~problem.slip[:, g]
     assert want.sum() > 100
@@ -80,7 +80,7 @@ def _brute_force_three_actuator(problem, i, m, lam, p_lo, p_hi):
     p_req = problem.p_req_w[i, m]
     w_e = problem.omega_erad_radps[i]
     e_lo, _ = comp.machine_torque_limits_nm(rear.machine, w_e)
-    te = comp.reduction_input_power_w(rear, p_req - front) / w_e
+    te = comp.erad_torque_for_rear_power_nm(rear, p_req - front, w_e, problem.p_inertia_erad_w[i])
     if p_req < 0:
         te = np.maximum(te, float(e_lo))
     op = operating_point(problem, ii, mm, ti, ts, te)

@@ -63,6 +63,7 @@ auxiliary:
 transitions:
   ice_start_fuel_g: 0.15            # ESTIMATE: ~1 s of idle fuel for start enrichment
   ice_start_energy_j: 2000          # ESTIMATE: CISG spins 0.25 kg m2 to ~900 rpm (1.1 kJ kinetic) + compression/friction + losses
-  downshift_fuel_g_per_gear: 0.2    # ESTIMATE: crank + ISG inertia 0.31 kg m2 gains ~1.6 kJ (1500 -> 1800 rpm) to ~5 kJ (2000 -> 2600 rpm) per one-gear downshift, i.e. 0.13-0.4 g of fuel at ~30 % engine efficiency; 0.2 g is the middle of that range
+  downshift_fuel_g_per_gear: 0.0    # DERIVED: 0 with shaft_kinetic_energy: charged, which charges the engine's speed-up from the shaft speeds; the thesis's fixed fuel stood for that energy (0.2 g per gear, PROVENANCE.md): use it with `ignored`
+  shaft_kinetic_energy: charged     # a mode change that speeds up a front shaft pays its kinetic energy (README, The model in brief)
 strategy_defaults:
   equivalence_factor: 2.8           # ESTIMATE: default costate for the SoC correction of single solves
