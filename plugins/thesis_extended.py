@@ -86,6 +86,12 @@ class DdpEcmsReplay(Strategy):
                 sub = problem.segment(sg.start, sg.stop, sg.soc_initial, sg.soc_final, sg.initial_mode)
                 parts.append(make_planner(sub, sg.start, sg.stop)(sg.result.lam * f).decisions.mode)
             lookup.append(np.concatenate(parts))
+        # the entry at factor 1 is the reference's own mode sequence: where the SoC jumps across a
+        # segment's target, that sequence is a join of the solutions either side of the jump, which
+        # no single costate gives
+        one = int(np.argmin(np.abs(factors - 1.0)))
+        if abs(factors[one] - 1.0) <= 1e-12:
+            lookup[one] = reference.decisions.mode.copy()
         costates = factors
         lam0 = 1.0
         steps = []
@@ -106,8 +112,11 @@ class DdpEcmsReplay(Strategy):
             dec.info["lookup_index"] = j
             return soc[-1] - aim, dec
 
+        # the factor's bracket search steps within the look-up table's span first: a step past it
+        # pairs a costate with the table's outermost mode sequence, which the online split then
+        # overrides interval by interval (a solution that can meet the SoC target by accident)
         res = bisect_costate(error_at, lam0=lam0, tol=tol, max_iter=o.max_iterations,
-                             min_step=o.min_costate_step, widen=o.costate_widen)
+                             min_step=o.min_costate_step, widen=min(o.costate_widen, 1.0 + o.lookup_span / 4))
         dec: Decisions = res.best.solution
         if (res.status != "ok" and o.mix_at_jump and res.below is not None and res.above is not None
                 and res.below.solution.info["lookup_index"] != res.above.solution.info["lookup_index"]):
