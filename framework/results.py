@@ -19,6 +19,7 @@ from typing import Any, Sequence
 import numpy as np
 import xarray as xr
 
+from .evaluator import equivalent_fuel_g  # noqa: F401 - re-exported for the study and its tests
 from .text import format_table
 
 #: Metric variables of the root dataset: units and long names.
@@ -280,34 +281,6 @@ def internals_datasets(results: Sequence[RunResult], strategies: Sequence[str],
             ds[term] = (dims, buf, {"units": unit, "long_name": f"energy ledger: {term}"})
         out["ledger"] = ds
     return out
-
-
-def equivalent_fuel_g(fuel_g: float, soc_final: float, soc_target: float, vehicle: Any,
-                      lam: float) -> float:
-    """Fuel corrected for the final-SoC deviation from the target [g] (DESIGN.md, Results).
-
-    ``fuel_g + lam (soc_target - soc_final) Q U_oc(mean SoC) / LHV``: the
-    battery energy by which the run ends off its target, priced with the
-    equivalence factor `lam` (dimensionless, H = P_f + lam P_ech) and the
-    fuel's lower heating value.  ``U_oc`` is taken at the mean of the final
-    SoC and the target.
-
-    Parameters
-    ----------
-    fuel_g
-        Fuel burnt [g].
-    soc_final, soc_target
-        Final SoC of the run and the scenario's target [-].
-    vehicle
-        The :class:`~emsbench.vehicle.Vehicle` of the run (battery capacity
-        and OCV, fuel LHV).
-    lam
-        Equivalence factor [-].
-    """
-    bat = vehicle.battery
-    u_mean = float(bat.ocv_v(0.5 * (soc_final + soc_target)))
-    deficit_j = (soc_target - soc_final) * bat.capacity_as * u_mean
-    return float(fuel_g + float(lam) * deficit_j / (vehicle.engine.fuel_lhv_jpkg / 1000.0))
 
 
 # ---------------------------------------------------------------------------

@@ -38,7 +38,7 @@ from pydantic import Field
 
 from emsbench import hookimpl
 from emsbench.errors import InfeasibleError
-from emsbench.evaluator import operating_point
+from emsbench.powertrain import operating_point
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions, Strategy, StrategyOptions
 from emsbench.vehicle import components as comp
@@ -228,7 +228,7 @@ class BaselineCDCS(Strategy):
         modes = arr[:, 0].astype(np.int64)
         op = operating_point(problem, np.full(len(cands), i), modes, arr[:, 1], arr[:, 2], arr[:, 3])
         start_e = problem.ice_start[prev, modes] * veh.transitions.ice_start_energy_j / problem.dt_s
-        p_batt = veh.aux_power_w + op.p_elec + start_e
+        p_batt = veh.aux_power_w + op.p_elec_w + start_e
         p_lo, p_hi = comp.battery_power_limits_w(veh.battery, soc)
         cur = comp.battery_current_a(veh.battery, p_batt, soc)
         ok = op.feasible() & (p_batt <= p_hi) & (p_batt >= p_lo) & np.isfinite(cur)
@@ -292,7 +292,7 @@ class BaselineCDCS(Strategy):
             # advance the SoC with the shared battery model (transition energy included)
             op = operating_point(problem, [i], [m], [t_ice], [t_isg], [t_erad])
             e_tr = float(problem.transition_battery_energy_j(i)[prev, m])
-            p_batt = veh.aux_power_w + float(op.p_elec[0]) + e_tr / dt
+            p_batt = veh.aux_power_w + float(op.p_elec_w[0]) + e_tr / dt
             cur = float(comp.battery_current_a(veh.battery, p_batt, soc))
             soc = soc + float(comp.soc_step(veh.battery, cur if np.isfinite(cur) else 0.0, dt))
             planned[i + 1] = soc

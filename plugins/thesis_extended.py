@@ -21,7 +21,7 @@ import numpy as np
 from pydantic import Field
 
 from emsbench import hookimpl
-from emsbench.evaluator import battery_trajectory, operating_point
+from emsbench.powertrain import battery_trajectory, operating_point
 from emsbench.optimal.bisection import bisect_costate
 from emsbench.optimal.extended import ExtendedPlanner, replay_forward
 from emsbench.optimal.options import CostateSearchOptions, build_table, record_search, search_settings
@@ -107,7 +107,7 @@ class DdpEcmsReplay(Strategy):
             dec = replay_forward(problem, table, lookup[j], lam * lam_ref)
             op = operating_point(problem, np.arange(problem.n_intervals), dec.mode, dec.t_ice_nm, dec.t_isg_nm,
                                  dec.t_erad_nm)
-            soc = battery_trajectory(problem, dec.mode, op.p_elec).soc
+            soc = battery_trajectory(problem, dec.mode, op.p_elec_w).soc
             steps.append(time.perf_counter() - t0)
             dec.info["lookup_index"] = j
             return soc[-1] - aim, dec
@@ -150,7 +150,7 @@ class DdpEcmsReplay(Strategy):
             dec = replay_forward(problem, table, np.concatenate((ma[:t], mb[t:])), lam)
             op = operating_point(problem, np.arange(problem.n_intervals), dec.mode, dec.t_ice_nm, dec.t_isg_nm,
                                  dec.t_erad_nm)
-            return battery_trajectory(problem, dec.mode, op.p_elec).soc[-1] - aim, dec
+            return battery_trajectory(problem, dec.mode, op.p_elec_w).soc[-1] - aim, dec
 
         lo, hi = 0, problem.n_intervals  # t = 0: all from above (error > 0); t = N: all from below
         best = None

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from emsbench.cycles import Cycle, resample
-from emsbench.evaluator import evaluate, operating_point
+from emsbench.evaluator import evaluate
+from emsbench.powertrain import operating_point
 from emsbench.problem import Problem, Scenario
 from emsbench.strategy import Decisions
 

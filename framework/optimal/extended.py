@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InfeasibleError
-from ..evaluator import operating_point
+from ..powertrain import operating_point
 from ..problem import Problem
 from ..strategy import Decisions
 from ..vehicle import components as comp
@@ -144,7 +144,7 @@ class ExtendedPlanner:
         op = operating_point(p, idx, modes, dec.t_ice_nm, dec.t_isg_nm, dec.t_erad_nm)
         planned = np.append(s_value[idx, prevs], p.scenario.soc_final)
         dec.planned_soc = planned
-        return Plan(float(lam), dec, op.p_elec, planned, planned_fuel_g(p, modes, op.fuel_rate_gps),
+        return Plan(float(lam), dec, op.p_elec_w, planned, planned_fuel_g(p, modes, op.fuel_rate_gps),
                     float(w_value[0, p.initial_mode]), op.fuel_rate_gps)
 
 

@@ -58,7 +58,7 @@ from typing import Callable
 import numpy as np
 
 from ..errors import InfeasibleError
-from ..evaluator import operating_point, sync_stretch
+from ..powertrain import operating_point, sync_stretch
 from ..problem import Problem
 from ..strategy import Decisions
 from ..vehicle import components as comp
@@ -98,7 +98,7 @@ def exact_candidates(problem: Problem, table: SplitTable) -> tuple[np.ndarray, n
 
     The split tables interpolate the machines' loss maps along torque (a few
     W off in the three-actuator modes); the DP and its read-out use the
-    evaluator's :func:`~emsbench.evaluator.operating_point` instead, so its
+    evaluator's :func:`~emsbench.powertrain.operating_point` instead, so its
     SoC trajectory is the evaluator's.
     """
     i, m, k = np.nonzero(table.feasible)
@@ -106,7 +106,7 @@ def exact_candidates(problem: Problem, table: SplitTable) -> tuple[np.ndarray, n
     p_batt = np.full(table.shape, np.nan)
     fuel = np.full(table.shape, np.nan)
     feasible = np.zeros(table.shape, dtype=bool)
-    p_batt[i, m, k] = op.p_elec + problem.vehicle.aux_power_w
+    p_batt[i, m, k] = op.p_elec_w + problem.vehicle.aux_power_w
     fuel[i, m, k] = op.fuel_rate_gps
     feasible[i, m, k] = op.feasible()
     return p_batt, fuel, feasible
@@ -126,7 +126,7 @@ def interval_charge_as(bat, p_w, extra_w, e_sync_j, t_sync_s, dt, soc, at=None):
     the ERAD synchronisation energy delivered in the first ``t_sync_s``
     (0: none).  Where the battery's power limit cannot take base plus
     synchronisation power, the synchronisation is stretched to the limit, at
-    most the interval (:func:`emsbench.evaluator.battery_trajectory`).
+    most the interval (:func:`emsbench.powertrain.battery_trajectory`).
     Battery quantities at ``soc``, the interval-start SoC (or ``at``: their
     values there from :func:`_battery_at`); all arguments broadcast.
     """

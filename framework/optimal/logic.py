@@ -14,7 +14,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..evaluator import battery_trajectory
+from ..powertrain import battery_trajectory, operating_point
 from ..problem import Problem
 from ..vehicle import components as comp
 from .search import SearchOutcome, SearchSettings, solve_with_costate
@@ -149,10 +149,9 @@ def solve_with_soc_rules(problem: Problem, mask_for: Callable[[np.ndarray], np.n
     for _ in range(max(1, iterations)):
         outcome = solve_with_costate(problem, lambda sub, a, b: make_planner(sub, a, b, mask[a:b]), settings)
         dec = outcome.decisions
-        from ..evaluator import operating_point
 
         op = operating_point(problem, np.arange(n), dec.mode, dec.t_ice_nm, dec.t_isg_nm, dec.t_erad_nm)
-        soc = battery_trajectory(problem, dec.mode, op.p_elec).soc
+        soc = battery_trajectory(problem, dec.mode, op.p_elec_w).soc
         new = mask_for(soc)
         if np.array_equal(new, mask):
             break

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InfeasibleError
-from ..evaluator import operating_point
+from ..powertrain import operating_point
 from ..problem import Problem
 from ..strategy import Decisions
 from ..vehicle import components as comp
@@ -140,7 +140,7 @@ class DdpPlanner:
         # the chosen split's powers, recomputed with the evaluator's exact physics (the candidate
         # tables may interpolate machine losses on per-interval torque curves)
         op = operating_point(p, idx, modes, dec.t_ice_nm, dec.t_isg_nm, dec.t_erad_nm)
-        p_elec = op.p_elec
+        p_elec = op.p_elec_w
         p_batt = p_elec + veh.aux_power_w
         # SoC integrated back from the final target with the planning battery (thesis 5.3)
         prev = np.concatenate(([p.initial_mode], modes[:-1]))

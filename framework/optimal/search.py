@@ -25,7 +25,7 @@ from typing import Callable, Literal, Protocol
 
 import numpy as np
 
-from ..evaluator import battery_trajectory
+from ..powertrain import battery_trajectory
 from ..problem import Problem
 from ..strategy import Decisions
 from .bisection import BisectionResult, Trial, bisect_costate

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from emsbench.evaluator import operating_point
+from emsbench.powertrain import operating_point
 from emsbench.optimal.split import build_split_table, isg_lattice, minimise
 from emsbench.vehicle import components as comp
 
@@ -37,7 +37,7 @@ def test_every_candidate_is_what_it_claims(problem, table):
     op = operating_point(problem, i, m, table.t_ice_nm[i, m, k], table.t_isg_nm[i, m, k], table.t_erad_nm[i, m, k])
     bad = ~op.feasible()
     assert not bad.any(), [c[1] for c in op.checks if c[0].any()]
-    np.testing.assert_allclose(veh.aux_power_w + op.p_elec, table.p_batt_w[i, m, k], rtol=1e-9, atol=1e-6)
+    np.testing.assert_allclose(veh.aux_power_w + op.p_elec_w, table.p_batt_w[i, m, k], rtol=1e-9, atol=1e-6)
     lhv = veh.engine.fuel_lhv_jpkg / 1000
     np.testing.assert_allclose(op.fuel_rate_gps * lhv, table.p_fuel_w[i, m, k], rtol=1e-12, atol=1e-9)
 
@@ -76,7 +76,7 @@ def _brute_force_three_actuator(problem, i, m, lam, p_lo, p_hi):
     ti, ts = (a.ravel() for a in np.meshgrid(t_ice, t_isg, indexing="ij"))
     ii = np.full(ti.size, i)
     mm = np.full(ti.size, m)
-    front = operating_point(problem, ii, mm, ti, ts, np.zeros_like(ti)).p_front
+    front = operating_point(problem, ii, mm, ti, ts, np.zeros_like(ti)).p_front_w
     p_req = problem.p_req_w[i, m]
     w_e = problem.omega_erad_radps[i]
     e_lo, _ = comp.machine_torque_limits_nm(rear.machine, w_e)
@@ -84,7 +84,7 @@ def _brute_force_three_actuator(problem, i, m, lam, p_lo, p_hi):
     if p_req < 0:
         te = np.maximum(te, float(e_lo))
     op = operating_point(problem, ii, mm, ti, ts, te)
-    p_batt = veh.aux_power_w + op.p_elec
+    p_batt = veh.aux_power_w + op.p_elec_w
     ok = op.feasible() & (p_batt >= p_lo) & (p_batt <= p_hi)
     cur = comp.battery_current_a(veh.battery, p_batt, SOC_REF)
     h = op.fuel_rate_gps * veh.engine.fuel_lhv_jpkg / 1000 + lam * comp.battery_chemical_power_w(

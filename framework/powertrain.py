@@ -1,0 +1,334 @@
+"""Powertrain physics shared by every planner and by the judge (thesis 4.2-4.3, 5.4-5.5).
+
+:func:`operating_point` turns actuator torques in given intervals and modes
+into every path's power, with the checks that do not depend on the SoC;
+:func:`battery_trajectory` charges the transitions and integrates the
+SoC-dependent battery forward; :func:`sync_stretch` is the ERAD
+synchronisation at the battery's power limit.  The judge
+(:mod:`emsbench.evaluator`) and the solvers of :mod:`emsbench.optimal` use
+these same functions, so planned and evaluated figures agree.  Powers in
+[W], speeds in [rad/s], torques in [Nm].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .problem import Problem
+from .vehicle import components as comp
+
+
+def abs_tolerance_w(p_w):
+    """Tolerance [W] of a power balance: 1 mW plus 1e-7 of the power."""
+    return 1e-3 + 1e-7 * np.abs(p_w)
+
+
+@dataclass
+class OperatingPoint:
+    """Actuator and path powers of given (interval, mode, torques), with constraint checks.
+
+    Arrays have the shape of the inputs.  ``checks`` lists
+    ``(mask, constraint, value, limit)`` for every constraint that does not
+    depend on the SoC; battery limits are checked by the caller at its SoC.
+    """
+
+    mode: np.ndarray
+    ice_on: np.ndarray
+    erad_on: np.ndarray
+    gear: np.ndarray
+    t_ice_nm: np.ndarray
+    t_isg_nm: np.ndarray
+    t_erad_nm: np.ndarray
+    omega_crank_radps: np.ndarray
+    omega_gbin_radps: np.ndarray
+    slip: np.ndarray
+    p_req_w: np.ndarray
+    fuel_rate_gps: np.ndarray
+    p_ice_w: np.ndarray
+    p_isg_w: np.ndarray
+    p_erad_w: np.ndarray
+    p_isg_el_w: np.ndarray
+    p_erad_el_w: np.ndarray
+    p_gbin_w: np.ndarray
+    p_slip_w: np.ndarray
+    p_front_w: np.ndarray
+    p_rear_w: np.ndarray
+    p_neutral_w: np.ndarray
+    p_brake_raw_w: np.ndarray
+    checks: list
+    p_shaft_inertia_w: np.ndarray  # into the kinetic energy of the crankshaft, gearbox input and ERAD rotor
+    p_inertia_erad_w: np.ndarray  # the ERAD rotor's part of it
+
+    @property
+    def p_elec_w(self) -> np.ndarray:
+        """Battery terminal power of machines and auxiliaries [W] (no transitions)."""
+        return self.p_isg_el_w + self.p_erad_el_w
+
+    def feasible(self) -> np.ndarray:
+        """True where no SoC-independent constraint is violated."""
+        bad = np.zeros(self.mode.shape, dtype=bool)
+        for mask, *_ in self.checks:
+            bad |= mask
+        return ~bad
+
+
+def operating_point(problem: Problem, idx, mode, t_ice, t_isg, t_erad) -> OperatingPoint:
+    """Evaluate actuator torques in given modes and intervals (vectorised).
+
+    The front path is crank -> launch element (slips in 1st gear below idle)
+    -> gearbox -> front wheels (eq. 5.12-5.13); the rear path ERAD -> EGB ->
+    rear wheels (5.14-5.15); the brakes take what the actuators leave of a
+    negative demand.  Each shaft's inertia torque acts on that shaft
+    (eq. 4.11-4.20): the crankshaft's before the launch element, the gearbox
+    input's before the gear mesh, the ERAD rotor's before the EGB.
+    """
+    p, veh = problem, problem.vehicle
+    eng = veh.engine
+    idx = np.asarray(idx, dtype=np.int64)
+    mode = np.asarray(mode, dtype=np.int64)
+    checks: list = []
+
+    def flag(mask, name, value, limit):
+        checks.append((np.asarray(mask, dtype=bool), name, value, limit))
+
+    bad_mode = (mode < 0) | (mode >= p.n_modes)
+    flag(bad_mode, "mode index out of range", mode, p.n_modes - 1)
+    mode = np.where(bad_mode, p.initial_mode, mode)
+    t_ice, t_isg, t_erad = (np.array(t_ice, dtype=float), np.array(t_isg, dtype=float),
+                            np.array(t_erad, dtype=float))
+    ice_on, erad_on, gear = p.ice_on[mode], p.erad_on[mode], p.gear[mode]
+    flag(~p.allowed[idx, mode], "mode not possible at this speed or gear prescription", mode, -1)
+    flag(~ice_on & (t_ice != 0), "engine torque while the engine is off", t_ice, 0)
+    flag(~ice_on & (t_isg != 0), "ISG torque while the engine is off", t_isg, 0)
+    flag(~erad_on & (t_erad != 0), "ERAD torque while the ERAD is disconnected", t_erad, 0)
+    if veh.isg is None:
+        flag(t_isg != 0, "ISG torque on a vehicle without ISG", t_isg, 0)
+    if veh.rear is None:
+        flag(t_erad != 0, "ERAD torque on a vehicle without ERAD", t_erad, 0)
+    t_ice = np.where(ice_on, t_ice, 0.0)
+    t_isg = np.where(ice_on & (veh.isg is not None), t_isg, 0.0)
+    t_erad = np.where(erad_on & (veh.rear is not None), t_erad, 0.0)
+    for name, arr in (("engine", t_ice), ("ISG", t_isg), ("ERAD", t_erad)):
+        flag(~np.isfinite(arr), f"{name} torque not finite", arr, 0)
+    t_ice, t_isg, t_erad = (np.nan_to_num(a) for a in (t_ice, t_isg, t_erad))
+
+    w_crank = p.omega_crank_radps[idx, mode]
+    w_gbin = p.omega_gbin_radps[idx, mode]
+    slip = p.slip[idx, mode]
+    w_isg = p.omega_isg_radps[idx, mode]
+    w_erad = np.where(erad_on, p.omega_erad_radps[idx], 0.0)
+    p_req = p.p_req_w[idx, mode]
+    # inertia power of the shafts upstream of the gear mesh and of the EGB (on their own shafts)
+    tau_crank = p.tau_inertia_crank_nm[idx, mode]
+    p_j_crank = p.p_inertia_crank_w[idx, mode]
+    p_j_gbin = p.p_inertia_gbin_w[idx, mode]
+    p_j_erad = np.where(erad_on, p.p_inertia_erad_w[idx], 0.0)
+
+    t_min, t_max = comp.engine_torque_limits_nm(eng, w_crank)
+    flag(ice_on & (t_ice > t_max + 1e-6), "engine torque above full load", t_ice, t_max)
+    flag(ice_on & (t_ice < t_min - 1e-6), "engine torque below drag torque", t_ice, t_min)
+    fuel_rate = np.where(ice_on, comp.engine_fuel_rate_gps(eng, w_crank, t_ice), 0.0)
+    p_ice = t_ice * w_crank
+    if veh.isg is not None:
+        lo, hi = comp.machine_torque_limits_nm(veh.isg, w_isg)
+        flag(ice_on & (t_isg > hi + 1e-6), "ISG torque above its limit", t_isg, hi)
+        flag(ice_on & (t_isg < lo - 1e-6), "ISG torque below its limit", t_isg, lo)
+        p_isg_el = np.where(ice_on, comp.machine_electrical_power_w(veh.isg, w_isg, t_isg), 0.0)
+    else:
+        p_isg_el = np.zeros(mode.shape)
+    p_isg = t_isg * w_isg
+    if veh.rear is not None:
+        lo, hi = comp.machine_torque_limits_nm(veh.rear.machine, w_erad)
+        flag(erad_on & (t_erad > hi + 1e-6), "ERAD torque above its limit", t_erad, hi)
+        flag(erad_on & (t_erad < lo - 1e-6), "ERAD torque below its limit", t_erad, lo)
+        p_erad_el = np.where(erad_on, comp.machine_electrical_power_w(veh.rear.machine, w_erad, t_erad), 0.0)
+        p_erad = t_erad * w_erad
+        p_rear = np.where(erad_on, comp.reduction_output_power_w(veh.rear, p_erad - p_j_erad), 0.0)
+    else:
+        p_erad_el = np.zeros(mode.shape)
+        p_erad = np.zeros(mode.shape)
+        p_rear = np.zeros(mode.shape)
+
+    # torque the crankshaft passes on (to the launch element and gearbox) after its own inertia torque
+    t_clutch = t_ice + veh.isg_ratio * t_isg - tau_crank
+    in_gear = ice_on & (gear > 0)
+    neutral_on = ice_on & (gear == 0)
+    flag(neutral_on & (np.abs(t_clutch) > 1e-6), "net crank torque in neutral (nothing takes it)",
+         t_clutch, 0)
+    flag(slip & (t_clutch < -1e-6), "negative crank torque through a slipping launch element",
+         t_clutch, 0)
+    p_gbin = np.where(in_gear, t_clutch * w_gbin - p_j_gbin, 0.0)  # into the gear mesh
+    p_slip = np.where(slip, t_clutch * (w_crank - w_gbin), 0.0)
+    p_front = np.where(in_gear, comp.gearbox_output_power_w(veh.gearbox, p_gbin, w_gbin), 0.0)
+    p_neutral = np.where(neutral_on, t_clutch * w_crank, 0.0)
+    p_shaft_inertia = np.where(ice_on, p_j_crank, 0.0) + np.where(in_gear, p_j_gbin, 0.0) + p_j_erad
+
+    p_brake = p_req - p_front - p_rear
+    tol = abs_tolerance_w(p_req)
+    flag((p_req >= 0) & (np.abs(p_brake) > tol), "wheel demand not met", p_front + p_rear, p_req)
+    flag((p_req < 0) & (p_brake > tol), "actuators brake more than demanded", p_front + p_rear, p_req)
+    flag((p_req < 0) & (p_brake < p_req - tol), "actuators propel while braking", p_front + p_rear, 0)
+    return OperatingPoint(mode, ice_on, erad_on, gear, t_ice, t_isg, t_erad, w_crank, w_gbin, slip,
+                          p_req, fuel_rate, p_ice, p_isg, p_erad, p_isg_el, p_erad_el, p_gbin, p_slip,
+                          p_front, p_rear, p_neutral, p_brake, checks, p_shaft_inertia, p_j_erad)
+
+
+@dataclass
+class BatteryTrajectory:
+    """Transitions and the SoC-dependent battery simulated forward (see :func:`battery_trajectory`)."""
+
+    ice_start: np.ndarray
+    erad_start: np.ndarray
+    erad_stop: np.ndarray
+    gear_shift: np.ndarray
+    transition_fuel_g: np.ndarray
+    e_ice_start_j: np.ndarray
+    e_sync_j: np.ndarray
+    t_sync_s: np.ndarray
+    p_base_w: np.ndarray  # steady terminal power per interval (machines, aux, engine start)
+    soc: np.ndarray  # (N+1,)
+    i_eff_mean_a: np.ndarray
+    p_batt_mean_w: np.ndarray
+    chem_j: np.ndarray
+    p_lo_w: np.ndarray
+    p_hi_w: np.ndarray
+    cap_fail: np.ndarray
+    prev_mode: np.ndarray  # mode of the interval before each one (the initial mode first)
+    shaft_fuel_g: np.ndarray  # the part of transition_fuel_g that pays for shaft kinetic energy
+
+
+def sync_stretch(e_sync_j, t_sync_s, p_base_w, p_lo_w, p_hi_w, dt_s):
+    """Synchronisation time [s] and battery peak power [W] of ERAD synchronisations (eq. 5.6, 5.9).
+
+    The rotor's energy ``e_sync_j`` (> 0 on a start, < 0 on a shutdown) is
+    delivered in the ERAD's own synchronisation time ``t_sync_s`` on top of
+    the interval's base power; where the battery's power limit cannot take
+    that, the synchronisation takes as long as the limit needs, at most the
+    interval.  Every argument broadcasts; each entry must have a
+    synchronisation (``t_sync_s > 0``).
+    """
+    room = np.where(e_sync_j > 0, p_hi_w - p_base_w, p_lo_w - p_base_w)  # > 0 on a start, < 0 on a shutdown
+    big = np.abs(room) > 1e-9
+    need = np.where(big, e_sync_j / np.where(big, room, 1.0), np.inf)
+    ts = np.minimum(dt_s, np.maximum(t_sync_s, np.where(need > 0, need, dt_s)))
+    return ts, p_base_w + e_sync_j / ts
+
+
+def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | None = None,
+                       initial_mode: int | None = None, soc_guess=None) -> BatteryTrajectory:
+    """Charge transition costs and integrate the SoC forward (thesis 4.27-4.30, 5.4).
+
+    Transition fuel: the engine-start fuel, the downshift fuel per gear
+    stepped down from the last engaged gear (:meth:`Problem.shift_sequence`)
+    and the fuel for the front shafts' kinetic energy
+    (:meth:`Problem.shaft_energy_charged_j`).
+
+    Each interval's battery power is the machines' electrical power plus the
+    auxiliary load plus the engine-start energy spread over the interval; an
+    ERAD start or shutdown adds its synchronisation power (eq. 5.6) during the
+    first ``min(dt_sync, dt)`` of the interval.  Current, OCV and resistance
+    are taken at the SoC of the interval start (explicit Euler), the same
+    discrete model everywhere: this function is the one integrator used by
+    the evaluator and by strategies that match the evaluated SoC.
+
+    The recursion soc[i+1] = soc[i] - q(soc[i]) is solved as a fixed point
+    over the whole horizon (vectorised), which converges to the sequential
+    solution to round-off in a few sweeps (``soc_guess``, e.g. a planned
+    trajectory, speeds it up); a sequential pass is the fallback.
+    """
+    p, veh = problem, problem.vehicle
+    bat = veh.battery
+    n, dt = p.n_intervals, p.dt_s
+    mode = np.asarray(mode, dtype=np.int64)
+    init = p.initial_mode if initial_mode is None else initial_mode
+    prev = np.concatenate(([init], mode[:-1]))
+    ice_start = p.ice_start[prev, mode]
+    erad_start = p.erad_start[prev, mode]
+    erad_stop = p.erad_stop[prev, mode]
+    downshift_gears, gear_shift = p.shift_sequence(mode, init)
+    shaft_fuel_g = p.shaft_fuel_g[np.arange(n), prev, mode]
+    trans_fuel_g = (ice_start * veh.transitions.ice_start_fuel_g
+                    + downshift_gears * veh.transitions.downshift_fuel_g_per_gear + shaft_fuel_g)
+    e_ice_start = np.where(ice_start, veh.transitions.ice_start_energy_j, 0.0)
+    e_sync = (np.where(erad_start, p.erad_start_energy_j, 0.0)
+              + np.where(erad_stop, p.erad_stop_energy_j, 0.0))
+    t_sync = np.where(erad_start | erad_stop, np.minimum(p.erad_sync_time_s, dt), 0.0)
+    has_sync = t_sync > 0
+    p_sync = np.where(has_sync, e_sync / np.where(has_sync, t_sync, 1.0), 0.0)
+    e_sync = np.where(has_sync, e_sync, 0.0)  # no speed, no energy
+    p_base = veh.aux_power_w + np.asarray(p_elec_w, dtype=float) + e_ice_start / dt
+    p_peak = p_base + p_sync
+    t_rest = dt - t_sync
+    s0 = p.scenario.soc_initial if soc_initial is None else float(soc_initial)
+    q_as = bat.capacity_as
+
+    sync_idx = np.flatnonzero(has_sync)
+
+    def sync_at(s):
+        """Synchronisation time and power at SoC ``s``: where the battery cannot deliver (or take)
+        the rotor's energy within the ERAD's own synchronisation time, the synchronisation takes
+        as long as the battery's power limit needs, at most the interval."""
+        if not sync_idx.size:
+            return t_sync, p_peak, t_rest
+        p_lo_s, p_hi_s = comp.battery_power_limits_w(bat, s[sync_idx])
+        ts = t_sync.copy()
+        pk = p_peak.copy()
+        ts[sync_idx], pk[sync_idx] = sync_stretch(e_sync[sync_idx], t_sync[sync_idx], p_base[sync_idx],
+                                                  p_lo_s, p_hi_s, dt)
+        return ts, pk, dt - ts
+
+    def charge_at(s):
+        """Charge drawn [A s] over each interval from interval-start SoC ``s`` (N,), and cap failures."""
+        t_sync, p_peak, t_rest = sync_at(s)
+        u, r = comp.battery_ocv_r(bat, s, p_base)
+        disc = u * u - 4.0 * r * p_base
+        fail = disc < 0
+        if fail.any():
+            _, p_hi = comp.battery_power_limits_w(bat, s)
+            pb = np.where(fail, np.minimum(p_base, p_hi), p_base)
+            disc = np.maximum(u * u - 4.0 * r * pb, 0.0)
+        else:
+            pb = p_base
+        i1 = 2.0 * pb / (u + np.sqrt(disc))
+        q = np.where(i1 >= 0.0, i1, bat.coulombic_efficiency * i1) * t_rest
+        if sync_idx.size:
+            ss = s[sync_idx]
+            pk = p_peak[sync_idx]
+            i2 = comp.battery_current_a(bat, pk, ss)
+            bad = ~np.isfinite(i2)
+            if bad.any():
+                fail = fail.copy()
+                fail[sync_idx[bad]] = True
+                _, p_hi2 = comp.battery_power_limits_w(bat, ss)
+                i2 = np.where(bad, comp.battery_current_a(bat, np.minimum(pk, p_hi2), ss), i2)
+            q[sync_idx] += comp.battery_effective_current_a(bat, i2) * t_sync[sync_idx]
+        return q, fail
+
+    soc = np.full(n + 1, s0) if soc_guess is None else np.asarray(soc_guess, dtype=float).copy()
+    soc[0] = s0
+    converged = False
+    for _ in range(80):
+        charge, _fail = charge_at(soc[:-1])
+        new = np.empty(n + 1)
+        new[0] = s0
+        new[1:] = s0 - np.cumsum(charge) / q_as
+        delta = np.max(np.abs(new - soc))
+        soc = new
+        if delta <= 1e-14:
+            converged = True
+            break
+    if not converged:  # pragma: no cover - sequential fallback
+        for i in range(n):
+            c, _fail = charge_at(np.full(n, soc[i]))
+            soc[i + 1] = soc[i] - c[i] / q_as
+    charge, fail = charge_at(soc[:-1])
+    soc[1:] = s0 - np.cumsum(charge) / q_as
+    t_sync, p_peak, _ = sync_at(soc[:-1])
+    p_sync = np.where(has_sync, p_peak - p_base, 0.0)
+    chem = bat.ocv_v(soc[:-1]) * charge
+    p_lo, p_hi = comp.battery_power_limits_w(bat, soc[:-1])
+    p_mean = p_base + p_sync * t_sync / dt
+    return BatteryTrajectory(ice_start, erad_start, erad_stop, gear_shift, trans_fuel_g, e_ice_start, e_sync,
+                             t_sync, p_base, soc, charge / dt, p_mean, chem, p_lo, p_hi, fail, prev, shaft_fuel_g)
