@@ -493,14 +493,14 @@ def plot_fuel_vs_energy(tree: xr.DataTree, cycle: str) -> tuple[Figure | None, s
 
 
 def plot_gap(tree: xr.DataTree, scenario: str) -> tuple[Figure | None, str]:
-    """Gap to the global optimum [%] per strategy and cycle (studies with global_dp).
+    """Gap to the global optimum [%] per strategy and cycle (studies with a global-optimum strategy).
 
     With sweeps, the first sweep point is drawn (its label is in the title).
     """
     root = tree.to_dataset()
     if "gap_to_optimum_pct" not in root:
-        return None, f"gap {scenario}: no global_dp in the study"
-    optimum = root.attrs.get("optimum_strategy", "global_dp")
+        return None, f"gap {scenario}: no global-optimum strategy in the study"
+    optimum = str(root.attrs.get("optimum_strategy", ""))
     gap = root["gap_to_optimum_pct"].sel(scenario=scenario)
     point = _sweep_points(root)[0]
     gap = gap.isel(point) if point else gap

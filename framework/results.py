@@ -49,7 +49,6 @@ OPTIONAL_METRIC_VARIABLES: dict[str, tuple[str, str]] = {
                            "point (< 0 within the SoC grid's resolution)"),
 }
 #: The registered strategy whose equivalent fuel is the optimum of ``gap_to_optimum_pct``.
-OPTIMUM_STRATEGY = "global_dp"
 USABLE_STATUS = ("ok", "target_missed")
 
 
@@ -101,10 +100,10 @@ def build_tree(results: Sequence[RunResult], *, reference_strategy: str | None =
         ``/internals/<cycle>`` from ``RunResult.info`` and ``/ledger`` from
         its energy ledger.
     optimum
-        Label of the strategy that is the global optimum (a ``global_dp``
-        run; default: the label ``global_dp`` if present).  With it the root
-        gets ``gap_to_optimum_pct`` for every strategy, and the attribute
-        ``optimum_strategy``.
+        Label of the strategy that is the global optimum (one whose class
+        declares ``global_optimum``; the caller knows the classes).  With it
+        the root gets ``gap_to_optimum_pct`` for every strategy, and the
+        attribute ``optimum_strategy``.
     """
     if not results:
         raise ValueError("no results to assemble")
@@ -137,12 +136,11 @@ def build_tree(results: Sequence[RunResult], *, reference_strategy: str | None =
     # Δξ0 against the reference strategy (thesis sign convention, forward form)
     ref_i = strategies.index(ref)
     arrays["delta_soc0_pct"] = 100.0 * (arrays["soc_final"] - arrays["soc_final"][ref_i:ref_i + 1])
-    # distance from the global optimum, where global_dp ran on the same cycle, scenario and sweep point
-    optimum = optimum or (OPTIMUM_STRATEGY if OPTIMUM_STRATEGY in strategies else None)
+    # distance from the global optimum, where it ran on the same cycle, scenario and sweep point
     if optimum is not None and optimum in strategies:
         g = strategies.index(optimum)
         usable = np.isin(strings["status"], USABLE_STATUS)
-        # the optimum's figure: its fuel, with no credit for SoC left above the target (global_dp ends
+        # the optimum's figure: its fuel, with no credit for SoC left above the target (the optimum ends
         # above it only where using the charge would not save fuel, so the surplus is worth nothing here)
         sl = slice(g, g + 1)
         above = arrays["soc_final"][sl] >= arrays["soc_target"][sl] - 1e-9

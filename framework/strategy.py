@@ -84,12 +84,16 @@ class Strategy:
 
     Subclasses set ``name`` (unique, lower_snake_case), ``summary`` (one
     line) and, if they take options, ``Options`` (a :class:`StrategyOptions`
-    subclass whose fields each have a description).
+    subclass whose fields each have a description).  A strategy that returns
+    the global optimum of fuel for its problem (a full dynamic programme,
+    built-in or a third party's) sets ``global_optimum = True``: a study then
+    measures every other strategy's ``gap_to_optimum_pct`` against it.
     """
 
     name: ClassVar[str] = ""
     summary: ClassVar[str] = ""
     Options: ClassVar[type[StrategyOptions]] = StrategyOptions
+    global_optimum: ClassVar[bool] = False
 
     def __init__(self, options: StrategyOptions | dict | None = None, **kwargs: Any) -> None:
         if isinstance(options, StrategyOptions):

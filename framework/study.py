@@ -1391,7 +1391,8 @@ def _study_tree(study: Study, results: list):
     import numpy as np
     import xarray as xr
 
-    from emsbench.results import OPTIMUM_STRATEGY, build_tree
+    from emsbench.registry import get_strategy
+    from emsbench.results import build_tree
     from emsbench.vehicle.modes import erad_sync_curve
 
     vehicle = resolve_study_vehicle(study.vehicle)
@@ -1423,7 +1424,7 @@ def _study_tree(study: Study, results: list):
         "battery_capacity_ah": vehicle.battery.capacity_ah,
         "coulombic_efficiency": vehicle.battery.coulombic_efficiency,
     }
-    optimum = next((e.label for e in study.strategies if e.strategy == OPTIMUM_STRATEGY), None)
+    optimum = next((e.label for e in study.strategies if get_strategy(e.strategy).global_optimum), None)
     tree = build_tree(results, reference_strategy=study.reference, attrs=attrs,
                       timeseries=study.outputs.timeseries, internals=True, optimum=optimum)
     nodes = {node.path: node.to_dataset(inherit=False) for node in tree.subtree}

@@ -32,7 +32,6 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from .results import OPTIMUM_STRATEGY
 
 RATIO_METRICS = ("fuel_g", "equivalent_fuel_g", "ice_starts", "gear_shifts", "erad_starts")
 _BASE_DIMS = ("strategy", "cycle", "scenario")
@@ -231,17 +230,16 @@ def absolute_markdown(tree) -> str:
 
 
 def gap_markdown(tree) -> str:
-    """Distance of every strategy from ``global_dp`` [%]: a block per scenario (and sweep point), cycles as columns."""
+    """Distance of every strategy from the global optimum [%]: a block per scenario (and sweep point), cycles as columns."""
     ds = _root(tree)
     if "gap_to_optimum_pct" not in ds:
         return ""
     frame = comparison_frame(ds)
     sweeps = _sweep_columns(frame, ds)
     cycles = [str(c) for c in ds["cycle"].values]
-    optimum = ds.attrs.get("optimum_strategy", OPTIMUM_STRATEGY)
+    optimum = str(ds.attrs.get("optimum_strategy", ""))
     strategies = [s for s in map(str, ds["strategy"].values) if s != optimum]
-    what = "global_dp" if optimum == OPTIMUM_STRATEGY else f"{optimum}, a global_dp run"
-    blocks = [f"Equivalent fuel above the fuel of the global optimum ({what} on its SoC grid), in %; "
+    blocks = [f"Equivalent fuel above the fuel of the global optimum ({optimum} on its SoC grid), in %; "
               "the last row is the optimum's fuel in g.  The optimum ends at or above the SoC target and gets "
               "no credit for a surplus (it keeps charge only where using it would not save fuel)."]
     for keys, sub in frame.groupby(["scenario", *sweeps], sort=False):

@@ -73,6 +73,7 @@ class GlobalDp(Strategy):
     name = "global_dp"
     summary = "global optimum: dynamic programming over SoC grid and mode with the ddp_ecms candidates"
     Options = GlobalDpOptions
+    global_optimum = True
 
     def solve(self, problem: Problem) -> Decisions:
         o = self.options
