@@ -179,7 +179,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     """``emsbench plot RESULTS.nc [-o DIR]``: write the PNG figures of a results file."""
     from pathlib import Path
 
-    from emsbench.plotting import plot_results
+    from emsbench.results.plotting import plot_results
     from emsbench.results import open_results
 
     path = Path(args.results)

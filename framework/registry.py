@@ -480,7 +480,7 @@ def get_strategy(name: str) -> type[Strategy]:
     return registries().strategies.get(name)
 
 
-def _describe_options(options_cls: type[StrategyOptions]) -> str:
+def describe_options(options_cls: type[StrategyOptions]) -> str:
     """``"a (default 0.5), b (required)"`` for the fields of `options_cls`."""
     parts = []
     for field, info in options_cls.model_fields.items():
@@ -526,7 +526,7 @@ def make_strategy(name: str, options: Mapping[str, Any] | None = None) -> Strate
             msg = "unknown option" if err["type"] == "extra_forbidden" else err["msg"]
             got = "" if err["type"] in ("missing", "extra_forbidden") else f" (got {err['input']!r})"
             details.append(f"{msg}{got}" if len(errors) == 1 else f"{loc}: {msg}{got}")
-        raise InputError(f"{'; '.join(details)}; allowed options: {_describe_options(cls.Options)}",
+        raise InputError(f"{'; '.join(details)}; allowed options: {describe_options(cls.Options)}",
                          source=f"strategy {name}", field=", ".join(fields)) from None
 
 

@@ -6,20 +6,17 @@ This is what ``emsbench solve`` runs; the study runner uses
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
-import yaml
+import xarray as xr
 
-from . import __version__
 from .cycles import Cycle, resample
 from .errors import EmsbenchError
 from .evaluator import evaluate
 from .problem import Problem, Scenario
-from .results import RunResult, build_tree, metrics_table, write_results
+from .results import RunResult, build_tree, metrics_table, provenance_attrs, vehicle_group, write_results
 from .strategy import Strategy
 from .vehicle import Vehicle
 
@@ -78,17 +75,16 @@ def run_solve(strategy: Strategy, cycle: Cycle, vehicle: Vehicle, soc_initial: f
     result = run_one(strategy, problem, cycle_name=cycle.name)
     path = None
     if out_dir is not None:
-        attrs: dict[str, Any] = {
-            "title": f"emsbench solve: {strategy.name} on {cycle.name}",
-            "emsbench_version": __version__,
-            "vehicle_name": vehicle.name,
-            "vehicle_source": vehicle.source,
-            "vehicle_parameters": yaml.safe_dump(vehicle.parameters, sort_keys=False),
-            "cycle_source": cycle.source,
-            "strategy_options": json.dumps({strategy.name: strategy.options.model_dump()}),
-            "scenario": json.dumps({"name": scenario.name, "soc_initial": scenario.soc_initial,
-                                    "soc_final": scenario.soc_final}),
-        }
+        lo, hi = scenario.window(vehicle)
+        attrs = provenance_attrs(
+            title=f"emsbench solve: {strategy.name} on {cycle.name}", vehicle=vehicle,
+            strategies={strategy.name: {"strategy": strategy.name, "options": strategy.options.model_dump()}},
+            scenarios={scenario.name: {"soc_initial": scenario.soc_initial, "soc_final": scenario.soc_final,
+                                       "soc_min": lo, "soc_max": hi}},
+            dt_s=problem.dt_s, cycle_source=cycle.source)
         tree = build_tree([result], reference_strategy=strategy.name, attrs=attrs)
+        sync = vehicle_group(vehicle)
+        if sync is not None:
+            tree["vehicle"] = xr.DataTree(sync)
         path = write_results(tree, Path(out_dir) / "results.nc")
     return SolveOutcome(result, path)

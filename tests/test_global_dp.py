@@ -11,7 +11,7 @@ import pytest
 from emsbench.errors import InfeasibleError
 from emsbench.evaluator import evaluate
 from emsbench.executors import LocalExecutor
-from emsbench.plotting import DPI, FIGSIZE_IN, plot_results
+from emsbench.results.plotting import DPI, FIGSIZE_IN, plot_results
 from emsbench.registry import get_strategy, make_strategy
 from emsbench.results import open_results
 from emsbench.solve import run_one

@@ -16,7 +16,7 @@ import pytest
 import xarray as xr
 
 from emsbench.evaluator import TIMESERIES_VARIABLES
-from emsbench.plotting import DPI, FIGSIZE_IN
+from emsbench.results.plotting import DPI, FIGSIZE_IN
 from emsbench.results import METRIC_VARIABLES, equivalent_fuel_g, open_results
 from emsbench.study import load_study, run_study
 

@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from emsbench.results import RunResult, build_tree
-from emsbench.tables import comparison_frame, ratios_markdown, scenarios_markdown, write_tables
+from emsbench.results.tables import comparison_frame, ratios_markdown, scenarios_markdown, write_tables
 
 STRATEGIES = ("ref", "ddp", "ecms")
 CYCLES = ("nedc", "shc")

@@ -1,4 +1,4 @@
-"""Results: one xarray DataTree per study (or solve), NetCDF on disk, metric tables.
+"""The results tree: one xarray DataTree per study (or solve), NetCDF on disk, provenance, metric tables.
 
 Layout (DESIGN.md, Results): the root dataset holds one variable per metric
 with dims (strategy, cycle, scenario) plus one dim per swept parameter; the
@@ -18,9 +18,12 @@ from typing import Any, Sequence
 
 import numpy as np
 import xarray as xr
+import yaml
 
-from .evaluator import equivalent_fuel_g  # noqa: F401 - re-exported for the study and its tests
-from .text import format_table
+from .. import __version__
+from ..text import format_table
+from ..vehicle.modes import erad_sync_curve
+from .compare import USABLE_STATUS, delta_soc0_pct, gap_to_optimum_pct
 
 #: Metric variables of the root dataset: units and long names.
 METRIC_VARIABLES: dict[str, tuple[str, str]] = {
@@ -43,13 +46,11 @@ METRIC_VARIABLES: dict[str, tuple[str, str]] = {
     "message": ("", "explanation of a non-ok status"),
 }
 STRING_METRICS = ("status", "message")
-#: Root variables present only in some results: when a global_dp run is among them.
+#: Root variables present only in some results: when a global-optimum strategy is among them.
 OPTIONAL_METRIC_VARIABLES: dict[str, tuple[str, str]] = {
-    "gap_to_optimum_pct": ("%", "equivalent fuel above global_dp's fuel on the same cycle, scenario and sweep "
-                           "point (< 0 within the SoC grid's resolution)"),
+    "gap_to_optimum_pct": ("%", "equivalent fuel above the global optimum's fuel on the same cycle, scenario and "
+                           "sweep point (< 0 within the SoC grid's resolution)"),
 }
-#: The registered strategy whose equivalent fuel is the optimum of ``gap_to_optimum_pct``.
-USABLE_STATUS = ("ok", "target_missed")
 
 
 @dataclass
@@ -133,22 +134,12 @@ def build_tree(results: Sequence[RunResult], *, reference_strategy: str | None =
                 arrays[name][k] = r.metrics[name]
         strings["status"][k] = r.status
         strings["message"][k] = r.message
-    # Δξ0 against the reference strategy (thesis sign convention, forward form)
+    # Δξ0 against the reference strategy, and the distance from the global optimum (results.compare)
     ref_i = strategies.index(ref)
-    arrays["delta_soc0_pct"] = 100.0 * (arrays["soc_final"] - arrays["soc_final"][ref_i:ref_i + 1])
-    # distance from the global optimum, where it ran on the same cycle, scenario and sweep point
+    arrays["delta_soc0_pct"] = delta_soc0_pct(arrays["soc_final"], ref_i)
     if optimum is not None and optimum in strategies:
-        g = strategies.index(optimum)
         usable = np.isin(strings["status"], USABLE_STATUS)
-        # the optimum's figure: its fuel, with no credit for SoC left above the target (the optimum ends
-        # above it only where using the charge would not save fuel, so the surplus is worth nothing here)
-        sl = slice(g, g + 1)
-        above = arrays["soc_final"][sl] >= arrays["soc_target"][sl] - 1e-9
-        opt = np.where(above, arrays["fuel_g"][sl], arrays["equivalent_fuel_g"][sl])
-        opt = np.where(usable[sl] & (opt > 0), opt, np.nan)  # no relative gap to a zero or negative optimum
-        with np.errstate(invalid="ignore", divide="ignore"):
-            gap = 100.0 * (arrays["equivalent_fuel_g"] - opt) / opt
-        arrays["gap_to_optimum_pct"] = np.where(usable, gap, np.nan)
+        arrays["gap_to_optimum_pct"] = gap_to_optimum_pct(arrays, usable, strategies.index(optimum))
 
     root = xr.Dataset(coords=coords)
     for name, arr in {**arrays, **strings}.items():
@@ -279,6 +270,50 @@ def internals_datasets(results: Sequence[RunResult], strategies: Sequence[str],
             ds[term] = (dims, buf, {"units": unit, "long_name": f"energy ledger: {term}"})
         out["ledger"] = ds
     return out
+
+
+# ---------------------------------------------------------------------------
+# Provenance: what a results file says about its inputs (solve and study alike)
+# ---------------------------------------------------------------------------
+
+def provenance_attrs(*, title: str, vehicle: Any, strategies: dict[str, dict[str, Any]],
+                     scenarios: dict[str, dict[str, Any]], dt_s: float, **extra: Any) -> dict[str, Any]:
+    """Root attributes that make a results file explain itself.
+
+    ``strategies`` maps each label to ``{"strategy": name, "options": {...}}``;
+    ``scenarios`` maps each name to its SoC values and window (``soc_min``,
+    ``soc_max``).  ``extra`` attributes are added as given.
+    """
+    return {
+        "title": title,
+        "emsbench_version": __version__,
+        "vehicle_name": vehicle.name,
+        "vehicle_source": vehicle.source,
+        "vehicle_parameters": yaml.safe_dump(vehicle.parameters, sort_keys=False),
+        "strategy_options": json.dumps(strategies, default=str),
+        "scenarios": json.dumps(scenarios),
+        "dt_s": float(dt_s),
+        "battery_capacity_ah": vehicle.battery.capacity_ah,
+        "coulombic_efficiency": vehicle.battery.coulombic_efficiency,
+        **extra,
+    }
+
+
+def vehicle_group(vehicle: Any) -> xr.Dataset | None:
+    """The ``/vehicle`` group: the ERAD synchronisation curve (thesis Figure 5.5), None without an ERAD.
+
+    Stored so that the figures need nothing but the file.
+    """
+    if vehicle.rear is None:
+        return None
+    omega, t_sync = erad_sync_curve(vehicle.rear)
+    return xr.Dataset(
+        {"erad_sync_time_s": ("erad_speed", np.asarray(t_sync),
+                              {"units": "s", "long_name": "ERAD synchronisation time from "
+                                                          "standstill (thesis eq. 5.8-5.9)"})},
+        coords={"erad_speed_radps": ("erad_speed", np.asarray(omega),
+                                     {"units": "rad/s", "long_name": "ERAD speed"})},
+        attrs={"note": "of the run's vehicle (a study's without sweep overrides)"})
 
 
 # ---------------------------------------------------------------------------

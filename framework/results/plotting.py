@@ -43,6 +43,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
+from .tree import open_results
+
 FIGSIZE_IN = (10.0, 6.0)
 DPI = 100
 MAX_LINES = 12  # SoC lines per figure; further sweep points are left out (and said so)
@@ -410,21 +412,8 @@ def plot_erad_sync(tree: xr.DataTree) -> tuple[Figure | None, str]:
     if curve is not None and "erad_sync_time_s" in curve:
         omega = np.asarray(curve["erad_speed_radps"].values, dtype=float)
         t_sync = np.asarray(curve["erad_sync_time_s"].values, dtype=float)
-    else:
-        root = tree.to_dataset()
-        try:
-            from emsbench.study import resolve_study_vehicle
-            from emsbench.vehicle.modes import erad_sync_curve
-
-            spec = json.loads(root.attrs["vehicle_spec"]) if "vehicle_spec" in root.attrs else {
-                "name": root.attrs["vehicle_name"], "overrides": {}}
-            vehicle = resolve_study_vehicle(spec)
-            if vehicle.rear is not None:
-                omega, t_sync = erad_sync_curve(vehicle.rear)
-        except Exception as exc:  # noqa: BLE001 - whatever keeps the vehicle from loading
-            return None, f"erad sync: the vehicle could not be loaded ({type(exc).__name__}: {exc})"
     if omega is None:
-        return None, "erad sync: the vehicle has no ERAD"
+        return None, "erad sync: the file holds no ERAD synchronisation curve (the vehicle has no ERAD)"
     fig, axes = _new_figure()
     ax = axes[0, 0]
     ax.plot(omega * RPM_PER_RADPS, t_sync, color="#1f77b4", lw=1.8)
@@ -557,7 +546,6 @@ def plot_results(tree_or_path: xr.DataTree | str | os.PathLike, out_dir: str | o
     if isinstance(tree_or_path, xr.DataTree):
         tree = tree_or_path
     else:
-        from emsbench.results import open_results
         tree = open_results(tree_or_path)
     out = Path(out_dir)
     report = PlotReport()

@@ -32,75 +32,9 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-
-RATIO_METRICS = ("fuel_g", "equivalent_fuel_g", "ice_starts", "gear_shifts", "erad_starts")
-_BASE_DIMS = ("strategy", "cycle", "scenario")
+from .compare import comparison_frame, root_dataset, sweep_dims
 
 
-def _root(tree) -> xr.Dataset:
-    return tree.to_dataset() if isinstance(tree, xr.DataTree) else tree
-
-
-def _ratio(a: xr.DataArray, b: xr.DataArray) -> xr.DataArray:
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r = a / b
-    return xr.where((a == 0) & (b == 0), np.nan, r)
-
-
-def sweep_dims(tree) -> list[str]:
-    """The dimensions of the root metrics besides strategy, cycle and scenario."""
-    ds = _root(tree)
-    return [d for d in ds["fuel_g"].dims if d not in _BASE_DIMS]
-
-
-def comparison_frame(tree, reference: str | None = None,
-                     costate_reference: str | None = None) -> pd.DataFrame:
-    """The tidy comparison table: absolute metrics and ratios to the reference strategy.
-
-    Parameters
-    ----------
-    tree
-        A results tree (or its root dataset).
-    reference
-        Strategy the ratios are relative to (default: the file's
-        ``reference_strategy``).
-    costate_reference
-        Strategy the ``costate_ratio`` is relative to (default: the file's
-        ``costate_reference``, else the reference).
-
-    Returns
-    -------
-    pandas.DataFrame
-        Rows ordered cycle, scenario, sweep point, strategy.
-    """
-    ds = _root(tree)
-    ref = reference or ds.attrs.get("reference_strategy") or str(ds["strategy"].values[0])
-    cref = costate_reference or ds.attrs.get("costate_reference") or ref
-    r = ds.sel(strategy=ref)
-    out = xr.Dataset(coords={k: v for k, v in ds.coords.items()})
-    out["status"] = ds["status"]
-    for name in RATIO_METRICS:
-        out[name] = ds[name]
-        out[f"{name.removesuffix('_g')}_ratio"] = _ratio(ds[name], r[name])
-    out["delta_soc0_pct"] = ds["delta_soc0_pct"]
-    if "gap_to_optimum_pct" in ds:
-        out["gap_to_optimum_pct"] = ds["gap_to_optimum_pct"]
-    out["costate"] = ds["costate"]
-    out["costate_ratio"] = _ratio(ds["costate"], ds["costate"].sel(strategy=cref))
-    use = 100.0 * (ds["soc_initial"] - ds["soc_final"])
-    out["soc_use_pct"] = use
-    out["delta_soc_use_pct"] = use.sel(strategy=ref) - use
-    for name in ("fuel_l_per_100km", "soc_initial", "soc_final", "electric_energy_kwh",
-                 "equivalence_factor", "solve_time_s", "message"):
-        if name in ds:
-            out[name] = ds[name]
-    order = ["cycle", "scenario", *sweep_dims(ds), "strategy"]
-    frame = out.to_dataframe(dim_order=order).reset_index()
-    lead = order + [c for c in frame.columns if c in ds.coords and c not in order]
-    frame = frame[lead + [c for c in frame.columns if c not in lead]]
-    if "message" in frame:  # combinations the study did not ask for (e.g. a scenario limited to some cycles)
-        frame = frame[~((frame["status"] == "missing") & (frame["message"] == "not run"))]
-    return frame.reset_index(drop=True)
 
 
 # ---------------------------------------------------------------------------
@@ -150,7 +84,7 @@ def _sweep_columns(frame: pd.DataFrame, ds: xr.Dataset) -> list[str]:
 
 def ratios_markdown(tree, reference: str | None = None) -> str:
     """Tables 7.1-7.6: each strategy relative to the reference, a block per scenario."""
-    ds = _root(tree)
+    ds = root_dataset(tree)
     ref = reference or ds.attrs.get("reference_strategy")
     frame = comparison_frame(ds, ref)
     sweeps = _sweep_columns(frame, ds)
@@ -179,7 +113,7 @@ def ratios_markdown(tree, reference: str | None = None) -> str:
 def scenarios_markdown(tree, reference: str | None = None,
                        costate_reference: str | None = None) -> str:
     """Tables 7.7-7.9: per cycle and scenario, rows strategy with m_f, λ and the SoC-use difference."""
-    ds = _root(tree)
+    ds = root_dataset(tree)
     ref = reference or ds.attrs.get("reference_strategy")
     cref = costate_reference or ds.attrs.get("costate_reference") or ref
     frame = comparison_frame(ds, ref, cref)
@@ -207,7 +141,7 @@ def scenarios_markdown(tree, reference: str | None = None,
 
 def absolute_markdown(tree) -> str:
     """Every run's absolute metrics (units in the header)."""
-    ds = _root(tree)
+    ds = root_dataset(tree)
     frame = comparison_frame(ds)
     sweeps = _sweep_columns(frame, ds)
     cols = [("fuel_g", "fuel [g]", "{:.1f}"), ("fuel_l_per_100km", "fuel [L/100km]", "{:.2f}"),
@@ -231,7 +165,7 @@ def absolute_markdown(tree) -> str:
 
 def gap_markdown(tree) -> str:
     """Distance of every strategy from the global optimum [%]: a block per scenario (and sweep point), cycles as columns."""
-    ds = _root(tree)
+    ds = root_dataset(tree)
     if "gap_to_optimum_pct" not in ds:
         return ""
     frame = comparison_frame(ds)
@@ -262,7 +196,7 @@ def gap_markdown(tree) -> str:
 
 def tables_markdown(tree, layout: str = "ratios", costate_reference: str | None = None) -> str:
     """The whole ``table.md``: the chosen layout(s), then the absolute values."""
-    ds = _root(tree)
+    ds = root_dataset(tree)
     name = ds.attrs.get("study_name") or ds.attrs.get("title") or "results"
     ref = ds.attrs.get("reference_strategy")
     parts = [f"# {name}", f"Reference strategy: {ref}. "

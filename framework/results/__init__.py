@@ -1,0 +1,23 @@
+"""Results: the tree and its files, the comparison policy, tables and figures.
+
+- :mod:`.tree`: :class:`RunResult`, the xarray DataTree of a study or a
+  solve, NetCDF reading and writing, the provenance attributes;
+- :mod:`.compare`: equivalent-fuel re-pricing, Δξ0, the gap to the optimum,
+  ratios to the reference;
+- :mod:`.tables`: ``table.md`` and ``table.csv`` (rendering only);
+- :mod:`.plotting`: the figures, from a results tree alone.
+"""
+
+from .compare import (RATIO_METRICS, USABLE_STATUS, comparison_frame, delta_soc0_pct, gap_to_optimum_pct,
+                      reprice_equivalent_fuel, root_dataset, sweep_dims)
+from .tree import (METRIC_VARIABLES, OPTIONAL_METRIC_VARIABLES, STRING_METRICS, RunResult, build_tree,
+                   internals_datasets, metrics_table, open_results, provenance_attrs, read_run,
+                   run_from_dataset, run_to_dataset, vehicle_group, write_results, write_run)
+from ..evaluator import equivalent_fuel_g
+
+__all__ = [
+    "METRIC_VARIABLES", "OPTIONAL_METRIC_VARIABLES", "RATIO_METRICS", "STRING_METRICS", "USABLE_STATUS",
+    "RunResult", "build_tree", "comparison_frame", "delta_soc0_pct", "equivalent_fuel_g", "gap_to_optimum_pct",
+    "internals_datasets", "metrics_table", "open_results", "provenance_attrs", "read_run", "reprice_equivalent_fuel",
+    "root_dataset", "run_from_dataset", "run_to_dataset", "sweep_dims", "vehicle_group", "write_results", "write_run",
+]

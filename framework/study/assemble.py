@@ -1,0 +1,239 @@
+"""Assembly: run files -> ``results.nc``, the tables and the figures.
+
+The equivalent fuel of every run is re-priced with the reference strategy's
+costate (:func:`emsbench.results.reprice_equivalent_fuel`), the root
+attributes are the shared provenance (:func:`emsbench.results.provenance_attrs`)
+plus the study file, and the ``/vehicle`` group holds what the figures need.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import platform
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+
+from emsbench import __version__
+from emsbench.errors import EmsbenchError
+from emsbench.study.plan import RunPoint, RunTask, Study, coords_key
+from emsbench.study.schema import STATUSES
+from emsbench.study.worker import resolve_study_vehicle
+from emsbench.registry import get_strategy
+from emsbench.results import build_tree, provenance_attrs, vehicle_group
+from emsbench.results import read_run
+from emsbench.results import write_results
+from emsbench.results import reprice_equivalent_fuel
+from emsbench.results.plotting import plot_results
+from emsbench.results.tables import write_tables
+import xarray as xr
+
+
+@dataclass
+class StudyOutcome:
+    """What :func:`run_study` did."""
+
+    out_dir: Path
+    results_path: Path | None
+    counts: dict[str, int]
+    computed: list[str]  # run ids computed in this call
+    reused: list[str]    # run ids taken from earlier calls (--resume)
+    failures: list[tuple[str, str, str]]  # (run id, status, message)
+    tables: list[Path] = field(default_factory=list)
+    figures: list[Path] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def exit_code(self) -> int:
+        """1 when any run failed or was infeasible, else 0 (target_missed counts as ok)."""
+        return 1 if self.counts.get("failed", 0) or self.counts.get("infeasible", 0) else 0
+
+    def summary(self) -> str:
+        total = sum(self.counts.values())
+        parts = ", ".join(f"{self.counts.get(s, 0)} {s}" for s in STATUSES)
+        lines = [f"{total} runs: {parts} ({len(self.computed)} computed, {len(self.reused)} reused)"]
+        for run_id, status, message in self.failures[:10]:
+            lines.append(f"  {status}: {run_id}: {message}")
+        if len(self.failures) > 10:
+            lines.append(f"  ... and {len(self.failures) - 10} more (see {self.out_dir / 'logs'})")
+        if self.failures:
+            lines.append(f"logs: {self.out_dir / 'logs'}")
+        if self.counts.get("target_missed"):
+            lines.append("note: target_missed runs are kept (their SoC missed the target); see "
+                         "the status and message variables")
+        if self.results_path is not None:
+            lines.append(f"results: {self.results_path}")
+        for p in self.tables:
+            lines.append(f"table: {p}")
+        if self.figures:
+            lines.append(f"figures: {len(self.figures)} in {self.figures[0].parent}")
+        lines += [f"note: {n}" for n in self.notes]
+        return "\n".join(lines)
+
+
+def run_file_path(out_dir: Path, run_id: str) -> Path:
+    return out_dir / "runs" / f"{run_id}.nc"
+
+
+def run_file_finished(path: Path, inputs_hash: str) -> bool:
+    """True if `path` holds a finished run of these inputs (failed runs are redone)."""
+
+    if not path.is_file():
+        return False
+    try:
+        with xr.open_dataset(path, engine="netcdf4") as ds:
+            attrs = dict(ds.attrs)
+    except Exception:  # noqa: BLE001 - a damaged file is simply redone
+        return False
+    return attrs.get("inputs_hash") == inputs_hash and attrs.get("run_status") in (
+        "ok", "target_missed", "infeasible")
+
+
+def reference_targets(study: Study, out: Path) -> dict[tuple, float]:
+    """The reference's evaluated final SoC per (cycle, scenario, sweep point), from its run files."""
+
+    tasks, points = study.expand(None)
+    by_id = {t.run_id: t for t in tasks}
+    targets: dict[tuple, float] = {}
+    for p in points:
+        if p.label != study.reference or p.run_id not in by_id:
+            continue
+        path = run_file_path(out, p.run_id)
+        if not path.is_file():
+            continue
+        result, _ = read_run(path)
+        if result.status in ("ok", "target_missed") and "soc_final" in result.metrics:
+            targets[(p.cycle, p.scenario, coords_key(p.sweep))] = float(result.metrics["soc_final"])
+    return targets
+
+
+def assemble_study(study: Study, out_dir: str | os.PathLike, tasks: list[RunTask] | None = None,
+                   points: list[RunPoint] | None = None, *, computed: Iterable[str] = (),
+                   reused: Iterable[str] = ()) -> StudyOutcome:
+    """Build ``results.nc``, the tables and the figures from the run files in ``out_dir/runs``.
+
+    The equivalent fuel of every run is recomputed here with the study's
+    equivalence factor: the reference strategy's costate for the same cycle,
+    scenario and sweep point, or the vehicle's default
+    (``vehicle.equivalence_factor``) when the reference has none.
+    """
+
+    out = Path(out_dir)
+    if tasks is None or points is None:
+        tasks, points = study.expand(reference_targets(study, out) if study.matches_reference
+                                     else None)
+    by_id = {t.run_id: t for t in tasks}
+    loaded: dict[str, Any] = {}
+    missing = []
+    for run_id in by_id:
+        path = run_file_path(out, run_id)
+        if not path.is_file():
+            missing.append(run_id)
+            continue
+        loaded[run_id], _ = read_run(path)
+    if missing:
+        raise EmsbenchError(f"{len(missing)} run file(s) missing in {out / 'runs'} (first: "
+                            f"{missing[0]}); run the study again with --resume")
+    results = []
+    for p in points:
+        r = dataclasses.replace(loaded[p.run_id], strategy=p.label, cycle=p.cycle,
+                                scenario=p.scenario, sweep=dict(p.sweep),
+                                metrics=dict(loaded[p.run_id].metrics))
+        results.append(r)
+    _equivalent_fuel(study, results)
+    counts = {s: 0 for s in STATUSES}
+    failures = []
+    for run_id, r in loaded.items():
+        counts[r.status] = counts.get(r.status, 0) + 1
+        if r.status in ("failed", "infeasible"):
+            failures.append((run_id, r.status, r.message))
+    tree = _study_tree(study, results)
+    results_path = write_results(tree, out / "results.nc")
+    outcome = StudyOutcome(out, results_path, counts, list(computed), list(reused), failures)
+    if study.outputs.tables:
+
+        outcome.tables = write_tables(tree, out, layout=study.outputs.table_layout,
+                                      costate_reference=study.costate_reference)
+    if study.outputs.plots:
+
+        report = plot_results(tree, out / "figures")
+        outcome.figures, outcome.notes = report.written, report.skipped
+    return outcome
+
+
+def _equivalent_fuel(study: Study, results: list) -> None:
+    """Re-price every result's equivalent fuel with the reference's costate (results.compare)."""
+
+    vehicles: dict[str, Any] = {}
+    points = {json.dumps(sp.coords, sort_keys=True, default=str): sp for sp in study.sweep_points()}
+
+    def vehicle_at(sweep: dict):
+        key = json.dumps(sweep, sort_keys=True, default=str)
+        if key not in vehicles:
+            vehicles[key] = resolve_study_vehicle(study.vehicle_spec(points[key]))
+        return vehicles[key]
+
+    reprice_equivalent_fuel(results, study.reference, vehicle_at)
+
+
+def _versions(study: Study) -> dict[str, Any]:
+    import importlib.metadata as md
+
+    def v(dist: str) -> str | None:
+        try:
+            return md.version(dist)
+        except md.PackageNotFoundError:
+            return None
+
+    return {"emsbench": __version__, "python": platform.python_version(),
+            **{d: v(d) for d in ("numpy", "scipy", "xarray", "netCDF4", "pydantic", "pluggy")},
+            "strategies": {e.label: {"strategy": e.strategy, "distribution": e.distribution,
+                                     "version": e.version} for e in study.strategies}}
+
+
+def _study_tree(study: Study, results: list):
+
+
+    vehicle = resolve_study_vehicle(study.vehicle)
+    scen = {}
+    for s in study.scenarios:
+        lo, hi = s.scenario().window(vehicle)
+        scen[s.name] = {**s.spec(), "soc_min": lo, "soc_max": hi}
+    attrs = provenance_attrs(
+        title=f"emsbench study: {study.name}", vehicle=vehicle,
+        strategies={e.label: {"strategy": e.strategy, "options": e.options} for e in study.strategies},
+        scenarios=scen, dt_s=study.dt_s,
+        study_name=study.name,
+        study_description=study.description,
+        study_file=str(study.path.resolve()) if study.path is not None else "",
+        study_yaml=study.text,
+        study_sha256=hashlib.sha256(study.text.encode()).hexdigest(),
+        versions=json.dumps(_versions(study)),
+        vehicle_spec=json.dumps(study.vehicle, default=str),
+        cycles=json.dumps({c.label: c.spec() for c in study.cycles}),
+        sweeps=json.dumps({"mode": study.sweep_mode, "parameters": study.sweep_parameters}),
+        costate_reference=study.costate_reference or "",
+        table_layout=study.outputs.table_layout,
+    )
+    optimum = next((e.label for e in study.strategies if get_strategy(e.strategy).global_optimum), None)
+    tree = build_tree(results, reference_strategy=study.reference, attrs=attrs,
+                      timeseries=study.outputs.timeseries, internals=True, optimum=optimum)
+    nodes = {node.path: node.to_dataset(inherit=False) for node in tree.subtree}
+    root = nodes["/"]
+    for dim in study.sweep_dims:
+        root[dim].attrs.update({"long_name": f"swept parameter {dim}" if dim != "sweep"
+                                else "sweep point (mode zip)"})
+    if study.sweep_mode == "zip":
+        for key, values in study.sweep_parameters.items():
+            root = root.assign_coords({key: ("sweep", list(values),
+                                             {"long_name": f"swept parameter {key}"})})
+    nodes["/"] = root
+    sync = vehicle_group(vehicle)
+    if sync is not None:
+        nodes["/vehicle"] = sync
+    return xr.DataTree.from_dict(nodes)

@@ -1,0 +1,129 @@
+"""The runner: phases, per-run files, resume, progress.
+
+:func:`run_study` sends the runs to an executor, writes each finished run to
+``OUT/runs/<run-id>.nc`` as it arrives, keeps the ones whose inputs hash
+still matches on ``resume``, and assembles the results at the end
+(:mod:`emsbench.study.assemble`).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import traceback
+from pathlib import Path
+
+
+from emsbench import __version__
+from emsbench.study.assemble import StudyOutcome, assemble_study, reference_targets, run_file_finished, run_file_path
+from emsbench.study.plan import AnyTarget, RunTask, Study
+from emsbench.study.worker import TaskOutcome, execute_task, log_text, one_line
+from emsbench.executors import LocalExecutor
+from emsbench.results import RunResult
+from emsbench.results import write_run
+
+
+def run_study(study: Study, out_dir: str | os.PathLike | None = None, *, executor=None,
+              resume: bool = False, progress: bool = True,
+              stream=None) -> StudyOutcome:
+    """Run every distinct run of `study` and assemble the results.
+
+    Parameters
+    ----------
+    study
+        From :func:`load_study`.
+    out_dir
+        Output folder (default :meth:`Study.default_output_dir`).
+    executor
+        An executor of :mod:`emsbench.executors` (default: local worker
+        processes, one per core).
+    resume
+        Keep the runs already in ``out_dir/runs`` whose recorded inputs hash
+        matches and whose status is not ``failed``; compute only the others.
+
+    With a ``match_reference`` scenario the study runs in two phases: first
+    everything but the runs that need the reference's final SoC, then those.
+    progress
+        Show a progress bar (runs done, failed, ETA) on `stream` (stderr).
+
+    Returns
+    -------
+    StudyOutcome
+        ``exit_code`` is 1 if any run failed or was infeasible.
+    """
+
+    stream = sys.stderr if stream is None else stream
+    out = Path(out_dir) if out_dir is not None else study.default_output_dir()
+    (out / "runs").mkdir(parents=True, exist_ok=True)
+    (out / "logs").mkdir(parents=True, exist_ok=True)
+    executor = executor if executor is not None else LocalExecutor()
+    file_attrs = {"study_name": study.name, "emsbench_version": __version__}
+    computed: list[str] = []
+    reused: list[str] = []
+    n_failed = 0
+    bar = None
+    total = len(study.expand(AnyTarget() if study.matches_reference else None)[0])
+    phases = [None, "targets"] if study.matches_reference else [None]
+    try:
+        for phase in phases:
+            targets = reference_targets(study, out) if phase == "targets" else None
+            tasks, points = study.expand(targets)
+            done = set(computed) | set(reused)
+            fresh = [t for t in tasks if t.run_id not in done]
+            reused += [t.run_id for t in fresh
+                       if resume and run_file_finished(run_file_path(out, t.run_id), t.inputs_hash)]
+            todo = [t for t in fresh if t.run_id not in set(reused)]
+            if bar is None:
+                bar = _progress_bar(total, len(reused), study.name, stream, progress and bool(todo))
+            elif todo:
+                bar.update(len(reused) - (bar.n - len(computed)))
+            for task, outcome in executor.run(execute_task, todo):
+                if isinstance(outcome, BaseException):  # the worker itself died
+                    outcome = _worker_died(task, outcome)
+                result = outcome.result
+                log_path = out / "logs" / f"{task.run_id}.log"
+                if outcome.log:
+                    log_path.write_text(outcome.log, encoding="utf-8")
+                elif log_path.exists():
+                    log_path.unlink()
+                write_run(result, run_file_path(out, task.run_id),
+                          {**file_attrs, "run_id": task.run_id, "inputs_hash": task.inputs_hash})
+                computed.append(task.run_id)
+                if result.status in ("failed", "infeasible"):
+                    n_failed += 1
+                if bar is not None:
+                    bar.set_postfix_str(f"failed={n_failed}", refresh=False)
+                    bar.update(1)
+    except KeyboardInterrupt:
+        if bar is not None:
+            bar.close()
+            bar = None
+        print(f"emsbench: {len(computed) + len(reused)} of {total} runs are saved in "
+              f"{out / 'runs'}; continue with --resume -o {out}", file=stream)
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
+    return assemble_study(study, out, tasks, points, computed=computed, reused=reused)
+
+
+def _progress_bar(total: int, initial: int, name: str, stream, enabled: bool):
+    if not enabled:
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover - tqdm is a dependency
+        return None
+    return tqdm(total=total, initial=initial, desc=name, unit="run", file=stream,
+                mininterval=0.5, dynamic_ncols=True, postfix="failed=0",
+                bar_format="{desc}: {percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} runs "
+                           "[{elapsed}<{remaining}{postfix}]")
+
+
+def _worker_died(task: RunTask, exc: BaseException) -> TaskOutcome:
+
+    msg = one_line(f"worker failed: {type(exc).__name__}: {exc}")
+    result = RunResult(task.label, task.cycle_label, task.scenario["name"], "failed", msg,
+                       sweep=dict(task.sweep))
+    tb = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
+    return TaskOutcome(task.run_id, result, log_text(task, result, tb))

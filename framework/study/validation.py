@@ -1,0 +1,340 @@
+"""Reading a study file and checking it against the registries, collecting every problem.
+
+:func:`load_study` reads a file; :func:`study_from_tree` checks a parsed tree:
+strategy names and options, cycles (names, routes, files), the vehicle and
+its overrides, every swept value and each scenario against the vehicle's SoC
+window.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from pathlib import Path
+from typing import Any
+
+from pydantic import (ValidationError)
+
+from emsbench.errors import EmsbenchError, InputError
+from emsbench.study.plan import CycleEntry, ScenarioEntry, StrategyEntry, Study, sha256_file
+from emsbench.study.schema import CycleSpec, DEFAULT_VEHICLE, ErrorCollector, LABEL_RE, MAX_REPEAT, NAME_RE, ROUTE_ITEM_RE, ScenarioSpec, StudySpec, pydantic_errors, read_study_tree
+from emsbench.registry import describe_options, registries
+from emsbench.vehicle import load_vehicle
+
+
+def load_study(path: str | os.PathLike) -> Study:
+    """Read and validate a study file.
+
+    Beyond the schema this resolves strategy names (listing the known
+    ones), validates options with each strategy's ``Options`` class, checks
+    that cycle names are registered and CSV files exist (without loading
+    the registered cycles), loads the vehicle with its overrides and each
+    swept vehicle value, and checks every scenario against the vehicle's
+    SoC window.
+
+    Raises
+    ------
+    StudyError
+        Listing every problem found, each with the file, line and dotted key.
+    InputError
+        If the file cannot be read or is not valid YAML.
+    """
+    path = Path(path)
+    tree, lines, text = read_study_tree(path)
+    return study_from_tree(tree, lines, text=text, source=str(path), base_dir=path.parent,
+                           default_name=path.stem, path=path)
+
+
+def study_from_tree(tree: dict, lines: dict[str, int] | None = None, *, text: str = "",
+                    source: str = "<study>", base_dir: str | os.PathLike = ".",
+                    default_name: str = "study", path: Path | None = None) -> Study:
+    """Validate a parsed study tree (see :func:`load_study`)."""
+
+    out = ErrorCollector(source, lines or {})
+    base_dir = Path(base_dir)
+    try:
+        spec = StudySpec.model_validate(tree)
+    except ValidationError as exc:
+        pydantic_errors(exc, tree, out)
+        out.check()
+        raise  # pragma: no cover - check() raised
+    regs = registries()
+
+    # name
+    name = spec.name if spec.name is not None else default_name
+    if not NAME_RE.match(name):
+        out.add("name", f"study name {name!r} must be letters, digits, '_', '-' or '.' "
+                        "(it names the output folder)")
+
+    # strategies
+    entries: list[StrategyEntry] = []
+    if isinstance(spec.strategies, dict):
+        items = [(label, s, f"strategies.{label}") for label, s in spec.strategies.items()]
+        for label, s, key in items:
+            if s.label is not None:
+                out.add(f"{key}.label", "'label' is only used in the list form; the key is the label")
+    else:
+        items = [((s.label or s.strategy or ""), s, f"strategies[{i}]")
+                 for i, s in enumerate(spec.strategies)]
+        for (_, s, key) in items:
+            if s.strategy is None:
+                out.add(f"{key}.strategy", "required key is missing")
+    if not items:
+        out.add("strategies", "at least one strategy is needed")
+    seen: dict[str, str] = {}
+    for label, s, key in items:
+        strategy = s.strategy or label
+        if not label:
+            continue
+        if not LABEL_RE.match(label):
+            out.add(key, f"strategy label {label!r} must start with a letter and contain only "
+                         "letters, digits, '_' and '-'")
+        if label in seen:
+            out.add(key, f"strategy label {label!r} is used twice (first at {seen[label]})")
+            continue
+        seen[label] = key
+        if strategy not in regs.strategies:
+            out.add(f"{key}.strategy" if s.strategy else key,
+                    f"unknown strategy {strategy!r}; known strategies: "
+                    f"{', '.join(regs.strategies.names()) or 'none'}")
+            continue
+        reg = regs.strategies.entry(strategy)
+        cls = reg.obj
+        try:
+            resolved = cls.Options.model_validate(s.options).model_dump(mode="json")
+        except ValidationError as exc:
+            hint = f"{describe_options(cls.Options)} (strategy {strategy!r})"
+            pydantic_errors(exc, s.options, out, prefix=f"{key}.options",
+                             allowed=lambda _p, h=hint: [h], what="option")
+            continue
+        entries.append(StrategyEntry(label, strategy, dict(s.options), resolved, key,
+                                     reg.distribution, reg.version))
+    labels = [e.label for e in entries]
+    reference = spec.reference if spec.reference is not None else (labels[0] if labels else "")
+    if spec.reference is not None and spec.reference not in seen:
+        out.add("reference", f"unknown strategy label {spec.reference!r}; labels: {', '.join(seen)}")
+    cref = spec.outputs.costate_reference
+    if cref is not None and cref not in seen:
+        out.add("outputs.costate_reference",
+                f"unknown strategy label {cref!r}; labels: {', '.join(seen)}")
+    if cref is None:
+        others = [lb for lb in labels if lb != reference]
+        cref = others[0] if others else (reference or None)
+
+    # cycles
+    cycles: list[CycleEntry] = []
+    file_hashes: dict[str, str] = {}
+    for i, c in enumerate(spec.cycles):
+        key = f"cycles[{i}]"
+        entry = _check_cycle(c, key, base_dir, regs, out)
+        if entry is None:
+            continue
+        for f in entry.files:
+            digest = sha256_file(f)
+            if digest:
+                file_hashes[f] = digest
+        if any(e.label == entry.label for e in cycles):
+            out.add(f"{key}.name" if c.name else key,
+                    f"cycle label {entry.label!r} is used twice; give one of them a 'name'")
+            continue
+        cycles.append(entry)
+
+    # vehicle
+    vspec = spec.vehicle
+    vehicle_desc: dict[str, Any] = {"overrides": dict(vspec.overrides)}
+    if vspec.path is not None:
+        vpath = (base_dir / vspec.path).resolve()
+        vehicle_desc["path"] = str(vpath)
+        if not vpath.is_file():
+            out.add("vehicle.path", f"vehicle file not found: {vpath}")
+        else:
+            file_hashes[str(vpath)] = sha256_file(str(vpath)) or ""
+    else:
+        vname = vspec.name or DEFAULT_VEHICLE
+        vehicle_desc["name"] = vname
+        if vname not in regs.vehicles:
+            out.add("vehicle.name" if vspec.name else "vehicle",
+                    f"unknown vehicle {vname!r}; known vehicles: {', '.join(regs.vehicles.names())}")
+    vehicle = None
+    if not any(e.field and e.field.startswith("vehicle") for e in out.errors):
+        vehicle = _load_vehicle_checked(vehicle_desc, {}, "vehicle.overrides", out)
+
+    # scenarios
+    scenarios: list[ScenarioEntry] = []
+    for sname, sc in spec.scenarios.items():
+        key = f"scenarios.{sname}"
+        if not LABEL_RE.match(sname):
+            out.add(key, f"scenario name {sname!r} must start with a letter and contain only "
+                         "letters, digits, '_' and '-'")
+            continue
+        entry = ScenarioEntry(sname, float(sc.soc_initial), float(sc.soc_final),
+                              None if sc.soc_min is None else float(sc.soc_min),
+                              None if sc.soc_max is None else float(sc.soc_max),
+                              sc.match_reference, None if sc.cycles is None else tuple(sc.cycles))
+        if entry.cycles is not None:
+            known = [c.label for c in cycles]
+            for lab in entry.cycles:
+                if lab not in known:
+                    out.add(f"{key}.cycles", f"unknown cycle label {lab!r}; the study's cycles are: "
+                                             f"{', '.join(known)}")
+        if vehicle is not None:
+            try:
+                entry.scenario().validate(vehicle)
+            except InputError as exc:
+                sub = exc.field if exc.field in ScenarioSpec.model_fields else None
+                out.add(f"{key}.{sub}" if sub else key, exc.message)
+        scenarios.append(entry)
+
+    # sweeps
+    params: dict[str, list[Any]] = {}
+    mode = spec.sweeps.mode if spec.sweeps is not None else None
+    if spec.sweeps is not None:
+        by_label = {e.label: e for e in entries}
+        lengths = set()
+        if not spec.sweeps.parameters:
+            out.add("sweeps.parameters", "lists no parameters")
+        for pkey, values in spec.sweeps.parameters.items():
+            key = f"sweeps.parameters.{pkey}"
+            lengths.add(len(values))
+            kinds = {("number" if isinstance(v, (int, float)) and not isinstance(v, bool)
+                      else type(v).__name__) for v in values}
+            if len(kinds) > 1:
+                out.add(key, f"values must be all of one kind, got {', '.join(sorted(kinds))}")
+                continue
+            norm = [float(v) if isinstance(v, int) and not isinstance(v, bool) and kinds == {"number"}
+                    and any(isinstance(x, float) for x in values) else v for v in values]
+            if len(set(norm)) != len(norm):
+                out.add(key, "values must be distinct (each is a coordinate of the results)")
+                continue
+            head, _, rest = pkey.partition(".")
+            if head == "vehicle" and rest:
+                if vehicle is not None:
+                    for j, v in enumerate(norm):
+                        if _load_vehicle_checked(vehicle_desc, {rest: v}, f"{key}[{j}]", out,
+                                                 swept=rest) is None:
+                            break
+            elif head == "strategy" and rest.count(".") >= 1:
+                label, _, option = rest.partition(".")
+                if label not in seen:
+                    out.add(key, f"unknown strategy label {label!r}; labels: {', '.join(seen)}")
+                    continue
+                if label not in by_label:
+                    continue  # its strategy already has an error
+                st = by_label[label]
+                cls = regs.strategies.get(st.strategy)
+                if option not in cls.Options.model_fields:
+                    out.add(key, f"strategy {st.strategy!r} has no option {option!r}; allowed "
+                                 f"options: {describe_options(cls.Options)}")
+                    continue
+                for j, v in enumerate(norm):
+                    try:
+                        cls.Options.model_validate({**st.options, option: v})
+                    except ValidationError as exc:
+                        errs = exc.errors(include_url=False)
+                        out.add(f"{key}[{j}]", f"{errs[0]['msg']} (got {v!r})")
+                        break
+            else:
+                out.add(key, "a swept parameter is 'vehicle.<dotted key>' (e.g. "
+                             "vehicle.battery.capacity_ah) or 'strategy.<label>.<option>'")
+                continue
+            params[pkey] = norm
+        if mode == "zip" and len(lengths) > 1:
+            out.add("sweeps.parameters", f"mode zip needs value lists of one length, got "
+                                         f"lengths {', '.join(str(n) for n in sorted(lengths))}")
+    out.check()
+    return Study(name=name, description=spec.description, path=path, text=text,
+                 vehicle=vehicle_desc, dt_s=float(spec.dt_s), strategies=entries,
+                 reference=reference, cycles=cycles, scenarios=scenarios,
+                 sweep_mode=mode if params else None, sweep_parameters=params,
+                 outputs=spec.outputs, costate_reference=cref, file_hashes=file_hashes)
+
+
+def _check_cycle(c: CycleSpec, key: str, base_dir: Path, regs, out: ErrorCollector) -> CycleEntry | None:
+    """Resolve the parts of a cycle entry without loading registered cycles."""
+    n_before = len(out.errors)
+    if c.path is not None:
+        raw_parts: list[tuple[str, str]] = [(c.path, f"{key}.path")]
+        is_path = True
+    elif isinstance(c.route, list):
+        raw_parts = [(p, f"{key}.route[{j}]") for j, p in enumerate(c.route)]
+        is_path = False
+    else:
+        route_key = f"{key}.route" if f"{key}.route" in out.lines else key
+        raw_parts = [(p, route_key) for p in re.sub(r"\s+", "", c.route or "").split("+")]
+        is_path = False
+    parts: list[str] = []
+    files: list[str] = []
+    label_parts: list[str] = []
+    for text, pkey in raw_parts:
+        text = text.strip()
+        if is_path:
+            name, k_txt = text, None
+        else:
+            m = ROUTE_ITEM_RE.match(text) if text else None
+            if m is None:
+                out.add(pkey, f"route part {text!r} is empty or malformed; expected NAME or NAME*K")
+                continue
+            name, k_txt = m.group("name"), m.group("k")
+            if k_txt is not None and not (k_txt.isascii() and k_txt.isdigit()
+                                          and 0 < int(k_txt) <= MAX_REPEAT):
+                out.add(pkey, f"repeat count in {text!r} must be an integer 1..{MAX_REPEAT}")
+                continue
+        candidate = base_dir / name
+        if is_path or name.lower().endswith(".csv") or candidate.is_file():
+            full = candidate.resolve()
+            if not full.is_file():
+                out.add(pkey, f"cycle file not found: {full}")
+                continue
+            if "+" in str(full) or "*" in str(full):
+                out.add(pkey, "a cycle file's path must not contain '+' or '*'")
+                continue
+            files.append(str(full))
+            parts.append(str(full) + (f"*{k_txt}" if k_txt else ""))
+            label_parts.append(full.stem + (f"*{k_txt}" if k_txt else ""))
+        elif name in regs.cycles:
+            parts.append(text)
+            label_parts.append(text)
+        else:
+            out.add(pkey, f"unknown cycle {name!r}; known cycles: {', '.join(regs.cycles.names())} "
+                          "(or a CSV file)")
+    if len(out.errors) > n_before:
+        return None
+    label = c.name
+    if label is None:
+        label = "+".join(label_parts)
+        if c.repeat > 1:
+            label = f"({label})*{c.repeat}" if ("+" in label or "*" in label) else f"{label}*{c.repeat}"
+        if c.grade_pct is not None:
+            label += f"@{float(c.grade_pct):g}%"
+    if "/" in label or not label.strip():
+        out.add(f"{key}.name" if c.name else key, f"cycle label {label!r} must not be empty or "
+                                                   "contain '/'")
+        return None
+    return CycleEntry(label, tuple(parts), int(c.repeat),
+                      None if c.grade_pct is None else float(c.grade_pct), tuple(files))
+
+
+def _load_vehicle_checked(desc: dict, extra: dict, key: str, out: ErrorCollector, swept: str | None = None):
+
+    overrides = {**desc.get("overrides", {}), **extra}
+    try:
+        if "path" in desc:
+            return load_vehicle(desc["path"], overrides=overrides or None)
+        return registries().vehicles.load(desc["name"], overrides or None)
+    except InputError as exc:
+        field_ = exc.field
+        sub = key
+        if swept is None and field_ in overrides:
+            sub = f"{key}.{field_}"
+        where = f" (in {exc.source})" if exc.source and exc.field not in overrides else ""
+        message = exc.message.removesuffix(" (value set by override)") if swept else exc.message
+        out.add(sub, f"{message}{where}")
+        return None
+    except EmsbenchError as exc:
+        out.add(key, str(exc))
+        return None
+
+
+# ---------------------------------------------------------------------------
+# Worker side: one run
+# ---------------------------------------------------------------------------
