@@ -1,0 +1,109 @@
+"""The package's shape: no import cycle, modules of a readable size, the core names no strategy.
+
+Imports are read from the source (``ast``), module-level and function-local
+alike, so a cycle hidden inside a function is found too.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+import emsbench
+
+PACKAGE = Path(emsbench.__file__).resolve().parent
+MAX_LINES = 700
+#: Parts of the package that judge, compare and run: they must find strategies through the registry.
+CORE = ("study", "results", "evaluator.py", "powertrain.py", "problem.py", "solve.py", "executors.py")
+
+
+def _module_name(path: Path) -> str:
+    rel = path.relative_to(PACKAGE).with_suffix("")
+    parts = ["emsbench", *rel.parts]
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _modules() -> dict[str, Path]:
+    return {_module_name(p): p for p in PACKAGE.rglob("*.py")}
+
+
+def _imports(name: str, path: Path, known: set[str]) -> set[str]:
+    """emsbench modules that ``name`` imports (resolving relative imports)."""
+    tree = ast.parse(path.read_text())
+    pkg = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out |= {a.name for a in node.names if a.name.startswith("emsbench")}
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = pkg.split(".")
+                base = base[: len(base) - node.level + 1]
+                mod = ".".join(base + ([node.module] if node.module else []))
+            else:
+                mod = node.module or ""
+            if not mod.startswith("emsbench"):
+                continue
+            for a in node.names:  # "from pkg import module" imports a module
+                sub = f"{mod}.{a.name}"
+                out.add(sub if sub in known else mod)
+    return {m for m in out if m in known and m != name}
+
+
+def test_no_import_cycle():
+    mods = _modules()
+    known = set(mods)
+    graph = {n: _imports(n, p, known) for n, p in mods.items()}
+    # a package's __init__ re-exporting its own submodules is not a cycle of the design
+    for n in graph:
+        graph[n] = {m for m in graph[n] if not (n.startswith(m + ".") and mods[m].name == "__init__.py")}
+    seen: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(n):
+        seen[n] = 1
+        stack.append(n)
+        for m in sorted(graph[n]):
+            if seen.get(m) == 1:
+                cycle = stack[stack.index(m):] + [m]
+                pytest.fail("import cycle: " + " -> ".join(cycle))
+            if m not in seen:
+                visit(m)
+        stack.pop()
+        seen[n] = 2
+
+    for n in sorted(graph):
+        if n not in seen:
+            visit(n)
+
+
+def test_modules_stay_readable():
+    long = {n: len(p.read_text().splitlines()) for n, p in _modules().items()}
+    assert {n: k for n, k in long.items() if k > MAX_LINES} == {}
+
+
+def test_the_core_names_no_builtin_strategy():
+    """study/, results/, the judge and the physics find strategies through the registry only."""
+    from emsbench.registry import registries
+
+    names = set(registries().strategies.names())
+    assert {"global_dp", "ddp_ecms", "baseline_cdcs"} <= names
+    offenders = []
+    for n, p in _modules().items():
+        rel = p.relative_to(PACKAGE).as_posix()
+        if not any(rel == c or rel.startswith(c + "/") for c in CORE):
+            continue
+        for node in ast.walk(ast.parse(p.read_text())):
+            if isinstance(node, ast.Constant) and isinstance(node.value, str) and node.value in names:
+                offenders.append(f"{rel}:{node.lineno}: {node.value!r}")
+    assert offenders == []
+
+
+def test_the_global_optimum_is_a_role():
+    from emsbench.registry import registries
+
+    regs = registries().strategies
+    optima = [n for n in regs.names() if regs.get(n).global_optimum]
+    assert optima == ["global_dp"]
