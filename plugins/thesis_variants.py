@@ -26,6 +26,7 @@ import numpy as np
 from pydantic import Field
 
 from emsbench import hookimpl
+from emsbench.errors import InputError
 from emsbench.optimal.logic import (erad_logic_mask, gear_logic_gears, gear_logic_mask, ice_logic_mask,
                                     ice_logic_states, solve_with_soc_rules)
 from emsbench.optimal.options import CostateSearchOptions, build_table, record_search, search_settings
@@ -107,6 +108,9 @@ class EradStartLogic(Strategy):
     torque_logic = False
 
     def solve(self, problem: Problem) -> Decisions:
+        if problem.vehicle.rear is None:
+            raise InputError(f"{self.name} engages the ERAD by logic (thesis 6.1.1), but vehicle "
+                             f"'{problem.vehicle.name}' has no ERAD; use ddp_ecms or another strategy")
         o = self.options
         p_thr, v_thr = erad_thresholds(problem, o.erad_power_threshold_kw, o.erad_speed_threshold_kmh)
         mask = erad_logic_mask(problem, p_thr, v_thr)

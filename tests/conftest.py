@@ -1,8 +1,13 @@
-"""Shared fixtures and the hypothesis profiles (``ci`` is used when CI is set)."""
+"""Shared fixtures and the hypothesis profiles (``ci`` is used when CI is set); helpers live in helpers.py."""
 
 from __future__ import annotations
 
+import importlib.util
 import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, settings
@@ -25,15 +30,9 @@ def p1_vehicle():
     return load_builtin_vehicle("parallel_p1")
 
 
-def make_problem(vehicle, cycle_name="nedc", soc0=0.5, socf=None, dt=1.0, **window):
-    from emsbench.cycles import load_builtin_cycle, resample
-    from emsbench.problem import Problem, Scenario
-    cyc = load_builtin_cycle(cycle_name)
-    return Problem(resample(cyc, dt), vehicle, Scenario(soc0, soc0 if socf is None else socf, **window))
-
-
 @pytest.fixture(scope="session")
 def nedc_problem(spa_t8):
+    from helpers import make_problem
     return make_problem(spa_t8, "nedc")
 
 
@@ -41,3 +40,28 @@ def nedc_problem(spa_t8):
 def nedc_baseline(nedc_problem):
     from emsbench.registry import make_strategy
     return make_strategy("baseline_cdcs", {}).solve(nedc_problem)
+
+
+def _can_build_without_isolation() -> bool:
+    """setuptools builds wheels by itself from 70.1 on; before that it needs ``wheel``."""
+    import setuptools
+
+    major, minor = (int(x) for x in setuptools.__version__.split(".")[:2])
+    return (major, minor) >= (70, 1) or importlib.util.find_spec("wheel") is not None
+
+
+@pytest.fixture(scope="session")
+def plugin_site(tmp_path_factory) -> Path:
+    """Folder holding the installed example plugin (built from a copy: the source tree stays clean)."""
+    work = tmp_path_factory.mktemp("example_plugin")
+    source, target = work / "src", work / "site"
+    shutil.copytree(Path(__file__).parent / "example_plugin", source, ignore=shutil.ignore_patterns("build", "*.egg-info", "__pycache__"))
+    isolation = ["--no-build-isolation"] if _can_build_without_isolation() else []
+    proc = subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", *isolation,
+                           "--target", str(target), str(source)],
+                          capture_output=True, text=True, timeout=600)
+    if proc.returncode != 0:
+        pytest.fail(f"installing the example plugin failed:\n{proc.stdout}\n{proc.stderr}")
+    return target
+
+

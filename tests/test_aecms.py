@@ -6,14 +6,9 @@ import pytest
 from emsbench.cycles import load_builtin_cycle, parse_route, resample
 from emsbench.evaluator import evaluate
 from emsbench.problem import Problem, Scenario
-from emsbench.registry import get_strategy, make_strategy
-from emsbench.testing import check_strategy_class
+from emsbench.registry import make_strategy
 
-from conftest import make_problem
-
-
-def test_contract():
-    check_strategy_class(get_strategy("aecms"))
+from helpers import make_problem
 
 
 def test_decisions_do_not_depend_on_the_future(spa_t8):

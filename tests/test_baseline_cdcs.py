@@ -8,7 +8,7 @@ from emsbench.evaluator import evaluate
 from emsbench.registry import make_strategy
 from emsbench.testing import check_strategy_class
 
-from conftest import make_problem
+from helpers import make_problem
 
 
 def test_contract():

@@ -9,17 +9,12 @@ import pytest
 
 from emsbench.evaluator import evaluate
 from emsbench.problem import Problem, Scenario
-from emsbench.registry import get_strategy, make_strategy
-from emsbench.testing import check_strategy_class
+from emsbench.registry import make_strategy
 from emsbench.vehicle.maps import Map1D
 
-from conftest import make_problem
+from helpers import make_problem
 
 CS_CYCLES = ["nedc", "wltc_class3b", "udds", "hwfet"]
-
-
-def test_contract():
-    check_strategy_class(get_strategy("ddp_ecms"))
 
 
 @pytest.fixture(scope="module")

@@ -7,10 +7,8 @@ environment) and the command line runs in subprocesses with that folder on
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
-import shutil
 import subprocess
 import sys
 import tomllib
@@ -20,29 +18,6 @@ import pytest
 
 EXAMPLE = Path(__file__).parent / "example_plugin"
 PROJECT = tomllib.loads((EXAMPLE / "pyproject.toml").read_text("utf-8"))["project"]
-
-
-def _can_build_without_isolation() -> bool:
-    """setuptools builds wheels by itself from 70.1 on; before that it needs ``wheel``."""
-    import setuptools
-
-    major, minor = (int(x) for x in setuptools.__version__.split(".")[:2])
-    return (major, minor) >= (70, 1) or importlib.util.find_spec("wheel") is not None
-
-
-@pytest.fixture(scope="session")
-def plugin_site(tmp_path_factory) -> Path:
-    """Folder holding the installed example plugin (built from a copy: the source tree stays clean)."""
-    work = tmp_path_factory.mktemp("example_plugin")
-    source, target = work / "src", work / "site"
-    shutil.copytree(EXAMPLE, source, ignore=shutil.ignore_patterns("build", "*.egg-info", "__pycache__"))
-    isolation = ["--no-build-isolation"] if _can_build_without_isolation() else []
-    proc = subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", *isolation,
-                           "--target", str(target), str(source)],
-                          capture_output=True, text=True, timeout=600)
-    if proc.returncode != 0:
-        pytest.fail(f"installing the example plugin failed:\n{proc.stdout}\n{proc.stderr}")
-    return target
 
 
 def emsbench(plugin_site: Path, *args: str, cwd: Path) -> subprocess.CompletedProcess:

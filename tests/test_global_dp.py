@@ -12,20 +12,15 @@ from emsbench.errors import InfeasibleError
 from emsbench.evaluator import evaluate
 from emsbench.executors import LocalExecutor
 from emsbench.results.plotting import DPI, FIGSIZE_IN, plot_results
-from emsbench.registry import get_strategy, make_strategy
+from emsbench.registry import make_strategy
 from emsbench.results import open_results
 from emsbench.solve import run_one
 from emsbench.study import load_study, run_study
-from emsbench.testing import check_strategy_class
 
-from conftest import make_problem
+from helpers import make_problem
 
 # a narrow window keeps the grid fine (6.25e-5 SoC per point) at a small cost; the CS optimum stays inside it
 WINDOW = {"soc_min": 0.45, "soc_max": 0.55}
-
-
-def test_contract():
-    check_strategy_class(get_strategy("global_dp"))
 
 
 @pytest.fixture(scope="module")

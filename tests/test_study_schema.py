@@ -294,7 +294,7 @@ def test_the_readme_example_validates(tmp_path):
 
 
 @pytest.mark.parametrize("name", ["quickstart", "thesis_tables", "production_comparison", "solution_split"])
-def test_shipped_studies_validate(name):
+def test_shipped_thesis_studies_expand(name):
     from emsbench.study import load_study
     study = load_study(STUDIES / f"{name}.yaml")
     assert study.expand()

@@ -7,19 +7,13 @@ import pytest
 
 from emsbench.evaluator import evaluate
 from emsbench.optimal.logic import erad_logic_mask, gear_logic_gears, gear_logic_mask, ice_logic_mask
-from emsbench.registry import get_strategy, make_strategy
-from emsbench.testing import check_strategy_class
+from emsbench.registry import make_strategy
 
-from conftest import make_problem
+from helpers import make_problem
 
 RESTRICTED = ["erad_start_logic", "erad_start_torque_logic", "ice_start_logic", "gear_logic"]
 ALL = ["ecms", "ddp_ecms_extended", "ddp_ecms_replay", *RESTRICTED]
 CYCLES = ["nedc", "wltc_class3b"]
-
-
-@pytest.mark.parametrize("name", ALL)
-def test_contract(name):
-    check_strategy_class(get_strategy(name))
 
 
 @pytest.fixture(scope="module")

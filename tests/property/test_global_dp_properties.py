@@ -24,7 +24,7 @@ from emsbench.optimal.split import build_split_table
 from emsbench.strategy import Decisions
 from emsbench.vehicle import components as comp
 
-from conftest import make_problem
+from helpers import make_problem
 
 N_STEPS = 3
 

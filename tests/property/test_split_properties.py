@@ -11,7 +11,7 @@ from emsbench.powertrain import operating_point
 from emsbench.optimal.split import build_split_table, isg_lattice, minimise
 from emsbench.vehicle import components as comp
 
-from conftest import make_problem
+from helpers import make_problem
 
 SOC_REF = 0.5
 

@@ -1,0 +1,10 @@
+"""Helpers shared by the tests (imported as a module, not from conftest)."""
+
+from __future__ import annotations
+
+
+def make_problem(vehicle, cycle_name="nedc", soc0=0.5, socf=None, dt=1.0, **window):
+    from emsbench.cycles import load_builtin_cycle, resample
+    from emsbench.problem import Problem, Scenario
+    cyc = load_builtin_cycle(cycle_name)
+    return Problem(resample(cyc, dt), vehicle, Scenario(soc0, soc0 if socf is None else socf, **window))
