@@ -5,7 +5,8 @@ Units convention: identifiers carry an SI unit suffix (``speed_mps``,
 ``mass_kg``, ``fuel_g``); ``soc`` is a fraction in [0, 1].
 """
 
-from importlib.metadata import PackageNotFoundError, version as _version
+from importlib.metadata import PackageNotFoundError
+from importlib.metadata import version as _version
 
 import pluggy
 

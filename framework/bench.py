@@ -33,12 +33,12 @@ from typing import Any
 
 import numpy as np
 
-from . import __version__
-from .evaluator import evaluate
-from .problem import Scenario
-from .registry import make_strategy, resolve_cycle, resolve_vehicle
-from .solve import build_problem
-from .text import format_table
+from emsbench import __version__
+from emsbench.evaluator import evaluate
+from emsbench.problem import Scenario
+from emsbench.registry import make_strategy, resolve_cycle, resolve_vehicle
+from emsbench.solve import build_problem
+from emsbench.text import format_table
 
 
 @dataclass(frozen=True)

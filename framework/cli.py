@@ -129,7 +129,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
     strategy = make_strategy(args.strategy, options)
     cycle = resolve_cycle(args.cycle)
     vehicle = resolve_vehicle(args.vehicle)
-    from emsbench.solve import run_solve  # after the inputs, so bad input is reported first
+    from emsbench.solve import (
+        run_solve,  # after the inputs, so bad input is reported first
+    )
 
     result = run_solve(strategy, cycle, vehicle, soc_initial=args.soc_initial,
                        soc_final=args.soc_final, dt_s=args.dt, out_dir=args.output)
@@ -179,8 +181,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
     """``emsbench plot RESULTS.nc [-o DIR]``: write the PNG figures of a results file."""
     from pathlib import Path
 
-    from emsbench.results.plotting import plot_results
     from emsbench.results import open_results
+    from emsbench.results.plotting import plot_results
 
     path = Path(args.results)
     if not path.is_file():
@@ -301,8 +303,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     """``emsbench bench``: speed and memory figures of the fixed benchmark problems."""
-    from emsbench.bench import (BENCH_CASES, format_convergence, format_records, run_bench, run_convergence,
-                                write_json)
+    from emsbench.bench import BENCH_CASES, format_convergence, format_records, run_bench, run_convergence, write_json
 
     cases = BENCH_CASES
     if args.case:

@@ -47,5 +47,32 @@ class InputError(EmsbenchError):
         return f"{prefix}: {self.message}" if prefix else self.message
 
 
+class InputErrors(InputError):
+    """Several problems in one input (a vehicle or study file): ``errors`` holds each, in line order.
+
+    Its message is the first problem and a count of the rest, on one line;
+    ``errors`` lists them all (``emsbench validate`` prints each of a study's).
+    """
+
+    shown = 3
+    hint = ""
+
+    def __init__(self, errors: list[InputError]) -> None:
+        self.errors = sorted(errors, key=lambda e: (e.line is None, e.line or 0))
+        first = self.errors[0]
+        super().__init__(first.message, source=first.source, line=first.line, field=first.field)
+
+    def __str__(self) -> str:
+        parts = [InputError.__str__(self.errors[0])]
+        for err in self.errors[1:self.shown]:
+            where = ", ".join(w for w in (f"line {err.line}" if err.line else "",
+                                          f"'{err.field}'" if err.field else "") if w)
+            parts.append(f"{where}: {err.message}" if where else err.message)
+        text = "; ".join(parts)
+        if len(self.errors) > self.shown:
+            text += f"; and {len(self.errors) - self.shown} more{self.hint}"
+        return text
+
+
 class InfeasibleError(EmsbenchError):
     """The route cannot be driven by the vehicle, or a strategy found no feasible control."""

@@ -21,10 +21,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import xarray as xr
 
-from . import __version__
-from .problem import Problem
-from .strategy import Decisions
-from .powertrain import BatteryTrajectory, OperatingPoint, abs_tolerance_w, battery_trajectory, operating_point
+from emsbench import __version__
+from emsbench.powertrain import BatteryTrajectory, OperatingPoint, abs_tolerance_w, battery_trajectory, operating_point
+from emsbench.problem import Problem
+from emsbench.strategy import Decisions
 
 #: Units and long names of the time-series variables (DESIGN.md, Results).
 TIMESERIES_VARIABLES: dict[str, tuple[str, str]] = {

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .problem import Problem
-from .vehicle import components as comp
+from emsbench.problem import Problem
+from emsbench.vehicle import components as comp
 
 
 def abs_tolerance_w(p_w):

@@ -13,11 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .cycles import QuasiStaticGrid
-from .errors import InfeasibleError, InputError
-from .vehicle import components as comp
-from .vehicle.modes import Mode, erad_sync_curve, erad_sync_energy_j, erad_sync_time_s, operating_modes
-from .vehicle.params import Vehicle
+from emsbench.cycles import QuasiStaticGrid
+from emsbench.errors import InfeasibleError, InputError
+from emsbench.vehicle import components as comp
+from emsbench.vehicle.modes import Mode, erad_sync_curve, erad_sync_energy_j, erad_sync_time_s, operating_modes
+from emsbench.vehicle.params import Vehicle
 
 
 @dataclass(frozen=True)

@@ -12,13 +12,13 @@ from pathlib import Path
 
 import xarray as xr
 
-from .cycles import Cycle, resample
-from .errors import EmsbenchError
-from .evaluator import evaluate
-from .problem import Problem, Scenario
-from .results import RunResult, build_tree, metrics_table, provenance_attrs, vehicle_group, write_results
-from .strategy import Strategy
-from .vehicle import Vehicle
+from emsbench.cycles import Cycle, resample
+from emsbench.errors import EmsbenchError
+from emsbench.evaluator import evaluate
+from emsbench.problem import Problem, Scenario
+from emsbench.results import RunResult, build_tree, metrics_table, provenance_attrs, vehicle_group, write_results
+from emsbench.strategy import Strategy
+from emsbench.vehicle import Vehicle
 
 
 def build_problem(cycle: Cycle, vehicle: Vehicle, scenario: Scenario, dt_s: float = 1.0) -> Problem:

@@ -16,7 +16,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .problem import Problem
+    from emsbench.problem import Problem
 
 
 class StrategyOptions(BaseModel):

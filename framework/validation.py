@@ -20,11 +20,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .cycles import load_builtin_cycle, parse_route
-from .evaluator import evaluate
-from .problem import Scenario
-from .registry import make_strategy, resolve_vehicle
-from .solve import build_problem
+from emsbench.cycles import load_builtin_cycle, parse_route
+from emsbench.evaluator import evaluate
+from emsbench.problem import Scenario
+from emsbench.registry import make_strategy, resolve_vehicle
+from emsbench.solve import build_problem
 
 MILE_KM = 1.609344
 GALLON_L = 3.785411784

@@ -21,12 +21,12 @@ import numpy as np
 from pydantic import Field
 
 from emsbench import hookimpl
-from emsbench.powertrain import battery_trajectory, operating_point
 from emsbench.optimal.bisection import bisect_costate
 from emsbench.optimal.extended import ExtendedPlanner, replay_forward
 from emsbench.optimal.options import CostateSearchOptions, build_table, record_search, search_settings
 from emsbench.optimal.planner import DdpPlanner
 from emsbench.optimal.search import solve_with_costate
+from emsbench.powertrain import battery_trajectory, operating_point
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions, Strategy
 

@@ -21,7 +21,6 @@ the result.
 
 from __future__ import annotations
 
-
 import numpy as np
 from pydantic import Field
 

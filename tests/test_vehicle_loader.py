@@ -463,3 +463,27 @@ def test_map_with_too_few_rows_or_garbage(tmp_path):
     raises_input_error(path, "battery_T8like", "at least two data rows")
     (path.parent / BATTERY).write_text("# only comments\n")
     raises_input_error(path, "battery_T8like", "'battery.table'")
+
+
+def test_every_problem_of_a_file_is_reported_with_its_line(tmp_path):
+    """Three problems in three sections, and a bad map: all reported at once, in line order."""
+    from emsbench.errors import InputErrors
+
+    path = copy_builtin(tmp_path)
+    edit(path, "mass_kg: 2400", "mass_kg: -5")
+    edit(path, "idle_speed_rpm: 750", "idle_speed_rpm: fast")
+    edit(path, "capacity_ah: 26.82", "capacity_ah: 26.82\n  colour: red")
+    with pytest.raises(InputErrors) as info:
+        load_vehicle(path)
+    errors = info.value.errors
+    assert [e.field for e in errors] == ["chassis.mass_kg", "engine.idle_speed_rpm", "battery.colour"]
+    assert [e.line for e in errors] == [line_of(path, "mass_kg: -5"), line_of(path, "idle_speed_rpm: fast"),
+                                        line_of(path, "colour: red")]
+    assert "and" not in str(info.value).split(";")[0] and str(info.value).count(";") >= 2
+    # component checks after the schema are collected too: two broken components, both named
+    path2 = copy_builtin(tmp_path / "second")
+    edit(path2, "ratios: [5.250, 3.029", "ratios: [3.029, 5.250")
+    edit(path2, "soc_min: 0.15", "soc_min: 0.99")
+    with pytest.raises(InputErrors) as info2:
+        load_vehicle(path2)
+    assert {e.field for e in info2.value.errors} == {"gearbox.ratios[1]", "battery.soc_min"}

@@ -71,6 +71,28 @@ def resolve_cycle(name: str) -> Cycle:
     return load_builtin_cycle(name)
 
 
+def route_item(item: str) -> tuple[str, int]:
+    """One item of a route spec: ``NAME`` or ``NAME*K`` -> (NAME, K), the one grammar of routes.
+
+    K is an integer 1..:data:`MAX_REPEAT`.  Used by :func:`parse_route` and by
+    the study validation, so both accept and refuse the same specs.
+
+    Raises
+    ------
+    InputError
+        For an empty or malformed item or a bad repeat count.
+    """
+    m = _ITEM.match(item) if item else None
+    if m is None:
+        raise InputError(f"{item!r} is empty or malformed; expected NAME or NAME*K")
+    k_txt = m.group("k")
+    if k_txt is None:
+        return m.group("name"), 1
+    if k_txt.isascii() and k_txt.isdigit() and 0 < int(k_txt) <= MAX_REPEAT:
+        return m.group("name"), int(k_txt)
+    raise InputError(f"repeat count in {item!r} must be an integer 1..{MAX_REPEAT}")
+
+
 def parse_route(spec: str, resolve: Callable[[str], Cycle] | None = None) -> Cycle:
     """Build a route from a spec such as ``"wltc_class3b*3"`` or ``"udds + hwfet*2"``.
 
@@ -104,20 +126,10 @@ def parse_route(spec: str, resolve: Callable[[str], Cycle] | None = None) -> Cyc
     parts: list[Cycle] = []
     cache: dict[str, Cycle] = {}
     for i, item in enumerate(compact.split("+"), start=1):
-        m = _ITEM.match(item)
-        if not item or m is None:
-            raise InputError(f"route item {i} is empty or malformed ({item!r}); "
-                             "expected NAME or NAME*K", field=compact)
-        k_txt = m.group("k")
-        if k_txt is None:
-            k = 1
-        elif k_txt.isascii() and k_txt.isdigit() and 0 < int(k_txt) <= MAX_REPEAT:
-            k = int(k_txt)
-        else:
-            raise InputError(f"route item {i}: repeat count must be an integer "
-                             f"1..{MAX_REPEAT}, "
-                             f"got {k_txt!r}", field=compact)
-        nm = m.group("name")
+        try:
+            nm, k = route_item(item)
+        except InputError as exc:
+            raise InputError(f"route item {i}: {exc.message}", field=compact) from None
         if nm not in cache:
             cache[nm] = resolve(nm)
         parts.extend([cache[nm]] * k)

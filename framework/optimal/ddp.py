@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..problem import Problem
+from emsbench.problem import Problem
 
 
 @dataclass

@@ -20,14 +20,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InfeasibleError
-from ..powertrain import operating_point
-from ..problem import Problem
-from ..strategy import Decisions
-from ..vehicle import components as comp
-from .ddp import transition_costs
-from .planner import Plan, battery_bounds, planned_fuel_g
-from .split import SplitTable
+from emsbench.errors import InfeasibleError
+from emsbench.optimal.ddp import transition_costs
+from emsbench.optimal.planner import Plan, battery_bounds, planned_fuel_g
+from emsbench.optimal.split import SplitTable
+from emsbench.powertrain import operating_point
+from emsbench.problem import Problem
+from emsbench.strategy import Decisions
+from emsbench.vehicle import components as comp
 
 _INF = np.inf
 

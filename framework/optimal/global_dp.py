@@ -57,13 +57,13 @@ from typing import Callable
 
 import numpy as np
 
-from ..errors import InfeasibleError
-from ..powertrain import operating_point, sync_stretch
-from ..problem import Problem
-from ..strategy import Decisions
-from ..vehicle import components as comp
-from .extended import _transition_kinds, transition_battery
-from .split import SplitTable
+from emsbench.errors import InfeasibleError
+from emsbench.optimal.extended import _transition_kinds, transition_battery
+from emsbench.optimal.split import SplitTable
+from emsbench.powertrain import operating_point, sync_stretch
+from emsbench.problem import Problem
+from emsbench.strategy import Decisions
+from emsbench.vehicle import components as comp
 
 _INF = np.inf
 

@@ -14,10 +14,10 @@ from typing import Callable
 
 import numpy as np
 
-from ..powertrain import battery_trajectory, operating_point
-from ..problem import Problem
-from ..vehicle import components as comp
-from .search import SearchOutcome, SearchSettings, solve_with_costate
+from emsbench.optimal.search import SearchOutcome, SearchSettings, solve_with_costate
+from emsbench.powertrain import battery_trajectory, operating_point
+from emsbench.problem import Problem
+from emsbench.vehicle import components as comp
 
 RPM = np.pi / 30.0
 
@@ -63,7 +63,7 @@ def ice_logic_states(problem: Problem, soc: np.ndarray, speed_axis_kmh, soc_axis
     the interval's speed and SoC (bilinear interpolation); with ``min_on_s``
     it then stays on at least that long (hysteresis, off by default).
     """
-    from ..vehicle.maps import Map2D
+    from emsbench.vehicle.maps import Map2D
 
     table = Map2D(np.asarray(speed_axis_kmh, float), np.asarray(soc_axis, float), np.asarray(power_on_kw, float),
                   "ice logic table")

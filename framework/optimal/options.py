@@ -13,9 +13,9 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from ..strategy import Decisions, StrategyOptions
-from .search import SearchSettings
-from .split import SplitTable, build_split_table
+from emsbench.optimal.search import SearchSettings
+from emsbench.optimal.split import SplitTable, build_split_table
+from emsbench.strategy import Decisions, StrategyOptions
 
 
 class SplitGridOptions(StrategyOptions):

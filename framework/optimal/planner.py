@@ -15,13 +15,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InfeasibleError
-from ..powertrain import operating_point
-from ..problem import Problem
-from ..strategy import Decisions
-from ..vehicle import components as comp
-from .ddp import dwell_ok, solve_modes, solve_modes_dwell, transition_costs
-from .split import SplitTable, minimise
+from emsbench.errors import InfeasibleError
+from emsbench.optimal.ddp import dwell_ok, solve_modes, solve_modes_dwell, transition_costs
+from emsbench.optimal.split import SplitTable, minimise
+from emsbench.powertrain import operating_point
+from emsbench.problem import Problem
+from emsbench.strategy import Decisions
+from emsbench.vehicle import components as comp
 
 
 @dataclass

@@ -25,11 +25,11 @@ from typing import Callable, Literal, Protocol
 
 import numpy as np
 
-from ..powertrain import battery_trajectory
-from ..problem import Problem
-from ..strategy import Decisions
-from .bisection import BisectionResult, Trial, bisect_costate
-from .planner import Plan, battery_bounds, planned_fuel_g
+from emsbench.optimal.bisection import BisectionResult, Trial, bisect_costate
+from emsbench.optimal.planner import Plan, battery_bounds, planned_fuel_g
+from emsbench.powertrain import battery_trajectory
+from emsbench.problem import Problem
+from emsbench.strategy import Decisions
 
 
 class Planner(Protocol):

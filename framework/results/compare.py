@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from ..evaluator import equivalent_fuel_g
+from emsbench.evaluator import equivalent_fuel_g
 
 #: Statuses whose metrics take part in comparisons.
 USABLE_STATUS = ("ok", "target_missed")

@@ -32,7 +32,6 @@ from __future__ import annotations
 import itertools
 import json
 import os
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -43,7 +42,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from .tree import open_results
+from emsbench.results.tree import open_results
+from emsbench.text import slug
 
 FIGSIZE_IN = (10.0, 6.0)
 DPI = 100
@@ -60,9 +60,6 @@ class PlotReport:
     written: list[Path] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
 
-
-def _slug(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.-]+", "_", str(text)).strip("_") or "x"
 
 
 def _new_figure(nrows: int = 1, ncols: int = 1, **kw):
@@ -563,18 +560,18 @@ def plot_results(tree_or_path: xr.DataTree | str | os.PathLike, out_dir: str | o
 
     for cyc in cycles:
         for scen in scenarios:
-            emit(plot_soc(tree, cyc, scen), f"soc_{_slug(cyc)}_{_slug(scen)}.png")
+            emit(plot_soc(tree, cyc, scen), f"soc_{slug(cyc)}_{slug(scen)}.png")
             for strat in strategies:
                 emit(plot_actuators(tree, cyc, scen, strat),
-                     f"actuators_{_slug(cyc)}_{_slug(scen)}_{_slug(strat)}.png")
-            emit(plot_bisection(tree, cyc, scen), f"bisection_{_slug(cyc)}_{_slug(scen)}.png")
+                     f"actuators_{slug(cyc)}_{slug(scen)}_{slug(strat)}.png")
+            emit(plot_bisection(tree, cyc, scen), f"bisection_{slug(cyc)}_{slug(scen)}.png")
             for strat in strategies:
                 emit(plot_solution_split(tree, cyc, scen, strat),
-                     f"solution_split_{_slug(cyc)}_{_slug(scen)}_{_slug(strat)}.png")
-        emit(plot_fuel_vs_energy(tree, cyc), f"fuel_vs_energy_{_slug(cyc)}.png")
+                     f"solution_split_{slug(cyc)}_{slug(scen)}_{slug(strat)}.png")
+        emit(plot_fuel_vs_energy(tree, cyc), f"fuel_vs_energy_{slug(cyc)}.png")
     if "gap_to_optimum_pct" in root:
         for scen in scenarios:
-            emit(plot_gap(tree, scen), f"gap_to_optimum_{_slug(scen)}.png")
+            emit(plot_gap(tree, scen), f"gap_to_optimum_{slug(scen)}.png")
     emit(plot_erad_sync(tree), "erad_sync.png")
     report.skipped = _compact(report.skipped)
     return report

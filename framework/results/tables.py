@@ -32,10 +32,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from .compare import comparison_frame, root_dataset, sweep_dims
-
-
-
+from emsbench.results.compare import comparison_frame, root_dataset, sweep_dims
 
 # ---------------------------------------------------------------------------
 # Markdown

@@ -20,10 +20,10 @@ import numpy as np
 import xarray as xr
 import yaml
 
-from .. import __version__
-from ..text import format_table
-from ..vehicle.modes import erad_sync_curve
-from .compare import USABLE_STATUS, delta_soc0_pct, gap_to_optimum_pct
+from emsbench import __version__
+from emsbench.results.compare import USABLE_STATUS, delta_soc0_pct, gap_to_optimum_pct
+from emsbench.text import format_table
+from emsbench.vehicle.modes import erad_sync_curve
 
 #: Metric variables of the root dataset: units and long names.
 METRIC_VARIABLES: dict[str, tuple[str, str]] = {

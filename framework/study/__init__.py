@@ -43,9 +43,51 @@ executor of :mod:`emsbench.executors`, writes each finished run to
 ``table.md``/``table.csv`` and the figures at the end.
 """
 
-from emsbench.study.schema import DEFAULT_VEHICLE, MAX_REPEAT, LABEL_RE, NAME_RE, ROUTE_ITEM_RE, STATUSES, VehicleSpec, StrategySpec, CycleSpec, ScenarioSpec, SweepValue, SweepSpec, OutputSpec, StrategiesField, StudySpec, StudyError, ErrorCollector, pydantic_errors, read_study_tree  # noqa: F401
-from emsbench.study.plan import StrategyEntry, CycleEntry, ScenarioEntry, SweepPoint, RunTask, RunPoint, Study, AnyTarget, coords_key, sha256_file  # noqa: F401
-from emsbench.study.validation import load_study, study_from_tree  # noqa: F401
-from emsbench.study.worker import TaskOutcome, resolve_study_vehicle, build_cycle, one_line, execute_task, log_text  # noqa: F401
+from emsbench.study.assemble import (  # noqa: F401
+    StudyOutcome,
+    assemble_study,
+    reference_targets,
+    run_file_finished,
+    run_file_path,
+)
+from emsbench.study.plan import (  # noqa: F401
+    AnyTarget,
+    CycleEntry,
+    RunPoint,
+    RunTask,
+    ScenarioEntry,
+    StrategyEntry,
+    Study,
+    SweepPoint,
+    coords_key,
+    sha256_file,
+)
 from emsbench.study.runner import run_study  # noqa: F401
-from emsbench.study.assemble import StudyOutcome, run_file_path, run_file_finished, reference_targets, assemble_study  # noqa: F401
+from emsbench.study.schema import (  # noqa: F401
+    DEFAULT_VEHICLE,
+    LABEL_RE,
+    NAME_RE,
+    STATUSES,
+    CycleSpec,
+    ErrorCollector,
+    OutputSpec,
+    ScenarioSpec,
+    StrategiesField,
+    StrategySpec,
+    StudyError,
+    StudySpec,
+    SweepSpec,
+    SweepValue,
+    VehicleSpec,
+    pydantic_errors,
+    read_study_tree,
+)
+from emsbench.study.validation import load_study, study_from_tree  # noqa: F401
+from emsbench.study.worker import (  # noqa: F401
+    TaskOutcome,
+    build_cycle,
+    execute_task,
+    log_text,
+    one_line,
+    resolve_study_vehicle,
+)

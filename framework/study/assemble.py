@@ -18,20 +18,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import xarray as xr
 
 from emsbench import __version__
 from emsbench.errors import EmsbenchError
+from emsbench.registry import get_strategy
+from emsbench.results import (build_tree, provenance_attrs, read_run, reprice_equivalent_fuel, vehicle_group,
+                              write_results)
+from emsbench.results.plotting import plot_results
+from emsbench.results.tables import write_tables
 from emsbench.study.plan import RunPoint, RunTask, Study, coords_key
 from emsbench.study.schema import STATUSES
 from emsbench.study.worker import resolve_study_vehicle
-from emsbench.registry import get_strategy
-from emsbench.results import build_tree, provenance_attrs, vehicle_group
-from emsbench.results import read_run
-from emsbench.results import write_results
-from emsbench.results import reprice_equivalent_fuel
-from emsbench.results.plotting import plot_results
-from emsbench.results.tables import write_tables
-import xarray as xr
 
 
 @dataclass

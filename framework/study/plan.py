@@ -15,16 +15,15 @@ import hashlib
 import itertools
 import json
 import math
-import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-
 from emsbench import __version__
-from emsbench.study.schema import OutputSpec
 from emsbench.problem import Scenario
+from emsbench.study.schema import OutputSpec
+from emsbench.text import slug
 
 
 @dataclass(frozen=True)
@@ -232,7 +231,7 @@ class Study:
                                   "vehicle": veh_hash, "dt_s": self.dt_s}
                         digest = hashlib.sha256(json.dumps(inputs, sort_keys=True, default=str)
                                                 .encode()).hexdigest()
-                        run_id = "--".join([_slug(st.label), _slug(cyc.label), _slug(sc.name),
+                        run_id = "--".join([slug(st.label), slug(cyc.label), slug(sc.name),
                                             digest[:12]])
                         if run_id not in tasks:
                             tasks[run_id] = RunTask(run_id, digest, st.label, st.strategy, opts,
@@ -273,9 +272,6 @@ class AnyTarget(dict):
 def coords_key(coords: Mapping[str, Any]) -> str:
     return json.dumps(dict(coords), sort_keys=True, default=str)
 
-
-def _slug(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.-]+", "_", str(text)).strip("_") or "x"
 
 
 def sha256_file(path: str) -> str | None:

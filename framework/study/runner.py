@@ -13,14 +13,12 @@ import sys
 import traceback
 from pathlib import Path
 
-
 from emsbench import __version__
+from emsbench.executors import LocalExecutor
+from emsbench.results import RunResult, write_run
 from emsbench.study.assemble import StudyOutcome, assemble_study, reference_targets, run_file_finished, run_file_path
 from emsbench.study.plan import AnyTarget, RunTask, Study
 from emsbench.study.worker import TaskOutcome, execute_task, log_text, one_line
-from emsbench.executors import LocalExecutor
-from emsbench.results import RunResult
-from emsbench.results import write_run
 
 
 def run_study(study: Study, out_dir: str | os.PathLike | None = None, *, executor=None,

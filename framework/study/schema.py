@@ -13,18 +13,17 @@ import re
 from collections.abc import Callable
 from typing import Annotated, Any, Literal
 
-from pydantic import (BaseModel, ConfigDict, Discriminator, Field, StrictBool, StrictFloat,
-                      StrictInt, StrictStr, Tag, ValidationError, field_validator, model_validator)
+from pydantic import (BaseModel, ConfigDict, Discriminator, Field, StrictBool, StrictFloat, StrictInt, StrictStr, Tag,
+                      ValidationError, field_validator, model_validator)
 
-from emsbench.errors import InputError
-from emsbench.vehicle.loader import read_yaml_tree
-
+from emsbench import yamltree
+from emsbench.cycles.route import MAX_REPEAT
+from emsbench.errors import InputError, InputErrors
+from emsbench.yamltree import read_yaml_tree
 
 DEFAULT_VEHICLE = "spa_t8"
-MAX_REPEAT = 10_000
 LABEL_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_-]*$")
 NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
-ROUTE_ITEM_RE = re.compile(r"^(?P<name>[^*]+?)(?:\*(?P<k>[^*]*))?$")
 STATUSES = ("ok", "target_missed", "infeasible", "failed")
 
 
@@ -225,51 +224,17 @@ _SECTIONS: list[tuple[re.Pattern, type[BaseModel]]] = [
 # Errors with file, line and key
 # ---------------------------------------------------------------------------
 
-class StudyError(InputError):
+class StudyError(InputErrors):
     """One or more problems in a study file; ``errors`` holds each as an :class:`InputError`."""
 
-    def __init__(self, errors: list[InputError]) -> None:
-        self.errors = sorted(errors, key=lambda e: (e.line is None, e.line or 0))
-        first = self.errors[0]
-        super().__init__(first.message, source=first.source, line=first.line, field=first.field)
-
-    def __str__(self) -> str:
-        shown = 3
-        parts = [InputError.__str__(self.errors[0])]
-        for err in self.errors[1:shown]:
-            where = ", ".join(w for w in (f"line {err.line}" if err.line else "",
-                                          f"'{err.field}'" if err.field else "") if w)
-            parts.append(f"{where}: {err.message}" if where else err.message)
-        text = "; ".join(parts)
-        if len(self.errors) > shown:
-            text += f"; and {len(self.errors) - shown} more (emsbench validate lists them all)"
-        return text
+    hint = " (emsbench validate lists them all)"
 
 
-class ErrorCollector:
-    """Gathers errors about dotted keys of one study file and maps keys to lines."""
-
-    def __init__(self, source: str, lines: dict[str, int]) -> None:
-        self.source = source
-        self.lines = lines
-        self.errors: list[InputError] = []
-
-    def line(self, key: str) -> int | None:
-        while True:
-            if key in self.lines:
-                return self.lines[key]
-            cut = max(key.rfind("."), key.rfind("["))
-            if cut <= 0:
-                return self.lines.get(key) if key else None
-            key = key[:cut]
-
-    def add(self, key: str, message: str) -> None:
-        self.errors.append(InputError(message, source=self.source, line=self.line(key),
-                                      field=key or None))
+class ErrorCollector(yamltree.ErrorCollector):
+    """The collector of a study file: its problems raise as one :class:`StudyError`."""
 
     def check(self) -> None:
-        if self.errors:
-            raise StudyError(self.errors)
+        self.raise_if_any(StudyError)
 
 
 def _loc_key(loc: tuple, data: Any) -> str:

@@ -13,12 +13,14 @@ import re
 from pathlib import Path
 from typing import Any
 
-from pydantic import (ValidationError)
+from pydantic import ValidationError
 
+from emsbench.cycles.route import route_item
 from emsbench.errors import EmsbenchError, InputError
-from emsbench.study.plan import CycleEntry, ScenarioEntry, StrategyEntry, Study, sha256_file
-from emsbench.study.schema import CycleSpec, DEFAULT_VEHICLE, ErrorCollector, LABEL_RE, MAX_REPEAT, NAME_RE, ROUTE_ITEM_RE, ScenarioSpec, StudySpec, pydantic_errors, read_study_tree
 from emsbench.registry import describe_options, registries
+from emsbench.study.plan import CycleEntry, ScenarioEntry, StrategyEntry, Study, sha256_file
+from emsbench.study.schema import (DEFAULT_VEHICLE, LABEL_RE, NAME_RE, CycleSpec, ErrorCollector, ScenarioSpec,
+                                   StudySpec, pydantic_errors, read_study_tree)
 from emsbench.vehicle import load_vehicle
 
 
@@ -270,15 +272,12 @@ def _check_cycle(c: CycleSpec, key: str, base_dir: Path, regs, out: ErrorCollect
         if is_path:
             name, k_txt = text, None
         else:
-            m = ROUTE_ITEM_RE.match(text) if text else None
-            if m is None:
-                out.add(pkey, f"route part {text!r} is empty or malformed; expected NAME or NAME*K")
+            try:
+                name, k = route_item(text)
+            except InputError as exc:
+                out.add(pkey, f"route part {exc.message}" if "malformed" in exc.message else exc.message)
                 continue
-            name, k_txt = m.group("name"), m.group("k")
-            if k_txt is not None and not (k_txt.isascii() and k_txt.isdigit()
-                                          and 0 < int(k_txt) <= MAX_REPEAT):
-                out.add(pkey, f"repeat count in {text!r} must be an integer 1..{MAX_REPEAT}")
-                continue
+            k_txt = str(k) if "*" in text else None
         candidate = base_dir / name
         if is_path or name.lower().endswith(".csv") or candidate.is_file():
             full = candidate.resolve()

@@ -17,17 +17,14 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-
-from emsbench.errors import EmsbenchError, InfeasibleError
-from emsbench.study.plan import RunTask, ScenarioEntry
-from emsbench.cycles import Cycle, concatenate
-from emsbench.registry import make_strategy
-from emsbench.registry import resolve_cycle
-from emsbench.registry import resolve_vehicle
-from emsbench.results import RunResult
-from emsbench.solve import build_problem
-from emsbench.solve import run_one
 import numpy as np
+
+from emsbench.cycles import Cycle, concatenate
+from emsbench.errors import EmsbenchError, InfeasibleError
+from emsbench.registry import make_strategy, resolve_cycle, resolve_vehicle
+from emsbench.results import RunResult
+from emsbench.solve import build_problem, run_one
+from emsbench.study.plan import RunTask, ScenarioEntry
 
 
 @dataclass

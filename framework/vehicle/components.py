@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .params import Battery, Chassis, ElectricMachine, Engine, Gearbox, RearDrive
+from emsbench.vehicle.params import Battery, Chassis, ElectricMachine, Engine, Gearbox, RearDrive
 
 # ---------------------------------------------------------------- chassis
 

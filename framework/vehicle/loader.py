@@ -44,126 +44,22 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-import yaml
 
 from emsbench.errors import InputError
-
-from . import schema
-from .maps import Map1D, Map2D
-from .params import Battery, Chassis, ElectricMachine, Engine, Gearbox, RearDrive, Transitions, Vehicle
-from .schema import Context
+from emsbench.vehicle import schema
+from emsbench.vehicle.maps import Map1D, Map2D
+from emsbench.vehicle.params import Battery, Chassis, ElectricMachine, Engine, Gearbox, RearDrive, Transitions, Vehicle
+from emsbench.vehicle.schema import Context
+from emsbench.yamltree import ErrorCollector, read_yaml_tree
 
 RADPS_PER_RPM = math.pi / 30.0
 JPKG_PER_MJPKG = 1.0e6
 G_PER_KG = 1.0e3
 FUEL_GRID_POINTS = 41  # per axis of a fuel map built from an efficiency curve
-MAX_YAML_NODES = 100_000  # guards against alias bombs
-MAX_YAML_DEPTH = 32
 REL_TOL = 1e-6  # relative tolerance of range and energy checks on map values (CSV rounding)
 
 _DATA_PACKAGE = "emsbench.vehicle"
 _DATA_DIR = "data"
-_STR_TAG = "tag:yaml.org,2002:str"
-
-
-# ---------------------------------------------------------------------------
-# YAML with line numbers
-# ---------------------------------------------------------------------------
-
-class _YamlLoader(yaml.SafeLoader):
-    """Safe loader that also reads ``1e3`` and ``2.5e3`` (no dot / no exponent sign) as floats."""
-
-
-_YamlLoader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
-    list("-+0123456789"),
-)
-
-
-def _plain(node: yaml.Node, key: str, lines: dict[str, int], loader: _YamlLoader,
-           count: list[int], depth: int) -> Any:
-    """Turn a composed YAML node into plain Python values, recording the line of every key."""
-    count[0] += 1
-    line = node.start_mark.line + 1
-    if count[0] > MAX_YAML_NODES or depth > MAX_YAML_DEPTH:
-        raise InputError("the YAML document is too large or too deeply nested (recursive aliases?)",
-                         source=loader.name, line=line, field=key or None)
-    if isinstance(node, yaml.MappingNode):
-        out: dict[str, Any] = {}
-        for knode, vnode in node.value:
-            kline = knode.start_mark.line + 1
-            if not isinstance(knode, yaml.ScalarNode) or knode.tag != _STR_TAG:
-                raise InputError("keys must be plain names (merge keys, numbers and lists are not allowed)",
-                                 source=loader.name, line=kline, field=key or None)
-            sub = f"{key}.{knode.value}" if key else knode.value
-            if knode.value in out:
-                raise InputError(f"duplicate key '{knode.value}' (first given on line {lines[sub]})",
-                                 source=loader.name, line=kline, field=sub)
-            lines[sub] = kline
-            out[knode.value] = _plain(vnode, sub, lines, loader, count, depth + 1)
-        return out
-    if isinstance(node, yaml.SequenceNode):
-        items = []
-        for i, item in enumerate(node.value):
-            lines[f"{key}[{i}]"] = item.start_mark.line + 1
-            items.append(_plain(item, f"{key}[{i}]", lines, loader, count, depth + 1))
-        return items
-    try:
-        return loader.construct_object(node, deep=True)
-    except (ValueError, TypeError, OverflowError, KeyError, AttributeError, IndexError) as exc:
-        # the safe constructor fails like this on e.g. an impossible date 2020-13-45 or "!!bool maybe"
-        raise InputError(f"cannot read value {node.value!r}: {exc}", source=loader.name, line=line,
-                         field=key or None) from None
-
-
-def read_yaml_tree(path: str | PathLike, what: str = "vehicle") -> tuple[dict, dict[str, int], str]:
-    """Parse a YAML file into a plain tree, the line of every dotted key, and its text.
-
-    The line-recording reader shared by vehicle and study files; ``what``
-    names the kind of file in messages.
-
-    Raises
-    ------
-    InputError
-        If the file cannot be read, is not UTF-8, is not valid YAML (with the
-        line of the syntax error) or has duplicate or non-name keys.
-    """
-    path = pathlib.Path(path)
-    source = str(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise InputError(f"cannot read {what} file: {exc.strerror or exc}", source=source) from None
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise InputError(f"not UTF-8 text ({exc.reason} at byte {exc.start})", source=source,
-                         line=raw[:exc.start].count(b"\n") + 1) from None
-    loader = None
-    try:
-        loader = _YamlLoader(text)
-        loader.name = source
-        node = loader.get_single_node()
-        if node is None:
-            raise InputError(f"empty {what} file", source=source)
-        lines: dict[str, int] = {}
-        tree = _plain(node, "", lines, loader, [0], 0)
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        what = ", ".join(str(s) for s in (exc.context, exc.problem) if s) or str(exc)
-        raise InputError(f"invalid YAML: {what}", source=source,
-                         line=mark.line + 1 if mark else None) from None
-    except yaml.YAMLError as exc:  # ReaderError: control characters and the like
-        pos = getattr(exc, "position", None)
-        line = text[:pos].count("\n") + 1 if isinstance(pos, int) else None
-        raise InputError(f"invalid YAML: {exc}", source=source, line=line) from None
-    except RecursionError:
-        raise InputError("the YAML document is too deeply nested", source=source) from None
-    finally:
-        if loader is not None:
-            loader.dispose()
-    return tree, lines, text
 
 
 def read_vehicle_tree(path: str | PathLike) -> tuple[dict, dict[str, int]]:
@@ -446,26 +342,41 @@ def _battery(ctx: Context, b: dict) -> Battery:
 
 def _vehicle(tree: Any, ctx: Context, source: str) -> Vehicle:
     p = schema.validate(tree, schema.VEHICLE, "", ctx)
+    problems = ErrorCollector(ctx.source)  # every component's problem is reported, not only the first
+    built: dict[str, Any] = {"isg": None, "rear": None, "engine": None, "battery": None}
+
+    def step(name: str, make) -> None:
+        try:
+            built[name] = make()
+        except InputError as exc:
+            problems.add_error(exc)
+
     g = p["gearbox"]
-    steps = np.flatnonzero(np.diff(g["ratios"]) >= 0)
-    if steps.size:
-        i = int(steps[0]) + 1
-        ctx.error(f"gearbox.ratios[{i}]", f"gear ratios must decrease strictly from 1st gear up; "
-                                          f"{g['ratios'][i]:g} follows {g['ratios'][i - 1]:g}")
-    isg = rear = None
+
+    def ratios() -> None:
+        steps = np.flatnonzero(np.diff(g["ratios"]) >= 0)
+        if steps.size:
+            i = int(steps[0]) + 1
+            ctx.error(f"gearbox.ratios[{i}]", f"gear ratios must decrease strictly from 1st gear up; "
+                                              f"{g['ratios'][i]:g} follows {g['ratios'][i - 1]:g}")
+
+    step("ratios", ratios)
     if p["isg"] is not None:
-        isg = _machine(ctx, "isg", p["isg"], "isg")
+        step("isg", lambda: _machine(ctx, "isg", p["isg"], "isg"))
     if p["rear"] is not None:
         r = p["rear"]
-        rear = RearDrive(machine=_machine(ctx, "rear", r, "erad"), reduction_ratio=r["reduction_ratio"],
-                         reduction_efficiency=r["reduction_efficiency"],
-                         reduction_inertia_kgm2=r["reduction_inertia_kgm2"],
-                         sync_efficiency=r["sync_efficiency"], sync_step_s=r["sync_step_s"])
-    engine = _engine(ctx, p["engine"])
+        step("rear", lambda: RearDrive(machine=_machine(ctx, "rear", r, "erad"), reduction_ratio=r["reduction_ratio"],
+                                       reduction_efficiency=r["reduction_efficiency"],
+                                       reduction_inertia_kgm2=r["reduction_inertia_kgm2"],
+                                       sync_efficiency=r["sync_efficiency"], sync_step_s=r["sync_step_s"]))
+    step("engine", lambda: _engine(ctx, p["engine"]))
+    step("battery", lambda: _battery(ctx, p["battery"]))
+    problems.raise_if_any()
+    isg, rear, engine = built["isg"], built["rear"], built["engine"]
     tr = p["transitions"]
     return Vehicle(
         name=p["name"], description=p["description"], chassis=Chassis(**p["chassis"]),
-        engine=engine, gearbox=Gearbox(**g), battery=_battery(ctx, p["battery"]),
+        engine=engine, gearbox=Gearbox(**g), battery=built["battery"],
         aux_power_w=p["auxiliary"]["power_w"], transitions=Transitions(**tr),
         equivalence_factor=p["strategy_defaults"]["equivalence_factor"],
         isg=isg, isg_ratio=p["isg"]["ratio"] if p["isg"] is not None else 1.0, rear=rear,

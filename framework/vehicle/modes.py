@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .params import RearDrive, Vehicle
+from emsbench.vehicle.params import RearDrive, Vehicle
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .maps import Map1D, Map2D
+from emsbench.vehicle.maps import Map1D, Map2D
 
 
 @dataclass(frozen=True, eq=False)

@@ -3,8 +3,9 @@
 The schema is a tree of :class:`Section` objects whose leaves are
 :class:`Number`, :class:`NumberList`, :class:`Flag`, :class:`Choice`,
 :class:`Text` and :class:`MapRef` specs.  :func:`validate` checks a parsed YAML tree against it
-and reports the first problem as an :class:`~emsbench.errors.InputError`
-naming the file, the line and the dotted key.  Cross-field rules (idle below
+and reports every problem (one per key) together as
+:class:`~emsbench.errors.InputErrors`, each naming the file, the line and the
+dotted key.  Cross-field rules (idle below
 maximum speed, SoC window, map contents) are checked by the loader.
 """
 
@@ -16,6 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any, NoReturn
 
 from emsbench.errors import InputError
+from emsbench.yamltree import ErrorCollector, line_of
 
 
 class Context:
@@ -52,10 +54,7 @@ class Context:
         """Line of `key`, else of its closest parent present in the file."""
         if self.is_overridden(key):
             return None
-        for p in reversed(self._prefixes(key)):
-            if p in self.lines:
-                return self.lines[p]
-        return None
+        return line_of(self.lines, key)
 
     def error(self, key: str, message: str) -> NoReturn:
         """Raise an :class:`InputError` about `key` (a dotted key, "" for the whole file)."""
@@ -263,21 +262,30 @@ def validate(value: Any, spec: Any, key: str, ctx: Context) -> Any:
             what = "the file" if not key else "this section"
             ctx.error(key, f"{what} must be a mapping with the keys {', '.join(spec.fields)}; "
                            f"got {_shown(value)}")
+        # every problem of the section is reported, one per key (a key's own sub-tree stops at its first)
+        problems = ErrorCollector(ctx.source)
         for name in value:
             if name not in spec.fields:
                 where = f" in '{key}'" if key else ""
-                ctx.error(_join(key, str(name)), f"unknown key '{name}'; allowed keys{where}: "
-                                                 f"{', '.join(spec.fields)}")
+                try:
+                    ctx.error(_join(key, str(name)), f"unknown key '{name}'; allowed keys{where}: "
+                                                     f"{', '.join(spec.fields)}")
+                except InputError as exc:
+                    problems.add_error(exc)
         out = {}
         for name, sub in spec.fields.items():
             sub_key = _join(key, name)
             absent = name not in value or (value[name] is None and isinstance(sub, (Section, MapRef)))
-            if absent:
-                if not sub.optional:
-                    ctx.error(sub_key, f"missing required key '{name}'")
-                out[name] = sub.default
-            else:
-                out[name] = validate(value[name], sub, sub_key, ctx)
+            try:
+                if absent:
+                    if not sub.optional:
+                        ctx.error(sub_key, f"missing required key '{name}'")
+                    out[name] = sub.default
+                else:
+                    out[name] = validate(value[name], sub, sub_key, ctx)
+            except InputError as exc:
+                problems.add_error(exc)
+        problems.raise_if_any()
         return out
     if isinstance(spec, MapRef):
         if not isinstance(value, dict):
