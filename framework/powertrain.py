@@ -167,7 +167,11 @@ def operating_point(problem: Problem, idx, mode, t_ice, t_isg, t_erad) -> Operat
 
     p_brake = p_req - p_front - p_rear
     tol = abs_tolerance_w(p_req)
-    flag((p_req >= 0) & (np.abs(p_brake) > tol), "wheel demand not met", p_front + p_rear, p_req)
+    # the brakes take nothing of a positive demand, except what the decelerating shafts push to the
+    # wheels beyond it (a launch element that slips passes no negative torque)
+    release = np.maximum(-p_shaft_inertia, 0.0)
+    flag((p_req >= 0) & ((p_brake > tol) | (p_brake < -release - tol)), "wheel demand not met",
+         p_front + p_rear, p_req)
     flag((p_req < 0) & (p_brake > tol), "actuators brake more than demanded", p_front + p_rear, p_req)
     flag((p_req < 0) & (p_brake < p_req - tol), "actuators propel while braking", p_front + p_rear, 0)
     return OperatingPoint(mode, ice_on, erad_on, gear, t_ice, t_isg, t_erad, w_crank, w_gbin, slip,

@@ -106,6 +106,10 @@ class BaselineCDCS(Strategy):
         else:
             t_crank = float(comp.crank_torque_for_front_power_nm(veh.gearbox, p_front_w, w_gb, tau,
                                                                  problem.p_inertia_gbin_w[i, m]))
+        if problem.slip[i, m] and (braking or t_crank < tau):
+            # the launch element passes nothing (a slipping element passes no negative torque): the crank
+            # holds its own inertia and the brakes take what the gearbox input's deceleration pushes on
+            return (0.0, tau / ratio) if veh.isg is not None else (tau, 0.0)
         if braking:
             if problem.slip[i, m]:  # the launch element passes nothing: the crank holds its own inertia
                 return (0.0, tau / ratio) if veh.isg is not None else (tau, 0.0)

@@ -221,3 +221,22 @@ def test_undrivable_route_is_reported(spa_t8):
     p = Problem(resample(Cycle("rocket", t, v, source="test"), 1.0), spa_t8, Scenario(0.5, 0.5))
     with pytest.raises(InfeasibleError, match="interval 0"):
         p.check_drivable()
+
+
+def test_slipping_launch_passes_no_negative_torque_and_the_brakes_take_the_surplus():
+    """Creeping uphill while slowing in 1st gear (parallel_p1, no ERAD): the decelerating gearbox input
+    alone pushes more than the tiny positive demand to the wheels; the launch element passes nothing
+    and the brakes take the surplus, so the interval stays drivable (found by the kinetic-energy
+    property test)."""
+    from emsbench.registry import make_strategy, resolve_vehicle
+
+    t = np.arange(12.0)
+    v = np.array([0, 0, 0, 0, 0, 0, 0, 0, 1.0, 0.8046875, 0, 0])
+    grade = np.arctan(np.linspace(0, 1.5, 12) / 100)
+    p = Problem(resample(Cycle("creep", t, v, grade_rad=grade, source="test"), 1.0),
+                resolve_vehicle("parallel_p1"), Scenario(0.5, 0.5))
+    assert 0 < p.p_req_w[8, 0] < 10.0 and p.p_inertia_gbin_w[8, p.mode_index(True, False, 1)] < -10.0
+    for name in ("baseline_cdcs", "ddp_ecms", "ecms"):
+        ev = evaluate(p, make_strategy(name).solve(p))
+        assert ev.status == "ok", (name, ev.message)
+        assert abs(ev.ledger["residual_j"]) <= 1e-6 * max(ev.ledger["fuel_j"], 1.0)

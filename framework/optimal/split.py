@@ -404,8 +404,14 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
                                                                 tau_c, pj_gb)
             t_ice = _linspace_rows(t_drag, t_max, n_ice)
             if not md.erad_on or logic_rear:  # scenario 2 (or scenario 4 with the ERAD set by logic)
+                # a slipping launch element passes no negative torque: where the decelerating gearbox
+                # input alone pushes more than the (small, positive) demand to the wheels, the element
+                # passes nothing and the brakes take the surplus, as while braking
+                surplus = slip & ~braking & (t_crank_req < tau_c - 1e-9)
+                p_release = np.maximum(-(p.p_inertia_crank_w[rows, m] + pj_gb), 0.0)
                 # extra candidate: ISG idle (engine alone), where the engine can do it
                 t_alone = np.clip(np.where(braking, np.maximum(t_crank_req, t_drag), t_crank_req), t_drag, t_max)
+                t_alone = np.where(surplus, np.clip(tau_c, t_drag, t_max), t_alone)
                 t_ice = np.concatenate((t_ice, t_alone[:, None]), axis=1)
                 if has_isg:
                     t_isg_need = (t_crank_req[:, None] - t_ice) / r
@@ -413,7 +419,7 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
                     t_isg_brk = np.clip(t_isg_need, i_lo[:, None],
                                         np.minimum((t_crank_zero[:, None] - t_ice) / r, i_hi[:, None]))
                     t_isg = np.where(braking[:, None], t_isg_brk, t_isg_need)
-                    t_isg = np.where(slip[:, None] & braking[:, None], (tau_c[:, None] - t_ice) / r, t_isg)
+                    t_isg = np.where(slip[:, None] & (braking | surplus)[:, None], (tau_c[:, None] - t_ice) / r, t_isg)
                 else:
                     t_isg = np.zeros_like(t_ice)
                 t_crank = t_ice + r * t_isg
@@ -422,7 +428,9 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
                 pfw = front_power((-1, 1), t_crank)
                 pfr = p_front_req[:, None]
                 good &= np.where(braking[:, None], (pfw >= pfr - tol) & (pfw <= tol),
-                                 np.abs(pfw - pfr) <= tol + 1e-7 * np.abs(pfr))
+                                 np.where(surplus[:, None],
+                                          (pfw >= pfr - tol) & (pfw <= pfr + p_release[:, None] + tol),
+                                          np.abs(pfw - pfr) <= tol + 1e-7 * np.abs(pfr)))
                 p_elec = isg_power(np.clip(t_isg, i_lo[:, None], i_hi[:, None]))
                 if logic_rear:
                     good &= ok_e[:, None]
