@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from helpers import EXAMPLE_PLUGIN
 from hypothesis import HealthCheck, settings
 
 settings.register_profile("ci", deadline=None, suppress_health_check=[HealthCheck.too_slow],
@@ -55,7 +56,7 @@ def plugin_site(tmp_path_factory) -> Path:
     """Folder holding the installed example plugin (built from a copy: the source tree stays clean)."""
     work = tmp_path_factory.mktemp("example_plugin")
     source, target = work / "src", work / "site"
-    shutil.copytree(Path(__file__).parent / "example_plugin", source, ignore=shutil.ignore_patterns("build", "*.egg-info", "__pycache__"))
+    shutil.copytree(EXAMPLE_PLUGIN, source, ignore=shutil.ignore_patterns("build", "*.egg-info", "__pycache__"))
     isolation = ["--no-build-isolation"] if _can_build_without_isolation() else []
     proc = subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", *isolation,
                            "--target", str(target), str(source)],

@@ -12,7 +12,9 @@ import pytest
 from emsbench.errors import InputError
 from emsbench.study import StudyError, load_study
 
-STUDIES = Path(__file__).resolve().parents[1] / "studies"
+from helpers import REPO_ROOT
+
+STUDIES = REPO_ROOT / "studies"
 
 
 def write(tmp_path: Path, text: str, name: str = "study.yaml") -> Path:
@@ -279,7 +281,7 @@ def test_validate_command(tmp_path):
 
 
 def test_the_readme_example_validates(tmp_path):
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    readme = (REPO_ROOT / "README.md").read_text()
     section = readme.split("\n## Studies\n", 1)[1]
     example = section.split("```yaml\n", 1)[1].split("```", 1)[0]
     (tmp_path / "data").mkdir()

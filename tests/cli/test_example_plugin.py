@@ -16,7 +16,9 @@ from pathlib import Path
 
 import pytest
 
-EXAMPLE = Path(__file__).parent / "example_plugin"
+from helpers import EXAMPLE_PLUGIN
+
+EXAMPLE = EXAMPLE_PLUGIN
 PROJECT = tomllib.loads((EXAMPLE / "pyproject.toml").read_text("utf-8"))["project"]
 
 

@@ -20,7 +20,9 @@ from emsbench.results.plotting import DPI, FIGSIZE_IN
 from emsbench.results import METRIC_VARIABLES, equivalent_fuel_g, open_results
 from emsbench.study import load_study, run_study
 
-ROOT = Path(__file__).resolve().parents[1]
+from helpers import REPO_ROOT
+
+ROOT = REPO_ROOT
 QUICKSTART = ROOT / "studies" / "quickstart.yaml"
 PNG_SHAPE = (int(FIGSIZE_IN[1] * DPI), int(FIGSIZE_IN[0] * DPI))
 
@@ -237,6 +239,7 @@ from pydantic import Field
 
 from emsbench import hookimpl
 from emsbench.plugins.baseline_cdcs import BaselineCDCS, BaselineOptions
+
 
 
 class FlakyOptions(BaselineOptions):

@@ -10,18 +10,19 @@ from __future__ import annotations
 import inspect
 import json
 import re
-from pathlib import Path
 
 import pytest
 
 from emsbench import PROJECT_NAME, hookspecs, registry
+
+from helpers import REPO_ROOT
 
 SPECS = {name: fn for name, fn in vars(hookspecs).items()
          if callable(fn) and hasattr(fn, f"{PROJECT_NAME}_spec")}
 REGISTRY_OF = {"register_strategies": registry.StrategyRegistry,
                "register_cycles": registry.CycleRegistry,
                "register_vehicles": registry.VehicleRegistry}
-README = Path(__file__).resolve().parents[1] / "README.md"
+README = REPO_ROOT / "README.md"
 
 
 def _call_form(method) -> str:
