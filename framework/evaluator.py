@@ -24,7 +24,7 @@ import xarray as xr
 from emsbench import __version__
 from emsbench.powertrain import BatteryTrajectory, OperatingPoint, abs_tolerance_w, battery_trajectory, operating_point
 from emsbench.problem import Problem
-from emsbench.strategy import Decisions
+from emsbench.strategy import USABLE_STATUSES, Decisions, Status
 
 #: Units and long names of the time-series variables (DESIGN.md, Results).
 TIMESERIES_VARIABLES: dict[str, tuple[str, str]] = {
@@ -83,7 +83,7 @@ class Evaluation:
 
     @property
     def ok(self) -> bool:
-        return self.status in ("ok", "target_missed")
+        return self.status in USABLE_STATUSES
 
 
 def equivalent_fuel_g(fuel_g: float, soc_final: float, soc_target: float, vehicle, lam: float) -> float:
@@ -143,12 +143,12 @@ def evaluate(problem: Problem, decisions: Decisions, *, equivalence_factor: floa
     ledger = energy_ledger(p, op, bt, fuel_g)
     metrics = run_metrics(p, bt, ledger, fuel_g, decisions.costate, equivalence_factor)
     if violations:
-        status = "infeasible"
+        status = Status.INFEASIBLE
         message = f"{len(violations)} constraint violation(s); first: {violations[0]}"
-    elif decisions.status == "target_missed":
-        status, message = "target_missed", decisions.message
+    elif decisions.status == Status.TARGET_MISSED:
+        status, message = Status.TARGET_MISSED, decisions.message
     else:
-        status, message = "ok", decisions.message
+        status, message = Status.OK, decisions.message
     ds = timeseries_dataset(p, op, bt)
     if decisions.planned_soc is not None and decisions.planned_soc.shape == (n + 1,):
         ds["planned_soc"] = ("time", decisions.planned_soc[:-1],

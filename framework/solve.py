@@ -17,7 +17,7 @@ from emsbench.errors import EmsbenchError
 from emsbench.evaluator import evaluate
 from emsbench.problem import Problem, Scenario
 from emsbench.results import RunResult, build_tree, metrics_table, provenance_attrs, vehicle_group, write_results
-from emsbench.strategy import Strategy
+from emsbench.strategy import Status, Strategy
 from emsbench.vehicle import Vehicle
 
 
@@ -37,7 +37,7 @@ def run_one(strategy: Strategy, problem: Problem, *, cycle_name: str | None = No
     try:
         decisions = strategy.solve(problem)
     except EmsbenchError as exc:
-        return RunResult(strategy.name, name, problem.scenario.name, "failed", str(exc),
+        return RunResult(strategy.name, name, problem.scenario.name, Status.FAILED, str(exc),
                          solve_time_s=time.perf_counter() - t0, sweep=dict(sweep or {}))
     elapsed = time.perf_counter() - t0
     ev = evaluate(problem, decisions, equivalence_factor=equivalence_factor)

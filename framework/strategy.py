@@ -10,6 +10,7 @@ beside the evaluated figures, never instead of them.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
@@ -23,6 +24,25 @@ class StrategyOptions(BaseModel):
     """Base of every strategy's options: frozen, unknown keys rejected."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Status(StrEnum):
+    """The one status type of a run (a string enum: ``Status.OK == "ok"``).
+
+    ``ok`` and ``target_missed`` (the strategy could not meet its SoC target)
+    are the strategy's verdicts; ``infeasible`` (a route the vehicle cannot
+    drive, or decisions the evaluator rejects) and ``failed`` (the strategy
+    raised) are the judge's and the runner's.
+    """
+
+    OK = "ok"
+    TARGET_MISSED = "target_missed"
+    INFEASIBLE = "infeasible"
+    FAILED = "failed"
+
+
+#: Statuses whose metrics take part in comparisons.
+USABLE_STATUSES = (Status.OK, Status.TARGET_MISSED)
 
 
 @dataclass
@@ -56,7 +76,7 @@ class Decisions:
     t_erad_nm: np.ndarray
     costate: float | np.ndarray | None = None
     planned_soc: np.ndarray | None = None
-    status: str = "ok"
+    status: str = Status.OK
     message: str = ""
     info: dict[str, Any] = field(default_factory=dict)
 

@@ -7,6 +7,7 @@ same way, so their results read alike.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from typing import Literal
 
@@ -48,12 +49,9 @@ class CostateSearchOptions(SplitGridOptions):
 
 
 def search_settings(options: CostateSearchOptions) -> SearchSettings:
-    """The search settings carried by a strategy's options."""
-    return SearchSettings(match=options.match, soc_tolerance=options.soc_tolerance,
-                          max_iterations=options.max_iterations, min_costate_step=options.min_costate_step,
-                          costate_initial=options.costate_initial, costate_widen=options.costate_widen,
-                          solution_split=options.solution_split, max_splits=options.max_splits,
-                          split_margin=options.split_margin, mix_at_jump=options.mix_at_jump)
+    """The search settings carried by a strategy's options: every option named like a setting."""
+    names = {f.name for f in dataclasses.fields(SearchSettings)}
+    return SearchSettings(**{k: v for k, v in options.model_dump().items() if k in names})
 
 
 def record_search(dec: Decisions, outcome, build_time_s: float) -> Decisions:

@@ -29,7 +29,7 @@ from emsbench.optimal.bisection import BisectionResult, Trial, bisect_costate
 from emsbench.optimal.planner import Plan, battery_bounds, planned_fuel_g
 from emsbench.powertrain import battery_trajectory
 from emsbench.problem import Problem
-from emsbench.strategy import Decisions
+from emsbench.strategy import Decisions, Status
 
 
 class Planner(Protocol):
@@ -114,7 +114,7 @@ def _solve_segment(problem: Problem, seg: Segment, make_planner: Callable[[Probl
             break
         planner.set_battery_bounds(*battery_bounds(sub, bt.soc[:-1], settings.battery_margin))
         lam = res.lam
-    if (res.status == "target_missed" and settings.mix_at_jump and res.below is not None
+    if (res.status == Status.TARGET_MISSED and settings.mix_at_jump and res.below is not None
             and res.above is not None and abs(res.above.lam - res.below.lam) < settings.min_costate_step):
         mixed = _mix_at_jump(sub, seg, res, settings, aim, tol, getattr(planner, "accepts", None))
         if mixed is not None:
@@ -197,7 +197,7 @@ def _mix_at_jump(sub: Problem, seg: Segment, res: BisectionResult, settings: Sea
     if not found:
         return None
     err, (plan, bt), t = min(found, key=lambda f: (f[0], f[1]))[2]
-    res.status = "ok"
+    res.status = Status.OK
     res.message = (f"the SoC jumps across the target at costate {plan.lam:.7g}; the two optimal solutions "
                    f"either side are joined at interval {t}")
     plan.decisions.info["joined_at_interval"] = t
@@ -274,17 +274,17 @@ def _assemble(problem: Problem, segments: list[Segment], settings: SearchSetting
     soc = _trajectory(problem, segments, settings)
     final_error = (soc[-1] - problem.scenario.soc_final if settings.match == "evaluated"
                    else problem.scenario.soc_initial - soc[0])
-    missed = [s for s in segments if s.result.status != "ok"]
+    missed = [s for s in segments if s.result.status != Status.OK]
     if abs(final_error) > settings.soc_tolerance:
-        dec.status = "target_missed"
+        dec.status = Status.TARGET_MISSED
         dec.message = "; ".join(s.result.message for s in missed) or (
             f"final SoC misses the target by {final_error:+.5f}")
         missed = missed or segments
     first = segments[0].result if len(segments) == 1 else None
     dt = problem.dt_s
     joined = [s.plan.decisions.info.get("joined_at_interval") for s in segments]
-    notes = [s.result.message for s in segments if s.result.status == "ok" and s.result.message]
-    if notes and dec.status == "ok":
+    notes = [s.result.message for s in segments if s.result.status == Status.OK and s.result.message]
+    if notes and dec.status == Status.OK:
         dec.message = "; ".join(notes)
     dec.info = {
         "joined_at_interval": np.array([-1 if j is None else j + s.start for j, s in zip(joined, segments)]),

@@ -27,6 +27,7 @@ from emsbench.results import (build_tree, provenance_attrs, read_run, reprice_eq
                               write_results)
 from emsbench.results.plotting import plot_results
 from emsbench.results.tables import write_tables
+from emsbench.strategy import USABLE_STATUSES, Status
 from emsbench.study.plan import RunPoint, RunTask, Study, coords_key
 from emsbench.study.schema import STATUSES
 from emsbench.study.worker import resolve_study_vehicle
@@ -49,7 +50,7 @@ class StudyOutcome:
     @property
     def exit_code(self) -> int:
         """1 when any run failed or was infeasible, else 0 (target_missed counts as ok)."""
-        return 1 if self.counts.get("failed", 0) or self.counts.get("infeasible", 0) else 0
+        return 1 if self.counts.get(Status.FAILED, 0) or self.counts.get(Status.INFEASIBLE, 0) else 0
 
     def summary(self) -> str:
         total = sum(self.counts.values())
@@ -61,7 +62,7 @@ class StudyOutcome:
             lines.append(f"  ... and {len(self.failures) - 10} more (see {self.out_dir / 'logs'})")
         if self.failures:
             lines.append(f"logs: {self.out_dir / 'logs'}")
-        if self.counts.get("target_missed"):
+        if self.counts.get(Status.TARGET_MISSED):
             lines.append("note: target_missed runs are kept (their SoC missed the target); see "
                          "the status and message variables")
         if self.results_path is not None:
@@ -89,7 +90,7 @@ def run_file_finished(path: Path, inputs_hash: str) -> bool:
     except Exception:  # noqa: BLE001 - a damaged file is simply redone
         return False
     return attrs.get("inputs_hash") == inputs_hash and attrs.get("run_status") in (
-        "ok", "target_missed", "infeasible")
+        Status.OK, Status.TARGET_MISSED, Status.INFEASIBLE)
 
 
 def reference_targets(study: Study, out: Path) -> dict[tuple, float]:
@@ -105,7 +106,7 @@ def reference_targets(study: Study, out: Path) -> dict[tuple, float]:
         if not path.is_file():
             continue
         result, _ = read_run(path)
-        if result.status in ("ok", "target_missed") and "soc_final" in result.metrics:
+        if result.status in USABLE_STATUSES and "soc_final" in result.metrics:
             targets[(p.cycle, p.scenario, coords_key(p.sweep))] = float(result.metrics["soc_final"])
     return targets
 

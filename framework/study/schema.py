@@ -19,12 +19,13 @@ from pydantic import (BaseModel, ConfigDict, Discriminator, Field, StrictBool, S
 from emsbench import yamltree
 from emsbench.cycles.route import MAX_REPEAT
 from emsbench.errors import InputError, InputErrors
+from emsbench.strategy import Status
 from emsbench.yamltree import read_yaml_tree
 
 DEFAULT_VEHICLE = "spa_t8"
 LABEL_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_-]*$")
 NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
-STATUSES = ("ok", "target_missed", "infeasible", "failed")
+STATUSES = tuple(Status)
 
 
 # ---------------------------------------------------------------------------

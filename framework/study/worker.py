@@ -24,6 +24,7 @@ from emsbench.errors import EmsbenchError, InfeasibleError
 from emsbench.registry import make_strategy, resolve_cycle, resolve_vehicle
 from emsbench.results import RunResult
 from emsbench.solve import build_problem, run_one
+from emsbench.strategy import Status
 from emsbench.study.plan import RunTask, ScenarioEntry
 
 
@@ -101,26 +102,26 @@ def execute_task(task: RunTask) -> TaskOutcome:
     t0 = time.perf_counter()
 
     def failed(status: str, exc: BaseException) -> TaskOutcome:
-        msg = one_line(f"{type(exc).__name__}: {exc}" if status == "failed" else str(exc))
+        msg = one_line(f"{type(exc).__name__}: {exc}" if status == Status.FAILED else str(exc))
         result = RunResult(task.label, task.cycle_label, task.scenario["name"], status, msg,
                            solve_time_s=time.perf_counter() - t0, sweep=dict(task.sweep))
         tb = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
         return TaskOutcome(task.run_id, result, log_text(task, result, tb))
 
     if task.error:
-        return failed("failed", EmsbenchError(task.error))
+        return failed(Status.FAILED, EmsbenchError(task.error))
     try:
         problem = _problem(task)
         if isinstance(problem, InfeasibleError):
-            return failed("infeasible", problem)
+            return failed(Status.INFEASIBLE, problem)
         strategy = make_strategy(task.strategy, task.options)
         result = run_one(strategy, problem, cycle_name=task.cycle_label, sweep=task.sweep)
     except InfeasibleError as exc:
-        return failed("infeasible", exc)
+        return failed(Status.INFEASIBLE, exc)
     except Exception as exc:  # noqa: BLE001 - any error of a strategy or the model is recorded
-        return failed("failed", exc)
+        return failed(Status.FAILED, exc)
     result.strategy = task.label
-    log = None if result.status == "ok" else log_text(task, result, None)
+    log = None if result.status == Status.OK else log_text(task, result, None)
     return TaskOutcome(task.run_id, result, log)
 
 
