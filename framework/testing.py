@@ -113,7 +113,7 @@ def check_strategy(cls: type[Strategy], problem: Problem) -> Any:
     violations = getattr(result, "violations", None) or []
     listed = "\n  ".join(str(v) for v in violations) or "(none listed)"
     assert result.status == "ok", (
-        f"strategy {cls.name!r}: evaluator status {result.status!r}; violations:\n  {listed}")
+        f"strategy {cls.name!r}: evaluator status '{result.status}'; violations:\n  {listed}")
     return result
 
 
