@@ -64,8 +64,10 @@ def concatenate(cycles: Sequence[Cycle], name: str) -> Cycle:
                  grade_rad=grade, gear=gear, source=" + ".join(c.source or c.name for c in cycles))
 
 
-def resolve_cycle(name: str) -> Cycle:
-    """Default route resolver: a path ending in ``.csv`` is read from file, anything else is built in."""
+def _builtin_or_csv(name: str) -> Cycle:
+    """parse_route's default for a route's parts: a path ending in ``.csv`` from file, anything else
+    built in.  The public resolver, which knows the plugins' cycles too, is
+    :func:`emsbench.registry.resolve_cycle`."""
     if name.lower().endswith(".csv"):
         return load_cycle_csv(name)
     return load_builtin_cycle(name)
@@ -105,7 +107,8 @@ def parse_route(spec: str, resolve: Callable[[str], Cycle] | None = None) -> Cyc
         The route spec.
     resolve
         Maps a name (or a path ending in ``.csv``) to a :class:`Cycle`;
-        defaults to :func:`resolve_cycle`.
+        defaults to built-in names and CSV paths (:func:`emsbench.registry.resolve_cycle`
+        passes itself, so plugins' cycles work too).
 
     Returns
     -------
@@ -119,7 +122,7 @@ def parse_route(spec: str, resolve: Callable[[str], Cycle] | None = None) -> Cyc
         For an empty item or a bad repeat count (naming the spec), and
         whatever `resolve` raises for unknown names.
     """
-    resolve = resolve_cycle if resolve is None else resolve
+    resolve = _builtin_or_csv if resolve is None else resolve
     compact = re.sub(r"\s+", "", str(spec))
     if not compact:
         raise InputError("empty route", field=str(spec))

@@ -107,3 +107,14 @@ def test_the_global_optimum_is_a_role():
     regs = registries().strategies
     optima = [n for n in regs.names() if regs.get(n).global_optimum]
     assert optima == ["global_dp"]
+
+
+def test_every_subpackage_is_installed():
+    """A non-editable install ships only the packages pyproject.toml lists: every folder of the package must be."""
+    import tomllib
+
+    from helpers import REPO_ROOT
+
+    listed = set(tomllib.loads((REPO_ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    folders = {_module_name(p) for p in PACKAGE.rglob("__init__.py")}
+    assert folders - listed == set()
