@@ -116,5 +116,6 @@ def test_every_subpackage_is_installed():
     from helpers import REPO_ROOT
 
     listed = set(tomllib.loads((REPO_ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
-    folders = {_module_name(p) for p in PACKAGE.rglob("__init__.py")}
-    assert folders - listed == set()
+    source = REPO_ROOT / "framework"  # the source tree, not the installed copy (which lacks what is not listed)
+    folders = {".".join(["emsbench", *p.parent.relative_to(source).parts]) for p in source.rglob("__init__.py")}
+    assert folders and folders - listed == set()
