@@ -25,6 +25,7 @@ from emsbench import __version__
 from emsbench.powertrain import BatteryTrajectory, OperatingPoint, abs_tolerance_w, battery_trajectory, operating_point
 from emsbench.problem import Problem
 from emsbench.strategy import USABLE_STATUSES, Decisions, Status
+from emsbench.vehicle.modes import erad_kinetic_energy_j
 
 #: Units and long names of the time-series variables (DESIGN.md, Results).
 TIMESERIES_VARIABLES: dict[str, tuple[str, str]] = {
@@ -194,9 +195,8 @@ def energy_ledger(problem: Problem, op: OperatingPoint, bt: BatteryTrajectory, f
     e_crank_jump, e_gbin_jump = p.shaft_energy_change_j(np.arange(n), bt.prev_mode, op.mode)
     e_erad_jump = np.zeros(n)
     if veh.rear is not None:
-        j_sync = veh.rear.machine.inertia_kgm2 + veh.rear.reduction_inertia_kgm2 / veh.rear.reduction_ratio ** 2
-        w_sync2 = p.omega_erad_boundary_radps[:-1] ** 2
-        e_erad_jump = 0.5 * j_sync * w_sync2 * (bt.erad_start.astype(float) - bt.erad_stop)
+        e_erad_jump = (erad_kinetic_energy_j(veh.rear, p.omega_erad_boundary_radps[:-1])
+                       * (bt.erad_start.astype(float) - bt.erad_stop))
     ledger = {
         "fuel_j": fuel_g * lhv_jpg,
         "battery_chemical_j": float(np.sum(bt.chem_j)),

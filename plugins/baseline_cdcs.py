@@ -111,8 +111,6 @@ class BaselineCDCS(Strategy):
             # holds its own inertia and the brakes take what the gearbox input's deceleration pushes on
             return (0.0, tau / ratio) if veh.isg is not None else (tau, 0.0)
         if braking:
-            if problem.slip[i, m]:  # the launch element passes nothing: the crank holds its own inertia
-                return (0.0, tau / ratio) if veh.isg is not None else (tau, 0.0)
             # engine drag first (down to fuel cut-off), the ISG regenerates the rest (or, where the
             # crankshaft speeds up while the car brakes, drives it)
             t_ice = min(max(t_crank, t_drag), 0.0)

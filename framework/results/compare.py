@@ -24,10 +24,7 @@ import pandas as pd
 import xarray as xr
 
 from emsbench.evaluator import equivalent_fuel_g
-from emsbench.strategy import USABLE_STATUSES
 
-#: Statuses whose metrics take part in comparisons.
-USABLE_STATUS = USABLE_STATUSES
 RATIO_METRICS = ("fuel_g", "equivalent_fuel_g", "ice_starts", "gear_shifts", "erad_starts")
 _BASE_DIMS = ("strategy", "cycle", "scenario")
 

@@ -21,7 +21,8 @@ import xarray as xr
 import yaml
 
 from emsbench import __version__
-from emsbench.results.compare import USABLE_STATUS, delta_soc0_pct, gap_to_optimum_pct
+from emsbench.results.compare import delta_soc0_pct, gap_to_optimum_pct
+from emsbench.strategy import USABLE_STATUSES
 from emsbench.text import format_table
 from emsbench.vehicle.modes import erad_sync_curve
 
@@ -138,7 +139,7 @@ def build_tree(results: Sequence[RunResult], *, reference_strategy: str | None =
     ref_i = strategies.index(ref)
     arrays["delta_soc0_pct"] = delta_soc0_pct(arrays["soc_final"], ref_i)
     if optimum is not None and optimum in strategies:
-        usable = np.isin(strings["status"], USABLE_STATUS)
+        usable = np.isin(strings["status"], USABLE_STATUSES)
         arrays["gap_to_optimum_pct"] = gap_to_optimum_pct(arrays, usable, strategies.index(optimum))
 
     root = xr.Dataset(coords=coords)

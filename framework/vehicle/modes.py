@@ -49,6 +49,16 @@ def operating_modes(vehicle: Vehicle) -> tuple[Mode, ...]:
     return tuple(Mode(k, ice, erad, g) for k, (ice, erad, g) in enumerate(combos))
 
 
+def erad_sync_inertia_kgm2(rear: RearDrive) -> float:
+    """Inertia [kg m2] the ERAD's clutch synchronises, at the machine's speed: rotor and reduction."""
+    return rear.machine.inertia_kgm2 + rear.reduction_inertia_kgm2 / rear.reduction_ratio ** 2
+
+
+def erad_kinetic_energy_j(rear: RearDrive, omega_erad_radps):
+    """Kinetic energy [J] of the synchronised parts at ERAD speed ``omega_erad_radps``, J/2 w^2 (eq. 5.6)."""
+    return 0.5 * erad_sync_inertia_kgm2(rear) * np.asarray(omega_erad_radps, dtype=float) ** 2
+
+
 def erad_sync_curve(rear: RearDrive) -> tuple[np.ndarray, np.ndarray]:
     """Synchronisation time against ERAD speed, thesis eq. 5.8-5.9 (Figure 5.5).
 
@@ -61,7 +71,7 @@ def erad_sync_curve(rear: RearDrive) -> tuple[np.ndarray, np.ndarray]:
         Increasing ERAD speeds and the time to reach each from standstill.
     """
     m = rear.machine
-    j = m.inertia_kgm2 + rear.reduction_inertia_kgm2 / rear.reduction_ratio ** 2
+    j = erad_sync_inertia_kgm2(rear)
     h = rear.sync_step_s
     omegas = [0.0]
     w = 0.0
@@ -91,7 +101,6 @@ def erad_sync_energy_j(rear: RearDrive, omega_erad_radps, starting: bool):
     The rotor's kinetic energy J/2 (omega_wh i_egb)^2 is drawn divided by the
     synchronisation efficiency on a start and returned times it on a shutdown.
     """
-    j = rear.machine.inertia_kgm2 + rear.reduction_inertia_kgm2 / rear.reduction_ratio ** 2
-    e_kin = 0.5 * j * np.asarray(omega_erad_radps, dtype=float) ** 2
+    e_kin = erad_kinetic_energy_j(rear, omega_erad_radps)
     eta = rear.sync_efficiency
     return e_kin / eta if starting else -e_kin * eta
