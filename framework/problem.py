@@ -101,21 +101,28 @@ class Problem:
         self.soc_min, self.soc_max = scenario.window(vehicle)
         self.dt_s = float(grid.dt_s)
         self.modes: tuple[Mode, ...] = operating_modes(vehicle)
-        m = len(self.modes)
         self.ice_on = np.array([md.ice_on for md in self.modes])
         self.erad_on = np.array([md.erad_on for md in self.modes])
         self.gear = np.array([md.gear for md in self.modes], dtype=np.int64)
         self.initial_mode = next(md.index for md in self.modes if not md.ice_on and not md.erad_on)
 
-        ch, gb, eng = vehicle.chassis, vehicle.gearbox, vehicle.engine
+        ch = vehicle.chassis
         v = np.asarray(grid.speed_mps, dtype=float)
-        n = v.size
         self.speed_mps = v
         self.accel_mps2 = np.asarray(grid.accel_mps2, dtype=float)
         self.grade_rad = np.asarray(grid.grade_rad, dtype=float)
         self.omega_wheel_radps = v / ch.wheel_radius_m
         self.omega_wheel_start_radps = np.asarray(grid.speed_start_mps, dtype=float) / ch.wheel_radius_m
+        self._interval_speeds(vehicle)
+        self._demand_and_inertia(vehicle)
+        self.allowed = self._mechanically_possible(vehicle, grid.gear)
+        self._transition_structure(vehicle)
 
+    # ------------------------------------------------------------ construction steps
+    def _interval_speeds(self, vehicle: Vehicle) -> None:
+        """Shaft speeds during each interval, per mode (N, M) [rad/s], and the launch slip flags."""
+        gb, eng = vehicle.gearbox, vehicle.engine
+        n, m = self.omega_wheel_radps.size, len(self.modes)
         ratios = np.concatenate(([0.0], np.asarray(gb.ratios, dtype=float)))[self.gear]  # (M,)
         self.omega_gbin_radps = np.outer(self.omega_wheel_radps, ratios * gb.final_drive_ratio)
         self.omega_gbin_radps[:, ~self.ice_on] = 0.0
@@ -132,12 +139,19 @@ class Problem:
         self.omega_isg_radps = crank * vehicle.isg_ratio if vehicle.isg is not None else np.zeros_like(crank)
         self.omega_erad_radps = (self.omega_wheel_radps * vehicle.rear.reduction_ratio
                                  if vehicle.rear is not None else np.zeros(n))
-
-        # inertia where it sits (thesis eq. 4.11-4.21 written shaft by shaft): the vehicle, the
-        # wheels and the rear reduction (while coupled) at the axle, in the wheel demand; the
-        # crankshaft (engine + ISG) and the gearbox input upstream of the gear mesh, the ERAD rotor
-        # upstream of its reduction, so their inertia power is not passed through an efficiency
         self._shaft_speeds(vehicle, ratios * gb.final_drive_ratio, in_gear)
+
+    def _demand_and_inertia(self, vehicle: Vehicle) -> None:
+        """The wheel demand per mode and the inertia powers of the shafts upstream of it.
+
+        Inertia where it sits (thesis eq. 4.11-4.21 written shaft by shaft): the vehicle, the
+        wheels and the rear reduction (while coupled) at the axle, in the wheel demand; the
+        crankshaft (engine + ISG) and the gearbox input upstream of the gear mesh, the ERAD rotor
+        upstream of its reduction, so their inertia power is not passed through an efficiency.
+        """
+        ch, gb = vehicle.chassis, vehicle.gearbox
+        v = self.speed_mps
+        n, m = v.size, len(self.modes)
         j_axle = np.zeros((n, m))
         if vehicle.rear is not None:
             j_axle += np.where(self.erad_on, vehicle.rear.reduction_inertia_kgm2, 0.0)[None, :]
@@ -147,6 +161,7 @@ class Problem:
         self.p_req_w = self.t_req_nm * self.omega_wheel_radps[:, None]
         self.road_load_w = comp.road_load_force_n(ch, v, self.grade_rad) * v
         dt = self.dt_s
+        crank = self.omega_crank_radps
         e_crank = 0.5 * self.j_crank_kgm2 * np.diff(self.omega_crank_boundary_radps ** 2, axis=0)
         self.p_inertia_crank_w = e_crank / dt
         safe_crank = np.where(crank > 0, crank, 1.0)
@@ -158,8 +173,11 @@ class Problem:
         else:
             self.p_inertia_erad_w = np.zeros(n)
 
-        # mechanically possible modes
-        allowed = np.ones((n, m), dtype=bool)
+    def _mechanically_possible(self, vehicle: Vehicle, cycle_gear: np.ndarray | None) -> np.ndarray:
+        """(N, M) bool: every shaft within its speed range, and the cycle's prescribed gear if any."""
+        gb, eng = vehicle.gearbox, vehicle.engine
+        crank, idle = self.omega_crank_radps, eng.idle_speed_radps
+        allowed = np.ones(crank.shape, dtype=bool)
         ok_crank = (crank <= eng.max_speed_radps * (1 + 1e-12)) & (crank >= idle * (1 - 1e-12))
         allowed &= np.where(self.ice_on[None, :], ok_crank, True)
         if vehicle.isg is not None:
@@ -168,15 +186,18 @@ class Problem:
         if vehicle.rear is not None:
             ok_erad = self.omega_erad_radps <= vehicle.rear.machine.max_speed_radps * (1 + 1e-12)
             allowed &= np.where(self.erad_on[None, :], ok_erad[:, None], True)
-        if grid.gear is not None:
-            g = np.asarray(grid.gear, dtype=np.int64)
+        if cycle_gear is not None:
+            g = np.asarray(cycle_gear, dtype=np.int64)
             if g.max(initial=0) > gb.n_gears:
                 raise InputError(f"the cycle prescribes gear {g.max()} but the vehicle "
                                  f"'{vehicle.name}' has {gb.n_gears} gears", field="gear")
             allowed &= np.where(self.ice_on[None, :], self.gear[None, :] == g[:, None], True)
-        self.allowed = allowed
+        return allowed
 
-        # transition structure (5.4)
+    def _transition_structure(self, vehicle: Vehicle) -> None:
+        """Which mode pairs start or stop a machine or shift, and what each change costs (5.4)."""
+        eng = vehicle.engine
+        n, m = self.omega_wheel_radps.size, len(self.modes)
         prev, new = np.meshgrid(np.arange(m), np.arange(m), indexing="ij")
         self.ice_start = ~self.ice_on[prev] & self.ice_on[new]
         self.erad_start = ~self.erad_on[prev] & self.erad_on[new]

@@ -6,7 +6,7 @@ The shipped cycles and their provenance are described in ``data/PROVENANCE.md``.
 from emsbench.cycles.cycle import (ALLOWED_COLUMNS, Cycle, builtin_cycle_names, builtin_cycle_path, cycle_stats,
                                    load_builtin_cycle, load_cycle_csv)
 from emsbench.cycles.resample import QuasiStaticGrid, resample
-from emsbench.cycles.route import concatenate, parse_route, route_item
+from emsbench.cycles.route import concatenate, parse_route, route_item, shape_route
 
 __all__ = [
     "ALLOWED_COLUMNS",
@@ -21,4 +21,5 @@ __all__ = [
     "parse_route",
     "resample",
     "route_item",
+    "shape_route",
 ]

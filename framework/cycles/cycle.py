@@ -222,6 +222,39 @@ def load_cycle_csv(path: str | PathLike, name: str | None = None) -> Cycle:
     """
     p = pathlib.Path(path)
     src = str(path)
+    header, header_line, rows = _csv_rows(_read_text(p, src), src)
+    cols = _checked_header(header, header_line, src)
+    if len(rows) < 2:
+        raise InputError(f"a cycle needs at least two samples, got {len(rows)}", source=src)
+    data = _parse_table(header, cols, rows, src)
+    lines = [ln for ln, _ in rows]
+    name_of = dict(zip(cols, header))
+    t = data[TIME_COLUMN]
+    _check_increasing(t, lines, src, name_of[TIME_COLUMN])
+    sc = next(c for c in cols if c in SPEED_COLUMNS)
+    neg = data[sc] < 0
+    if np.any(neg):
+        k = int(np.argmax(neg))
+        raise InputError(f"speed must be non-negative, got {data[sc][k]:g}",
+                         source=src, line=lines[k], field=name_of[sc])
+    v = data[sc] / SPEED_COLUMNS[sc]
+
+    grade = None
+    if "grade_pct" in data:
+        grade = np.arctan(data["grade_pct"] / 100.0)
+        steep = ~(np.abs(grade) < np.pi / 2)
+        if np.any(steep):
+            k = int(np.argmax(steep))
+            raise InputError("grade too steep", source=src, line=lines[k], field=name_of["grade_pct"])
+    elif "altitude_m" in data:
+        grade = _grade_from_altitude(t, v, data["altitude_m"], lines, src)
+    gear = _gear_column(data["gear"], lines, src, name_of["gear"]) if "gear" in data else None
+    return Cycle(name=p.stem if name is None else name, time_s=t, speed_mps=v,
+                 grade_rad=grade, gear=gear, source=src)
+
+
+def _read_text(p: pathlib.Path, src: str) -> str:
+    """The file's text (UTF-8, an optional byte-order mark dropped)."""
     try:
         raw = p.read_bytes()
     except FileNotFoundError:
@@ -229,10 +262,13 @@ def load_cycle_csv(path: str | PathLike, name: str | None = None) -> Cycle:
     except OSError as exc:
         raise InputError(f"cannot read cycle file: {exc.strerror or exc}", source=src) from None
     try:
-        text = raw.decode("utf-8-sig")
+        return raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise InputError(f"not UTF-8 text (byte {exc.start})", source=src) from None
 
+
+def _csv_rows(text: str, src: str) -> tuple[list[str], int, list[tuple[int, list[str]]]]:
+    """(header cells, header line, [(line, cells)] of the data rows); comments and blank lines skipped."""
     header: list[str] | None = None
     header_line = 0
     rows: list[tuple[int, list[str]]] = []
@@ -247,7 +283,11 @@ def load_cycle_csv(path: str | PathLike, name: str | None = None) -> Cycle:
             rows.append((lineno, cells))
     if header is None:
         raise InputError("empty cycle file (no header line)", source=src)
+    return header, header_line, rows
 
+
+def _checked_header(header: list[str], header_line: int, src: str) -> list[str]:
+    """The lower-cased column names, checked: known, unique, time and exactly one speed, one grade source."""
     cols = [c.lower() for c in header]
     allowed = ", ".join(ALLOWED_COLUMNS)
     seen: set[str] = set()
@@ -267,53 +307,38 @@ def load_cycle_csv(path: str | PathLike, name: str | None = None) -> Cycle:
     if "grade_pct" in seen and "altitude_m" in seen:
         raise InputError("give either 'grade_pct' or 'altitude_m', not both",
                          source=src, line=header_line)
-    if len(rows) < 2:
-        raise InputError(f"a cycle needs at least two samples, got {len(rows)}", source=src)
+    return cols
 
+
+def _parse_table(header: list[str], cols: list[str], rows: list[tuple[int, list[str]]],
+                 src: str) -> dict[str, np.ndarray]:
+    """Column name -> float values; every row must have one finite number per column."""
     data = {c: np.empty(len(rows)) for c in cols}
-    lines = [ln for ln, _ in rows]
     for i, (lineno, cells) in enumerate(rows):
         if len(cells) != len(cols):
             raise InputError(f"expected {len(cols)} cells, got {len(cells)}", source=src, line=lineno)
         for orig, c, cell in zip(header, cols, cells):
             data[c][i] = _parse_float(cell, src, lineno, orig)
+    return data
 
-    name_of = dict(zip(cols, header))
-    t = data[TIME_COLUMN]
+
+def _check_increasing(t: np.ndarray, lines: list[int], src: str, field: str) -> None:
     with np.errstate(over="ignore"):
         bad = ~(np.diff(t) > 0)
     if np.any(bad):
         k = int(np.argmax(bad)) + 1
         raise InputError(f"time must be strictly increasing ({t[k]:g} after {t[k - 1]:g})",
-                         source=src, line=lines[k], field=name_of[TIME_COLUMN])
-    sc = speed_cols[0]
-    neg = data[sc] < 0
-    if np.any(neg):
-        k = int(np.argmax(neg))
-        raise InputError(f"speed must be non-negative, got {data[sc][k]:g}",
-                         source=src, line=lines[k], field=name_of[sc])
-    v = data[sc] / SPEED_COLUMNS[sc]
+                         source=src, line=lines[k], field=field)
 
-    grade = None
-    if "grade_pct" in data:
-        grade = np.arctan(data["grade_pct"] / 100.0)
-        steep = ~(np.abs(grade) < np.pi / 2)
-        if np.any(steep):
-            k = int(np.argmax(steep))
-            raise InputError("grade too steep", source=src, line=lines[k], field=name_of["grade_pct"])
-    elif "altitude_m" in data:
-        grade = _grade_from_altitude(t, v, data["altitude_m"], lines, src)
-    gear = None
-    if "gear" in data:
-        g = data["gear"]
-        bad = ~((g >= 0) & (g <= MAX_GEAR) & (g == np.round(g)))
-        if np.any(bad):
-            k = int(np.argmax(bad))
-            raise InputError(f"gear must be an integer 0..{MAX_GEAR}, got {g[k]:g}",
-                             source=src, line=lines[k], field=name_of["gear"])
-        gear = g.astype(np.int64)
-    return Cycle(name=p.stem if name is None else name, time_s=t, speed_mps=v,
-                 grade_rad=grade, gear=gear, source=src)
+
+def _gear_column(g: np.ndarray, lines: list[int], src: str, field: str) -> np.ndarray:
+    """The prescribed gears as integers 0..MAX_GEAR (0 = neutral)."""
+    bad = ~((g >= 0) & (g <= MAX_GEAR) & (g == np.round(g)))
+    if np.any(bad):
+        k = int(np.argmax(bad))
+        raise InputError(f"gear must be an integer 0..{MAX_GEAR}, got {g[k]:g}",
+                         source=src, line=lines[k], field=field)
+    return g.astype(np.int64)
 
 
 # ---------------------------------------------------------------------------

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Callable, Sequence
 
@@ -139,3 +140,33 @@ def parse_route(spec: str, resolve: Callable[[str], Cycle] | None = None) -> Cyc
     route = concatenate(parts, name=compact)
     return Cycle(name=compact, time_s=route.time_s, speed_mps=route.speed_mps,
                  grade_rad=route.grade_rad, gear=route.gear, source=compact)
+
+
+def shape_route(route: Cycle, name: str, *, repeat: int = 1, grade_pct: float | None = None,
+                source: str | None = None) -> Cycle:
+    """A study's cycle entry from its route: driven `repeat` times, optionally on a constant grade.
+
+    Parameters
+    ----------
+    route
+        The resolved route (:func:`emsbench.registry.resolve_cycle`).
+    name
+        Name of the result (the entry's label).
+    repeat
+        How many times the route is driven end to end (:func:`concatenate`).
+    grade_pct
+        A constant road grade [%] replacing the route's own (angle = atan(pct/100)); ``None`` keeps it.
+    source
+        Source recorded when the route has none.
+
+    Returns
+    -------
+    Cycle
+    """
+    if repeat > 1:
+        route = concatenate([route] * int(repeat), name=name)
+    grade = route.grade_rad
+    if grade_pct is not None:
+        grade = np.full(route.time_s.shape, math.atan(float(grade_pct) / 100.0))
+    return Cycle(name=name, time_s=route.time_s, speed_mps=route.speed_mps, grade_rad=grade,
+                 gear=route.gear, source=route.source or source)

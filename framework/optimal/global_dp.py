@@ -52,8 +52,8 @@ Read-out
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -232,58 +232,136 @@ def solve_global(problem: Problem, table: SplitTable, soc_points: int,
     every candidate where none of those is feasible); ``None``: every
     candidate everywhere (exact, slower).
     """
-    offsets = () if transition_neighbours is None else tuple(
-        d for k in range(1, transition_neighbours + 1) for d in (-k, k))
-    p = problem
-    veh = p.vehicle
-    bat = veh.battery
-    n, m, dt = p.n_intervals, p.n_modes, p.dt_s
-    q_as = bat.capacity_as
-    e_ice_j = veh.transitions.ice_start_energy_j
-    target = p.scenario.soc_final
-    soc_min, soc_max = p.soc_min, p.soc_max
-    step = (soc_max - soc_min) / (soc_points - 1)
-    vf = ValueFunction(soc_min, step, soc_points)
-    grid = vf.grid
-    u, r_d, r_c, lo_w, hi_w = _battery_at(bat, grid)
-    grid_at_flat = (u, r_d, r_c, lo_w, hi_w)
-    grid_at = tuple(q[:, None] for q in grid_at_flat)
-    lo_max, hi_start_min = float(np.max(lo_w)), float(np.min(hi_w - e_ice_j / dt))
-    hi_start_w = hi_w - e_ice_j / dt  # the forward_ecms rule: room for an engine start in every interval
-    kind = _transition_kinds(p)
-    fuel_tr_g = p.transition_fuel_g
-    p_batt_all, fuel_gps, feasible = exact_candidates(p, table)
-    keep = pareto_mask(p_batt_all, fuel_gps, feasible, np.full(n, float(np.max(lo_w))))
-    fuel_g_all = fuel_gps * dt
-    rows = np.arange(m)
+    dp = _GlobalDP(problem, table, soc_points, transition_neighbours)
+    t0 = time.perf_counter()
+    values, bnd, bnd_v = dp.backward(progress)
+    t_back = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    v0, dec, recoveries, fuel_total_g = dp.read_out(values, bnd, bnd_v)
+    t_fwd = time.perf_counter() - t1
+    return GlobalSolution(dec, v0, dp.grid, values, bnd, bnd_v, t_back, t_fwd, recoveries, fuel_total_g)
 
-    def _invert(s_end, p_w, extra, sync, tsy):
+
+@dataclass
+class _Stage:
+    """One interval's backward step: the value without a transition, per kind with one, and boundaries."""
+
+    g_kind: np.ndarray  # (8, S, M) value per transition kind, grid SoC and mode
+    kind_b: np.ndarray  # (8, M) boundary SoC per kind and mode
+    kind_vb: np.ndarray  # (8, M) value at that boundary
+
+
+class _GlobalDP:
+    """The backward pass and the read-out of :func:`solve_global` over one problem."""
+
+    _EPS = 1e-12
+
+    def __init__(self, problem: Problem, table: SplitTable, soc_points: int, transition_neighbours: int | None):
+        self.offsets = () if transition_neighbours is None else tuple(
+            d for k in range(1, transition_neighbours + 1) for d in (-k, k))
+        self.exhaustive = transition_neighbours is None
+        p = self.p = problem
+        self.table = table
+        bat = self.bat = p.vehicle.battery
+        self.n, self.m, self.dt = p.n_intervals, p.n_modes, p.dt_s
+        self.q_as = bat.capacity_as
+        self.e_ice_j = p.vehicle.transitions.ice_start_energy_j
+        self.target = p.scenario.soc_final
+        self.soc_min, self.soc_max = p.soc_min, p.soc_max
+        self.soc_points = soc_points
+        self.step = (self.soc_max - self.soc_min) / (soc_points - 1)
+        self.vf = ValueFunction(self.soc_min, self.step, soc_points)
+        self.grid = self.vf.grid
+        self.grid_at_flat = _battery_at(bat, self.grid)
+        self.grid_at = tuple(q[:, None] for q in self.grid_at_flat)
+        lo_w, hi_w = self.grid_at_flat[3], self.grid_at_flat[4]
+        self.lo_max, self.hi_start_min = float(np.max(lo_w)), float(np.min(hi_w - self.e_ice_j / self.dt))
+        self.hi_start_w = hi_w - self.e_ice_j / self.dt  # the forward_ecms rule: room for an engine start
+        self.kind = _transition_kinds(p)
+        self.fuel_tr_g = p.transition_fuel_g
+        self.p_batt_all, fuel_gps, self.feasible = exact_candidates(p, table)
+        self.keep = pareto_mask(self.p_batt_all, fuel_gps, self.feasible, np.full(self.n, float(np.max(lo_w))))
+        self.fuel_g_all = fuel_gps * self.dt
+        self.rows = np.arange(self.m)
+
+    # ------------------------------------------------------------ battery step helpers
+    def _invert(self, s_end, p_w, extra, sync, tsy):
         """Start SoC whose interval (candidate power ``p_w`` plus transition) ends at ``s_end``."""
         s_st = np.asarray(s_end, dtype=float).copy()
         for _ in range(3):  # the charge hardly depends on the SoC: each pass gains ~3 digits
-            charge, _ = interval_charge_as(bat, p_w, extra, sync, tsy, dt,
+            charge, _ = interval_charge_as(self.bat, p_w, extra, sync, tsy, self.dt,
                                            np.clip(np.nan_to_num(s_st, nan=1.0, posinf=1.0), 0.0, 1.0))
-            s_st = s_end + charge / q_as
+            s_st = s_end + charge / self.q_as
         return np.nan_to_num(s_st, nan=_INF)
 
-    def _admissible_at(s_st, p_w, extra):
+    def _admissible_at(self, s_st, p_w, extra):
         """Battery limits at the start SoC (the engine-start room kept as everywhere) and the window."""
-        lo, hi = comp.battery_power_limits_w(bat, np.clip(np.nan_to_num(s_st, posinf=1.0), 0.0, 1.0))
-        return np.isfinite(s_st) & (p_w >= lo) & (p_w <= hi - e_ice_j / dt) & (s_st <= soc_max + eps)
+        lo, hi = comp.battery_power_limits_w(self.bat, np.clip(np.nan_to_num(s_st, posinf=1.0), 0.0, 1.0))
+        return (np.isfinite(s_st) & (p_w >= lo) & (p_w <= hi - self.e_ice_j / self.dt)
+                & (s_st <= self.soc_max + self._EPS))
 
-    eps = 1e-12
-    values = np.empty((n + 1, soc_points, m))
-    bnd = np.empty((n + 1, m))
-    bnd_v = np.empty((n + 1, m))
-    values[n] = np.where(grid >= target - 1e-12, 0.0, _INF)[:, None]
-    bnd[n], bnd_v[n] = target, 0.0
-    t0 = time.perf_counter()
-    for i in range(n - 1, -1, -1):
-        v_next, b_next, vb_next = values[i + 1], bnd[i + 1], bnd_v[i + 1]
-        mi, ki = np.nonzero(keep[i])  # candidates sorted by mode
-        pb = p_batt_all[i, mi, ki]
-        fuel = fuel_g_all[i, mi, ki]
-        # --- the interval without a transition: G0[s, mode] over all candidates
+    # ------------------------------------------------------------ backward pass
+    def backward(self, progress):
+        """Cost-to-go (N+1, S, M), boundary SoC (N+1, M) and boundary value (N+1, M)."""
+        n, m, rows = self.n, self.m, self.rows
+        values = np.empty((n + 1, self.soc_points, m))
+        bnd = np.empty((n + 1, m))
+        bnd_v = np.empty((n + 1, m))
+        values[n] = np.where(self.grid >= self.target - 1e-12, 0.0, _INF)[:, None]
+        bnd[n], bnd_v[n] = self.target, 0.0
+        kind = self.kind
+        for i in range(n - 1, -1, -1):
+            st = self._stage(i, values[i + 1], bnd[i + 1], bnd_v[i + 1])
+            # V[s, prev] = min over mode of transition fuel + G_kind(prev, mode)[s, mode]
+            sel = st.g_kind[kind, :, rows[None, :]]  # (M_prev, M, S)
+            tot = sel + self.fuel_tr_g[i][:, :, None]
+            values[i] = np.min(tot, axis=1).T
+            bb = st.kind_b[kind, rows[None, :]]  # (M_prev, M)
+            bv = st.kind_vb[kind, rows[None, :]] + self.fuel_tr_g[i]
+            bv = np.where(np.isfinite(bb), bv, _INF)
+            order = np.lexsort((bv, bb), axis=1)[:, 0]
+            b_i = bb[rows, order]
+            vb_i = bv[rows, order]
+            low = b_i < self.soc_min + self._EPS
+            bnd[i] = np.where(low, self.soc_min, b_i)
+            bnd_v[i] = np.where(low, values[i, 0], vb_i)
+            if progress is not None:
+                progress(n - i, n)
+        return values, bnd, bnd_v
+
+    def _stage(self, i: int, v_next, b_next, vb_next) -> _Stage:
+        """Interval `i`'s value per (transition kind, grid SoC, mode) from the next cost-to-go."""
+        soc_points, m = self.soc_points, self.m
+        mi, ki = np.nonzero(self.keep[i])  # candidates sorted by mode
+        pb = self.p_batt_all[i, mi, ki]
+        fuel = self.fuel_g_all[i, mi, ki]
+        g0, b0, vb0, kstar, cb, seg_start, seg_end = self._without_transition(
+            mi, pb, fuel, v_next, b_next, vb_next)
+        low = b0 < self.soc_min + self._EPS  # not binding: the grid's lowest point is feasible
+        b0 = np.where(low, self.soc_min, b0)
+        vb0 = np.where(low, g0[0], vb0)
+        # --- with a transition from the previous mode: its battery power inside the interval's current.
+        st = _Stage(np.full((8, soc_points, m), _INF), np.full((8, m), _INF), np.full((8, m), _INF))
+        st.g_kind[0] = g0
+        st.kind_b[0], st.kind_vb[0] = b0, vb0
+        feasible_modes = np.zeros(m, dtype=bool)
+        feasible_modes[mi] = True
+        for kd in np.unique(self.kind):
+            if kd == 0 or not mi.size:
+                continue
+            cols = self.rows[(self.kind == kd).any(axis=0) & feasible_modes]
+            if not cols.size:
+                continue
+            self._with_transition(st, i, int(kd), cols, pb, fuel, kstar, cb, seg_start, seg_end,
+                                  v_next, b_next, vb_next)
+        return st
+
+    def _without_transition(self, mi, pb, fuel, v_next, b_next, vb_next):
+        """G0[s, mode] over all kept candidates, its arg-min, each mode's most-charging candidate at the
+        boundary, and the candidate segment of each mode."""
+        soc_points, m, grid, step, eps = self.soc_points, self.m, self.grid, self.step, self._EPS
+        bat, dt, q_as = self.bat, self.dt, self.q_as
+        u, r_d, r_c, lo_w, _ = self.grid_at_flat
         g0 = np.full((soc_points, m), _INF)
         b0 = np.full(m, _INF)
         vb0 = np.full(m, _INF)
@@ -291,174 +369,156 @@ def solve_global(problem: Problem, table: SplitTable, soc_points: int,
         cb = np.full(m, -1)  # the most-charging candidate at the boundary
         seg_start = np.zeros(m, dtype=np.int64)  # each mode's candidates: mi[seg_start:seg_end]
         seg_end = np.zeros(m, dtype=np.int64)
-        if mi.size:
-            # eq. 4.30 at every grid SoC: dSoC = 2 P f_c dt / (Q (U + sqrt(U^2 - 4 R P))), written with the
-            # sign of each column's power known (the hot loop: 20 % faster than the general
-            # comp.battery_current_from_ocv_a, which the exact transition options and the read-out use)
-            dis = pb >= 0.0
-            r4p = np.where(dis, 4.0 * pb, 0.0)[None, :] * r_d[:, None]
-            r4p += np.where(dis, 0.0, 4.0 * pb)[None, :] * r_c[:, None]
-            with np.errstate(invalid="ignore"):
-                den = np.sqrt(np.subtract(u[:, None] ** 2, r4p, out=r4p), out=r4p)
-            den += u[:, None]
-            s_next = (2.0 * dt / q_as) * np.where(dis, 1.0, bat.coulombic_efficiency) * pb / den
-            np.subtract(grid[:, None], s_next, out=s_next)
-            val = vf(v_next, b_next, vb_next, s_next, mi[None, :])
-            val += fuel[None, :]
-            val[np.isnan(s_next)] = _INF  # beyond what the cells can deliver
-            # the window: only rows within reach of an edge can leave it
-            reach = 1.5 * float(np.nanmax(np.abs(s_next[[0, -1]] - grid[[0, -1], None]), initial=0.0)) + step
-            edge = np.flatnonzero((grid < soc_min + reach) | (grid > soc_max - reach))
-            if edge.size:
-                sn = s_next[edge]
-                val[edge] = np.where((sn >= soc_min - eps) & (sn <= soc_max + eps), val[edge], _INF)
-            # battery limits at the grid SoC: only candidates near a limit somewhere on the grid
-            near = np.flatnonzero((pb < lo_max) | (pb > hi_start_min))
-            if near.size:
-                pn = pb[near][None, :]
-                val[:, near] = np.where((pn >= lo_w[:, None]) & (pn <= hi_start_w[:, None]), val[:, near], _INF)
-            starts = np.flatnonzero(np.r_[True, mi[1:] != mi[:-1]])
-            seg_start[mi[starts]] = starts
-            seg_end[mi[starts]] = np.r_[starts[1:], mi.size]
-            gmin = np.minimum.reduceat(val, starts, axis=1)
-            g0[:, mi[starts]] = gmin
-            n_c = mi.size
-            seg = np.repeat(np.arange(starts.size), np.diff(np.r_[starts, n_c]))
-            score = np.where((val == gmin[:, seg]) & (val < _INF), n_c - np.arange(n_c), 0)
-            first_min = n_c - np.maximum.reduceat(score, starts, axis=1)
-            kstar[:, mi[starts]] = np.where(first_min < n_c, first_min, -1)
-            # boundary: the start SoC from which each candidate lands on the next boundary
-            bt = b_next[mi]
-            s_st = _invert(bt, pb, 0.0, 0.0, 0.0)
-            cb_ok = _admissible_at(s_st, pb, np.zeros_like(pb)) & np.isfinite(bt)
-            s_key = np.where(cb_ok, s_st, _INF)
-            order = np.lexsort((fuel, s_key, mi))
-            first = order[np.flatnonzero(np.r_[True, mi[order][1:] != mi[order][:-1]])]
-            fin = np.isfinite(s_key[first])
-            b0[mi[first]] = s_key[first]
-            vb0[mi[first]] = np.where(fin, fuel[first] + vb_next[mi[first]], _INF)
-            cb[mi[first]] = np.where(fin, first, -1)
-        low = b0 < soc_min + eps  # not binding: the grid's lowest point is feasible
-        b0 = np.where(low, soc_min, b0)
-        vb0 = np.where(low, g0[0], vb0)
-        # --- with a transition from the previous mode: its battery power inside the interval's current.
-        # Two candidates are evaluated exactly at every grid SoC: G0's optimum and the most-charging one
-        # (so every state above the transition's boundary keeps a feasible option).
-        g_kind = np.full((8, soc_points, m), _INF)
-        g_kind[0] = g0
-        kind_b = np.full((8, m), _INF)  # boundary of each (kind, mode)
-        kind_vb = np.full((8, m), _INF)
-        kind_b[0], kind_vb[0] = b0, vb0
-        feasible_modes = np.zeros(m, dtype=bool)
-        feasible_modes[mi] = True
-        for kd in np.unique(kind):
-            if kd == 0 or not mi.size:
-                continue
-            cols = rows[(kind == kd).any(axis=0) & feasible_modes]
-            if not cols.size:
-                continue
-            ex, sy, tsy = transition_battery(p, i, np.array(kd))
+        if not mi.size:
+            return g0, b0, vb0, kstar, cb, seg_start, seg_end
+        # eq. 4.30 at every grid SoC: dSoC = 2 P f_c dt / (Q (U + sqrt(U^2 - 4 R P))), written with the
+        # sign of each column's power known (the hot loop: 20 % faster than the general
+        # comp.battery_current_from_ocv_a, which the exact transition options and the read-out use)
+        dis = pb >= 0.0
+        r4p = np.where(dis, 4.0 * pb, 0.0)[None, :] * r_d[:, None]
+        r4p += np.where(dis, 0.0, 4.0 * pb)[None, :] * r_c[:, None]
+        with np.errstate(invalid="ignore"):
+            den = np.sqrt(np.subtract(u[:, None] ** 2, r4p, out=r4p), out=r4p)
+        den += u[:, None]
+        s_next = (2.0 * dt / q_as) * np.where(dis, 1.0, bat.coulombic_efficiency) * pb / den
+        np.subtract(grid[:, None], s_next, out=s_next)
+        val = self.vf(v_next, b_next, vb_next, s_next, mi[None, :])
+        val += fuel[None, :]
+        val[np.isnan(s_next)] = _INF  # beyond what the cells can deliver
+        # the window: only rows within reach of an edge can leave it
+        reach = 1.5 * float(np.nanmax(np.abs(s_next[[0, -1]] - grid[[0, -1], None]), initial=0.0)) + step
+        edge = np.flatnonzero((grid < self.soc_min + reach) | (grid > self.soc_max - reach))
+        if edge.size:
+            sn = s_next[edge]
+            val[edge] = np.where((sn >= self.soc_min - eps) & (sn <= self.soc_max + eps), val[edge], _INF)
+        # battery limits at the grid SoC: only candidates near a limit somewhere on the grid
+        near = np.flatnonzero((pb < self.lo_max) | (pb > self.hi_start_min))
+        if near.size:
+            pn = pb[near][None, :]
+            val[:, near] = np.where((pn >= lo_w[:, None]) & (pn <= self.hi_start_w[:, None]), val[:, near], _INF)
+        starts = np.flatnonzero(np.r_[True, mi[1:] != mi[:-1]])
+        seg_start[mi[starts]] = starts
+        seg_end[mi[starts]] = np.r_[starts[1:], mi.size]
+        gmin = np.minimum.reduceat(val, starts, axis=1)
+        g0[:, mi[starts]] = gmin
+        n_c = mi.size
+        seg = np.repeat(np.arange(starts.size), np.diff(np.r_[starts, n_c]))
+        score = np.where((val == gmin[:, seg]) & (val < _INF), n_c - np.arange(n_c), 0)
+        first_min = n_c - np.maximum.reduceat(score, starts, axis=1)
+        kstar[:, mi[starts]] = np.where(first_min < n_c, first_min, -1)
+        # boundary: the start SoC from which each candidate lands on the next boundary
+        bt = b_next[mi]
+        s_st = self._invert(bt, pb, 0.0, 0.0, 0.0)
+        cb_ok = self._admissible_at(s_st, pb, np.zeros_like(pb)) & np.isfinite(bt)
+        s_key = np.where(cb_ok, s_st, _INF)
+        order = np.lexsort((fuel, s_key, mi))
+        first = order[np.flatnonzero(np.r_[True, mi[order][1:] != mi[order][:-1]])]
+        fin = np.isfinite(s_key[first])
+        b0[mi[first]] = s_key[first]
+        vb0[mi[first]] = np.where(fin, fuel[first] + vb_next[mi[first]], _INF)
+        cb[mi[first]] = np.where(fin, first, -1)
+        return g0, b0, vb0, kstar, cb, seg_start, seg_end
 
-            def option(cand, soc_, col, at):
-                """Exact value of candidate ``cand`` (index into mi/ki, -1: none) from ``soc_`` in mode ``col``."""
-                valid = cand >= 0
-                cc = np.where(valid, cand, 0)
-                pbc = pb[cc]
-                charge, okc = interval_charge_as(bat, pbc, ex, sy, tsy, dt, soc_, at)
-                s_nx = soc_ - charge / q_as
-                lo_s, hi_s = at[3], at[4]
-                okk = (valid & okc & (pbc >= lo_s) & (pbc <= hi_s - e_ice_j / dt)
-                       & (s_nx >= soc_min - eps) & (s_nx <= soc_max + eps))
-                v = vf(v_next, b_next, vb_next, np.where(okk, s_nx, soc_min), col) + fuel[cc]
-                return np.where(okk, v, _INF)
+    def _with_transition(self, st: _Stage, i, kd, cols, pb, fuel, kstar, cb, seg_start, seg_end,
+                         v_next, b_next, vb_next) -> None:
+        """Fill `st` for transition kind `kd` in modes `cols`.
 
-            # G0's optimum and its neighbours along the mode's candidates: over a long horizon the
-            # transition's battery power moves the optimum by a candidate or two
-            ks_c = kstar[:, cols]
-            lo_c, hi_c = seg_start[cols][None, :], seg_end[cols][None, :] - 1
-            gk = option(ks_c, grid[:, None], cols[None, :], grid_at)
-            for d in offsets:
-                near_c = np.where(ks_c >= 0, np.clip(ks_c + d, lo_c, hi_c), -1)
-                gk = np.minimum(gk, option(near_c, grid[:, None], cols[None, :], grid_at))
-            cbc = cb[cols]
-            okb = cbc >= 0
-            cbi = np.where(okb, cbc, 0)
-            b_end = b_next[cols]
-            s_b = _invert(b_end, pb[cbi], ex, sy, tsy)
-            okb &= _admissible_at(s_b, pb[cbi], ex) & np.isfinite(b_end)
-            kind_b[kd, cols] = np.where(okb, s_b, _INF)
-            kind_vb[kd, cols] = np.where(okb, fuel[cbi] + vb_next[cols], _INF)
-            # where none of those reaches a feasible state (next to the boundary, or where only the
-            # transition's own energy makes the mode feasible): every candidate of the mode
-            todo = ~(gk < _INF) if transition_neighbours is not None else np.ones_like(gk, dtype=bool)
-            rr, cc_ = np.nonzero(todo & (seg_end[cols] > seg_start[cols])[None, :]
-                                 & (grid[:, None] >= kind_b[kd, cols][None, :] - step))
-            if rr.size:
-                c_sub = cols[cc_][:, None]
-                cand = seg_start[c_sub] + np.arange(int(np.max(seg_end[cols] - seg_start[cols])))[None, :]
-                cand = np.where(cand < seg_end[c_sub], cand, -1)
-                at_r = tuple(q[rr][:, None] for q in grid_at_flat)
-                gk[rr, cc_] = np.minimum(gk[rr, cc_], option(cand, grid[rr][:, None], c_sub, at_r).min(axis=1))
-            g_kind[kd][:, cols] = gk
-            lowk = kind_b[kd, cols] < soc_min + eps
-            kind_b[kd, cols] = np.where(lowk, soc_min, kind_b[kd, cols])
-            kind_vb[kd, cols] = np.where(lowk, g_kind[kd][0, cols], kind_vb[kd, cols])
-        # V[s, prev] = min over mode of transition fuel + G_kind(prev, mode)[s, mode]
-        sel = g_kind[kind, :, rows[None, :]]  # (M_prev, M, S)
-        tot = sel + fuel_tr_g[i][:, :, None]
-        values[i] = np.min(tot, axis=1).T
-        bb = kind_b[kind, rows[None, :]]  # (M_prev, M)
-        bv = kind_vb[kind, rows[None, :]] + fuel_tr_g[i]
-        bv = np.where(np.isfinite(bb), bv, _INF)
-        order = np.lexsort((bv, bb), axis=1)[:, 0]
-        b_i = bb[rows, order]
-        vb_i = bv[rows, order]
-        low = b_i < soc_min + eps
-        bnd[i] = np.where(low, soc_min, b_i)
-        bnd_v[i] = np.where(low, values[i, 0], vb_i)
-        if progress is not None:
-            progress(n - i, n)
-    t_back = time.perf_counter() - t0
+        G0's optimum and its neighbours along the mode's candidates are evaluated exactly at every
+        grid SoC (over a long horizon the transition's battery power moves the optimum by a candidate
+        or two), with the most-charging candidate at the boundary, so every state above the
+        transition's boundary keeps a feasible option.
+        """
+        bat, dt, q_as, eps = self.bat, self.dt, self.q_as, self._EPS
+        soc_min, soc_max, grid, step, vf = self.soc_min, self.soc_max, self.grid, self.step, self.vf
+        e_ice_j = self.e_ice_j
+        ex, sy, tsy = transition_battery(self.p, i, np.array(kd))
 
-    # --- forward read-out on the actual SoC
-    t1 = time.perf_counter()
-    soc = p.scenario.soc_initial
-    prev = p.initial_mode
-    v0 = float(vf(values[0], bnd[0], bnd_v[0], np.array([soc]), np.array([prev]))[0])
-    if not np.isfinite(v0):
-        raise InfeasibleError(f"global_dp: the final SoC {target:g} cannot be reached from the initial SoC "
-                              f"{soc:g} within the window [{soc_min:g}, {soc_max:g}]")
-    modes = np.empty(n, dtype=np.int64)
-    ks = np.empty(n, dtype=np.int64)
-    planned = np.empty(n + 1)
-    planned[0] = soc
-    recoveries = 0
-    fuel_total_g = 0.0
-    for i in range(n):
-        mi, ki = np.nonzero(feasible[i])
-        pb = p_batt_all[i, mi, ki]
-        extra, sync, tsy = transition_battery(p, i, kind[prev, mi])
-        at = _battery_at(bat, soc)
-        adm = (pb >= at[3]) & (pb <= at[4] - e_ice_j / dt)
-        charge, okc = interval_charge_as(bat, np.where(adm, pb, 0.0), extra, sync, tsy, dt, soc, at)
-        s_next = soc - charge / q_as
-        ok = adm & okc & (s_next >= soc_min) & (s_next <= soc_max)
-        cost = vf(values[i + 1], bnd[i + 1], bnd_v[i + 1], np.clip(s_next, soc_min, soc_max), mi)
-        cost = np.where(ok, cost + fuel_g_all[i, mi, ki] + fuel_tr_g[i, prev, mi], _INF)
-        c = int(np.argmin(cost))
-        if not np.isfinite(cost[c]):
-            if not ok.any():
-                raise InfeasibleError(f"global_dp: no feasible control at interval {i} "
-                                      f"(t = {p.grid.time_s[i]:g} s, SoC {soc:.5f})")
-            recoveries += 1  # off the grid's reach by round-off: charge as hard as possible
-            c = int(np.argmax(np.where(ok, s_next, -_INF)))
-        modes[i], ks[i] = mi[c], ki[c]
-        fuel_total_g += float(fuel_g_all[i, mi[c], ki[c]] + fuel_tr_g[i, prev, mi[c]])
-        soc = float(s_next[c])
-        planned[i + 1] = soc
-        prev = int(mi[c])
-    t_fwd = time.perf_counter() - t1
-    idx = np.arange(n)
-    dec = Decisions(modes, table.t_ice_nm[idx, modes, ks], table.t_isg_nm[idx, modes, ks],
-                    table.t_erad_nm[idx, modes, ks], planned_soc=planned)
-    return GlobalSolution(dec, v0, grid, values, bnd, bnd_v, t_back, t_fwd, recoveries, fuel_total_g)
+        def option(cand, soc_, col, at):
+            """Exact value of candidate ``cand`` (index into mi/ki, -1: none) from ``soc_`` in mode ``col``."""
+            valid = cand >= 0
+            cc = np.where(valid, cand, 0)
+            pbc = pb[cc]
+            charge, okc = interval_charge_as(bat, pbc, ex, sy, tsy, dt, soc_, at)
+            s_nx = soc_ - charge / q_as
+            lo_s, hi_s = at[3], at[4]
+            okk = (valid & okc & (pbc >= lo_s) & (pbc <= hi_s - e_ice_j / dt)
+                   & (s_nx >= soc_min - eps) & (s_nx <= soc_max + eps))
+            v = vf(v_next, b_next, vb_next, np.where(okk, s_nx, soc_min), col) + fuel[cc]
+            return np.where(okk, v, _INF)
+
+        ks_c = kstar[:, cols]
+        lo_c, hi_c = seg_start[cols][None, :], seg_end[cols][None, :] - 1
+        gk = option(ks_c, grid[:, None], cols[None, :], self.grid_at)
+        for d in self.offsets:
+            near_c = np.where(ks_c >= 0, np.clip(ks_c + d, lo_c, hi_c), -1)
+            gk = np.minimum(gk, option(near_c, grid[:, None], cols[None, :], self.grid_at))
+        cbc = cb[cols]
+        okb = cbc >= 0
+        cbi = np.where(okb, cbc, 0)
+        b_end = b_next[cols]
+        s_b = self._invert(b_end, pb[cbi], ex, sy, tsy)
+        okb &= self._admissible_at(s_b, pb[cbi], ex) & np.isfinite(b_end)
+        st.kind_b[kd, cols] = np.where(okb, s_b, _INF)
+        st.kind_vb[kd, cols] = np.where(okb, fuel[cbi] + vb_next[cols], _INF)
+        # where none of those reaches a feasible state (next to the boundary, or where only the
+        # transition's own energy makes the mode feasible): every candidate of the mode
+        todo = ~(gk < _INF) if not self.exhaustive else np.ones_like(gk, dtype=bool)
+        rr, cc_ = np.nonzero(todo & (seg_end[cols] > seg_start[cols])[None, :]
+                             & (grid[:, None] >= st.kind_b[kd, cols][None, :] - step))
+        if rr.size:
+            c_sub = cols[cc_][:, None]
+            cand = seg_start[c_sub] + np.arange(int(np.max(seg_end[cols] - seg_start[cols])))[None, :]
+            cand = np.where(cand < seg_end[c_sub], cand, -1)
+            at_r = tuple(q[rr][:, None] for q in self.grid_at_flat)
+            gk[rr, cc_] = np.minimum(gk[rr, cc_], option(cand, grid[rr][:, None], c_sub, at_r).min(axis=1))
+        st.g_kind[kd][:, cols] = gk
+        lowk = st.kind_b[kd, cols] < soc_min + eps
+        st.kind_b[kd, cols] = np.where(lowk, soc_min, st.kind_b[kd, cols])
+        st.kind_vb[kd, cols] = np.where(lowk, st.g_kind[kd][0, cols], st.kind_vb[kd, cols])
+
+    # ------------------------------------------------------------ forward read-out
+    def read_out(self, values, bnd, bnd_v):
+        """Forward on the actual SoC: (value at the start [g], decisions, recoveries, fuel [g])."""
+        p, bat, dt, q_as, vf = self.p, self.bat, self.dt, self.q_as, self.vf
+        n, e_ice_j, soc_min, soc_max = self.n, self.e_ice_j, self.soc_min, self.soc_max
+        fuel_tr_g, fuel_g_all, kind = self.fuel_tr_g, self.fuel_g_all, self.kind
+        soc = p.scenario.soc_initial
+        prev = p.initial_mode
+        v0 = float(vf(values[0], bnd[0], bnd_v[0], np.array([soc]), np.array([prev]))[0])
+        if not np.isfinite(v0):
+            raise InfeasibleError(f"global_dp: the final SoC {self.target:g} cannot be reached from the initial "
+                                  f"SoC {soc:g} within the window [{soc_min:g}, {soc_max:g}]")
+        modes = np.empty(n, dtype=np.int64)
+        ks = np.empty(n, dtype=np.int64)
+        planned = np.empty(n + 1)
+        planned[0] = soc
+        recoveries = 0
+        fuel_total_g = 0.0
+        for i in range(n):
+            mi, ki = np.nonzero(self.feasible[i])
+            pb = self.p_batt_all[i, mi, ki]
+            extra, sync, tsy = transition_battery(p, i, kind[prev, mi])
+            at = _battery_at(bat, soc)
+            adm = (pb >= at[3]) & (pb <= at[4] - e_ice_j / dt)
+            charge, okc = interval_charge_as(bat, np.where(adm, pb, 0.0), extra, sync, tsy, dt, soc, at)
+            s_next = soc - charge / q_as
+            ok = adm & okc & (s_next >= soc_min) & (s_next <= soc_max)
+            cost = vf(values[i + 1], bnd[i + 1], bnd_v[i + 1], np.clip(s_next, soc_min, soc_max), mi)
+            cost = np.where(ok, cost + fuel_g_all[i, mi, ki] + fuel_tr_g[i, prev, mi], _INF)
+            c = int(np.argmin(cost))
+            if not np.isfinite(cost[c]):
+                if not ok.any():
+                    raise InfeasibleError(f"global_dp: no feasible control at interval {i} "
+                                          f"(t = {p.grid.time_s[i]:g} s, SoC {soc:.5f})")
+                recoveries += 1  # off the grid's reach by round-off: charge as hard as possible
+                c = int(np.argmax(np.where(ok, s_next, -_INF)))
+            modes[i], ks[i] = mi[c], ki[c]
+            fuel_total_g += float(fuel_g_all[i, mi[c], ki[c]] + fuel_tr_g[i, prev, mi[c]])
+            soc = float(s_next[c])
+            planned[i + 1] = soc
+            prev = int(mi[c])
+        idx = np.arange(n)
+        t = self.table
+        dec = Decisions(modes, t.t_ice_nm[idx, modes, ks], t.t_isg_nm[idx, modes, ks],
+                        t.t_erad_nm[idx, modes, ks], planned_soc=planned)
+        return v0, dec, recoveries, fuel_total_g

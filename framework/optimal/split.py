@@ -276,45 +276,16 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
         regenerates first.
     """
     p, veh = problem, problem.vehicle
-    n, m_count = p.n_intervals, p.n_modes
     k = n_ice + 1
     if p_batt_min_w is None:
         soc_axis = np.linspace(p.soc_min, p.soc_max, 41)
         p_batt_min_w = float(np.max(comp.battery_power_limits_w(veh.battery, soc_axis)[0]))
-    shape = (n, m_count, k)
-    pb = np.zeros(shape)
-    pf = np.zeros(shape)
-    ti = np.zeros(shape)
-    ts = np.zeros(shape)
-    te = np.zeros(shape)
+    shape = (p.n_intervals, p.n_modes, k)
+    pb, pf, ti, ts, te = (np.zeros(shape) for _ in range(5))
     ok = np.zeros(shape, dtype=bool)
     lhv_jpg = veh.engine.fuel_lhv_jpkg / 1000.0
     aux = veh.aux_power_w
-    tol = 1e-3
-    r = veh.isg_ratio
-    has_isg = veh.isg is not None
-    has_rear = veh.rear is not None
-
-    # --- ERAD per interval (shared by every ERAD-on mode)
-    if has_rear:
-        rear = veh.rear
-        w_e = p.omega_erad_radps
-        e_lo, e_hi = (np.asarray(x, dtype=float) for x in comp.machine_torque_limits_nm(rear.machine, w_e))
-        erad_curve = None if exact_machine_losses else _MachineCurves(rear.machine, w_e)
-
-        def erad_power(rows, torque):
-            if exact_machine_losses:
-                return comp.machine_electrical_power_w(rear.machine, np.broadcast_to(w_e[rows], np.shape(torque)), torque)
-            return erad_curve(rows, torque)
-
-        def erad_for(rows, p_rear_w, braking):
-            """ERAD torque delivering ``p_rear_w`` at the rear wheels; while braking, at most its regen limit."""
-            w = w_e[rows]
-            t = comp.erad_torque_for_rear_power_nm(rear, p_rear_w, w, p.p_inertia_erad_w[rows])
-            t = np.where(braking, np.maximum(t, e_lo[rows]), t)
-            good = (t <= e_hi[rows] + 1e-9) & (t >= e_lo[rows] - 1e-9) & ((w > 0) | (np.abs(p_rear_w) <= tol))
-            return np.clip(t, e_lo[rows], e_hi[rows]), good
-
+    rear = _RearAxle(p, exact_machine_losses) if veh.rear is not None else None
 
     for md in p.modes:
         m = md.index
@@ -322,130 +293,221 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
         if rows.size == 0:
             continue
         p_req = p.p_req_w[rows, m]
-        braking = p_req < 0
         if not md.ice_on:
-            if md.erad_on:  # scenario 5
-                w = w_e[rows]
-                pje = p.p_inertia_erad_w[rows]
-                t_req = comp.erad_torque_for_rear_power_nm(veh.rear, p_req, w, pje)
-                t_min = np.maximum(t_req, e_lo[rows])
-                # braking: from the demand (or the regeneration limit) to no rear power at all, at most
-                # zero torque (the rotor's own inertia torque, where it decelerates)
-                t_zero = comp.erad_torque_for_rear_power_nm(veh.rear, np.zeros_like(p_req), w, pje)
-                t_top = np.maximum(t_min, np.minimum(t_zero, 0.0))
-                grid = np.where(braking[:, None], _linspace_rows(t_min, t_top, k), t_req[:, None])
-                good = np.where(braking[:, None], True, (t_req <= e_hi[rows] + 1e-9)[:, None])
-                good &= ((w > 0) | (np.abs(p_req) <= tol))[:, None]
-                grid = np.clip(grid, e_lo[rows][:, None], e_hi[rows][:, None])
-                te[rows, m] = grid
-                pb[rows, m] = aux + erad_power(rows[:, None], grid)
-                ok[rows, m] = good
-            else:  # scenario 6
-                ok[rows, m] = (p_req <= tol)[:, None]
-                pb[rows, m] = aux
-            continue
-
-        # engine on: speeds of this mode
-        w_c = p.omega_crank_radps[rows, m]
-        w_gb = p.omega_gbin_radps[rows, m]
-        w_isg = p.omega_isg_radps[rows, m]
-        slip = p.slip[rows, m]
-        tau_c = p.tau_inertia_crank_nm[rows, m]
-        pj_gb = p.p_inertia_gbin_w[rows, m]
-
-        def front_power(shape, t_crank, _w=w_gb, _tau=tau_c, _pj=pj_gb):
-            """Front-wheel power of crank torques (R, ...) in this mode's rows, shafts' inertia on their shafts."""
-            return comp.front_wheel_power_w(veh.gearbox, t_crank, _w.reshape(shape), _tau.reshape(shape),
-                                            _pj.reshape(shape))
-        t_drag, t_max = (np.asarray(x, dtype=float) for x in comp.engine_torque_limits_nm(veh.engine, w_c))
-        if has_isg:
-            i_lo, i_hi = (np.asarray(x, dtype=float) for x in comp.machine_torque_limits_nm(veh.isg, w_isg))
-        else:
-            i_lo = i_hi = np.zeros(rows.size)
-
-        def isg_power(torque, _rows=rows, _w=w_isg):
-            if not has_isg:
-                return np.zeros(np.shape(torque))
-            ww = np.broadcast_to(_w.reshape((-1,) + (1,) * (np.ndim(torque) - 1)), np.shape(torque))
-            return comp.machine_electrical_power_w(veh.isg, ww, torque)
-
-        if md.gear == 0:  # scenarios 1 and 3: ISG charges from the idling engine
-            t_top = np.minimum(t_max, -r * i_lo) if has_isg else np.zeros(rows.size)
-            t_ice = _linspace_rows(np.zeros(rows.size), np.maximum(t_top, 0.0), k)
-            t_isg = -t_ice / r if has_isg else np.zeros_like(t_ice)
-            good = np.ones_like(t_ice, dtype=bool)
-            p_elec = isg_power(t_isg)
-            if md.erad_on:
-                t_e, g_e = erad_for(rows, p_req, braking)
-                good &= g_e[:, None]
-                p_elec = p_elec + erad_power(rows, t_e)[:, None]
-                te[rows, m] = t_e[:, None]
-            else:
-                good &= (p_req <= tol)[:, None]
-        else:
-            logic_rear = md.erad_on and erad_torque_logic
-            p_front_req = p_req
-            if logic_rear:
-                # ERAD torque by logic: the front axle gives all it can up to the engine's limit,
-                # the ERAD the rest; while braking the ERAD regenerates first
-                p_front_cap = np.where(w_gb > 0, front_power((-1,), t_max), 0.0)
-                w = w_e[rows]
-                pje = p.p_inertia_erad_w[rows]
-                t_brk = np.where(w > 0, np.maximum(comp.erad_torque_for_rear_power_nm(veh.rear, p_req, w, pje),
-                                                   e_lo[rows]), 0.0)
-                p_rear_brk = np.where(w > 0, comp.rear_wheel_power_w(veh.rear, t_brk, w, pje), 0.0)
-                p_rear = np.where(braking, p_rear_brk, p_req - np.minimum(p_req, p_front_cap))
-                t_e_fixed, ok_e = erad_for(rows, p_rear, np.zeros_like(braking))
-                p_front_req = p_req - np.where(braking, p_rear_brk, p_rear)
-            # gearbox input torque that meets the front demand
-            t_crank_req = comp.crank_torque_for_front_power_nm(veh.gearbox, p_front_req, w_gb, tau_c, pj_gb)
-            # crank torque that passes no power to the front wheels (its inertia alone)
-            t_crank_zero = comp.crank_torque_for_front_power_nm(veh.gearbox, np.zeros_like(p_front_req), w_gb,
-                                                                tau_c, pj_gb)
-            t_ice = _linspace_rows(t_drag, t_max, n_ice)
-            if not md.erad_on or logic_rear:  # scenario 2 (or scenario 4 with the ERAD set by logic)
-                # a slipping launch element passes no negative torque: where the decelerating gearbox
-                # input alone pushes more than the (small, positive) demand to the wheels, the element
-                # passes nothing and the brakes take the surplus, as while braking
-                surplus = slip & ~braking & (t_crank_req < tau_c - 1e-9)
-                p_release = np.maximum(-(p.p_inertia_crank_w[rows, m] + pj_gb), 0.0)
-                # extra candidate: ISG idle (engine alone), where the engine can do it
-                t_alone = np.clip(np.where(braking, np.maximum(t_crank_req, t_drag), t_crank_req), t_drag, t_max)
-                t_alone = np.where(surplus, np.clip(tau_c, t_drag, t_max), t_alone)
-                t_ice = np.concatenate((t_ice, t_alone[:, None]), axis=1)
-                if has_isg:
-                    t_isg_need = (t_crank_req[:, None] - t_ice) / r
-                    # braking: regenerate as much as the ISG can, the brakes take the rest
-                    t_isg_brk = np.clip(t_isg_need, i_lo[:, None],
-                                        np.minimum((t_crank_zero[:, None] - t_ice) / r, i_hi[:, None]))
-                    t_isg = np.where(braking[:, None], t_isg_brk, t_isg_need)
-                    t_isg = np.where(slip[:, None] & (braking | surplus)[:, None], (tau_c[:, None] - t_ice) / r, t_isg)
-                else:
-                    t_isg = np.zeros_like(t_ice)
-                t_crank = t_ice + r * t_isg
-                good = (t_isg >= i_lo[:, None] - 1e-9) & (t_isg <= i_hi[:, None] + 1e-9)
-                good &= np.where(slip[:, None], t_crank - tau_c[:, None] >= -1e-9, True)
-                pfw = front_power((-1, 1), t_crank)
-                pfr = p_front_req[:, None]
-                good &= np.where(braking[:, None], (pfw >= pfr - tol) & (pfw <= tol),
-                                 np.where(surplus[:, None],
-                                          (pfw >= pfr - tol) & (pfw <= pfr + p_release[:, None] + tol),
-                                          np.abs(pfw - pfr) <= tol + 1e-7 * np.abs(pfr)))
-                p_elec = isg_power(np.clip(t_isg, i_lo[:, None], i_hi[:, None]))
-                if logic_rear:
-                    good &= ok_e[:, None]
-                    p_elec = p_elec + erad_power(rows, t_e_fixed)[:, None]
-                    te[rows, m] = t_e_fixed[:, None]
-            else:  # scenario 4: 2-D grid over (engine, ISG); the ERAD closes the demand
-                t_ice, t_isg, p_elec, t_e, good = _three_actuator_envelope(
-                    p, rows, m, t_drag, t_max, i_lo, i_hi, p_req, braking, slip, w_gb, n_ice, n_isg,
-                    front_power, erad_power, tol, p_batt_min_w - aux)
+            t_e, p_elec, good = _electric_candidates(p, md, rows, rear, p_req, k)
+            if t_e is not None:
                 te[rows, m] = t_e
+            pb[rows, m] = aux + p_elec
+            ok[rows, m] = good
+            continue
+        front = _FrontShafts.of(p, m, rows)
+        if md.gear == 0:
+            t_ice, t_isg, p_elec, t_e, good = _idle_charge_candidates(front, md, rear, p_req, k)
+        elif not md.erad_on or erad_torque_logic:
+            t_ice, t_isg, p_elec, t_e, good = _engine_in_gear_candidates(front, md, rear, p_req, n_ice)
+        else:  # scenario 4: 2-D grid over (engine, ISG); the ERAD closes the demand
+            t_ice, t_isg, p_elec, t_e, good = _three_actuator_envelope(
+                p, rows, m, front.t_drag, front.t_max, front.i_lo, front.i_hi, p_req, p_req < 0, front.slip,
+                front.w_gb, n_ice, n_isg, front.power, rear.power, _TOL_W, p_batt_min_w - aux)
+        if t_e is not None:
+            te[rows, m] = t_e
         ti[rows, m] = t_ice
         ts[rows, m] = t_isg
-        fuel = comp.engine_fuel_rate_gps(veh.engine, w_c[:, None], t_ice)
+        fuel = comp.engine_fuel_rate_gps(veh.engine, front.w_c[:, None], t_ice)
         pf[rows, m] = fuel * lhv_jpg
         pb[rows, m] = aux + np.where(good, p_elec, 0.0)
         ok[rows, m] = good
 
     return SplitTable(pb, pf, ti, ts, te, ok)
+
+
+#: power tolerance of the demand balance [W]
+_TOL_W = 1e-3
+
+
+class _RearAxle:
+    """The ERAD's torque limits and electrical power per interval, shared by every ERAD-on mode."""
+
+    def __init__(self, p: Problem, exact_machine_losses: bool):
+        self.rear = p.vehicle.rear
+        self.w = p.omega_erad_radps
+        self.p_inertia_w = p.p_inertia_erad_w
+        self.lo, self.hi = (np.asarray(x, dtype=float) for x in comp.machine_torque_limits_nm(self.rear.machine,
+                                                                                              self.w))
+        self.exact = exact_machine_losses
+        self.curve = None if exact_machine_losses else _MachineCurves(self.rear.machine, self.w)
+
+    def power(self, rows, torque):
+        """Electrical power [W] at `torque` [Nm] in the given intervals (broadcast)."""
+        if self.exact:
+            return comp.machine_electrical_power_w(self.rear.machine, np.broadcast_to(self.w[rows], np.shape(torque)),
+                                                   torque)
+        return self.curve(rows, torque)
+
+    def torque_for(self, rows, p_rear_w, braking):
+        """ERAD torque delivering ``p_rear_w`` at the rear wheels; while braking, at most its regen limit.
+
+        Returns (torque clipped to the limits, feasible).
+        """
+        w = self.w[rows]
+        t = comp.erad_torque_for_rear_power_nm(self.rear, p_rear_w, w, self.p_inertia_w[rows])
+        t = np.where(braking, np.maximum(t, self.lo[rows]), t)
+        good = ((t <= self.hi[rows] + 1e-9) & (t >= self.lo[rows] - 1e-9)
+                & ((w > 0) | (np.abs(p_rear_w) <= _TOL_W)))
+        return np.clip(t, self.lo[rows], self.hi[rows]), good
+
+
+@dataclass
+class _FrontShafts:
+    """Speeds, inertia and torque limits of an engine-on mode in its feasible intervals (R,)."""
+
+    vehicle: object
+    rows: np.ndarray
+    w_c: np.ndarray
+    w_gb: np.ndarray
+    w_isg: np.ndarray
+    slip: np.ndarray
+    tau_c: np.ndarray
+    pj_gb: np.ndarray
+    pj_crank: np.ndarray
+    t_drag: np.ndarray
+    t_max: np.ndarray
+    i_lo: np.ndarray
+    i_hi: np.ndarray
+
+    @classmethod
+    def of(cls, p: Problem, m: int, rows: np.ndarray) -> _FrontShafts:
+        veh = p.vehicle
+        w_c = p.omega_crank_radps[rows, m]
+        w_isg = p.omega_isg_radps[rows, m]
+        t_drag, t_max = (np.asarray(x, dtype=float) for x in comp.engine_torque_limits_nm(veh.engine, w_c))
+        if veh.isg is not None:
+            i_lo, i_hi = (np.asarray(x, dtype=float) for x in comp.machine_torque_limits_nm(veh.isg, w_isg))
+        else:
+            i_lo = i_hi = np.zeros(rows.size)
+        return cls(veh, rows, w_c, p.omega_gbin_radps[rows, m], w_isg, p.slip[rows, m],
+                   p.tau_inertia_crank_nm[rows, m], p.p_inertia_gbin_w[rows, m], p.p_inertia_crank_w[rows, m],
+                   t_drag, t_max, i_lo, i_hi)
+
+    def power(self, shape, t_crank):
+        """Front-wheel power [W] of crank torques (R, ...) [Nm], the shafts' inertia on their shafts."""
+        return comp.front_wheel_power_w(self.vehicle.gearbox, t_crank, self.w_gb.reshape(shape),
+                                        self.tau_c.reshape(shape), self.pj_gb.reshape(shape))
+
+    def isg_power(self, torque):
+        """ISG electrical power [W] of torques (R, ...) [Nm]; zero without an ISG."""
+        if self.vehicle.isg is None:
+            return np.zeros(np.shape(torque))
+        ww = np.broadcast_to(self.w_isg.reshape((-1,) + (1,) * (np.ndim(torque) - 1)), np.shape(torque))
+        return comp.machine_electrical_power_w(self.vehicle.isg, ww, torque)
+
+
+def _electric_candidates(p: Problem, md, rows, rear: _RearAxle | None, p_req, k: int):
+    """Scenarios 5 (ERAD only) and 6 (all off): (ERAD torque or None, machine power, feasible), (R, k)."""
+    if not md.erad_on:  # scenario 6
+        return None, 0.0, (p_req <= _TOL_W)[:, None]
+    braking = p_req < 0
+    w = rear.w[rows]
+    pje = rear.p_inertia_w[rows]
+    t_req = comp.erad_torque_for_rear_power_nm(rear.rear, p_req, w, pje)
+    t_min = np.maximum(t_req, rear.lo[rows])
+    # braking: from the demand (or the regeneration limit) to no rear power at all, at most
+    # zero torque (the rotor's own inertia torque, where it decelerates)
+    t_zero = comp.erad_torque_for_rear_power_nm(rear.rear, np.zeros_like(p_req), w, pje)
+    t_top = np.maximum(t_min, np.minimum(t_zero, 0.0))
+    grid = np.where(braking[:, None], _linspace_rows(t_min, t_top, k), t_req[:, None])
+    good = np.where(braking[:, None], True, (t_req <= rear.hi[rows] + 1e-9)[:, None])
+    good &= ((w > 0) | (np.abs(p_req) <= _TOL_W))[:, None]
+    grid = np.clip(grid, rear.lo[rows][:, None], rear.hi[rows][:, None])
+    return grid, rear.power(rows[:, None], grid), good
+
+
+def _idle_charge_candidates(front: _FrontShafts, md, rear: _RearAxle | None, p_req, k: int):
+    """Scenarios 1 and 3: the ISG charges from the idling engine in neutral (the ERAD, if on, meets
+    the demand).  Returns (t_ice, t_isg, machine power, ERAD torque or None, feasible), (R, k)."""
+    r = front.vehicle.isg_ratio
+    has_isg = front.vehicle.isg is not None
+    n_rows = front.rows.size
+    t_top = np.minimum(front.t_max, -r * front.i_lo) if has_isg else np.zeros(n_rows)
+    t_ice = _linspace_rows(np.zeros(n_rows), np.maximum(t_top, 0.0), k)
+    t_isg = -t_ice / r if has_isg else np.zeros_like(t_ice)
+    good = np.ones_like(t_ice, dtype=bool)
+    p_elec = front.isg_power(t_isg)
+    t_e_out = None
+    if md.erad_on:
+        t_e, g_e = rear.torque_for(front.rows, p_req, p_req < 0)
+        good &= g_e[:, None]
+        p_elec = p_elec + rear.power(front.rows, t_e)[:, None]
+        t_e_out = t_e[:, None]
+    else:
+        good &= (p_req <= _TOL_W)[:, None]
+    return t_ice, t_isg, p_elec, t_e_out, good
+
+
+def _engine_in_gear_candidates(front: _FrontShafts, md, rear: _RearAxle | None, p_req, n_ice: int):
+    """Scenario 2 (ERAD off), or scenario 4 with the ERAD torque set by logic (thesis 6.1.1).
+
+    A 1-D grid over engine torque plus the ISG-idle candidate; the ISG meets
+    the front demand exactly, or regenerates as far as it can while braking.
+    Returns (t_ice, t_isg, machine power, ERAD torque or None, feasible), (R, n_ice + 1).
+    """
+    veh, rows = front.vehicle, front.rows
+    r = veh.isg_ratio
+    braking = p_req < 0
+    slip, tau_c, w_gb, pj_gb = front.slip, front.tau_c, front.w_gb, front.pj_gb
+    t_drag, t_max, i_lo, i_hi = front.t_drag, front.t_max, front.i_lo, front.i_hi
+    logic_rear = md.erad_on
+    p_front_req = p_req
+    if logic_rear:
+        # ERAD torque by logic: the front axle gives all it can up to the engine's limit,
+        # the ERAD the rest; while braking the ERAD regenerates first
+        p_front_cap = np.where(w_gb > 0, front.power((-1,), t_max), 0.0)
+        w = rear.w[rows]
+        pje = rear.p_inertia_w[rows]
+        t_brk = np.where(w > 0, np.maximum(comp.erad_torque_for_rear_power_nm(veh.rear, p_req, w, pje),
+                                           rear.lo[rows]), 0.0)
+        p_rear_brk = np.where(w > 0, comp.rear_wheel_power_w(veh.rear, t_brk, w, pje), 0.0)
+        p_rear = np.where(braking, p_rear_brk, p_req - np.minimum(p_req, p_front_cap))
+        t_e_fixed, ok_e = rear.torque_for(rows, p_rear, np.zeros_like(braking))
+        p_front_req = p_req - np.where(braking, p_rear_brk, p_rear)
+    # gearbox input torque that meets the front demand
+    t_crank_req = comp.crank_torque_for_front_power_nm(veh.gearbox, p_front_req, w_gb, tau_c, pj_gb)
+    # crank torque that passes no power to the front wheels (its inertia alone)
+    t_crank_zero = comp.crank_torque_for_front_power_nm(veh.gearbox, np.zeros_like(p_front_req), w_gb,
+                                                        tau_c, pj_gb)
+    t_ice = _linspace_rows(t_drag, t_max, n_ice)
+    # a slipping launch element passes no negative torque: where the decelerating gearbox
+    # input alone pushes more than the (small, positive) demand to the wheels, the element
+    # passes nothing and the brakes take the surplus, as while braking
+    surplus = slip & ~braking & (t_crank_req < tau_c - 1e-9)
+    p_release = np.maximum(-(front.pj_crank + pj_gb), 0.0)
+    # extra candidate: ISG idle (engine alone), where the engine can do it
+    t_alone = np.clip(np.where(braking, np.maximum(t_crank_req, t_drag), t_crank_req), t_drag, t_max)
+    t_alone = np.where(surplus, np.clip(tau_c, t_drag, t_max), t_alone)
+    t_ice = np.concatenate((t_ice, t_alone[:, None]), axis=1)
+    if veh.isg is not None:
+        t_isg_need = (t_crank_req[:, None] - t_ice) / r
+        # braking: regenerate as much as the ISG can, the brakes take the rest
+        t_isg_brk = np.clip(t_isg_need, i_lo[:, None],
+                            np.minimum((t_crank_zero[:, None] - t_ice) / r, i_hi[:, None]))
+        t_isg = np.where(braking[:, None], t_isg_brk, t_isg_need)
+        t_isg = np.where(slip[:, None] & (braking | surplus)[:, None], (tau_c[:, None] - t_ice) / r, t_isg)
+    else:
+        t_isg = np.zeros_like(t_ice)
+    t_crank = t_ice + r * t_isg
+    good = (t_isg >= i_lo[:, None] - 1e-9) & (t_isg <= i_hi[:, None] + 1e-9)
+    good &= np.where(slip[:, None], t_crank - tau_c[:, None] >= -1e-9, True)
+    pfw = front.power((-1, 1), t_crank)
+    pfr = p_front_req[:, None]
+    tol = _TOL_W
+    good &= np.where(braking[:, None], (pfw >= pfr - tol) & (pfw <= tol),
+                     np.where(surplus[:, None],
+                              (pfw >= pfr - tol) & (pfw <= pfr + p_release[:, None] + tol),
+                              np.abs(pfw - pfr) <= tol + 1e-7 * np.abs(pfr)))
+    p_elec = front.isg_power(np.clip(t_isg, i_lo[:, None], i_hi[:, None]))
+    t_e_out = None
+    if logic_rear:
+        good &= ok_e[:, None]
+        p_elec = p_elec + rear.power(rows, t_e_fixed)[:, None]
+        t_e_out = t_e_fixed[:, None]
+    return t_ice, t_isg, p_elec, t_e_out, good

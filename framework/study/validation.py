@@ -50,7 +50,7 @@ def load_study(path: str | os.PathLike) -> Study:
 def study_from_tree(tree: dict, lines: dict[str, int] | None = None, *, text: str = "",
                     source: str = "<study>", base_dir: str | os.PathLike = ".",
                     default_name: str = "study", path: Path | None = None) -> Study:
-    """Validate a parsed study tree (see :func:`load_study`)."""
+    """Validate a parsed study tree (see :func:`load_study`); every problem is collected, then raised."""
 
     out = ErrorCollector(source, lines or {})
     base_dir = Path(base_dir)
@@ -62,13 +62,38 @@ def study_from_tree(tree: dict, lines: dict[str, int] | None = None, *, text: st
         raise  # pragma: no cover - check() raised
     regs = registries()
 
-    # name
     name = spec.name if spec.name is not None else default_name
     if not NAME_RE.match(name):
         out.add("name", f"study name {name!r} must be letters, digits, '_', '-' or '.' "
                         "(it names the output folder)")
+    entries, seen = _check_strategies(spec, regs, out)
+    labels = [e.label for e in entries]
+    reference = spec.reference if spec.reference is not None else (labels[0] if labels else "")
+    if spec.reference is not None and spec.reference not in seen:
+        out.add("reference", f"unknown strategy label {spec.reference!r}; labels: {', '.join(seen)}")
+    cref = spec.outputs.costate_reference
+    if cref is not None and cref not in seen:
+        out.add("outputs.costate_reference",
+                f"unknown strategy label {cref!r}; labels: {', '.join(seen)}")
+    if cref is None:
+        others = [lb for lb in labels if lb != reference]
+        cref = others[0] if others else (reference or None)
+    file_hashes: dict[str, str] = {}
+    cycles = _check_cycles(spec, base_dir, regs, out, file_hashes)
+    vehicle_desc, vehicle = _check_vehicle(spec, base_dir, regs, out, file_hashes)
+    scenarios = _check_scenarios(spec, cycles, vehicle, out)
+    mode = spec.sweeps.mode if spec.sweeps is not None else None
+    params = _check_sweeps(spec, entries, seen, vehicle_desc, vehicle, regs, out)
+    out.check()
+    return Study(name=name, description=spec.description, path=path, text=text,
+                 vehicle=vehicle_desc, dt_s=float(spec.dt_s), strategies=entries,
+                 reference=reference, cycles=cycles, scenarios=scenarios,
+                 sweep_mode=mode if params else None, sweep_parameters=params,
+                 outputs=spec.outputs, costate_reference=cref, file_hashes=file_hashes)
 
-    # strategies
+
+def _check_strategies(spec: StudySpec, regs, out: ErrorCollector) -> tuple[list[StrategyEntry], dict[str, str]]:
+    """The strategy entries with validated options, and label -> dotted key of every labelled entry."""
     entries: list[StrategyEntry] = []
     if isinstance(spec.strategies, dict):
         items = [(label, s, f"strategies.{label}") for label, s in spec.strategies.items()]
@@ -111,21 +136,13 @@ def study_from_tree(tree: dict, lines: dict[str, int] | None = None, *, text: st
             continue
         entries.append(StrategyEntry(label, strategy, dict(s.options), resolved, key,
                                      reg.distribution, reg.version))
-    labels = [e.label for e in entries]
-    reference = spec.reference if spec.reference is not None else (labels[0] if labels else "")
-    if spec.reference is not None and spec.reference not in seen:
-        out.add("reference", f"unknown strategy label {spec.reference!r}; labels: {', '.join(seen)}")
-    cref = spec.outputs.costate_reference
-    if cref is not None and cref not in seen:
-        out.add("outputs.costate_reference",
-                f"unknown strategy label {cref!r}; labels: {', '.join(seen)}")
-    if cref is None:
-        others = [lb for lb in labels if lb != reference]
-        cref = others[0] if others else (reference or None)
+    return entries, seen
 
-    # cycles
+
+def _check_cycles(spec: StudySpec, base_dir: Path, regs, out: ErrorCollector,
+                  file_hashes: dict[str, str]) -> list[CycleEntry]:
+    """The cycle entries with unique labels; the files they read are hashed into `file_hashes`."""
     cycles: list[CycleEntry] = []
-    file_hashes: dict[str, str] = {}
     for i, c in enumerate(spec.cycles):
         key = f"cycles[{i}]"
         entry = _check_cycle(c, key, base_dir, regs, out)
@@ -141,7 +158,12 @@ def study_from_tree(tree: dict, lines: dict[str, int] | None = None, *, text: st
             continue
         cycles.append(entry)
 
-    # vehicle
+    return cycles
+
+
+def _check_vehicle(spec: StudySpec, base_dir: Path, regs, out: ErrorCollector,
+                   file_hashes: dict[str, str]) -> tuple[dict[str, Any], Any]:
+    """The vehicle description of the runs and the vehicle it loads (None where it has an error)."""
     vspec = spec.vehicle
     vehicle_desc: dict[str, Any] = {"overrides": dict(vspec.overrides)}
     if vspec.path is not None:
@@ -161,7 +183,12 @@ def study_from_tree(tree: dict, lines: dict[str, int] | None = None, *, text: st
     if not any(e.field and e.field.startswith("vehicle") for e in out.errors):
         vehicle = _load_vehicle_checked(vehicle_desc, {}, "vehicle.overrides", out)
 
-    # scenarios
+    return vehicle_desc, vehicle
+
+
+def _check_scenarios(spec: StudySpec, cycles: list[CycleEntry], vehicle,
+                     out: ErrorCollector) -> list[ScenarioEntry]:
+    """The scenario entries, each checked against the vehicle's SoC window when it loaded."""
     scenarios: list[ScenarioEntry] = []
     for sname, sc in spec.scenarios.items():
         key = f"scenarios.{sname}"
@@ -187,9 +214,13 @@ def study_from_tree(tree: dict, lines: dict[str, int] | None = None, *, text: st
                 out.add(f"{key}.{sub}" if sub else key, exc.message)
         scenarios.append(entry)
 
-    # sweeps
+    return scenarios
+
+
+def _check_sweeps(spec: StudySpec, entries: list[StrategyEntry], seen: dict[str, str],
+                  vehicle_desc: dict[str, Any], vehicle, regs, out: ErrorCollector) -> dict[str, list[Any]]:
+    """Swept parameter -> its (normalised) values, each value checked against its vehicle or strategy."""
     params: dict[str, list[Any]] = {}
-    mode = spec.sweeps.mode if spec.sweeps is not None else None
     if spec.sweeps is not None:
         by_label = {e.label: e for e in entries}
         lengths = set()
@@ -240,15 +271,10 @@ def study_from_tree(tree: dict, lines: dict[str, int] | None = None, *, text: st
                              "vehicle.battery.capacity_ah) or 'strategy.<label>.<option>'")
                 continue
             params[pkey] = norm
-        if mode == "zip" and len(lengths) > 1:
+        if spec.sweeps.mode == "zip" and len(lengths) > 1:
             out.add("sweeps.parameters", f"mode zip needs value lists of one length, got "
                                          f"lengths {', '.join(str(n) for n in sorted(lengths))}")
-    out.check()
-    return Study(name=name, description=spec.description, path=path, text=text,
-                 vehicle=vehicle_desc, dt_s=float(spec.dt_s), strategies=entries,
-                 reference=reference, cycles=cycles, scenarios=scenarios,
-                 sweep_mode=mode if params else None, sweep_parameters=params,
-                 outputs=spec.outputs, costate_reference=cref, file_hashes=file_hashes)
+    return params
 
 
 def _check_cycle(c: CycleSpec, key: str, base_dir: Path, regs, out: ErrorCollector) -> CycleEntry | None:

@@ -9,7 +9,6 @@ recorded with its message and traceback.
 from __future__ import annotations
 
 import json
-import math
 import time
 import traceback
 from collections import OrderedDict
@@ -17,9 +16,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
-from emsbench.cycles import Cycle, concatenate
+from emsbench.cycles import Cycle, shape_route
 from emsbench.errors import EmsbenchError, InfeasibleError
 from emsbench.registry import make_strategy, resolve_cycle, resolve_vehicle
 from emsbench.results import RunResult
@@ -60,18 +57,11 @@ def resolve_study_vehicle(spec: Mapping[str, Any]):
     return resolve_vehicle(spec["path"] if "path" in spec else spec["name"], overrides)
 
 
-def build_cycle(spec: Mapping[str, Any], label: str):
+def build_cycle(spec: Mapping[str, Any], label: str) -> Cycle:
     """The :class:`~emsbench.cycles.Cycle` of a cycle entry (parts, repeat, grade), named `label`."""
-
-
-    route = resolve_cycle("+".join(spec["parts"]))
-    if spec.get("repeat", 1) > 1:
-        route = concatenate([route] * int(spec["repeat"]), name=label)
-    grade = route.grade_rad
-    if spec.get("grade_pct") is not None:
-        grade = np.full(route.time_s.shape, math.atan(float(spec["grade_pct"]) / 100.0))
-    return Cycle(name=label, time_s=route.time_s, speed_mps=route.speed_mps, grade_rad=grade,
-                 gear=route.gear, source=route.source or "+".join(spec["parts"]))
+    parts = "+".join(spec["parts"])
+    return shape_route(resolve_cycle(parts), label, repeat=int(spec.get("repeat", 1)),
+                       grade_pct=spec.get("grade_pct"), source=parts)
 
 
 def _problem(task: RunTask):
