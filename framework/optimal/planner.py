@@ -11,6 +11,7 @@ SoC integrated back from the final SoC target (thesis 5.3) to give xi_0.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -107,8 +108,22 @@ class DdpPlanner:
         p = self.problem
         return dwell_ok(p.ice_on, p.gear, modes, self.min_ice_on, self.min_gear, p.initial_mode)
 
+    def fixed_modes(self, modes: np.ndarray) -> DdpPlanner:
+        """This planner with the mode of every interval fixed: the costate then sets the power split alone."""
+        n, m = self.problem.n_intervals, self.problem.n_modes
+        mask = np.zeros((n, m), dtype=bool)
+        mask[np.arange(n), np.asarray(modes, dtype=np.int64)] = True
+        if self.mode_mask is not None:
+            mask &= self.mode_mask
+        out = copy.copy(self)
+        out.mode_mask = mask
+        out.min_ice_on = out.min_gear = 0  # the sequence is given (and met them)
+        out.set_battery_bounds(*self._bounds)
+        return out
+
     def set_battery_bounds(self, p_lo_w, p_hi_w) -> None:
         """Restrict candidates to battery power in [p_lo, p_hi] per interval."""
+        self._bounds = (p_lo_w, p_hi_w)
         adm = self.table.admissible(p_lo_w, p_hi_w)
         if self.mode_mask is not None:
             adm &= self.mode_mask[:, :, None]

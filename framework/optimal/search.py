@@ -92,7 +92,7 @@ def _solve_segment(problem: Problem, seg: Segment, make_planner: Callable[[Probl
         aim = min(max(aim, lo + tol / 2), hi - tol / 2)
         tol = tol / 2
 
-    def error_at(lam: float):
+    def error_at(lam: float, planner=planner):
         t0 = time.perf_counter()
         plan = planner(lam)
         guess = plan.planned_soc - plan.planned_soc[0] + seg.soc_initial
@@ -116,14 +116,17 @@ def _solve_segment(problem: Problem, seg: Segment, make_planner: Callable[[Probl
         lam = res.lam
     if (res.status == Status.TARGET_MISSED and settings.mix_at_jump and res.below is not None
             and res.above is not None and abs(res.above.lam - res.below.lam) < settings.min_costate_step):
-        mixed = _mix_at_jump(sub, seg, res, settings, aim, tol, getattr(planner, "accepts", None))
+        closest: list = []
+        mixed = _mix_at_jump(sub, seg, res, settings, aim, tol, getattr(planner, "accepts", None), closest)
         if mixed is not None:
             plan, bt = mixed
+        elif hasattr(planner, "fixed_modes"):
+            plan, bt = _split_at_jump(sub, seg, res, settings, planner, error_at, tol, closest)
     seg.result, seg.plan, seg.trajectory = res, plan, bt.soc
 
 
 def _mix_at_jump(sub: Problem, seg: Segment, res: BisectionResult, settings: SearchSettings,
-                 aim: float, tol: float, accepts=None):
+                 aim: float, tol: float, accepts=None, closest: list | None = None):
     """Join the two solutions either side of a jump of the SoC-costate relation (thesis 8.1).
 
     At the jump costate both mode sequences are optimal (their costs agree
@@ -131,7 +134,8 @@ def _mix_at_jump(sub: Problem, seg: Segment, res: BisectionResult, settings: Sea
     give every SoC in between, so the interval t is searched (bisection over
     t) for the join that meets the target.  Both orders are tried and the one
     whose SoC stays inside the window is kept.  Only the join's own
-    transition is new, and the evaluator charges it.
+    transition is new, and the evaluator charges it.  Where no join meets the
+    target, the closest one found is appended to ``closest`` as ``(error, (plan, trajectory))``.
     """
     below, above = res.below.solution[0], res.above.solution[0]
     lam_mid = 0.5 * (res.below.lam + res.above.lam)
@@ -190,6 +194,8 @@ def _mix_at_jump(sub: Problem, seg: Segment, res: BisectionResult, settings: Sea
     found = []
     for first, second, sign in ((below, above, 1.0), (above, below, -1.0)):
         best = search(first, second, sign)
+        if best is not None and closest is not None and (accepts is None or accepts(best[1][0].decisions.mode)):
+            closest.append((best[0], best[1]))
         if best is not None and abs(best[0]) <= tol:
             soc = best[1][1].soc
             excess = float(np.max(np.maximum(lo_soc - soc, 0.0) + np.maximum(soc - hi_soc, 0.0)))
@@ -203,6 +209,43 @@ def _mix_at_jump(sub: Problem, seg: Segment, res: BisectionResult, settings: Sea
     plan.decisions.info["joined_at_interval"] = t
     res.best = Trial(plan.lam, err, (plan, bt))
     return plan, bt
+
+
+def _split_at_jump(sub: Problem, seg: Segment, res: BisectionResult, settings: SearchSettings, planner,
+                   error_at, tol: float, joins: list):
+    """Where no join of the two solutions at a jump meets the target: a nearby mode sequence, re-split.
+
+    A join moves the final SoC by whole intervals, and where one interval of
+    the two solutions differs by more than the tolerance (a small battery, a
+    strong machine: 0.3 % SoC per second with DPM's 6 Ah pack) no join may
+    land within it.  A mode sequence near the target (either solution, or the
+    closest joins in ``joins``, closest first, at most three) is then kept and
+    the costate searched again for the power split alone
+    (``planner.fixed_modes``): with the modes fixed the SoC moves with the
+    costate by single split candidates, far finer than the tolerance.
+    """
+    starts = sorted([(abs(res.best.error), res.best.solution)] + [(abs(e), sol) for e, sol in joins],
+                    key=lambda c: c[0])
+    best = None
+    for _, (start, _bt) in starts[:3]:
+        fixed = planner.fixed_modes(start.decisions.mode)
+        res2 = bisect_costate(lambda lam, f=fixed: error_at(lam, f), lam0=res.best.lam, tol=tol,
+                              max_iter=settings.max_iterations, min_step=settings.min_costate_step,
+                              widen=settings.costate_widen)
+        if best is None or abs(res2.best.error) < abs(best.best.error):
+            best = res2
+        if res2.status == Status.OK:
+            break
+    if best is not None and best.status == Status.OK:
+        plan, bt = best.best.solution
+        res.status = Status.OK
+        res.message = (f"the SoC jumps across the target at costate {res.best.lam:.7g} and no join of the two "
+                       f"solutions either side meets it; the modes of one of them (or of a join) are kept and "
+                       f"their power split re-optimised at costate {best.best.lam:.7g}")
+        plan.decisions.info["split_refit_costate"] = best.best.lam
+        res.best = best.best
+        return plan, bt
+    return res.best.solution
 
 
 def solve_with_costate(problem: Problem, make_planner: Callable[[Problem, int, int], Planner],
