@@ -50,13 +50,15 @@ class BenchCase:
     options: dict = field(default_factory=dict)
     vehicle: str = "spa_t8"
     soc: float = 0.5
+    soc_min: float | None = None  # the scenario's SoC window (default: the battery's)
+    soc_max: float | None = None
     dt_s: float = 1.0
     targets: dict = field(default_factory=dict)  # e.g. {"median_s": 1.0, "step_median_s": 0.02, "peak_mib": 1024}
     repeat: int | None = None  # fixed number of timed runs for a long case (default: the command's --repeat)
 
     @property
     def label(self) -> str:
-        return f"{self.strategy}/{self.cycle}"
+        return f"{self.strategy}/{self.cycle}" + ("" if self.vehicle == "spa_t8" else f"/{self.vehicle}")
 
 
 #: The fixed set; later strategies append their own cases.
@@ -67,6 +69,10 @@ BENCH_CASES: list[BenchCase] = [
     BenchCase("ddp_ecms_extended", "wltc_class3b", targets={"ratio_to_ddp_ecms": 30.0}),
     BenchCase("global_dp", "wltc_class3b", options={"soc_points": 1001, "refine": 0}, repeat=1,
               targets={"median_s": 60.0, "peak_mib": 4096.0}),
+    # DPM's own problem on its P2 example (12 modes, prescribed gears): charge sustaining at 0.55 in [0.4, 0.7]
+    BenchCase("ddp_ecms", "jp1015_dpm", vehicle="dpm_hev", soc=0.55, soc_min=0.4, soc_max=0.7),
+    BenchCase("global_dp", "jp1015_dpm", options={"soc_points": 1001, "refine": 0}, vehicle="dpm_hev", soc=0.55,
+              soc_min=0.4, soc_max=0.7, repeat=3),
 ]
 
 #: Grid convergence of global_dp: (cycle, SoC points N, 2N, 4N).
@@ -76,7 +82,8 @@ CONVERGENCE: tuple[str, tuple[int, ...]] = ("nedc", (501, 1001, 2001))
 def run_case(case: BenchCase, repeat: int = 5) -> dict[str, Any]:
     """Time one case; returns its record."""
     vehicle = resolve_vehicle(case.vehicle)
-    problem = build_problem(resolve_cycle(case.cycle), vehicle, Scenario(case.soc, case.soc), case.dt_s)
+    problem = build_problem(resolve_cycle(case.cycle), vehicle,
+                            Scenario(case.soc, case.soc, case.soc_min, case.soc_max), case.dt_s)
     times, steps, step_medians = [], [], []
     decisions = None
     repeat = case.repeat or repeat
@@ -177,7 +184,8 @@ def format_records(records: list[dict[str, Any]]) -> str:
     for r in records:
         met = [k[len("meets_"):] + ("" if v else " MISSED") for k, v in r.items() if k.startswith("meets_")]
         step = r["step_median_s"]
-        rows.append([f"{r['strategy']}/{r['cycle']}", str(r["intervals"]), f"{r['median_s']:.3f}",
+        case = f"{r['strategy']}/{r['cycle']}" + ("" if r.get("vehicle", "spa_t8") == "spa_t8" else f"/{r['vehicle']}")
+        rows.append([case, str(r["intervals"]), f"{r['median_s']:.3f}",
                      "-" if step is None else f"{step * 1e3:.1f}", str(r["steps"]), f"{r['peak_mib']:.1f}",
                      r["status"], ", ".join(f"{m} ok" if "MISSED" not in m else m for m in met) or "-"])
     return (format_table(header, rows) + f"\nemsbench {__version__}, Python {platform.python_version()}, "

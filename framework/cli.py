@@ -134,7 +134,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     )
 
     result = run_solve(strategy, cycle, vehicle, soc_initial=args.soc_initial,
-                       soc_final=args.soc_final, dt_s=args.dt, out_dir=args.output)
+                       soc_final=args.soc_final, dt_s=args.dt, out_dir=args.output,
+                       soc_min=args.soc_min, soc_max=args.soc_max)
     print(result.table())
     return 0
 
@@ -244,6 +245,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="initial state of charge [-] (default: the scenario default)")
     p.add_argument("--soc-final", type=_fraction, metavar="Y",
                    help="target final state of charge [-] (default: the scenario default)")
+    p.add_argument("--soc-min", type=_fraction, metavar="X",
+                   help="lowest SoC of the scenario's window [-] (default: the battery's soc_min)")
+    p.add_argument("--soc-max", type=_fraction, metavar="X",
+                   help="highest SoC of the scenario's window [-] (default: the battery's soc_max)")
     p.add_argument("--dt", type=_positive, default=1.0, metavar="S",
                    help="time step of the quasistatic grid [s] (default: 1.0)")
     p.add_argument("--option", action="append", type=_key_value, metavar="KEY=VALUE",

@@ -201,7 +201,7 @@ def energy_ledger(problem: Problem, op: OperatingPoint, bt: BatteryTrajectory, f
         "fuel_j": fuel_g * lhv_jpg,
         "battery_chemical_j": float(np.sum(bt.chem_j)),
         "loss_ice_j": float(np.sum(op.fuel_rate_gps * lhv_jpg - np.where(ice_on, op.p_ice_w, 0.0)) * dt),
-        "loss_isg_j": float(np.sum(op.p_isg_el_w - np.where(ice_on, op.p_isg_w, 0.0)) * dt),
+        "loss_isg_j": float(np.sum(op.p_isg_el_w - np.where(p.isg_on[op.mode], op.p_isg_w, 0.0)) * dt),
         "loss_erad_j": float(np.sum(op.p_erad_el_w - np.where(erad_on, op.p_erad_w, 0.0)) * dt),
         "loss_slip_j": float(np.sum(op.p_slip_w) * dt),
         "loss_gearbox_j": float(np.sum(op.p_gbin_w - op.p_front_w) * dt),

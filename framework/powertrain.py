@@ -99,16 +99,17 @@ def operating_point(problem: Problem, idx, mode, t_ice, t_isg, t_erad) -> Operat
     t_ice, t_isg, t_erad = (np.array(t_ice, dtype=float), np.array(t_isg, dtype=float),
                             np.array(t_erad, dtype=float))
     ice_on, erad_on, gear = p.ice_on[mode], p.erad_on[mode], p.gear[mode]
+    isg_on = p.isg_on[mode]  # the engine runs, or a P2 machine drives through a gear with K0 open
     flag(~p.allowed[idx, mode], "mode not possible at this speed or gear prescription", mode, -1)
     flag(~ice_on & (t_ice != 0), "engine torque while the engine is off", t_ice, 0)
-    flag(~ice_on & (t_isg != 0), "ISG torque while the engine is off", t_isg, 0)
+    flag(~isg_on & (t_isg != 0), "ISG torque while the engine is off", t_isg, 0)
     flag(~erad_on & (t_erad != 0), "ERAD torque while the ERAD is disconnected", t_erad, 0)
     if veh.isg is None:
         flag(t_isg != 0, "ISG torque on a vehicle without ISG", t_isg, 0)
     if veh.rear is None:
         flag(t_erad != 0, "ERAD torque on a vehicle without ERAD", t_erad, 0)
     t_ice = np.where(ice_on, t_ice, 0.0)
-    t_isg = np.where(ice_on & (veh.isg is not None), t_isg, 0.0)
+    t_isg = np.where(isg_on & (veh.isg is not None), t_isg, 0.0)
     t_erad = np.where(erad_on & (veh.rear is not None), t_erad, 0.0)
     for name, arr in (("engine", t_ice), ("ISG", t_isg), ("ERAD", t_erad)):
         flag(~np.isfinite(arr), f"{name} torque not finite", arr, 0)
@@ -133,9 +134,9 @@ def operating_point(problem: Problem, idx, mode, t_ice, t_isg, t_erad) -> Operat
     p_ice = t_ice * w_crank
     if veh.isg is not None:
         lo, hi = comp.machine_torque_limits_nm(veh.isg, w_isg)
-        flag(ice_on & (t_isg > hi + 1e-6), "ISG torque above its limit", t_isg, hi)
-        flag(ice_on & (t_isg < lo - 1e-6), "ISG torque below its limit", t_isg, lo)
-        p_isg_el = np.where(ice_on, comp.machine_electrical_power_w(veh.isg, w_isg, t_isg), 0.0)
+        flag(isg_on & (t_isg > hi + 1e-6), "ISG torque above its limit", t_isg, hi)
+        flag(isg_on & (t_isg < lo - 1e-6), "ISG torque below its limit", t_isg, lo)
+        p_isg_el = np.where(isg_on, comp.machine_electrical_power_w(veh.isg, w_isg, t_isg), 0.0)
     else:
         p_isg_el = np.zeros(mode.shape)
     p_isg = t_isg * w_isg
@@ -153,7 +154,7 @@ def operating_point(problem: Problem, idx, mode, t_ice, t_isg, t_erad) -> Operat
 
     # torque the crankshaft passes on (to the launch element and gearbox) after its own inertia torque
     t_clutch = t_ice + veh.isg_ratio * t_isg - tau_crank
-    in_gear = ice_on & (gear > 0)
+    in_gear = isg_on & (gear > 0)  # the crank side (or a P2 machine alone) drives the gearbox input
     neutral_on = ice_on & (gear == 0)
     flag(neutral_on & (np.abs(t_clutch) > 1e-6), "net crank torque in neutral (nothing takes it)",
          t_clutch, 0)
@@ -163,7 +164,7 @@ def operating_point(problem: Problem, idx, mode, t_ice, t_isg, t_erad) -> Operat
     p_slip = np.where(slip, t_clutch * (w_crank - w_gbin), 0.0)
     p_front = np.where(in_gear, comp.gearbox_output_power_w(veh.gearbox, p_gbin, w_gbin), 0.0)
     p_neutral = np.where(neutral_on, t_clutch * w_crank, 0.0)
-    p_shaft_inertia = np.where(ice_on, p_j_crank, 0.0) + np.where(in_gear, p_j_gbin, 0.0) + p_j_erad
+    p_shaft_inertia = np.where(isg_on, p_j_crank, 0.0) + np.where(in_gear, p_j_gbin, 0.0) + p_j_erad
 
     p_brake = p_req - p_front - p_rear
     tol = abs_tolerance_w(p_req)

@@ -91,7 +91,8 @@ class Problem:
 
     #: arrays indexed by mode (or mode pair) alone, never cut by :meth:`segment`
     _MODE_ARRAYS = frozenset(("ice_on", "erad_on", "gear", "ice_start", "erad_start", "erad_stop",
-                              "downshift_gears", "gear_shift", "fixed_transition_fuel_g"))
+                              "downshift_gears", "gear_shift", "fixed_transition_fuel_g", "electric_gear",
+                              "isg_on"))
 
     def __init__(self, grid: QuasiStaticGrid, vehicle: Vehicle, scenario: Scenario) -> None:
         scenario.validate(vehicle)
@@ -104,7 +105,11 @@ class Problem:
         self.ice_on = np.array([md.ice_on for md in self.modes])
         self.erad_on = np.array([md.erad_on for md in self.modes])
         self.gear = np.array([md.gear for md in self.modes], dtype=np.int64)
-        self.initial_mode = next(md.index for md in self.modes if not md.ice_on and not md.erad_on)
+        #: engine off with a gear engaged: a P2 machine behind K0 drives through the gearbox
+        self.electric_gear = ~self.ice_on & (self.gear > 0)
+        #: the upstream machine (ISG position) turns and may take torque
+        self.isg_on = self.ice_on | self.electric_gear
+        self.initial_mode = self.modes[-1].index  # key off
 
         ch = vehicle.chassis
         v = np.asarray(grid.speed_mps, dtype=float)
@@ -125,7 +130,7 @@ class Problem:
         n, m = self.omega_wheel_radps.size, len(self.modes)
         ratios = np.concatenate(([0.0], np.asarray(gb.ratios, dtype=float)))[self.gear]  # (M,)
         self.omega_gbin_radps = np.outer(self.omega_wheel_radps, ratios * gb.final_drive_ratio)
-        self.omega_gbin_radps[:, ~self.ice_on] = 0.0
+        self.omega_gbin_radps[:, self.gear == 0] = 0.0
         idle = eng.idle_speed_radps
         in_gear = self.ice_on & (self.gear > 0)
         slip = np.zeros((n, m), dtype=bool)
@@ -136,10 +141,15 @@ class Problem:
         crank = np.where(in_gear[None, :], self.omega_gbin_radps, 0.0)
         crank = np.where(slip | (self.ice_on & (self.gear == 0))[None, :], idle, crank)
         self.omega_crank_radps = crank
-        self.omega_isg_radps = crank * vehicle.isg_ratio if vehicle.isg is not None else np.zeros_like(crank)
+        if vehicle.isg is None:
+            self.omega_isg_radps = np.zeros_like(crank)
+        elif vehicle.electric_in_gear:  # behind K0: with the engine, or alone on the gearbox input
+            self.omega_isg_radps = np.where(self.ice_on[None, :], crank, self.omega_gbin_radps) * vehicle.isg_ratio
+        else:
+            self.omega_isg_radps = crank * vehicle.isg_ratio
         self.omega_erad_radps = (self.omega_wheel_radps * vehicle.rear.reduction_ratio
                                  if vehicle.rear is not None else np.zeros(n))
-        self._shaft_speeds(vehicle, ratios * gb.final_drive_ratio, in_gear)
+        self._shaft_speeds(vehicle, ratios * gb.final_drive_ratio)
 
     def _demand_and_inertia(self, vehicle: Vehicle) -> None:
         """The wheel demand per mode and the inertia powers of the shafts upstream of it.
@@ -164,6 +174,13 @@ class Problem:
         crank = self.omega_crank_radps
         e_crank = 0.5 * self.j_crank_kgm2 * np.diff(self.omega_crank_boundary_radps ** 2, axis=0)
         self.p_inertia_crank_w = e_crank / dt
+        if vehicle.electric_in_gear:
+            # the P2 rotor turns with the crankshaft (K0 closed) or alone on the gearbox input (K0 open):
+            # its inertia power joins the crank side's, which in the electric modes is the rotor alone
+            # (the engine stands still), as a torque at the gearbox input
+            p_rotor = (0.5 * vehicle.isg.inertia_kgm2 / dt) * np.diff(self.omega_isg_boundary_radps ** 2, axis=0)
+            self.p_inertia_crank_w = self.p_inertia_crank_w + p_rotor
+            crank = np.where(self.electric_gear[None, :], self.omega_gbin_radps, crank)
         safe_crank = np.where(crank > 0, crank, 1.0)
         self.tau_inertia_crank_nm = np.where(crank > 0, self.p_inertia_crank_w / safe_crank, 0.0)
         self.p_inertia_gbin_w = (0.5 * gb.inertia_kgm2 / dt) * np.diff(self.omega_gbin_boundary_radps ** 2, axis=0)
@@ -181,7 +198,7 @@ class Problem:
         ok_crank = (crank <= eng.max_speed_radps * (1 + 1e-12)) & (crank >= idle * (1 - 1e-12))
         allowed &= np.where(self.ice_on[None, :], ok_crank, True)
         if vehicle.isg is not None:
-            allowed &= np.where(self.ice_on[None, :],
+            allowed &= np.where(self.isg_on[None, :],
                                 self.omega_isg_radps <= vehicle.isg.max_speed_radps * (1 + 1e-12), True)
         if vehicle.rear is not None:
             ok_erad = self.omega_erad_radps <= vehicle.rear.machine.max_speed_radps * (1 + 1e-12)
@@ -191,7 +208,9 @@ class Problem:
             if g.max(initial=0) > gb.n_gears:
                 raise InputError(f"the cycle prescribes gear {g.max()} but the vehicle "
                                  f"'{vehicle.name}' has {gb.n_gears} gears", field="gear")
-            allowed &= np.where(self.ice_on[None, :], self.gear[None, :] == g[:, None], True)
+            # every mode with a gear (or the engine on) follows the prescription; coasting with the
+            # engine off in neutral stays possible
+            allowed &= np.where((self.ice_on | (self.gear > 0))[None, :], self.gear[None, :] == g[:, None], True)
         return allowed
 
     def _transition_structure(self, vehicle: Vehicle) -> None:
@@ -229,7 +248,7 @@ class Problem:
             self.erad_stop_energy_j = np.zeros(n)
 
     # ------------------------------------------------------------ shaft kinetic energy
-    def _shaft_speeds(self, vehicle: Vehicle, total_ratio: np.ndarray, in_gear: np.ndarray) -> None:
+    def _shaft_speeds(self, vehicle: Vehicle, total_ratio: np.ndarray) -> None:
         """Shaft speeds at the interval boundaries, per mode (N+1, M) [rad/s].
 
         At boundary k the vehicle has the speed v_k (interval k's start, the
@@ -243,22 +262,29 @@ class Problem:
         the difference of the two modes' speeds at the same boundary.
         """
         eng, gb = vehicle.engine, vehicle.gearbox
+        in_gear = self.gear > 0  # the gearbox input turns (with the engine, or driven by a P2 machine)
         r = vehicle.chassis.wheel_radius_m
         v_b = np.append(np.asarray(self.grid.speed_start_mps, dtype=float),
                         float(np.asarray(self.grid.speed_end_mps)[-1]) if self.n_intervals else 0.0)
         w_wh = v_b / r
         gbin = np.where(in_gear[None, :], np.outer(w_wh, total_ratio), 0.0)
-        crank = gbin.copy()
+        crank = np.where(self.ice_on[None, :], gbin, 0.0)
         if gb.launch_slip:
-            first = in_gear & (self.gear == 1)
+            first = self.ice_on & in_gear & (self.gear == 1)
             crank[:, first] = np.maximum(crank[:, first], eng.idle_speed_radps)
         crank[:, self.ice_on & (self.gear == 0)] = eng.idle_speed_radps
         self.omega_gbin_boundary_radps = gbin
         self.omega_crank_boundary_radps = crank
         self.omega_erad_boundary_radps = (w_wh * vehicle.rear.reduction_ratio if vehicle.rear is not None
                                           else np.zeros_like(w_wh))
-        self.j_crank_kgm2 = eng.inertia_kgm2 + (vehicle.isg.inertia_kgm2 * vehicle.isg_ratio ** 2
-                                                 if vehicle.isg is not None else 0.0)
+        if vehicle.electric_in_gear:
+            # a P2 machine behind K0 has a shaft of its own: with the engine, or on the gearbox input
+            self.omega_isg_boundary_radps = np.where(self.ice_on[None, :], crank, gbin) * vehicle.isg_ratio
+            self.j_crank_kgm2 = eng.inertia_kgm2
+        else:
+            self.omega_isg_boundary_radps = None  # on the crankshaft: its inertia is in j_crank_kgm2
+            self.j_crank_kgm2 = eng.inertia_kgm2 + (vehicle.isg.inertia_kgm2 * vehicle.isg_ratio ** 2
+                                                     if vehicle.isg is not None else 0.0)
 
     def shift_sequence(self, modes, initial_mode: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Gears stepped down and gear changes per interval, following the last engaged gear.
@@ -301,6 +327,9 @@ class Problem:
         wc, wg = self.omega_crank_boundary_radps, self.omega_gbin_boundary_radps
         crank = 0.5 * self.j_crank_kgm2 * (wc[k, new] ** 2 - wc[k, prev] ** 2)
         gbin = 0.5 * self.vehicle.gearbox.inertia_kgm2 * (wg[k, new] ** 2 - wg[k, prev] ** 2)
+        if self.omega_isg_boundary_radps is not None:  # a P2 rotor behind K0, counted on the crank side
+            wm = self.omega_isg_boundary_radps
+            crank = crank + 0.5 * self.vehicle.isg.inertia_kgm2 * (wm[k, new] ** 2 - wm[k, prev] ** 2)
         return crank, gbin
 
     def shaft_energy_charged_j(self, boundary, prev=None, new=None) -> np.ndarray:
@@ -348,7 +377,7 @@ class Problem:
             if isinstance(value, np.ndarray) and value.ndim >= 1 and value.shape[0] == n \
                     and key not in self._MODE_ARRAYS:
                 setattr(sub, key, value[start:stop])
-            elif key.endswith("_boundary_radps"):
+            elif key.endswith("_boundary_radps") and value is not None:
                 setattr(sub, key, value[start:stop + 1])
         g = self.grid
         fields = {f.name: getattr(g, f.name) for f in dataclasses.fields(g)}
@@ -370,6 +399,11 @@ class Problem:
     @property
     def n_modes(self) -> int:
         return len(self.modes)
+
+    @property
+    def has_electric_drive(self) -> bool:
+        """Some engine-off mode can propel the car (an ERAD, a P3 machine, or a P2 machine in gear)."""
+        return bool(np.any(~self.ice_on & (self.erad_on | (self.gear > 0))))
 
     def mode_index(self, ice_on: bool, erad_on: bool, gear: int) -> int:
         """Index of the mode with these discrete controls (InputError if there is none)."""
@@ -401,6 +435,12 @@ class Problem:
         n, m = self.n_intervals, self.n_modes
         front = np.zeros((n, m))
         in_gear = self.ice_on & (self.gear > 0)
+        ev = self.electric_gear
+        if ev.any() and veh.isg is not None:
+            w = self.omega_isg_radps[:, ev]
+            t = veh.isg_ratio * comp.machine_torque_limits_nm(veh.isg, w)[1]
+            front[:, ev] = comp.front_wheel_power_w(veh.gearbox, t, self.omega_gbin_radps[:, ev],
+                                                    self.tau_inertia_crank_nm[:, ev], self.p_inertia_gbin_w[:, ev])
         if in_gear.any():
             w = self.omega_crank_radps[:, in_gear]
             t = comp.engine_torque_limits_nm(veh.engine, w)[1]

@@ -61,16 +61,18 @@ class SolveOutcome:
 
 
 def run_solve(strategy: Strategy, cycle: Cycle, vehicle: Vehicle, soc_initial: float | None,
-              soc_final: float | None, dt_s: float = 1.0, out_dir: str | Path | None = None
-              ) -> SolveOutcome:
+              soc_final: float | None, dt_s: float = 1.0, out_dir: str | Path | None = None,
+              soc_min: float | None = None, soc_max: float | None = None) -> SolveOutcome:
     """Run one strategy on one cycle; write ``results.nc`` into ``out_dir`` if given.
 
     Without SoC arguments the run is charge sustaining at 0.5 (or at the one
-    SoC given).
+    SoC given); ``soc_min``/``soc_max`` narrow the SoC window (default: the battery's).
     """
     s0 = soc_initial if soc_initial is not None else (soc_final if soc_final is not None else 0.5)
     sf = soc_final if soc_final is not None else s0
-    scenario = Scenario(soc_initial=float(s0), soc_final=float(sf), name="cs" if s0 == sf else "cd")
+    scenario = Scenario(soc_initial=float(s0), soc_final=float(sf), name="cs" if s0 == sf else "cd",
+                        soc_min=None if soc_min is None else float(soc_min),
+                        soc_max=None if soc_max is None else float(soc_max))
     problem = build_problem(cycle, vehicle, scenario, dt_s)
     result = run_one(strategy, problem, cycle_name=cycle.name)
     path = None

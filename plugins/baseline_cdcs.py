@@ -172,13 +172,16 @@ class BaselineCDCS(Strategy):
                     ev.append((m, 0.0, 0.0, t))
             else:
                 ev.append((m, 0.0, 0.0, 0.0))
-        m_off = problem.mode_index(False, False, 0)
+        if veh.electric_in_gear:
+            ev += self._p2_electric(problem, i)
+        m_off = problem.initial_mode  # all off (key off)
         if problem.p_req_w[i, m_off] <= 0:
             ev.append((m_off, 0.0, 0.0, 0.0))
 
         ice: list[tuple] = []
         moving = problem.speed_mps[i] > 0
-        for erad in ((False, True) if has_erad else (False,)):
+        erad_states = (False, True) if veh.erad_decouplable else ((True,) if has_erad else (False,))
+        for erad in erad_states:
             if not moving:
                 break
             for g in self._gear_order(problem, i, erad):
@@ -213,7 +216,7 @@ class BaselineCDCS(Strategy):
                     t_e = float(comp.erad_torque_for_rear_power_nm(veh.rear, p_req - p_front, w, pj_e))
                     ice.append((m, t_ice, t_isg, t_e))
         if not moving and problem.ice_on.any():
-            m_n = problem.mode_index(True, False, 0)
+            m_n = problem.mode_index(True, has_erad and not veh.erad_decouplable, 0)
             w_isg = problem.omega_isg_radps[i, m_n]
             t_isg = 0.0
             if veh.isg is not None and w_isg > 0 and p_charge_w > 0:
@@ -221,6 +224,34 @@ class BaselineCDCS(Strategy):
                 t_isg = max(-p_charge_w / w_isg, float(lo))
             ice += [(m_n, -veh.isg_ratio * t_isg, t_isg, 0.0), (m_n, 0.0, 0.0, 0.0)]
         return ice + ev if want_ice else ev + ice
+
+    def _p2_electric(self, problem: Problem, i: int) -> list[tuple]:
+        """Electric driving through the gearbox with a P2 machine (K0 open), gears in the schedule's order.
+
+        The machine meets the demand, or regenerates while braking as far as its
+        torque allows (the brakes take the rest); a coupled P3/P4 machine idles.
+        """
+        veh = problem.vehicle
+        out = []
+        rear_on = veh.rear is not None and not veh.rear.decouplable
+        order = self._gear_order(problem, i, rear_on)
+        order += [g for g in range(1, veh.gearbox.n_gears + 1) if g not in order]
+        for g in order:
+            m = problem.mode_index(False, rear_on, g)
+            if not problem.allowed[i, m] or problem.omega_gbin_radps[i, m] <= 0:
+                continue
+            w_gb = problem.omega_gbin_radps[i, m]
+            tau = float(problem.tau_inertia_crank_nm[i, m])
+            pj = problem.p_inertia_gbin_w[i, m]
+            p_req = problem.p_req_w[i, m]
+            t_crank = float(comp.crank_torque_for_front_power_nm(veh.gearbox, p_req, w_gb, tau, pj))
+            lo, hi = (float(x) for x in comp.machine_torque_limits_nm(veh.isg, problem.omega_isg_radps[i, m]))
+            t_isg = t_crank / veh.isg_ratio
+            if p_req < 0:
+                t_zero = float(comp.crank_torque_for_front_power_nm(veh.gearbox, 0.0, w_gb, tau, pj))
+                t_isg = float(np.clip(t_isg, lo, max(min(t_zero / veh.isg_ratio, hi), lo)))
+            out.append((m, 0.0, t_isg, 0.0))
+        return out
 
     @staticmethod
     def _pick(problem: Problem, i: int, cands: list[tuple], soc: float, prev: int) -> int:
@@ -280,7 +311,7 @@ class BaselineCDCS(Strategy):
             else:
                 want_ice = v_kmh > o.ev_max_speed_kmh or (ice_now and ice_on_time < o.ice_min_on_s)
                 p_charge = 0.0
-            if veh.rear is None and problem.speed_mps[i] > 0:
+            if not problem.has_electric_drive and problem.speed_mps[i] > 0:
                 want_ice = True
             cands = self._candidates(problem, i, want_ice, p_charge)
             k = self._pick(problem, i, cands, soc, prev) if cands else -1

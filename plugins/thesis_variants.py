@@ -107,9 +107,11 @@ class EradStartLogic(Strategy):
     torque_logic = False
 
     def solve(self, problem: Problem) -> Decisions:
-        if problem.vehicle.rear is None:
+        if not problem.vehicle.erad_decouplable:
+            what = "no ERAD" if problem.vehicle.rear is None else \
+                f"a {problem.vehicle.rear.position} machine without a clutch (it always turns)"
             raise InputError(f"{self.name} engages the ERAD by logic (thesis 6.1.1), but vehicle "
-                             f"'{problem.vehicle.name}' has no ERAD; use ddp_ecms or another strategy")
+                             f"'{problem.vehicle.name}' has {what}; use ddp_ecms or another strategy")
         o = self.options
         p_thr, v_thr = erad_thresholds(problem, o.erad_power_threshold_kw, o.erad_speed_threshold_kmh)
         mask = erad_logic_mask(problem, p_thr, v_thr)
@@ -135,22 +137,31 @@ class EradStartTorqueLogic(EradStartLogic):
 def ice_table_default(problem: Problem):
     """Engine-on wheel power [kW] over speed and SoC derived from the vehicle.
 
-    Threshold = s(SoC) x the ERAD's peak power with s rising linearly from 0
-    at the SoC window's floor (engine always on when moving) to 0.8 at its
-    top; above the electric top speed (the speed at the ERAD's maximum speed,
-    capped at 125 km/h) the engine is always on.
+    Threshold = s(SoC) x the ERAD's (or, without one, a P2 machine's) peak
+    power with s rising linearly from 0 at the SoC window's floor (engine
+    always on when moving) to 0.8 at its top (0.6 for a P2 machine, which
+    also does all the charging: with 0.8 the logic cannot sustain the charge
+    of ``p2_phev`` on NEDC's extra-urban part); above the electric top speed
+    (the speed at the machine's maximum speed, capped at 125 km/h) the engine
+    is always on.
     """
     veh = problem.vehicle
     lo, hi = problem.soc_min, problem.soc_max
-    if veh.rear is None:
+    top = 0.8
+    if veh.rear is not None:
+        m, to_wheel = veh.rear.machine, veh.rear.reduction_ratio
+    elif veh.electric_in_gear:  # a P2 machine drives alone; its top speed in the highest gear
+        m = veh.isg
+        to_wheel = veh.isg_ratio * veh.gearbox.ratios[-1] * veh.gearbox.final_drive_ratio
+        top = 0.6  # the one machine both drives and charges: a lower electric share sustains the charge
+    else:
         return [0.0, 1.0], [lo, hi], [[0.0, 0.0], [0.0, 0.0]]
-    m = veh.rear.machine
     w = np.linspace(0.0, m.max_speed_radps, 400)
     p_peak_kw = float(np.max(m.max_torque_nm(w) * w)) / 1e3
-    v_top = min(125.0, m.max_speed_radps / veh.rear.reduction_ratio * veh.chassis.wheel_radius_m * 3.6)
+    v_top = min(125.0, m.max_speed_radps / to_wheel * veh.chassis.wheel_radius_m * 3.6)
     speeds = [0.0, v_top, v_top + 0.5, 400.0]
     socs = [lo, hi]
-    power = [[0.0, 0.8 * p_peak_kw], [0.0, 0.8 * p_peak_kw], [-1e3, -1e3], [-1e3, -1e3]]
+    power = [[0.0, top * p_peak_kw], [0.0, top * p_peak_kw], [-1e3, -1e3], [-1e3, -1e3]]
     return speeds, socs, power
 
 

@@ -15,3 +15,72 @@ def make_problem(vehicle, cycle_name="nedc", soc0=0.5, socf=None, dt=1.0, **wind
 #: The repository's root (README.md, studies/) and the example third-party distribution.
 REPO_ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE_PLUGIN = Path(__file__).resolve().parent / "example_plugin"
+
+
+#: positions a random topology is drawn from: the machine upstream of the gearbox, the one downstream
+UPSTREAM_CHOICES = (None, "p0", "p1", "p2", "p2+k0")
+DOWNSTREAM_CHOICES = (None, "p3", "p3+clutch", "p4", "p4 fixed")
+
+
+def topology_vehicle(upstream: str | None, downstream: str | None):
+    """spa_t8's components in another topology: its CISG at `upstream`, its ERAD at `downstream`."""
+    from emsbench.vehicle import builtin_vehicle_path, read_vehicle_tree, vehicle_from_tree
+    path = builtin_vehicle_path("spa_t8")
+    tree, _ = read_vehicle_tree(path)
+    isg, rear = tree.pop("isg"), tree.pop("rear")
+    tree["name"] = f"spa_t8 as {upstream}/{downstream}"
+    if upstream == "p0":
+        isg.pop("ratio")
+        tree["p0"] = {**isg, "pulley_ratio": 1.6, "belt_efficiency": 0.95, "max_speed_rpm": 10700}
+    elif upstream in ("p1", "p2", "p2+k0"):
+        tree[upstream[:2]] = isg
+        tree["k0_clutch"] = upstream == "p2+k0"
+    if downstream in ("p4", "p4 fixed"):
+        tree["p4"] = {**rear, "decouplable": downstream == "p4"}
+    elif downstream in ("p3", "p3+clutch"):
+        ratio = rear.pop("reduction_ratio") / tree["gearbox"]["final_drive_ratio"]
+        eff = rear.pop("reduction_efficiency")
+        rear.pop("reduction_inertia_kgm2")
+        tree["p3"] = {**rear, "ratio": ratio, "efficiency": eff, "decouplable": downstream == "p3+clutch"}
+    return vehicle_from_tree(tree, path.parent, source=tree["name"])
+
+
+def exhaustive(problem, table):
+    """Every feasible (mode, candidate) sequence: (final SoC, fuel [g], modes, candidates) arrays.
+
+    Expands every sequence with the evaluator's interval battery model (transition power inside the
+    current), keeps those inside the battery limits and the SoC window.
+    """
+    import numpy as np
+
+    from emsbench.optimal.extended import _transition_kinds, transition_battery
+    from emsbench.optimal.global_dp import exact_candidates, interval_charge_as
+    from emsbench.vehicle import components as comp
+    p = problem
+    veh = p.vehicle
+    bat = veh.battery
+    dt = p.dt_s
+    kind = _transition_kinds(p)
+    e_ice = veh.transitions.ice_start_energy_j
+    p_batt_all, fuel_gps, feasible = exact_candidates(p, table)  # the evaluator's operating_point
+    soc = np.array([p.scenario.soc_initial])
+    prev = np.array([p.initial_mode])
+    fuel = np.zeros(1)
+    hist_m = np.zeros((1, 0), dtype=np.int64)
+    hist_k = np.zeros((1, 0), dtype=np.int64)
+    for i in range(p.n_intervals):
+        mi, ki = np.nonzero(feasible[i])
+        pb = p_batt_all[i, mi, ki][None, :]
+        kd = kind[prev[:, None], mi[None, :]]
+        extra, e_sync, tsy = transition_battery(p, i, kd)
+        lo, hi = comp.battery_power_limits_w(bat, soc)
+        adm = (pb >= lo[:, None]) & (pb <= hi[:, None] - e_ice / dt)
+        charge, ok = interval_charge_as(bat, np.where(adm, pb, 0.0), extra, e_sync, tsy, dt, soc[:, None])
+        s_next = soc[:, None] - charge / bat.capacity_as
+        ok &= adm & (s_next >= p.soc_min) & (s_next <= p.soc_max)
+        f_next = fuel[:, None] + fuel_gps[i, mi, ki][None, :] * dt + p.transition_fuel_g[i, prev[:, None], mi]
+        r, c = np.nonzero(ok)
+        soc, fuel, prev = s_next[r, c], f_next[r, c], mi[c]
+        hist_m = np.column_stack([hist_m[r], mi[c]])
+        hist_k = np.column_stack([hist_k[r], ki[c]])
+    return soc, fuel, hist_m, hist_k

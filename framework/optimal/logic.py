@@ -72,7 +72,7 @@ def ice_logic_states(problem: Problem, soc: np.ndarray, speed_axis_kmh, soc_axis
     p_wheel_kw = problem.p_req_w[:, m_ev] / 1e3
     thresh = table(problem.speed_mps * 3.6, np.asarray(soc, float)[: problem.n_intervals])
     on = (p_wheel_kw > thresh) & (problem.speed_mps > 0)
-    if problem.vehicle.rear is None:
+    if not problem.has_electric_drive:
         on |= problem.speed_mps > 0
     if min_on_s > 0:
         hold = int(np.ceil(min_on_s / problem.dt_s))
@@ -110,7 +110,7 @@ def gear_logic_gears(problem: Problem, soc: np.ndarray, soc_axis, min_rpm, max_l
     fallback = np.ones(n, dtype=np.int64)
     chosen = np.zeros(n, dtype=bool)
     for g in range(veh.gearbox.n_gears, 0, -1):
-        m = problem.mode_index(True, False, g)
+        m = problem.mode_index(True, veh.rear is not None and not veh.rear.decouplable, g)
         ok = problem.allowed[:, m]
         w_gb = problem.omega_gbin_radps[:, m]
         t_need = comp.crank_torque_for_front_power_nm(veh.gearbox, np.maximum(problem.p_req_w[:, m], 0), w_gb,

@@ -25,6 +25,11 @@ The six calculation scenarios of 5.5:
    grid between the demand and zero (braking; the brakes take the rest).
 6. All off: feasible only without positive demand (the brakes hold/slow the car).
 
+Beyond the thesis, a P2 machine behind the clutch K0 drives in gear with the
+engine off: scenarios 2 and 4 with the engine's torque fixed at zero (the
+machine meets the front demand, or regenerates as far as it can; with the
+ERAD on, the least battery power over the machine's torque).
+
 Candidate torque grids include the points where the ISG (or the engine) is
 idle exactly, so a pure-engine or pure-electric split is always a candidate.
 """
@@ -154,7 +159,8 @@ def isg_lattice(t_drag, t_max, i_lo, i_hi, ratio, n_ice, n_isg):
     span = np.maximum(i_hi - i_lo, 1e-12)
     d_target = span / (n_isg - 1)
     q = np.maximum(1, np.ceil(d_ice / (ratio * d_target) - 1e-9)).astype(np.int64)
-    d_isg = np.where(d_ice > 0, d_ice / (ratio * q), d_target)
+    q = np.where(d_ice > 0, q, 0)  # the engine's torque fixed (a P2 machine alone): one lattice for all
+    d_isg = np.where(d_ice > 0, d_ice / (ratio * np.maximum(q, 1)), d_target)
     k_min = np.ceil(i_lo / d_isg - 1e-9).astype(np.int64)
     k_max = np.floor(i_hi / d_isg + 1e-9).astype(np.int64)
     return q, d_isg, k_min, k_max - k_min + 1
@@ -176,9 +182,10 @@ def _three_actuator_envelope(p, rows, m, t_drag, t_max, i_lo, i_hi, p_req, braki
     t_ice = _linspace_rows(t_drag, t_max, n_ice)
     if veh.isg is not None:
         q, d_isg, k_min, k_cnt = isg_lattice(t_drag, t_max, i_lo, i_hi, r, n_ice, n_isg)
-    else:
-        q = np.ones(n_rows, dtype=np.int64)
-        d_isg = np.ones(n_rows)
+    else:  # the engine alone on the crank side: the lattice is the engine's grid (step r d_isg = d_ice)
+        d_ice = (t_max - t_drag) / (n_ice - 1)
+        q = np.where(d_ice > 0, 1, 0).astype(np.int64)
+        d_isg = np.where(d_ice > 0, d_ice / r, 1.0)
         k_min = np.zeros(n_rows, dtype=np.int64)
         k_cnt = np.ones(n_rows, dtype=np.int64)
     k_w = int(k_cnt.max())
@@ -293,7 +300,7 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
         if rows.size == 0:
             continue
         p_req = p.p_req_w[rows, m]
-        if not md.ice_on:
+        if not md.ice_on and md.gear == 0:
             t_e, p_elec, good = _electric_candidates(p, md, rows, rear, p_req, k)
             if t_e is not None:
                 te[rows, m] = t_e
@@ -313,8 +320,9 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
             te[rows, m] = t_e
         ti[rows, m] = t_ice
         ts[rows, m] = t_isg
-        fuel = comp.engine_fuel_rate_gps(veh.engine, front.w_c[:, None], t_ice)
-        pf[rows, m] = fuel * lhv_jpg
+        if md.ice_on:
+            fuel = comp.engine_fuel_rate_gps(veh.engine, front.w_c[:, None], t_ice)
+            pf[rows, m] = fuel * lhv_jpg
         pb[rows, m] = aux + np.where(good, p_elec, 0.0)
         ok[rows, m] = good
 
@@ -359,7 +367,8 @@ class _RearAxle:
 
 @dataclass
 class _FrontShafts:
-    """Speeds, inertia and torque limits of an engine-on mode in its feasible intervals (R,)."""
+    """Speeds, inertia and torque limits of a mode that drives the gearbox input from the crank side
+    (the engine on, or a P2 machine alone with K0 open) in its feasible intervals (R,)."""
 
     vehicle: object
     rows: np.ndarray
@@ -380,7 +389,10 @@ class _FrontShafts:
         veh = p.vehicle
         w_c = p.omega_crank_radps[rows, m]
         w_isg = p.omega_isg_radps[rows, m]
-        t_drag, t_max = (np.asarray(x, dtype=float) for x in comp.engine_torque_limits_nm(veh.engine, w_c))
+        if p.ice_on[m]:
+            t_drag, t_max = (np.asarray(x, dtype=float) for x in comp.engine_torque_limits_nm(veh.engine, w_c))
+        else:  # a P2 machine alone in gear (K0 open): the engine stands still and gives no torque
+            t_drag = t_max = np.zeros(rows.size)
         if veh.isg is not None:
             i_lo, i_hi = (np.asarray(x, dtype=float) for x in comp.machine_torque_limits_nm(veh.isg, w_isg))
         else:

@@ -76,6 +76,10 @@ class ScenarioEntry:
         return dataclasses.asdict(self)
 
 
+#: the sweep parameter that swaps the whole vehicle (registered names); a result dimension of that name
+SWEEP_VEHICLES = "vehicles"
+
+
 @dataclass(frozen=True)
 class SweepPoint:
     """One point of the sweep: its coordinates, vehicle overrides and strategy options."""
@@ -83,6 +87,7 @@ class SweepPoint:
     coords: dict[str, Any]
     vehicle: dict[str, Any]  # dotted vehicle key -> value
     strategy: dict[str, dict[str, Any]]  # label -> option -> value
+    vehicle_name: str | None = None  # the ``vehicles`` sweep: this registered vehicle instead of the study's
 
 
 @dataclass
@@ -163,19 +168,24 @@ class Study:
         for combo, coord in zip(combos, coords):
             veh: dict[str, Any] = {}
             strat: dict[str, dict[str, Any]] = {}
+            name = None
             for k, v in combo.items():
                 head, _, rest = k.partition(".")
-                if head == "vehicle":
+                if k == SWEEP_VEHICLES:
+                    name = v
+                elif head == "vehicle":
                     veh[rest] = v
                 else:
                     label, _, option = rest.partition(".")
                     strat.setdefault(label, {})[option] = v
-            points.append(SweepPoint(coord, veh, strat))
+            points.append(SweepPoint(coord, veh, strat, name))
         return points
 
     def vehicle_spec(self, point: SweepPoint | None = None) -> dict[str, Any]:
         """The vehicle of a sweep point: the study's, with the point's overrides on top."""
         spec = copy.deepcopy(self.vehicle)
+        if point is not None and point.vehicle_name is not None:
+            spec = {"name": point.vehicle_name, "overrides": spec.get("overrides", {})}
         if point is not None:
             spec["overrides"] = {**spec.get("overrides", {}), **point.vehicle}
         return spec

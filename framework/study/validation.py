@@ -18,7 +18,7 @@ from pydantic import ValidationError
 from emsbench.cycles.route import route_item
 from emsbench.errors import EmsbenchError, InputError
 from emsbench.registry import describe_options, registries
-from emsbench.study.plan import CycleEntry, ScenarioEntry, StrategyEntry, Study, sha256_file
+from emsbench.study.plan import SWEEP_VEHICLES, CycleEntry, ScenarioEntry, StrategyEntry, Study, sha256_file
 from emsbench.study.schema import (DEFAULT_VEHICLE, LABEL_RE, NAME_RE, CycleSpec, ErrorCollector, ScenarioSpec,
                                    StudySpec, pydantic_errors, read_study_tree)
 from emsbench.vehicle import load_vehicle
@@ -240,7 +240,10 @@ def _check_sweeps(spec: StudySpec, entries: list[StrategyEntry], seen: dict[str,
                 out.add(key, "values must be distinct (each is a coordinate of the results)")
                 continue
             head, _, rest = pkey.partition(".")
-            if head == "vehicle" and rest:
+            if pkey == SWEEP_VEHICLES:
+                if not _check_swept_vehicles(spec, norm, key, vehicle_desc, regs, out):
+                    continue
+            elif head == "vehicle" and rest:
                 if vehicle is not None:
                     for j, v in enumerate(norm):
                         if _load_vehicle_checked(vehicle_desc, {rest: v}, f"{key}[{j}]", out,
@@ -268,13 +271,41 @@ def _check_sweeps(spec: StudySpec, entries: list[StrategyEntry], seen: dict[str,
                         break
             else:
                 out.add(key, "a swept parameter is 'vehicle.<dotted key>' (e.g. "
-                             "vehicle.battery.capacity_ah) or 'strategy.<label>.<option>'")
+                             "vehicle.battery.capacity_ah), 'strategy.<label>.<option>' or 'vehicles' "
+                             "(a list of registered vehicle names)")
                 continue
             params[pkey] = norm
         if spec.sweeps.mode == "zip" and len(lengths) > 1:
             out.add("sweeps.parameters", f"mode zip needs value lists of one length, got "
                                          f"lengths {', '.join(str(n) for n in sorted(lengths))}")
     return params
+
+
+def _check_swept_vehicles(spec: StudySpec, names: list, key: str, vehicle_desc: dict[str, Any], regs,
+                          out: ErrorCollector) -> bool:
+    """The ``vehicles`` sweep: registered names, each loading with the study's overrides and holding
+    every scenario's SoC window."""
+    ok = True
+    for j, name in enumerate(names):
+        if not isinstance(name, str) or name not in regs.vehicles:
+            out.add(f"{key}[{j}]", f"unknown vehicle {name!r}; the 'vehicles' sweep takes registered vehicle "
+                                   f"names: {', '.join(regs.vehicles.names())}")
+            ok = False
+            continue
+        desc = {"name": name, "overrides": dict(vehicle_desc.get("overrides", {}))}
+        veh = _load_vehicle_checked(desc, {}, f"{key}[{j}]", out)
+        if veh is None:
+            ok = False
+            continue
+        for sname, sc in spec.scenarios.items():
+            try:
+                ScenarioEntry(sname, float(sc.soc_initial), float(sc.soc_final),
+                              None if sc.soc_min is None else float(sc.soc_min),
+                              None if sc.soc_max is None else float(sc.soc_max)).scenario().validate(veh)
+            except InputError as exc:
+                out.add(f"{key}[{j}]", f"scenario {sname!r} on vehicle {name!r}: {exc.message}")
+                ok = False
+    return ok
 
 
 def _check_cycle(c: CycleSpec, key: str, base_dir: Path, regs, out: ErrorCollector) -> CycleEntry | None:

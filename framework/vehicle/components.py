@@ -58,9 +58,16 @@ def engine_fuel_rate_gps(engine: Engine, omega_radps, torque_nm):
     (fuel cut-off, zero fuel) and zero torque the fuel follows the Willans
     line from zero to the map's zero-torque value, so that fuel power
     P_f = max(0, P_ICE,mech + P_ICE,loss) (thesis eq. 5.17) is continuous.
+    An engine given by its indicated efficiency over speed burns
+    (T - T_drag(w)) w / (eta(w) LHV), zero at and below the drag torque.
     """
     w = np.asarray(omega_radps, dtype=float)
     t = np.asarray(torque_nm, dtype=float)
+    if engine.indicated_efficiency is not None:
+        # efficiency of the indicated work over speed (DPM's engine): the fuel makes the brake
+        # torque plus the drag, at eta(w); none at or below the drag torque (fuel cut-off)
+        t_ind = np.maximum(t - engine.drag_torque_nm(w), 0.0)
+        return 1000.0 * t_ind * w / (engine.indicated_efficiency(w) * engine.fuel_lhv_jpkg)
     t_pos = np.maximum(t, 0.0)
     fuel = engine.fuel_rate_gps(w, t_pos)
     drag = engine.drag_torque_nm(w)

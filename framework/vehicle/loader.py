@@ -3,10 +3,15 @@
 File format
 -----------
 A vehicle YAML file has the top-level keys ``name, description, chassis,
-engine, isg`` (optional), ``gearbox, rear`` (optional), ``battery,
-auxiliary, transitions, strategy_defaults``; the allowed keys of every
-section are listed in :mod:`emsbench.vehicle.schema` (shipped examples:
-``data/spa_t8.yaml`` and ``data/parallel_p1.yaml``).  Every scalar key carries
+engine, gearbox, battery, auxiliary, transitions, strategy_defaults``, one
+section per electric machine named by its position -- ``p0`` (belt on the
+crankshaft), ``p1`` (on the crankshaft; ``isg`` is the thesis's name),
+``p2`` (on the gearbox input), ``p3`` (on the gearbox output), ``p4`` (the
+other axle; ``rear``) -- at most one upstream (P0-P2) and one downstream
+(P3/P4) of the gearbox, and optionally ``k0_clutch: true`` between the
+engine and a P2 machine.  The allowed keys of every section are listed in
+:mod:`emsbench.vehicle.schema` (shipped examples: ``data/spa_t8.yaml``,
+``data/parallel_p1.yaml``, ``data/p2_phev.yaml``, ``data/dpm_hev.yaml``).  Every scalar key carries
 its unit in the name; rotational speeds are given in rpm (``*_rpm``) and
 converted to rad/s, the fuel heating value in MJ/kg (to J/kg).  An optional
 section given as ``null`` counts as absent.
@@ -22,7 +27,11 @@ mapping, so that source files can be used unchanged::
 ``fuel_map`` an engine may give ``efficiency_curve: {file, torque_nm,
 efficiency}`` and ``idle_fuel_rate_gps``; the fuel map is then
 ``idle_fuel_rate_gps + T omega / (eta(T) LHV)`` on a 41 x 41 grid (speed from
-idle to maximum, torque from 0 to the full-load maximum).
+idle to maximum, torque from 0 to the full-load maximum); or
+``efficiency_over_speed: {file, speed_rpm, efficiency}``, the efficiency of
+the indicated work (brake torque plus drag), evaluated exactly.  A machine
+gives ``efficiency_map`` (electrical power over speed and torque) or
+``efficiency_table`` (efficiency over speed and |torque|).
 
 Every problem is an :class:`~emsbench.errors.InputError` naming the file,
 the line and the dotted key (or, for map contents, the CSV file, its line
@@ -48,7 +57,8 @@ import pandas as pd
 from emsbench.errors import InputError
 from emsbench.vehicle import schema
 from emsbench.vehicle.maps import Map1D, Map2D
-from emsbench.vehicle.params import Battery, Chassis, ElectricMachine, Engine, Gearbox, RearDrive, Transitions, Vehicle
+from emsbench.vehicle.params import (Battery, BeltDriven, Chassis, EfficiencyTable, ElectricMachine, Engine, Gearbox,
+                                     RearDrive, Transitions, Vehicle)
 from emsbench.vehicle.schema import Context
 from emsbench.yamltree import ErrorCollector, read_yaml_tree
 
@@ -259,20 +269,29 @@ def _engine(ctx: Context, e: dict) -> Engine:
     fl.check_sign("max_torque_nm", 1, "the maximum torque curve")
     fl.check_sign("drag_torque_nm", -1, "the drag (closed-throttle) torque")
     fl.check_covers("speed_rpm", idle_rpm, max_rpm, "engine idle to maximum speed")
-    t_full_nm = float(max_torque.y.max())
-    if t_full_nm <= 0:
+    if float(max_torque.y.max()) <= 0:
         raise fl.error("the maximum torque curve is zero everywhere", None, "max_torque_nm")
-    if (e["fuel_map"] is None) == (e["efficiency_curve"] is None):
-        ctx.error("engine", "give exactly one of 'fuel_map' or 'efficiency_curve'")
+    if e["full_load_torque"] == "indicated":
+        # the file's full-load torque is indicated (brake torque + drag): the brake limit is the sum
+        max_torque = Map1D(max_torque.x, max_torque.y + drag_torque.y, name="engine max brake torque")
+        if np.any(max_torque.y <= drag_torque.y):
+            raise fl.error("the indicated full-load torque must exceed the drag torque's magnitude", None,
+                           "max_torque_nm")
+    t_full_nm = float(max_torque.y.max())
+    given = [k for k in ("fuel_map", "efficiency_curve", "efficiency_over_speed") if e[k] is not None]
+    if len(given) != 1:
+        ctx.error("engine", "give exactly one of 'fuel_map', 'efficiency_curve' or 'efficiency_over_speed'"
+                  + (f"; got {', '.join(given)}" if given else ""))
+    indicated = None
+    if e["idle_fuel_rate_gps"] is not None and e["efficiency_curve"] is None:
+        ctx.error("engine.idle_fuel_rate_gps", f"is only used together with 'efficiency_curve', not '{given[0]}'")
     if e["fuel_map"] is not None:
-        if e["idle_fuel_rate_gps"] is not None:
-            ctx.error("engine.idle_fuel_rate_gps", "is only used together with 'efficiency_curve', not 'fuel_map'")
         fm = _Table(ctx, "engine.fuel_map", e["fuel_map"])
         fuel, _ = fm.grid("speed_rpm", "torque_nm", "fuel_rate_gps", "engine fuel rate", RADPS_PER_RPM)
         fm.check_sign("fuel_rate_gps", 1, "the fuel rate")
         fm.check_covers("speed_rpm", idle_rpm, max_rpm, "engine idle to maximum speed")
         fm.check_covers("torque_nm", 0.0, t_full_nm, "torque 0 to the full-load maximum")
-    else:
+    elif e["efficiency_curve"] is not None:
         if e["idle_fuel_rate_gps"] is None:
             ctx.error("engine.idle_fuel_rate_gps", "missing required key 'idle_fuel_rate_gps' "
                                                    "(needed with 'efficiency_curve')")
@@ -285,9 +304,23 @@ def _engine(ctx: Context, e: dict) -> Engine:
         torque = np.linspace(0.0, t_full_nm, FUEL_GRID_POINTS)
         fuel_gps = e["idle_fuel_rate_gps"] + G_PER_KG * np.outer(omega, torque / (eta(torque) * lhv_jpkg))
         fuel = Map2D(omega, torque, fuel_gps, name="engine fuel rate (from efficiency curve)")
+    else:
+        es = _Table(ctx, "engine.efficiency_over_speed", e["efficiency_over_speed"])
+        indicated = es.curve("speed_rpm", "efficiency", "engine indicated efficiency", RADPS_PER_RPM)
+        bad = np.flatnonzero((indicated.y <= 0) | (indicated.y > 1))
+        if bad.size:
+            raise es.error(f"efficiency must be in (0, 1], got {indicated.y[bad[0]]:g}", bad[0], "efficiency")
+        es.check_covers("speed_rpm", idle_rpm, max_rpm, "engine idle to maximum speed")
+        # the fuel follows from the efficiency exactly (components.engine_fuel_rate_gps); this table
+        # only serves what reads a map (plots), on the speed knots and two torques (linear in torque)
+        w = indicated.x
+        t_ends = np.array([0.0, t_full_nm])
+        fuel = Map2D(w, t_ends, G_PER_KG * (t_ends[None, :] - drag_torque(w)[:, None]) * w[:, None]
+                     / (indicated(w)[:, None] * lhv_jpkg), name="engine fuel rate (from efficiency over speed)")
     return Engine(fuel_rate_gps=fuel, max_torque_nm=max_torque, drag_torque_nm=drag_torque,
                   idle_speed_radps=idle_rpm * RADPS_PER_RPM, max_speed_radps=max_rpm * RADPS_PER_RPM,
-                  inertia_kgm2=e["inertia_kgm2"], fuel_lhv_jpkg=lhv_jpkg, fuel_density_kgpl=e["fuel_density_kgpl"])
+                  inertia_kgm2=e["inertia_kgm2"], fuel_lhv_jpkg=lhv_jpkg, fuel_density_kgpl=e["fuel_density_kgpl"],
+                  indicated_efficiency=indicated)
 
 
 def _machine(ctx: Context, key: str, m: dict, name: str) -> ElectricMachine:
@@ -298,24 +331,97 @@ def _machine(ctx: Context, key: str, m: dict, name: str) -> ElectricMachine:
     lim.check_sign("max_torque_nm", 1, "the maximum (motoring) torque curve")
     lim.check_sign("min_torque_nm", -1, "the minimum (generating) torque curve")
     lim.check_covers("speed_rpm", 0.0, max_rpm, "standstill to max_speed_rpm")
-    em = _Table(ctx, f"{key}.efficiency_map", m["efficiency_map"])
-    power, rows = em.grid("speed_rpm", "torque_nm", "electrical_power_w", f"{name} electrical power", RADPS_PER_RPM)
+    if (m["efficiency_map"] is None) == (m["efficiency_table"] is None):
+        ctx.error(key, "give exactly one of 'efficiency_map' (electrical power) or 'efficiency_table'")
+    if m["efficiency_map"] is not None:
+        em = _Table(ctx, f"{key}.efficiency_map", m["efficiency_map"])
+        power, rows = em.grid("speed_rpm", "torque_nm", "electrical_power_w", f"{name} electrical power",
+                              RADPS_PER_RPM)
+    else:
+        em = _Table(ctx, f"{key}.efficiency_table", m["efficiency_table"])
+        eta, rows = em.grid("speed_rpm", "torque_nm", "efficiency", f"{name} efficiency", RADPS_PER_RPM)
+        bad = np.argwhere((eta.z <= 0) | (eta.z > 1))
+        if bad.size:
+            i, j = bad[0]
+            raise em.error(f"efficiency must be in (0, 1], got {eta.z[i, j]:g}", int(rows[i, j]), "efficiency")
+        if eta.y[0] != 0.0:
+            raise em.error("the torque axis of an efficiency table is |torque| and must start at 0", None,
+                           "torque_nm")
+        power = EfficiencyTable(eta.x, eta.y, eta.z, name=f"{name} electrical power (from efficiency)")
     em.check_covers("speed_rpm", 0.0, max_rpm, "standstill to max_speed_rpm")
     lo, hi = float(power.y[0]), float(power.y[-1])
     tol = REL_TOL * max(1.0, abs(lo), abs(hi))
     if t_max.y.max() > hi + tol or t_min.y.min() < lo - tol:
         ctx.error(f"{key}.torque_limits", f"torque limits {t_min.y.min():g}..{t_max.y.max():g} Nm exceed the torque "
                                           f"axis {lo:g}..{hi:g} Nm of the loss map {em.path} (losses would be clipped)")
-    mech_w = np.outer(power.x, power.y)
-    loss_w = power.z - mech_w
-    bad = np.argwhere(loss_w < -REL_TOL * np.abs(mech_w))
-    if bad.size:
-        i, j = bad[0]
-        raise em.error(f"the map creates energy: electrical power {power.z[i, j]:g} W is below the mechanical "
-                       f"power {mech_w[i, j]:g} W (loss {loss_w[i, j]:g} W < 0)", int(rows[i, j]), "electrical_power_w")
+    if isinstance(power, Map2D):
+        mech_w = np.outer(power.x, power.y)
+        loss_w = power.z - mech_w
+        bad = np.argwhere(loss_w < -REL_TOL * np.abs(mech_w))
+        if bad.size:
+            i, j = bad[0]
+            raise em.error(f"the map creates energy: electrical power {power.z[i, j]:g} W is below the mechanical "
+                           f"power {mech_w[i, j]:g} W (loss {loss_w[i, j]:g} W < 0)", int(rows[i, j]),
+                           "electrical_power_w")
     return ElectricMachine(name=name, max_torque_nm=t_max, min_torque_nm=t_min,
                            max_speed_radps=max_rpm * RADPS_PER_RPM, inertia_kgm2=m["inertia_kgm2"],
                            electrical_power_w=power)
+
+
+def _belt_driven(machine: ElectricMachine, efficiency: float) -> ElectricMachine:
+    """A P0 machine seen from its pulley: torques through the belt (motoring x eta, generating / eta)."""
+    return ElectricMachine(name=machine.name, max_torque_nm=machine.max_torque_nm.scaled(factor_y=efficiency),
+                           min_torque_nm=machine.min_torque_nm.scaled(factor_y=1.0 / efficiency),
+                           max_speed_radps=machine.max_speed_radps, inertia_kgm2=machine.inertia_kgm2,
+                           electrical_power_w=BeltDriven(machine.electrical_power_w, efficiency))
+
+
+#: positions upstream and downstream of the gearbox
+UPSTREAM = ("p0", "p1", "p2")
+DOWNSTREAM = ("p3", "p4")
+
+
+def _sections(p: dict, ctx: Context) -> dict[str, tuple[str, dict]]:
+    """Position -> (the file's section key, its values); the thesis's names ``isg``/``rear`` are P1/P4."""
+    found: dict[str, tuple[str, dict]] = {}
+    for key in ("isg", "p0", "p1", "p2", "p3", "p4", "rear"):
+        if p.get(key) is None:
+            continue
+        pos = schema.SECTION_ALIASES.get(key, key)
+        if pos in found:
+            ctx.error(key, f"'{key}' and '{found[pos][0]}' both describe the {pos.upper()} machine; give one")
+        found[pos] = (key, p[key])
+    for group, what in ((UPSTREAM, "upstream of the gearbox (P0, P1 or P2)"),
+                        (DOWNSTREAM, "downstream of the gearbox (P3 or P4)")):
+        here = [found[g][0] for g in group if g in found]
+        if len(here) > 1:
+            ctx.error(here[1], f"at most one electric machine {what}; this file gives {' and '.join(here)} "
+                               "(the power split has one actuator in each place)")
+    if not found:
+        ctx.error("", "a hybrid needs at least one electric machine: give one of the sections "
+                      "p0, p1 (isg), p2, p3 or p4 (rear)")
+    if p["k0_clutch"] and "p2" not in found:
+        ctx.error("k0_clutch", "the clutch K0 separates the engine from a P2 machine; this vehicle has no "
+                               "P2 machine (a P0 or P1 machine turns with the engine)")
+    return found
+
+
+def _downstream(ctx: Context, key: str, pos: str, d: dict, gearbox: dict) -> RearDrive:
+    machine = _machine(ctx, key, d, "erad" if pos == "p4" else "p3")
+    if d["decouplable"] and d["sync_efficiency"] is None:
+        ctx.error(f"{key}.sync_efficiency", "missing required key 'sync_efficiency' (needed for a decouplable "
+                                            "machine: the share of the rotor's kinetic energy recovered or "
+                                            "charged when its clutch synchronises)")
+    sync = d["sync_efficiency"] if d["sync_efficiency"] is not None else 1.0
+    if pos == "p4":
+        return RearDrive(machine=machine, reduction_ratio=d["reduction_ratio"],
+                         reduction_efficiency=d["reduction_efficiency"],
+                         reduction_inertia_kgm2=d["reduction_inertia_kgm2"], sync_efficiency=sync,
+                         sync_step_s=d["sync_step_s"], position="P4", decouplable=d["decouplable"])
+    # P3: on the gearbox output, which turns at the wheel speed times the final drive
+    return RearDrive(machine=machine, reduction_ratio=d["ratio"] * gearbox["final_drive_ratio"],
+                     reduction_efficiency=d["efficiency"], reduction_inertia_kgm2=0.0, sync_efficiency=sync,
+                     sync_step_s=d["sync_step_s"], position="P3", decouplable=d["decouplable"])
 
 
 def _battery(ctx: Context, b: dict) -> Battery:
@@ -361,14 +467,25 @@ def _vehicle(tree: Any, ctx: Context, source: str) -> Vehicle:
                                               f"{g['ratios'][i]:g} follows {g['ratios'][i - 1]:g}")
 
     step("ratios", ratios)
-    if p["isg"] is not None:
-        step("isg", lambda: _machine(ctx, "isg", p["isg"], "isg"))
-    if p["rear"] is not None:
-        r = p["rear"]
-        step("rear", lambda: RearDrive(machine=_machine(ctx, "rear", r, "erad"), reduction_ratio=r["reduction_ratio"],
-                                       reduction_efficiency=r["reduction_efficiency"],
-                                       reduction_inertia_kgm2=r["reduction_inertia_kgm2"],
-                                       sync_efficiency=r["sync_efficiency"], sync_step_s=r["sync_step_s"]))
+    found: dict[str, tuple[str, dict]] = {}
+
+    def topology() -> None:
+        found.update(_sections(p, ctx))
+
+    step("topology", topology)
+    up = next((pos for pos in UPSTREAM if pos in found), None)
+    down = next((pos for pos in DOWNSTREAM if pos in found), None)
+    ratio = 1.0
+    if up is not None:
+        key, m = found[up]
+        ratio = m["pulley_ratio"] if up == "p0" else m["ratio"]
+        if up == "p0":
+            step("isg", lambda: _belt_driven(_machine(ctx, key, m, "isg"), m["belt_efficiency"]))
+        else:
+            step("isg", lambda: _machine(ctx, key, m, "isg"))
+    if down is not None:
+        key, d = found[down]
+        step("rear", lambda: _downstream(ctx, key, down, d, g))
     step("engine", lambda: _engine(ctx, p["engine"]))
     step("battery", lambda: _battery(ctx, p["battery"]))
     problems.raise_if_any()
@@ -379,8 +496,8 @@ def _vehicle(tree: Any, ctx: Context, source: str) -> Vehicle:
         engine=engine, gearbox=Gearbox(**g), battery=built["battery"],
         aux_power_w=p["auxiliary"]["power_w"], transitions=Transitions(**tr),
         equivalence_factor=p["strategy_defaults"]["equivalence_factor"],
-        isg=isg, isg_ratio=p["isg"]["ratio"] if p["isg"] is not None else 1.0, rear=rear,
-        source=source, parameters=copy.deepcopy(tree))
+        isg=isg, isg_ratio=ratio, rear=rear, source=source, parameters=copy.deepcopy(tree),
+        isg_position=up.upper() if up is not None else "P1", k0_clutch=bool(p["k0_clutch"]))
 
 
 # ---------------------------------------------------------------------------
@@ -395,6 +512,16 @@ def _load(path: pathlib.Path, overrides: Mapping[str, Any] | None, label: str) -
         overridden = set(overrides)
     ctx = Context(str(path), lines, overridden, base_dir=path.parent)
     return _vehicle(tree, ctx, label)
+
+
+def vehicle_from_tree(tree: dict, base_dir: str | PathLike, source: str = "<tree>") -> Vehicle:
+    """Validate a parameter tree given in memory (the parsed form of a vehicle file).
+
+    Map files are resolved relative to `base_dir`; errors name `source` and
+    the dotted key (no line numbers).  For programmatic variants of a
+    vehicle, e.g. other topologies of the same components in tests.
+    """
+    return _vehicle(copy.deepcopy(tree), Context(source, {}, set(), base_dir=pathlib.Path(base_dir)), source)
 
 
 def load_vehicle(path: str | PathLike, overrides: Mapping[str, Any] | None = None) -> Vehicle:

@@ -4,7 +4,9 @@ The modes follow from the components present: with an ERAD and n gears,
 ``2 (n + 1) + 2`` modes (20 for the 8-speed SPA car) in the order of
 Table 5.1 -- ICE on with ERAD off in gears 0..n, ICE on with ERAD on in
 gears 0..n, ERAD only, all off.  Without an ERAD: ICE on in gears 0..n and
-all off.  A gear is engaged only while the ICE runs (Table 5.1).
+all off.  A gear is engaged only while the ICE runs (Table 5.1), except with
+a P2 machine behind the clutch K0, which drives through every gear with the
+engine off (:func:`operating_modes`).
 """
 
 from __future__ import annotations
@@ -38,14 +40,31 @@ class Mode:
 
 
 def operating_modes(vehicle: Vehicle) -> tuple[Mode, ...]:
-    """The operating modes of ``vehicle`` in the order of thesis Table 5.1."""
+    """The operating modes of ``vehicle``, in the order of thesis Table 5.1 for the thesis's car.
+
+    ICE on (ERAD off, then on) in gears 0..n; for a P2 machine behind K0 the
+    engine-off modes in every gear, where the machine drives through the
+    gearbox; ERAD only; all off.  A downstream machine without a clutch turns
+    in every mode (``erad_on`` throughout, no "all off").  The last mode is
+    the key-off state every problem starts in.
+    """
     combos: list[tuple[bool, bool, int]] = []
-    erad_states = (False, True) if vehicle.has_erad else (False,)
+    if vehicle.rear is None:
+        erad_states: tuple[bool, ...] = (False,)
+    elif vehicle.rear.decouplable:
+        erad_states = (False, True)
+    else:
+        erad_states = (True,)
+    gears = range(vehicle.gearbox.n_gears + 1)
     for erad in erad_states:
-        combos += [(True, erad, g) for g in range(vehicle.gearbox.n_gears + 1)]
+        combos += [(True, erad, g) for g in gears]
+    if vehicle.electric_in_gear:
+        for erad in erad_states:
+            combos += [(False, erad, g) for g in gears if g > 0]
     if vehicle.has_erad:
         combos.append((False, True, 0))
-    combos.append((False, False, 0))
+    if vehicle.rear is None or vehicle.rear.decouplable:
+        combos.append((False, False, 0))
     return tuple(Mode(k, ice, erad, g) for k, (ice, erad, g) in enumerate(combos))
 
 

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from emsbench.vehicle.maps import Map1D, Map2D
 
 
@@ -48,6 +50,9 @@ class Engine:
     inertia_kgm2: float
     fuel_lhv_jpkg: float
     fuel_density_kgpl: float
+    #: efficiency of the indicated work over speed [rad/s] (``efficiency_over_speed`` in the file):
+    #: fuel = (T - T_drag(w)) w / (eta(w) LHV) above the drag torque, none at or below it; None: the map
+    indicated_efficiency: Map1D | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,9 +93,58 @@ class Gearbox:
         return len(self.ratios)
 
 
+class EfficiencyTable:
+    """Electrical power of a machine from an efficiency table over speed and |torque|.
+
+    P_el = T w / eta(w, |T|) motoring and T w eta(w, |T|) generating, with eta
+    interpolated bilinearly (DPM's machine model); zero at standstill.
+    Called like a :class:`Map2D` of electrical power; ``x`` and ``y`` are the
+    speed axis and the signed torque axis it covers.
+    """
+
+    def __init__(self, speed_radps, torque_nm, efficiency, name: str = "") -> None:
+        self.eta = Map2D(speed_radps, torque_nm, efficiency, name=name)
+        t = np.asarray(torque_nm, dtype=float)
+        self.x = self.eta.x
+        self.y = np.concatenate((-t[::-1], t[1:])) if t[0] == 0.0 else np.concatenate((-t[::-1], t))
+        self.name = name
+
+    def __call__(self, omega_radps, torque_nm):
+        w = np.asarray(omega_radps, dtype=float)
+        t = np.asarray(torque_nm, dtype=float)
+        eta = self.eta(w, np.abs(t))
+        p_mech = t * w
+        return np.where(t >= 0.0, p_mech / eta, p_mech * eta)
+
+
+class BeltDriven:
+    """Electrical power of a belt-driven (P0) machine against the torque at its pulley on the crank side.
+
+    The belt passes ``efficiency`` of the machine's power to the crankshaft
+    when motoring and takes 1/``efficiency`` of it when generating, so the
+    pulley torque is T_m eta (T_m > 0) or T_m / eta (T_m < 0); the machine's
+    map ``inner`` is evaluated at the machine torque T_m.  The belt's loss is
+    thus counted with the machine's.
+    """
+
+    def __init__(self, inner, efficiency: float) -> None:
+        self.inner = inner
+        self.efficiency = float(efficiency)
+
+    def __call__(self, omega_radps, torque_nm):
+        t = np.asarray(torque_nm, dtype=float)
+        t_machine = np.where(t >= 0.0, t / self.efficiency, t * self.efficiency)
+        return self.inner(omega_radps, t_machine)
+
+
 @dataclass(frozen=True, eq=False)
 class RearDrive:
-    """Electric rear axle drive: machine, reduction (EGB) and disconnect clutch (eq. 4.18-4.21, 5.14-5.15)."""
+    """Electric machine downstream of the gearbox: P4 (the other axle, the thesis's ERAD, eq. 4.18-4.21,
+    5.14-5.15) or P3 (the gearbox output), with its reduction and, if decouplable, its clutch.
+
+    ``reduction_ratio`` is machine speed over wheel speed and ``reduction_efficiency``
+    the efficiency from the machine shaft to the wheels (for P3 its own stage and the final drive).
+    """
 
     machine: ElectricMachine
     reduction_ratio: float
@@ -98,6 +152,8 @@ class RearDrive:
     reduction_inertia_kgm2: float  # rotates with the machine only when engaged
     sync_efficiency: float  # eq. 5.6: share of rotor kinetic energy recovered/charged
     sync_step_s: float = 1e-3  # Euler step h of eq. 5.9
+    position: str = "P4"
+    decouplable: bool = True  # a clutch disconnects it (ERAD on/off modes); else always turning
 
 
 @dataclass(frozen=True, eq=False)
@@ -151,7 +207,14 @@ class Transitions:
 
 @dataclass(frozen=True, eq=False)
 class Vehicle:
-    """A complete parameter set.  ``isg`` sits on the crankshaft at ``isg_ratio``."""
+    """A complete parameter set.
+
+    Topology: ``isg`` is the electric machine upstream of the gearbox at
+    ``isg_position`` -- P0 (belt on the crankshaft; the belt's efficiency is
+    folded into its map at load), P1 (on the crankshaft) or P2 (on the gearbox
+    input, behind the clutch K0 when ``k0_clutch``) -- turning at ``isg_ratio``
+    times its shaft; ``rear`` the machine downstream of it (P3 or P4).
+    """
 
     name: str
     description: str
@@ -167,7 +230,26 @@ class Vehicle:
     rear: RearDrive | None = None
     source: str = ""
     parameters: dict = field(default_factory=dict)  # the flattened parameter tree as loaded
+    isg_position: str = "P1"
+    k0_clutch: bool = False
 
     @property
     def has_erad(self) -> bool:
         return self.rear is not None
+
+    @property
+    def erad_decouplable(self) -> bool:
+        """A downstream machine with a clutch (ERAD on/off modes and synchronisation)."""
+        return self.rear is not None and self.rear.decouplable
+
+    @property
+    def electric_in_gear(self) -> bool:
+        """A P2 machine behind K0: modes with the engine off and a gear engaged (the machine drives)."""
+        return self.isg is not None and self.isg_position == "P2" and self.k0_clutch
+
+    @property
+    def topology(self) -> str:
+        """Machine positions, e.g. ``"P1+P4"`` or ``"P2 (K0)"``."""
+        parts = ([self.isg_position] if self.isg is not None else []) + (
+            [self.rear.position] if self.rear is not None else [])
+        return "+".join(parts) + (" (K0)" if self.k0_clutch else "")

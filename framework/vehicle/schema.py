@@ -146,9 +146,31 @@ EFFICIENCY = Number(lo=0.0, hi=1.0, lo_open=True)
 FRACTION = Number(lo=0.0, hi=1.0)
 
 _MACHINE_MAPS = {
-    "efficiency_map": MapRef(("speed_rpm", "torque_nm", "electrical_power_w")),
+    "efficiency_map": MapRef(("speed_rpm", "torque_nm", "electrical_power_w"), optional=True),
+    "efficiency_table": MapRef(("speed_rpm", "torque_nm", "efficiency"), optional=True),
     "torque_limits": MapRef(("speed_rpm", "max_torque_nm", "min_torque_nm")),
+    "max_speed_rpm": POSITIVE,
+    "inertia_kgm2": NON_NEGATIVE,
 }
+_RATIO = Number(lo=0.0, lo_open=True, optional=True, default=1.0)
+_SYNC = {
+    "sync_efficiency": Number(lo=0.0, hi=1.0, optional=True),
+    "sync_step_s": Number(lo=0.0, lo_open=True, optional=True, default=1e-3),
+}
+
+#: the machine sections by position (``isg`` and ``rear`` are the thesis's names for ``p1`` and ``p4``)
+MACHINE_SECTIONS = {
+    "p0": Section({**_MACHINE_MAPS, "pulley_ratio": POSITIVE, "belt_efficiency": EFFICIENCY}, optional=True),
+    "p1": Section({**_MACHINE_MAPS, "ratio": _RATIO}, optional=True),
+    "p2": Section({**_MACHINE_MAPS, "ratio": _RATIO}, optional=True),
+    "p3": Section({**_MACHINE_MAPS, "ratio": POSITIVE, "efficiency": EFFICIENCY,
+                   "decouplable": Flag(optional=True, default=False), **_SYNC}, optional=True),
+    "p4": Section({**_MACHINE_MAPS, "reduction_ratio": POSITIVE, "reduction_efficiency": EFFICIENCY,
+                   "reduction_inertia_kgm2": Number(lo=0.0, optional=True, default=0.0),
+                   "decouplable": Flag(optional=True, default=True), **_SYNC}, optional=True),
+}
+#: the thesis's names of the P1 and P4 sections
+SECTION_ALIASES = {"isg": "p1", "rear": "p4"}
 
 VEHICLE = Section({
     "name": Text(nonempty=True),
@@ -167,20 +189,20 @@ VEHICLE = Section({
     "engine": Section({
         "fuel_map": MapRef(("speed_rpm", "torque_nm", "fuel_rate_gps"), optional=True),
         "efficiency_curve": MapRef(("torque_nm", "efficiency"), optional=True),
+        "efficiency_over_speed": MapRef(("speed_rpm", "efficiency"), optional=True),
         "idle_fuel_rate_gps": Number(lo=0.0, optional=True),
         "full_load": MapRef(("speed_rpm", "max_torque_nm", "drag_torque_nm")),
+        "full_load_torque": Choice(("brake", "indicated"), optional=True, default="brake"),
         "idle_speed_rpm": POSITIVE,
         "max_speed_rpm": POSITIVE,
         "inertia_kgm2": NON_NEGATIVE,
         "fuel_lhv_mjpkg": POSITIVE,
         "fuel_density_kgpl": POSITIVE,
     }),
-    "isg": Section({
-        **_MACHINE_MAPS,
-        "max_speed_rpm": POSITIVE,
-        "inertia_kgm2": NON_NEGATIVE,
-        "ratio": Number(lo=0.0, lo_open=True, optional=True, default=1.0),
-    }, optional=True),
+    "isg": MACHINE_SECTIONS["p1"],
+    **MACHINE_SECTIONS,
+    "rear": MACHINE_SECTIONS["p4"],
+    "k0_clutch": Flag(optional=True, default=False),
     "gearbox": Section({
         "ratios": NumberList(POSITIVE),
         "final_drive_ratio": POSITIVE,
@@ -189,16 +211,6 @@ VEHICLE = Section({
         "inertia_kgm2": NON_NEGATIVE,
         "launch_slip": Flag(optional=True, default=True),
     }),
-    "rear": Section({
-        **_MACHINE_MAPS,
-        "max_speed_rpm": POSITIVE,
-        "inertia_kgm2": NON_NEGATIVE,
-        "reduction_ratio": POSITIVE,
-        "reduction_efficiency": EFFICIENCY,
-        "reduction_inertia_kgm2": NON_NEGATIVE,
-        "sync_efficiency": FRACTION,
-        "sync_step_s": Number(lo=0.0, lo_open=True, optional=True, default=1e-3),
-    }, optional=True),
     "battery": Section({
         "table": MapRef(("soc", "ocv_v", "r_discharge_ohm", "r_charge_ohm")),
         "capacity_ah": POSITIVE,
@@ -207,7 +219,7 @@ VEHICLE = Section({
         "charge_power_max_w": POSITIVE,
         "discharge_current_max_a": POSITIVE,
         "charge_current_max_a": POSITIVE,
-        "voltage_min_v": POSITIVE,
+        "voltage_min_v": NON_NEGATIVE,
         "voltage_max_v": POSITIVE,
         "soc_min": FRACTION,
         "soc_max": FRACTION,

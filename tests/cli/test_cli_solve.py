@@ -59,3 +59,31 @@ def test_infeasible_cycle_is_one_line_exit_2(tmp_path):
     assert "interval 0" in proc.stderr and "kW" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "o").exists()
+
+
+def test_solve_poses_dpm_problems_with_a_soc_window(tmp_path):
+    """DPM's own problem on its P2 example: both optimisers meet the target within 0.1 % SoC and keep the window."""
+    from emsbench.cli import main
+    runs = [("global_dp", "jp1015_dpm"), ("ddp_ecms", "jp1015_dpm"), ("ddp_ecms", "nedc_manual_qss")]
+    fuel = {}
+    for strategy, cycle in runs:
+        out = tmp_path / f"{strategy}_{cycle}"
+        assert main(["solve", "--strategy", strategy, "--vehicle", "dpm_hev", "--cycle", cycle,
+                     "--soc-initial", "0.55", "--soc-final", "0.55", "--soc-min", "0.4", "--soc-max", "0.7",
+                     "-o", str(out)]) == 0
+        tree = xr.open_datatree(out / "results.nc")
+        root = tree.to_dataset()
+        assert str(root["status"].values.item()) == "ok"
+        assert abs(float(root["soc_final"].values.item()) - 0.55) <= 1e-3
+        soc = tree[f"timeseries/{cycle}"].to_dataset()["soc"].values
+        assert soc.min() >= 0.4 - 1e-9 and soc.max() <= 0.7 + 1e-9
+        fuel[strategy, cycle] = float(root["equivalent_fuel_g"].values.item())
+    # the developed strategy within 0.5 % of the optimum on DPM's example
+    assert fuel["ddp_ecms", "jp1015_dpm"] <= 1.005 * fuel["global_dp", "jp1015_dpm"]
+
+
+def test_solve_refuses_a_window_that_excludes_the_targets(capsys):
+    from emsbench.cli import main
+    assert main(["solve", "--strategy", "ddp_ecms", "--cycle", "nedc", "--soc-initial", "0.5",
+                 "--soc-min", "0.6", "--soc-max", "0.7"]) == 2
+    assert "outside the SoC window" in capsys.readouterr().err

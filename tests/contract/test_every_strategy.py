@@ -4,7 +4,7 @@ The list comes from the registry, never by hand: a new built-in strategy is
 checked the moment it registers.  Each one must pass the static contract
 (:func:`emsbench.testing.check_strategy_class`) and solve a short charge-
 sustaining route with decisions the evaluator accepts as ``ok``
-(:func:`emsbench.testing.check_strategy`) on both shipped vehicles.
+(:func:`emsbench.testing.check_strategy`) on every shipped vehicle (P1+P4, P1, and two P2 cars with K0).
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ def _short_problem(vehicle_name: str) -> Problem:
     return full.segment(780, 1180, 0.5, 0.5)
 
 
-@pytest.fixture(scope="module", params=["spa_t8", "parallel_p1"])
+@pytest.fixture(scope="module", params=["spa_t8", "parallel_p1", "p2_phev", "dpm_hev"])
 def short_problem(request):
     return _short_problem(request.param)
 
@@ -55,7 +55,9 @@ def test_solves_a_short_route_the_evaluator_accepts(name, short_problem):
             check_strategy(cls, short_problem)
         return
     result = check_strategy(cls, short_problem)
-    assert abs(result.metrics["soc_final"] - 0.5) <= 0.02 or cls.global_optimum
+    # charge sustained within about 0.5 Ah (2 % SoC of spa_t8's 26.8 Ah pack; 9 % of DPM's 6 Ah one)
+    charge_off_ah = abs(result.metrics["soc_final"] - 0.5) * short_problem.vehicle.battery.capacity_ah
+    assert charge_off_ah <= 0.55 or cls.global_optimum
 
 
 def test_third_party_strategies_pass_the_same_contract(plugin_site, tmp_path):

@@ -13,55 +13,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import exhaustive, make_problem
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from emsbench.errors import InfeasibleError
 from emsbench.evaluator import evaluate
-from emsbench.optimal.extended import _transition_kinds, transition_battery
-from emsbench.optimal.global_dp import exact_candidates, interval_charge_as, solve_global
+from emsbench.optimal.global_dp import solve_global
 from emsbench.optimal.split import build_split_table
 from emsbench.strategy import Decisions
-from emsbench.vehicle import components as comp
-
-from helpers import make_problem
 
 N_STEPS = 3
-
-
-def exhaustive(problem, table):
-    """Every feasible sequence: (final SoC, fuel [g], modes, candidates) arrays.
-
-    The battery step is the evaluator's (the cheapest sequence is re-evaluated by the evaluator itself).
-    """
-    p = problem
-    veh = p.vehicle
-    bat = veh.battery
-    dt = p.dt_s
-    kind = _transition_kinds(p)
-    e_ice = veh.transitions.ice_start_energy_j
-    p_batt_all, fuel_gps, feasible = exact_candidates(p, table)  # the evaluator's operating_point
-    soc = np.array([p.scenario.soc_initial])
-    prev = np.array([p.initial_mode])
-    fuel = np.zeros(1)
-    hist_m = np.zeros((1, 0), dtype=np.int64)
-    hist_k = np.zeros((1, 0), dtype=np.int64)
-    for i in range(p.n_intervals):
-        mi, ki = np.nonzero(feasible[i])
-        pb = p_batt_all[i, mi, ki][None, :]
-        kd = kind[prev[:, None], mi[None, :]]
-        extra, e_sync, tsy = transition_battery(p, i, kd)
-        lo, hi = comp.battery_power_limits_w(bat, soc)
-        adm = (pb >= lo[:, None]) & (pb <= hi[:, None] - e_ice / dt)
-        charge, ok = interval_charge_as(bat, np.where(adm, pb, 0.0), extra, e_sync, tsy, dt, soc[:, None])
-        s_next = soc[:, None] - charge / bat.capacity_as
-        ok &= adm & (s_next >= p.soc_min) & (s_next <= p.soc_max)
-        f_next = fuel[:, None] + fuel_gps[i, mi, ki][None, :] * dt + p.transition_fuel_g[i, prev[:, None], mi]
-        r, c = np.nonzero(ok)
-        soc, fuel, prev = s_next[r, c], f_next[r, c], mi[c]
-        hist_m = np.column_stack([hist_m[r], mi[c]])
-        hist_k = np.column_stack([hist_k[r], ki[c]])
-    return soc, fuel, hist_m, hist_k
 
 
 def _segment(spa_t8, start, soc0, window=None):

@@ -322,3 +322,36 @@ def test_scenario_limited_to_cycles(tmp_path):
         """)
     proc = subprocess.run([sys.executable, "-m", "emsbench", "validate", str(bad)], capture_output=True, text=True)
     assert proc.returncode == 2 and "'scenarios.cd.cycles'" in proc.stderr and "atlantis" in proc.stderr
+
+
+def test_a_vehicles_sweep_swaps_the_whole_vehicle(tmp_path):
+    study = load_study(write(tmp_path, """
+        vehicle: {name: spa_t8, overrides: {auxiliary.power_w: 300}}
+        strategies: [ddp_ecms]
+        cycles: [udds]
+        scenarios:
+          cs: {soc_initial: 0.55, soc_final: 0.55, soc_min: 0.4, soc_max: 0.7}
+        sweeps:
+          parameters:
+            vehicles: [spa_t8, dpm_hev]
+        """))
+    assert study.sweep_dims == ["vehicles"]
+    tasks, points = study.expand()
+    assert {t.vehicle["name"] for t in tasks} == {"spa_t8", "dpm_hev"}
+    assert all(t.vehicle["overrides"] == {"auxiliary.power_w": 300} for t in tasks)
+    assert {p.sweep["vehicles"] for p in points} == {"spa_t8", "dpm_hev"}
+
+
+def test_a_vehicles_sweep_names_each_bad_value(tmp_path):
+    errors = errors_of(write(tmp_path, """
+        strategies: [ddp_ecms]
+        cycles: [udds]
+        scenarios:
+          low: {soc_initial: 0.1, soc_final: 0.1}
+        sweeps:
+          parameters:
+            vehicles: [no_such_car, dpm_hev]
+        """))
+    assert "unknown vehicle 'no_such_car'" in find(errors, "sweeps.parameters.vehicles[0]").message
+    # dpm_hev's battery window is 0..1, spa_t8's 0.15..0.95: the study's own vehicle refuses the scenario
+    assert any(e.field and e.field.startswith("scenarios.low") for e in errors)

@@ -87,7 +87,7 @@ def raises_input_error(path, *needles, overrides=None) -> InputError:
 # ---------------------------------------------------------------------------
 
 def test_builtin_names():
-    assert builtin_vehicle_names() == ["parallel_p1", "spa_t8"]
+    assert builtin_vehicle_names() == ["dpm_hev", "p2_phev", "parallel_p1", "spa_t8"]
 
 
 def test_unknown_builtin_lists_names():
