@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import textwrap
 import traceback
@@ -129,9 +130,14 @@ def cmd_solve(args: argparse.Namespace) -> int:
     strategy = make_strategy(args.strategy, options)
     cycle = resolve_cycle(args.cycle)
     vehicle = resolve_vehicle(args.vehicle)
-    from emsbench.solve import (
-        run_solve,  # after the inputs, so bad input is reported first
-    )
+    from emsbench.results import check_output_dir, netcdf_name_problem  # after the inputs: bad input first
+    from emsbench.solve import run_solve
+    if args.output:
+        check_output_dir(args.output)
+    problem = netcdf_name_problem(cycle.name) if args.output else None
+    if problem is not None:
+        raise InputError(f"the cycle's name {cycle.name!r} {problem}; it names its group in results.nc "
+                         "(rename the file)", field="--cycle")
 
     result = run_solve(strategy, cycle, vehicle, soc_initial=args.soc_initial,
                        soc_final=args.soc_final, dt_s=args.dt, out_dir=args.output,
@@ -153,9 +159,11 @@ def _workers(text: str) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     """``emsbench run STUDY.yaml``: run a study; exit 1 if any run failed or was infeasible."""
     from emsbench.executors import make_executor
+    from emsbench.results import check_output_dir
     from emsbench.study import load_study, run_study
 
     study = load_study(args.study)
+    check_output_dir(args.output if args.output is not None else study.default_output_dir())
     executor = make_executor(args.executor, workers=args.workers, scheduler=args.scheduler)
     print(study.summary(), file=sys.stderr)
     outcome = run_study(study, args.output, executor=executor, resume=args.resume,
@@ -215,6 +223,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     parser.add_argument("--debug", action="store_true",
                         help="show the full traceback of an error instead of a one-line message")
+    parser.add_argument("--max-intervals", type=int, metavar="N",
+                        help="largest number of intervals of one problem (default 100000, 27.8 h at 1 s); "
+                             "raise it on purpose for longer routes (memory grows with it)")
+    parser.add_argument("--max-runs", type=int, metavar="N",
+                        help="largest number of results of one study (default 100000); raise it on purpose")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
     p = sub.add_parser("list", help="list strategies, cycles and vehicles, with their plugins",
@@ -318,7 +331,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
             raise InputError(f"unknown benchmark case(s) {', '.join(unknown)}; known: {', '.join(known)}",
                              field="--case")
         cases = [known[c] for c in args.case]
-    progress = lambda msg: print(msg, file=sys.stderr)  # noqa: E731
+    progress = lambda msg: print(msg, file=sys.stderr)
     records = run_bench(cases, args.repeat, progress=progress)
     print(format_records(records))
     if not args.case and not args.no_convergence:
@@ -351,6 +364,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.max_intervals is not None:
+        if args.max_intervals < 1:
+            parser.error("--max-intervals must be a positive whole number")
+        os.environ["EMSBENCH_MAX_INTERVALS"] = str(args.max_intervals)  # local workers inherit it
+    if args.max_runs is not None:
+        if args.max_runs < 1:
+            parser.error("--max-runs must be a positive whole number")
+        os.environ["EMSBENCH_MAX_RUNS"] = str(args.max_runs)
     try:
         with warnings.catch_warnings():
             if not args.debug:

@@ -464,10 +464,12 @@ class Problem:
         bad = np.all(short | ~self.allowed, axis=1)
         if bad.any():
             i = int(np.argmax(bad))
-            need = float(np.min(np.where(self.allowed[i], self.p_req_w[i], np.inf)))
-            have = float(np.max(p_max[i]))
+            # the mode that comes closest: its own demand (the coupled inertia differs by mode) and limit
+            margin = np.where(self.allowed[i], p_max[i] - self.p_req_w[i], -np.inf)
+            best = int(np.argmax(margin))
+            need, have = float(self.p_req_w[i, best]), float(p_max[i, best])
             raise InfeasibleError(
                 f"route '{self.grid.name}' is not drivable by vehicle '{self.vehicle.name}': "
                 f"interval {i} (t = {self.grid.time_s[i]:g} s, v = {self.speed_mps[i] * 3.6:.1f} km/h, "
-                f"a = {self.accel_mps2[i]:.2f} m/s^2) needs {need / 1e3:.1f} kW at the wheels, "
-                f"at most {have / 1e3:.1f} kW is available")
+                f"a = {self.accel_mps2[i]:.2f} m/s^2) needs {need / 1e3:.1f} kW at the wheels in its best mode "
+                f"({self.modes[best].label}), which delivers at most {have / 1e3:.1f} kW")

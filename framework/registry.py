@@ -533,10 +533,10 @@ def make_strategy(name: str, options: Mapping[str, Any] | None = None) -> Strate
 def resolve_cycle(spec: str | PathLike) -> Cycle:
     """Turn a cycle name, CSV path or route spec into a :class:`~emsbench.cycles.Cycle`.
 
-    - a path ending in ``.csv``, or any existing file: read with
-      :func:`emsbench.cycles.load_cycle_csv`;
-    - a spec containing ``+`` or ``*`` (``"udds+hwfet"``, ``"wltc_class3b*3"``):
-      a route whose parts are resolved by this function;
+    - an existing file: read with :func:`emsbench.cycles.load_cycle_csv`;
+    - a spec containing ``+`` or ``*`` (``"udds+hwfet"``, ``"wltc_class3b*3"``,
+      ``"a.csv+b.csv"``): a route whose parts are resolved by this function;
+    - a path ending in ``.csv``: a file (reported missing);
     - anything else: a registered cycle.
 
     Raises
@@ -548,10 +548,12 @@ def resolve_cycle(spec: str | PathLike) -> Cycle:
     from emsbench.cycles import load_cycle_csv, parse_route
 
     text = str(spec).strip()
-    if text.lower().endswith(".csv") or Path(text).is_file():
+    if Path(text).is_file():
         return load_cycle_csv(text)
-    if "+" in text or "*" in text:
+    if "+" in text or "*" in text:  # a route, also of CSV files ("a.csv+b.csv")
         return parse_route(text, resolve_cycle)
+    if text.lower().endswith(".csv"):
+        return load_cycle_csv(text)  # reports the missing file
     return registries().cycles.load(text)
 
 

@@ -21,9 +21,14 @@ if TYPE_CHECKING:  # pragma: no cover
 
 
 class StrategyOptions(BaseModel):
-    """Base of every strategy's options: frozen, unknown keys rejected."""
+    """Base of every strategy's options: frozen, unknown keys rejected, strict values.
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    Strict as the study schema is: ``"15"`` is not a number and ``1`` not a
+    boolean, so a study's run never differs from another by a value's type
+    alone (an int is accepted for a float).
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
 
 
 class Status(StrEnum):

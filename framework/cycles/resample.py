@@ -13,6 +13,7 @@ so that the distance is sum_k v_k * dt and the speed change is sum_k a_k * dt.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -71,6 +72,38 @@ class QuasiStaticGrid:
         return float(np.sum(self.speed_mps) * self.dt_s)
 
 
+#: Largest number of intervals of one problem (27.8 h at 1 s): the problem's arrays alone take about
+#: 0.5 kB per interval and mode.  ``--max-intervals`` (environment ``EMSBENCH_MAX_INTERVALS``) moves it.
+DEFAULT_MAX_INTERVALS = 100_000
+
+
+def max_intervals() -> int:
+    """The interval limit in force: ``EMSBENCH_MAX_INTERVALS`` if set, else :data:`DEFAULT_MAX_INTERVALS`."""
+    raw = os.environ.get("EMSBENCH_MAX_INTERVALS")
+    try:
+        return int(raw) if raw else DEFAULT_MAX_INTERVALS
+    except ValueError:
+        raise InputError(f"EMSBENCH_MAX_INTERVALS must be a whole number, got {raw!r}") from None
+
+
+def check_interval_count(duration_s: float, dt_s: float, what: str) -> int:
+    """The number of intervals of a cycle of `duration_s` at `dt_s`, or an InputError beyond the limits.
+
+    Refused: a time step not shorter than the cycle (it would erase the
+    cycle into one interval) and more intervals than :func:`max_intervals`.
+    """
+    if not dt_s < duration_s:
+        raise InputError(f"time step dt_s = {dt_s:g} s is not shorter than the cycle's duration "
+                         f"({duration_s:g} s): the cycle would shrink to one interval", field=what)
+    n = math.ceil(duration_s / dt_s - 1e-9)
+    limit = max_intervals()
+    if n > limit:
+        raise InputError(f"{n:,} intervals ({duration_s:g} s at dt_s = {dt_s:g} s) exceed the limit of "
+                         f"{limit:,}; a larger dt_s shortens the problem, --max-intervals N raises the limit "
+                         "on purpose (memory grows with it)", field=what)
+    return n
+
+
 def resample(cycle: Cycle, dt_s: float) -> QuasiStaticGrid:
     """Resample a cycle onto the quasi-static grid (thesis eq. 4.1-4.3).
 
@@ -94,7 +127,8 @@ def resample(cycle: Cycle, dt_s: float) -> QuasiStaticGrid:
     Raises
     ------
     InputError
-        If `dt_s` is not a finite positive number.
+        If `dt_s` is not a finite positive number, not shorter than the
+        cycle, or gives more intervals than :func:`max_intervals`.
     """
     try:
         dt = float(dt_s)
@@ -103,7 +137,7 @@ def resample(cycle: Cycle, dt_s: float) -> QuasiStaticGrid:
     if not (math.isfinite(dt) and dt > 0):
         raise InputError(f"time step must be finite and > 0, got {dt_s!r}", field="dt_s")
     t, v = cycle.time_s, cycle.speed_mps
-    n = max(1, math.ceil(cycle.duration_s / dt - 1e-9))
+    n = check_interval_count(float(cycle.duration_s), dt, cycle.name or "dt_s")
     t_pts = t[0] + np.arange(n + 1) * dt
     v_pts = np.interp(t_pts, t, v)
     v0, v1 = v_pts[:-1], v_pts[1:]

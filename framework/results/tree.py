@@ -21,6 +21,7 @@ import xarray as xr
 import yaml
 
 from emsbench import __version__
+from emsbench.errors import InputError
 from emsbench.results.compare import delta_soc0_pct, gap_to_optimum_pct
 from emsbench.strategy import USABLE_STATUSES
 from emsbench.text import format_table
@@ -68,6 +69,55 @@ class RunResult:
     solve_time_s: float = float("nan")
     sweep: dict[str, Any] = field(default_factory=dict)
     info: dict[str, Any] = field(default_factory=dict)
+
+
+def check_output_dir(path: str | os.PathLike) -> Path:
+    """`path` as an output folder that can be created and written, checked before any work.
+
+    Raises
+    ------
+    InputError
+        If it (or the nearest existing folder above it) is a file, or that
+        folder refuses a test file (read-only, no space, no permission).
+    """
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise InputError("the output location exists and is not a folder", source=str(out))
+    anchor = out
+    while not anchor.exists() and anchor != anchor.parent:
+        anchor = anchor.parent
+    if not anchor.is_dir():
+        raise InputError(f"cannot create the output folder: {anchor} is a file", source=str(out))
+    try:
+        fd, probe = tempfile.mkstemp(dir=anchor, prefix=".emsbench-write-check-")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise InputError(f"cannot write in {anchor}: {exc.strerror or exc}", source=str(out)) from None
+    return out
+
+
+def netcdf_name_problem(name: str) -> str | None:
+    """Why `name` cannot name a NetCDF group (a cycle's ``/timeseries/<cycle>``), or None if it can.
+
+    NetCDF's rules: the first character a letter, a digit, '_' or any non-ASCII
+    character; no '/', no control character, no trailing space.  Checked up
+    front by ``validate``/``run``/``solve``, so no run is computed for a file
+    that cannot be written.
+    """
+    if not name:
+        return "is empty"
+    first = name[0]
+    if first.isascii() and not (first.isalnum() or first == "_"):
+        return f"starts with {first!r} (a NetCDF name starts with a letter, a digit or '_')"
+    if "/" in name:
+        return "contains '/'"
+    bad = next((c for c in name if ord(c) < 32 or ord(c) == 127), None)
+    if bad is not None:
+        return f"contains the control character {bad!r}"
+    if name != name.rstrip():
+        return "ends with a space"
+    return None
 
 
 def _unique(values: Sequence) -> list:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from emsbench import __version__
 from emsbench.executors import LocalExecutor
-from emsbench.results import RunResult, write_run
+from emsbench.results import RunResult, check_output_dir, write_run
 from emsbench.study.assemble import StudyOutcome, assemble_study, reference_targets, run_file_finished, run_file_path
 from emsbench.study.plan import AnyTarget, RunTask, Study
 from emsbench.study.worker import TaskOutcome, execute_task, log_text, one_line
@@ -51,7 +51,7 @@ def run_study(study: Study, out_dir: str | os.PathLike | None = None, *, executo
     """
 
     stream = sys.stderr if stream is None else stream
-    out = Path(out_dir) if out_dir is not None else study.default_output_dir()
+    out = check_output_dir(Path(out_dir) if out_dir is not None else study.default_output_dir())
     (out / "runs").mkdir(parents=True, exist_ok=True)
     (out / "logs").mkdir(parents=True, exist_ok=True)
     executor = executor if executor is not None else LocalExecutor()

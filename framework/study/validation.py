@@ -8,6 +8,7 @@ window.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from pathlib import Path
@@ -15,12 +16,23 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from emsbench.cycles.resample import check_interval_count
 from emsbench.cycles.route import route_item
-from emsbench.errors import EmsbenchError, InputError
-from emsbench.registry import describe_options, registries
+from emsbench.errors import EmsbenchError, InputError, InputErrors
+from emsbench.registry import describe_options, registries, resolve_cycle
+from emsbench.results import netcdf_name_problem
 from emsbench.study.plan import SWEEP_VEHICLES, CycleEntry, ScenarioEntry, StrategyEntry, Study, sha256_file
-from emsbench.study.schema import (DEFAULT_VEHICLE, LABEL_RE, NAME_RE, CycleSpec, ErrorCollector, ScenarioSpec,
-                                   StudySpec, pydantic_errors, read_study_tree)
+from emsbench.study.schema import (
+    DEFAULT_VEHICLE,
+    LABEL_RE,
+    NAME_RE,
+    CycleSpec,
+    ErrorCollector,
+    ScenarioSpec,
+    StudySpec,
+    pydantic_errors,
+    read_study_tree,
+)
 from emsbench.vehicle import load_vehicle
 
 
@@ -83,13 +95,49 @@ def study_from_tree(tree: dict, lines: dict[str, int] | None = None, *, text: st
     vehicle_desc, vehicle = _check_vehicle(spec, base_dir, regs, out, file_hashes)
     scenarios = _check_scenarios(spec, cycles, vehicle, out)
     mode = spec.sweeps.mode if spec.sweeps is not None else None
-    params = _check_sweeps(spec, entries, seen, vehicle_desc, vehicle, regs, out)
+    raw = dict(spec.sweeps.parameters) if spec.sweeps is not None else {}
+    # counted before the values are checked one by one (each vehicle value loads a vehicle)
+    params = {}
+    if _check_run_count(len(entries), len(cycles), len(scenarios), mode, raw, out):
+        params = _check_sweeps(spec, entries, seen, vehicle_desc, vehicle, regs, out)
     out.check()
     return Study(name=name, description=spec.description, path=path, text=text,
                  vehicle=vehicle_desc, dt_s=float(spec.dt_s), strategies=entries,
                  reference=reference, cycles=cycles, scenarios=scenarios,
                  sweep_mode=mode if params else None, sweep_parameters=params,
                  outputs=spec.outputs, costate_reference=cref, file_hashes=file_hashes)
+
+
+#: Largest number of results of one study; ``--max-runs`` (environment ``EMSBENCH_MAX_RUNS``) moves it.
+DEFAULT_MAX_RUNS = 100_000
+
+
+def max_runs() -> int:
+    """The run limit in force: ``EMSBENCH_MAX_RUNS`` if set, else :data:`DEFAULT_MAX_RUNS`."""
+    raw = os.environ.get("EMSBENCH_MAX_RUNS")
+    try:
+        return int(raw) if raw else DEFAULT_MAX_RUNS
+    except ValueError:
+        raise InputError(f"EMSBENCH_MAX_RUNS must be a whole number, got {raw!r}") from None
+
+
+def _check_run_count(n_strategies: int, n_cycles: int, n_scenarios: int, mode, params: dict,
+                     out: ErrorCollector) -> bool:
+    """Refuse a study with more results than :func:`max_runs`, counted without expanding it."""
+    if not params:
+        points = 1
+    elif mode == "zip":
+        points = max(len(v) for v in params.values())
+    else:
+        points = math.prod(len(v) for v in params.values())
+    total = n_strategies * n_cycles * n_scenarios * points
+    limit = max_runs()
+    if total > limit:
+        out.add("sweeps.parameters" if params else "strategies",
+                f"{total:,} results ({n_strategies} strategies x {n_cycles} cycles x {n_scenarios} scenarios x "
+                f"{points:,} sweep points) exceed the limit of {limit:,}; --max-runs N raises it on purpose")
+        return False
+    return True
 
 
 def _check_strategies(spec: StudySpec, regs, out: ErrorCollector) -> tuple[list[StrategyEntry], dict[str, str]]:
@@ -143,10 +191,11 @@ def _check_cycles(spec: StudySpec, base_dir: Path, regs, out: ErrorCollector,
                   file_hashes: dict[str, str]) -> list[CycleEntry]:
     """The cycle entries with unique labels; the files they read are hashed into `file_hashes`."""
     cycles: list[CycleEntry] = []
+    loaded: dict[str, Any] = {}
     for i, c in enumerate(spec.cycles):
         key = f"cycles[{i}]"
         entry = _check_cycle(c, key, base_dir, regs, out)
-        if entry is None:
+        if entry is None or not _check_cycle_data(entry, key, float(spec.dt_s), loaded, out):
             continue
         for f in entry.files:
             digest = sha256_file(f)
@@ -308,6 +357,33 @@ def _check_swept_vehicles(spec: StudySpec, names: list, key: str, vehicle_desc: 
     return ok
 
 
+def _check_cycle_data(entry: CycleEntry, key: str, dt_s: float, loaded: dict[str, Any], out: ErrorCollector) -> bool:
+    """Read every part of a cycle entry (as ``run`` will) and check its size at the study's time step.
+
+    The route's duration is added up from its parts, so ``nedc*10000`` is
+    refused by its interval count without building it.
+    """
+    duration = 0.0
+    for part in entry.parts:
+        name, k = route_item(part)
+        if name not in loaded:
+            try:
+                loaded[name] = resolve_cycle(name)
+            except InputError as exc:
+                out.add(key, str(exc))
+                return False
+        cyc = loaded[name]
+        step = float(cyc.time_s[-1] - cyc.time_s[-2])
+        duration += k * (float(cyc.duration_s) + step)
+    duration = duration * entry.repeat - step  # the parts follow each other one sampling step apart
+    try:
+        check_interval_count(duration, dt_s, entry.label)
+    except InputError as exc:
+        out.add(key, exc.message)
+        return False
+    return True
+
+
 def _check_cycle(c: CycleSpec, key: str, base_dir: Path, regs, out: ErrorCollector) -> CycleEntry | None:
     """Resolve the parts of a cycle entry without loading registered cycles."""
     n_before = len(out.errors)
@@ -358,13 +434,14 @@ def _check_cycle(c: CycleSpec, key: str, base_dir: Path, regs, out: ErrorCollect
     label = c.name
     if label is None:
         label = "+".join(label_parts)
-        if c.repeat > 1:
-            label = f"({label})*{c.repeat}" if ("+" in label or "*" in label) else f"{label}*{c.repeat}"
+        if c.repeat > 1:  # a NetCDF group name may not start with '('
+            label = f"{c.repeat}*({label})" if ("+" in label or "*" in label) else f"{label}*{c.repeat}"
         if c.grade_pct is not None:
             label += f"@{float(c.grade_pct):g}%"
-    if "/" in label or not label.strip():
-        out.add(f"{key}.name" if c.name else key, f"cycle label {label!r} must not be empty or "
-                                                   "contain '/'")
+    problem = netcdf_name_problem(label)
+    if problem is not None:
+        out.add(f"{key}.name" if c.name else key, f"cycle label {label!r} {problem}; it names the cycle's "
+                                                   "group in results.nc (give the entry a 'name')")
         return None
     return CycleEntry(label, tuple(parts), int(c.repeat),
                       None if c.grade_pct is None else float(c.grade_pct), tuple(files))
@@ -378,13 +455,15 @@ def _load_vehicle_checked(desc: dict, extra: dict, key: str, out: ErrorCollector
             return load_vehicle(desc["path"], overrides=overrides or None)
         return registries().vehicles.load(desc["name"], overrides or None)
     except InputError as exc:
-        field_ = exc.field
-        sub = key
-        if swept is None and field_ in overrides:
-            sub = f"{key}.{field_}"
-        where = f" (in {exc.source})" if exc.source and exc.field not in overrides else ""
-        message = exc.message.removesuffix(" (value set by override)") if swept else exc.message
-        out.add(sub, f"{message}{where}")
+        for err in exc.errors if isinstance(exc, InputErrors) else [exc]:
+            if swept is not None:  # a swept value: the sweep's key
+                message = err.message.removesuffix(" (value set by override)")
+                where = f" (in {err.source})" if err.source and err.field not in overrides else ""
+                out.add(key, f"{message}{where}")
+            elif err.field in overrides:  # an override of the study: its dotted key in the study
+                out.add(f"{key}.{err.field}", err.message)
+            else:  # the vehicle file itself: its own file, line and key (as solve --vehicle reports them)
+                out.add_error(err)
         return None
     except EmsbenchError as exc:
         out.add(key, str(exc))

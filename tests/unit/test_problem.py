@@ -60,3 +60,22 @@ def test_boundary_speeds_telescope_within_a_mode(nedc_problem):
     # no jump when the mode stays: the diagonal of every interval's shaft energy is zero
     k = np.arange(p.n_intervals)
     assert not np.any(p.shaft_energy_charged_j(k)[:, np.arange(p.n_modes), np.arange(p.n_modes)])
+
+
+def test_the_undrivable_message_names_one_mode_its_demand_and_its_limit(spa_t8):
+    import re
+
+    from emsbench.cycles import Cycle, resample
+    from emsbench.errors import InfeasibleError
+    from emsbench.problem import Problem, Scenario
+    cyc = Cycle(name="rocket", time_s=np.array([0.0, 1.0, 2.0, 3.0]), speed_mps=np.array([0.0, 16.7, 33.3, 0.0]))
+    p = Problem(resample(cyc, 1.0), spa_t8, Scenario(0.5, 0.5))
+    with pytest.raises(InfeasibleError) as info:
+        p.check_drivable()
+    msg = str(info.value)
+    label = re.search(r"best mode \(([^)]+)\)", msg).group(1)
+    m = next(md.index for md in p.modes if md.label == label)
+    need, have = (float(x) for x in re.findall(r"([\d.]+) kW", msg))
+    assert need == pytest.approx(p.p_req_w[0, m] / 1e3, abs=0.05)
+    assert have == pytest.approx(p.max_wheel_power_w()[0, m] / 1e3, abs=0.05)
+    assert have < need

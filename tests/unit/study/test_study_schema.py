@@ -289,7 +289,7 @@ def test_the_readme_example_validates(tmp_path):
     study = load_study(write(tmp_path, example, "readme.yaml"))
     assert [s.label for s in study.strategies] == ["baseline", "eager", "ddp_ecms"]
     assert [c.label for c in study.cycles] == ["nedc", "wltc_class3b*3", "city_highway",
-                                               "(udds+hwfet)*2", "hill", "nedc_uphill"]
+                                               "2*(udds+hwfet)", "hill", "nedc_uphill"]
     assert study.costate_reference == "ddp_ecms"
     # 6 cycles x 2 scenarios x 2 capacities for each strategy, x 3 options for eager only
     assert study.summary().endswith("= 216 results, 120 distinct runs")
@@ -355,3 +355,60 @@ def test_a_vehicles_sweep_names_each_bad_value(tmp_path):
     assert "unknown vehicle 'no_such_car'" in find(errors, "sweeps.parameters.vehicles[0]").message
     # dpm_hev's battery window is 0..1, spa_t8's 0.15..0.95: the study's own vehicle refuses the scenario
     assert any(e.field and e.field.startswith("scenarios.low") for e in errors)
+
+
+@pytest.mark.parametrize("name, why", [(" padded", "starts with ' '"), ("-minus", "starts with '-'"),
+                                        ("a/b", "contains '/'"), ("tail ", "ends with a space")])
+def test_cycle_labels_netcdf_refuses_are_refused_up_front(tmp_path, name, why):
+    errors = errors_of(write(tmp_path, f"""
+        strategies: [baseline_cdcs]
+        cycles: [{{route: nedc, name: "{name}"}}]
+        """))
+    assert why in find(errors, "cycles[0].name").message
+
+
+def test_a_repeated_route_runs_and_writes(tmp_path):
+    """The label of a repeated multi-part route is a name NetCDF accepts (it once began with '(')."""
+    (tmp_path / "a.csv").write_text("time_s,speed_kmh\n0,0\n1,10\n2,20\n3,10\n4,0\n")
+    (tmp_path / "b.csv").write_text("time_s,speed_kmh\n0,0\n1,15\n2,15\n3,0\n")
+    path = write(tmp_path, """
+        strategies: [baseline_cdcs]
+        cycles: [{route: [a.csv, b.csv], repeat: 2}]
+        outputs: {tables: false, plots: false}
+        """)
+    proc = subprocess.run([sys.executable, "-m", "emsbench", "run", str(path), "--no-progress", "-o",
+                           str(tmp_path / "out")], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    import xarray as xr
+    tree = xr.open_datatree(tmp_path / "out" / "results.nc")
+    assert list(tree["timeseries"].children) == ["2*(a+b)"]
+
+
+def test_strategy_option_values_are_not_coerced(tmp_path):
+    errors = errors_of(write(tmp_path, """
+        strategies:
+          eager: {strategy: baseline_cdcs, options: {ice_on_power_kw: "15", ice_min_on_s: 4}}
+        cycles: [nedc]
+        """))
+    err = find(errors, "strategies.eager.options.ice_on_power_kw")
+    assert "valid number" in err.message and err.line == 2
+    # an int for a float is a number, not a coercion
+    assert not any(e.field and e.field.endswith("ice_min_on_s") for e in errors)
+
+
+def test_a_bad_value_in_the_vehicle_file_is_reported_at_its_own_line(tmp_path):
+    import shutil
+    src = REPO_ROOT / "framework" / "vehicle" / "data"
+    shutil.copytree(src / "maps", tmp_path / "maps")
+    text = (src / "parallel_p1.yaml").read_text().splitlines()
+    line = next(i for i, t in enumerate(text, 1) if t.strip().startswith("mass_kg:"))
+    text[line - 1] = "  mass_kg: -5"
+    (tmp_path / "car.yaml").write_text("\n".join(text) + "\n")
+    errors = errors_of(write(tmp_path, """
+        vehicle: {path: car.yaml, overrides: {battery.capacity_ah: -1}}
+        strategies: [baseline_cdcs]
+        cycles: [nedc]
+        """))
+    own = find(errors, "chassis.mass_kg")
+    assert own.source.endswith("car.yaml") and own.line == line
+    assert "got -1" in find(errors, "vehicle.overrides.battery.capacity_ah").message
