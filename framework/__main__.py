@@ -1,8 +1,6 @@
 """``python -m emsbench``: the same command line as the ``emsbench`` script."""
 
-import sys
-
-from emsbench.cli import main
+from emsbench.cli import entry
 
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -348,6 +348,25 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
     print(f"{PROJECT_NAME}: warning: {message}", file=sys.stderr if file is None else file)
 
 
+def entry() -> None:
+    """The ``emsbench`` program (console script and ``python -m emsbench``): :func:`main`, then exit.
+
+    After Ctrl-C the exit code is 130 however the interrupt landed.
+    """
+    code = main()
+    if code == 130:
+        # a Ctrl-C that landed inside code an extension ran through the C API (e.g. during an import)
+        # leaves CPython's "unhandled KeyboardInterrupt" flag set although it was handled, and the
+        # interpreter would then end itself by SIGINT instead of 130; running any code that way
+        # clears the flag (CPython only; elsewhere nothing to clear)
+        try:
+            import ctypes
+            ctypes.pythonapi.PyRun_SimpleString(b"pass")
+        except (ImportError, AttributeError, OSError):
+            pass
+    sys.exit(code)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line and return its exit code.
 
@@ -383,6 +402,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             print(f"{PROJECT_NAME}: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"{PROJECT_NAME}: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:  # one line, whatever was running (a study adds what it saved)
+        detail = " ".join(str(exc).split())
+        print(f"{PROJECT_NAME}: interrupted" + (f"; {detail}" if detail else ""), file=sys.stderr, flush=True)
         return 130

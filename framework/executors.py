@@ -17,6 +17,8 @@ from __future__ import annotations
 import logging
 import os
 import signal
+import threading
+import time
 import uuid
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -31,9 +33,22 @@ def default_workers() -> int:
     return max(1, os.cpu_count() or 1)
 
 
-def _ignore_sigint() -> None:
-    """Worker initialiser: Ctrl-C is the parent's to handle (it stops the workers)."""
+def _ignore_sigint(parent: int | None = None) -> None:
+    """Worker initialiser: Ctrl-C is the parent's to handle (it stops the workers); and a worker never
+    outlives its parent `parent` (killed with SIGKILL it cannot stop them): a watcher thread ends it,
+    also when the parent died while the worker was still starting."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = os.getppid() if parent is None else parent
+    if os.getppid() != parent:
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            time.sleep(0.5)
+            if os.getppid() != parent:  # re-parented: the study.s process is gone
+                os._exit(1)
+
+    threading.Thread(target=watch, name="emsbench-parent-watch", daemon=True).start()
 
 
 class SerialExecutor:
@@ -75,7 +90,7 @@ class LocalExecutor:
             return
         pool = ProcessPoolExecutor(max_workers=min(self.workers, len(tasks)),
                                    mp_context=get_context(self.start_method),
-                                   initializer=_ignore_sigint)
+                                   initializer=_ignore_sigint, initargs=(os.getpid(),))
         futures = {pool.submit(fn, t): t for t in tasks}
         pending = set(futures)
         finished = False
@@ -90,17 +105,27 @@ class LocalExecutor:
             if finished:
                 pool.shutdown(wait=True)
             else:
-                for fut in pending:
-                    fut.cancel()
+                # stop the workers first and let the pool mark what is left as broken; cancelling the
+                # futures first makes the pool's own thread fail on them (InvalidStateError on stderr)
                 _terminate(pool)
-                pool.shutdown(wait=False, cancel_futures=True)
+                pool.shutdown(wait=False)
 
 
-def _terminate(pool: ProcessPoolExecutor) -> None:
-    """Stop the pool's worker processes now (an interrupted study does not wait for them)."""
-    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+def _terminate(pool: ProcessPoolExecutor, timeout_s: float = 2.0) -> None:
+    """Stop the pool's worker processes now (an interrupted study does not wait for them); a worker
+    that does not end within `timeout_s` is killed, so nothing is left running."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    for proc in procs:
         try:
             proc.terminate()
+        except Exception:  # noqa: BLE001 - already gone
+            pass
+    deadline = time.monotonic() + timeout_s
+    for proc in procs:
+        try:
+            proc.join(max(0.0, deadline - time.monotonic()))
+            if proc.is_alive():
+                proc.kill()
         except Exception:  # noqa: BLE001 - already gone
             pass
 
@@ -125,6 +150,8 @@ class DaskExecutor:
     def __init__(self, scheduler: str | None = None, workers: int | None = None) -> None:
         if workers is not None and workers < 1:
             raise ValueError(f"workers must be >= 1, got {workers}")
+        if scheduler is not None:
+            _check_scheduler_address(scheduler)
         self.scheduler = scheduler
         self.workers = workers or default_workers()
 
@@ -147,9 +174,9 @@ class DaskExecutor:
         else:
             try:
                 client = Client(self.scheduler, timeout="20s")
-            except (OSError, TimeoutError) as exc:
+            except (OSError, TimeoutError, ValueError, TypeError) as exc:  # unreachable, or a malformed address
                 from emsbench.errors import InputError
-                raise InputError(f"cannot connect to the Dask scheduler: {exc}",
+                raise InputError(f"cannot connect to the Dask scheduler: {' '.join(str(exc).split())}",
                                  field=self.scheduler) from None
         batch = uuid.uuid4().hex[:8]
         futures = []
@@ -175,6 +202,20 @@ class DaskExecutor:
             client.close()
             if cluster is not None:
                 cluster.close()
+
+
+def _check_scheduler_address(address: str) -> None:
+    """A malformed ``--scheduler`` address is bad input, found before any work (not when connecting)."""
+    from emsbench.errors import InputError
+    try:
+        from distributed.comm.addressing import parse_address, parse_host_port
+        scheme, location = parse_address(address)
+        if scheme in ("tcp", "tls"):
+            parse_host_port(location, 8786)
+    except ImportError:  # pragma: no cover - a dependency; reported when the executor runs
+        return
+    except (ValueError, TypeError) as exc:
+        raise InputError(f"not a Dask scheduler address: {' '.join(str(exc).split())}", field=address) from None
 
 
 def make_executor(kind: str = "local", *, workers: int | None = None,

@@ -9,12 +9,14 @@ attributes so a result file explains itself.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import tempfile
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import xarray as xr
@@ -435,9 +437,27 @@ def run_from_dataset(ds: xr.Dataset) -> RunResult:
                      sweep=json.loads(a.get("run_sweep", "{}")), info=info)
 
 
+#: attribute of a run file: SHA-256 of its data as stored (:func:`data_digest`)
+DIGEST_ATTR = "data_sha256"
+
+
+def data_digest(ds: xr.Dataset) -> str:
+    """SHA-256 of a dataset's variables and attributes as read from its file (the digest itself excluded)."""
+    h = hashlib.sha256()
+    for name in sorted(ds.variables):
+        var = ds.variables[name]
+        values = np.asarray(var.values)
+        h.update(f"{name}|{values.dtype.str}|{values.shape}|{list(var.dims)}".encode())
+        h.update(values.astype(str).tobytes() if values.dtype.kind in "OUS" else values.tobytes())
+    attrs = {k: v for k, v in ds.attrs.items() if k != DIGEST_ATTR}
+    h.update(json.dumps(_json_safe(attrs), sort_keys=True, default=str).encode())
+    return h.hexdigest()
+
+
 def write_run(result: RunResult, path: str | os.PathLike, attrs: dict[str, Any] | None = None) -> Path:
-    """Write one run to NetCDF atomically (see :func:`run_to_dataset`)."""
-    return _write_netcdf_atomic(run_to_dataset(result, attrs), path)
+    """Write one run to NetCDF atomically (see :func:`run_to_dataset`), with the digest of its data
+    as stored (:data:`DIGEST_ATTR`), so a file damaged later is found on resume."""
+    return _write_netcdf_atomic(run_to_dataset(result, attrs), path, digest=True)
 
 
 def read_run(path: str | os.PathLike) -> tuple[RunResult, dict[str, Any]]:
@@ -445,6 +465,16 @@ def read_run(path: str | os.PathLike) -> tuple[RunResult, dict[str, Any]]:
     with xr.open_dataset(path, engine="netcdf4") as ds:
         ds = ds.load()
     return run_from_dataset(ds), dict(ds.attrs)
+
+
+def run_file_intact(path: str | os.PathLike) -> bool:
+    """True if the run file opens and its data match the digest written with it."""
+    try:
+        with xr.open_dataset(path, engine="netcdf4") as ds:
+            ds = ds.load()
+    except Exception:  # noqa: BLE001 - any damage that keeps it from opening
+        return False
+    return ds.attrs.get(DIGEST_ATTR) == data_digest(ds)
 
 
 def _readable(path: str) -> None:
@@ -459,14 +489,24 @@ def write_results(tree: xr.DataTree, path: str | os.PathLike) -> Path:
     return _write_netcdf_atomic(tree, path)
 
 
-def _write_netcdf_atomic(obj, path: str | os.PathLike) -> Path:
-    """Write a Dataset or DataTree to a temporary file beside ``path``, then rename it into place."""
+def _write_netcdf_atomic(obj, path: str | os.PathLike, digest: bool = False) -> Path:
+    """Write a Dataset or DataTree to a temporary file beside ``path``, then rename it into place.
+
+    With `digest`, the data are read back from the temporary file and their
+    :func:`data_digest` stored as an attribute before the rename.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
         obj.to_netcdf(tmp, engine="netcdf4")
+        if digest:
+            import netCDF4
+            with xr.open_dataset(tmp, engine="netcdf4") as ds:
+                value = data_digest(ds.load())
+            with netCDF4.Dataset(tmp, "a") as nc:
+                nc.setncattr(DIGEST_ATTR, value)
         _readable(tmp)
         os.replace(tmp, path)
     finally:

@@ -23,10 +23,17 @@ import xarray as xr
 from emsbench import __version__
 from emsbench.errors import EmsbenchError
 from emsbench.registry import get_strategy
-from emsbench.results import (build_tree, provenance_attrs, read_run, reprice_equivalent_fuel, vehicle_group,
-                              write_results)
+from emsbench.results import (
+    build_tree,
+    provenance_attrs,
+    read_run,
+    reprice_equivalent_fuel,
+    vehicle_group,
+    write_results,
+)
 from emsbench.results.plotting import plot_results
 from emsbench.results.tables import write_tables
+from emsbench.results.tree import DIGEST_ATTR, run_file_intact
 from emsbench.strategy import USABLE_STATUSES, Status
 from emsbench.study.plan import RunPoint, RunTask, Study, coords_key
 from emsbench.study.schema import STATUSES
@@ -89,8 +96,12 @@ def run_file_finished(path: Path, inputs_hash: str) -> bool:
             attrs = dict(ds.attrs)
     except Exception:  # noqa: BLE001 - a damaged file is simply redone
         return False
-    return attrs.get("inputs_hash") == inputs_hash and attrs.get("run_status") in (
-        Status.OK, Status.TARGET_MISSED, Status.INFEASIBLE)
+    if not (attrs.get("inputs_hash") == inputs_hash and attrs.get("run_status") in (
+            Status.OK, Status.TARGET_MISSED, Status.INFEASIBLE)):
+        return False
+    # its data as written: a file whose bytes were damaged since is redone (files without a digest,
+    # written before it existed, are trusted as before)
+    return DIGEST_ATTR not in attrs or run_file_intact(path)
 
 
 def reference_targets(study: Study, out: Path) -> dict[tuple, float]:

@@ -14,6 +14,7 @@ import traceback
 from pathlib import Path
 
 from emsbench import __version__
+from emsbench.errors import EmsbenchError
 from emsbench.executors import LocalExecutor
 from emsbench.results import RunResult, check_output_dir, write_run
 from emsbench.study.assemble import StudyOutcome, assemble_study, reference_targets, run_file_finished, run_file_path
@@ -80,12 +81,20 @@ def run_study(study: Study, out_dir: str | os.PathLike | None = None, *, executo
                     outcome = _worker_died(task, outcome)
                 result = outcome.result
                 log_path = out / "logs" / f"{task.run_id}.log"
-                if outcome.log:
-                    log_path.write_text(outcome.log, encoding="utf-8")
-                elif log_path.exists():
-                    log_path.unlink()
-                write_run(result, run_file_path(out, task.run_id),
-                          {**file_attrs, "run_id": task.run_id, "inputs_hash": task.inputs_hash})
+                try:
+                    if outcome.log:
+                        log_path.write_text(outcome.log, encoding="utf-8")
+                    elif log_path.exists():
+                        log_path.unlink()
+                    write_run(result, run_file_path(out, task.run_id),
+                              {**file_attrs, "run_id": task.run_id, "inputs_hash": task.inputs_hash})
+                except OSError as exc:  # the output went away or filled up: stop, keep what is written
+                    saved = len(computed) + len(reused)
+                    raise StudyWriteError(
+                        f"cannot write the run {task.run_id} into {out}: {exc.strerror or exc}; {saved} of "
+                        f"{total} runs are saved in {out / 'runs'}, the other {total - saved} are not (the "
+                        f"unwritten one and those in flight); fix the folder and continue with --resume -o {out}"
+                    ) from None
                 computed.append(task.run_id)
                 if result.status in ("failed", "infeasible"):
                     n_failed += 1
@@ -96,13 +105,20 @@ def run_study(study: Study, out_dir: str | os.PathLike | None = None, *, executo
         if bar is not None:
             bar.close()
             bar = None
-        print(f"emsbench: {len(computed) + len(reused)} of {total} runs are saved in "
-              f"{out / 'runs'}; continue with --resume -o {out}", file=stream)
-        raise
+        raise StudyInterrupted(f"{len(computed) + len(reused)} of {total} runs are saved in "
+                               f"{out / 'runs'}; continue with --resume -o {out}") from None
     finally:
         if bar is not None:
             bar.close()
     return assemble_study(study, out, tasks, points, computed=computed, reused=reused)
+
+
+class StudyWriteError(EmsbenchError):
+    """A run file could not be written: the study stopped, keeping every run written before."""
+
+
+class StudyInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a study; its message says how many runs are saved and how to resume."""
 
 
 def _progress_bar(total: int, initial: int, name: str, stream, enabled: bool):

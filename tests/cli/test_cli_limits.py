@@ -82,3 +82,61 @@ def test_a_huge_sweep_is_counted_and_refused_without_expanding_it(tmp_path):
                     "--max-runs")
     proc = _emsbench("--max-runs", "200000", "validate", str(study))
     assert proc.returncode == 0 and "= 160000 results" in proc.stdout, proc.stderr
+
+
+def test_a_malformed_scheduler_address_is_bad_input(tmp_path):
+    study = tmp_path / "s.yaml"
+    study.write_text("strategies: [baseline_cdcs]\ncycles: [nedc]\n")
+    _one_line_error(_emsbench("run", str(study), "--executor", "dask", "--scheduler", "::bad::", "-o",
+                              str(tmp_path / "out")), "not a Dask scheduler address")
+
+
+def _children(pid: int) -> list[int]:
+    import pathlib
+    out = []
+    for stat in pathlib.Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out
+
+
+def _running(pid: int) -> bool:
+    """The process exists and is not a zombie."""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_workers_do_not_outlive_a_killed_study(tmp_path):
+    import os
+    import signal
+    import time
+    study = tmp_path / "s.yaml"
+    study.write_text("strategies:\n  dp: {strategy: global_dp, options: {soc_points: 4001}}\n"
+                     "cycles: [wltc_class3b, udds]\n")
+    proc = subprocess.Popen([sys.executable, "-m", "emsbench", "run", str(study), "--no-progress", "--workers", "2",
+                             "-o", str(tmp_path / "out")], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.time() + 60
+        workers = []
+        while time.time() < deadline and len(workers) < 2:
+            time.sleep(0.5)
+            workers = _children(proc.pid)
+        assert workers, "no worker started"
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=10)
+        deadline = time.time() + 10
+        while time.time() < deadline and any(_running(w) for w in workers):
+            time.sleep(0.2)
+        alive = [w for w in workers if _running(w)]
+        assert not alive, f"workers {alive} outlived the study"
+    finally:
+        if proc.poll() is None:
+            proc.kill()

@@ -1,0 +1,153 @@
+"""What happens when things go wrong during a study: Ctrl-C, a killed worker, an output that goes away,
+a damaged run file.  Every finished run is kept, and a resume completes the study with the numbers of an
+uninterrupted run."""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from emsbench.results import read_run
+
+STUDY = """
+strategies: [baseline_cdcs, ddp_ecms]
+cycles: [nedc, jp1015_dpm, udds]
+scenarios:
+  cs: {soc_initial: 0.5, soc_final: 0.5}
+  cd: {soc_initial: 0.8, soc_final: 0.3}
+outputs: {tables: false, plots: false, timeseries: false}
+"""
+
+
+def _start(study: Path, out: Path, *extra: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "emsbench", "run", str(study), "--no-progress", "--workers", "2",
+                             "-o", str(out), *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _metrics(out: Path) -> xr.Dataset:
+    root = xr.open_datatree(out / "results.nc").to_dataset()
+    return root[["fuel_g", "soc_final", "equivalent_fuel_g"]].load()
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory) -> tuple[Path, xr.Dataset]:
+    base = tmp_path_factory.mktemp("ref")
+    (base / "s.yaml").write_text(STUDY)
+    proc = _start(base / "s.yaml", base / "out")
+    _, err = proc.communicate(timeout=600)
+    assert proc.returncode == 0, err
+    return base / "s.yaml", _metrics(base / "out")
+
+
+def _same(a: xr.Dataset, b: xr.Dataset) -> None:
+    for name in a.data_vars:
+        np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+
+
+def _readable_runs(out: Path) -> int:
+    files = sorted((out / "runs").glob("*.nc"))
+    for f in files:
+        read_run(f)  # every file left behind opens
+    return len(files)
+
+
+def test_ctrl_c_at_random_moments(uninterrupted, tmp_path):
+    study, expected = uninterrupted
+    rng = random.Random(20261215)
+    out = tmp_path / "out"
+    for _ in range(4):
+        proc = _start(study, out, "--resume")
+        time.sleep(rng.uniform(0.3, 8.0))
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode in (130, 0), err
+        assert "Traceback" not in err and "Exception" not in err, err
+        if proc.returncode == 130:
+            assert err.strip().splitlines()[-1].startswith("emsbench: interrupted"), err
+        _readable_runs(out)
+    proc = _start(study, out, "--resume")
+    _, err = proc.communicate(timeout=600)
+    assert proc.returncode == 0, err
+    _same(expected, _metrics(out))
+
+
+def _wait_for_runs(out: Path, n: int, proc: subprocess.Popen, timeout_s: float = 120) -> None:
+    deadline = time.time() + timeout_s
+    while time.time() < deadline and proc.poll() is None:
+        if len(list((out / "runs").glob("*.nc"))) >= n:
+            return
+        time.sleep(0.1)
+    pytest.fail("the study did not write its first runs")
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_a_killed_worker_loses_only_its_runs(uninterrupted, tmp_path):
+    study, expected = uninterrupted
+    out = tmp_path / "out"
+    proc = _start(study, out)
+    _wait_for_runs(out, 2, proc)
+    workers = [int(p.parent.name) for p in Path("/proc").glob("[0-9]*/stat")
+               if p.read_text().rsplit(")", 1)[1].split()[1] == str(proc.pid)
+               and "spawn_main" in (p.parent / "cmdline").read_text()]
+    assert workers
+    os.kill(workers[0], signal.SIGKILL)
+    _, err = proc.communicate(timeout=600)
+    assert proc.returncode in (0, 1), err  # 1: runs recorded as failed (the dead worker's and the pool's)
+    assert "Traceback" not in err
+    kept = _readable_runs(out)
+    assert kept >= 2
+    proc = _start(study, out, "--resume")
+    _, err = proc.communicate(timeout=600)
+    assert proc.returncode == 0, err
+    _same(expected, _metrics(out))
+
+
+def test_an_output_that_goes_away_stops_cleanly(uninterrupted, tmp_path):
+    study, expected = uninterrupted
+    out = tmp_path / "out"
+    proc = _start(study, out)
+    _wait_for_runs(out, 2, proc)
+    (out / "runs").rename(out / "runs.moved")  # the folder vanishes and a file takes its name
+    (out / "runs").write_text("in the way")
+    _, err = proc.communicate(timeout=600)
+    assert proc.returncode == 2, err
+    lines = [ln for ln in err.splitlines() if ln.strip() and not ln.startswith("s:")]
+    assert lines[-1].startswith("emsbench: error: cannot write the run") and "--resume" in lines[-1], err
+    assert "Traceback" not in err
+    (out / "runs").unlink()
+    (out / "runs.moved").rename(out / "runs")
+    assert _readable_runs(out) >= 2
+    proc = _start(study, out, "--resume")
+    _, err = proc.communicate(timeout=600)
+    assert proc.returncode == 0, err
+    _same(expected, _metrics(out))
+
+
+def test_resume_redoes_a_damaged_run_file(uninterrupted, tmp_path):
+    study, expected = uninterrupted
+    out = tmp_path / "out"
+    proc = _start(study, out)
+    _, err = proc.communicate(timeout=600)
+    assert proc.returncode == 0, err
+    victim = sorted((out / "runs").glob("baseline_cdcs--nedc--cs*.nc"))[0]
+    result, _ = read_run(victim)
+    soc = np.asarray(result.timeseries["soc"].values, dtype="<f8")
+    data = bytearray(victim.read_bytes())
+    pos = data.find(soc[2:4].tobytes())
+    assert pos > 0
+    data[pos + 3] ^= 0x10  # one bit of one stored SoC value
+    victim.write_bytes(data)
+    proc = _start(study, out, "--resume")
+    outp, err = proc.communicate(timeout=600)
+    assert proc.returncode == 0, err
+    assert "(1 computed, 11 reused)" in outp, outp
+    _same(expected, _metrics(out))
