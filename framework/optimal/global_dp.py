@@ -51,13 +51,14 @@ Read-out
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from emsbench.errors import InfeasibleError
+from emsbench.errors import InfeasibleError, InputError
 from emsbench.optimal.extended import _transition_kinds, transition_battery
 from emsbench.optimal.split import SplitTable
 from emsbench.powertrain import operating_point, sync_stretch
@@ -232,6 +233,7 @@ def solve_global(problem: Problem, table: SplitTable, soc_points: int,
     every candidate where none of those is feasible); ``None``: every
     candidate everywhere (exact, slower).
     """
+    check_memory(problem, soc_points)
     dp = _GlobalDP(problem, table, soc_points, transition_neighbours)
     t0 = time.perf_counter()
     values, bnd, bnd_v = dp.backward(progress)
@@ -240,6 +242,30 @@ def solve_global(problem: Problem, table: SplitTable, soc_points: int,
     v0, dec, recoveries, fuel_total_g = dp.read_out(values, bnd, bnd_v)
     t_fwd = time.perf_counter() - t1
     return GlobalSolution(dec, v0, dp.grid, values, bnd, bnd_v, t_back, t_fwd, recoveries, fuel_total_g)
+
+
+def memory_estimate_bytes(n_intervals: int, n_modes: int, soc_points: int) -> int:
+    """Memory [B] of the backward pass: the cost-to-go (N+1, S, M) and one stage's working arrays."""
+    return 8 * ((n_intervals + 1) * soc_points * n_modes + 12 * soc_points * n_modes * 8)
+
+
+def check_memory(problem: Problem, soc_points: int) -> None:
+    """Refuse a grid whose backward pass would not fit: more than ``EMSBENCH_MAX_MEMORY_GIB`` (default:
+    three quarters of the machine's memory), before any of it is allocated."""
+    need = memory_estimate_bytes(problem.n_intervals, problem.n_modes, soc_points)
+    raw = os.environ.get("EMSBENCH_MAX_MEMORY_GIB")
+    if raw:
+        limit = float(raw) * 2 ** 30
+    else:
+        try:
+            limit = 0.75 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+        except (ValueError, OSError, AttributeError):  # not POSIX: no guard
+            return
+    if need > limit:
+        raise InputError(f"global_dp needs about {need / 2 ** 30:.1f} GiB for {problem.n_intervals} intervals x "
+                         f"{soc_points} SoC points x {problem.n_modes} modes, above the limit of "
+                         f"{limit / 2 ** 30:.1f} GiB; fewer soc_points or a larger dt_s fit, "
+                         "EMSBENCH_MAX_MEMORY_GIB raises the limit on purpose", field="soc_points")
 
 
 @dataclass

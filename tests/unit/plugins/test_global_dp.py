@@ -134,3 +134,14 @@ def test_band_refinement_never_worsens_and_stays_clear_of_its_edges(spa_t8):
         step = fine.info["soc_grid_step"]
         assert fine.planned_soc.min() >= fine.info["soc_grid_min"] + step
         assert fine.planned_soc.max() <= fine.info["soc_grid_max"] - step
+
+
+def test_a_grid_that_would_not_fit_is_refused_before_allocation(spa_t8, monkeypatch):
+    from emsbench.errors import InputError
+    from emsbench.optimal.global_dp import memory_estimate_bytes
+    from emsbench.registry import make_strategy
+    p = make_problem(spa_t8, "udds", 0.5)
+    need = memory_estimate_bytes(p.n_intervals, p.n_modes, 1001)
+    monkeypatch.setenv("EMSBENCH_MAX_MEMORY_GIB", str(0.5 * need / 2 ** 30))
+    with pytest.raises(InputError, match="EMSBENCH_MAX_MEMORY_GIB raises the limit"):
+        make_strategy("global_dp", {"soc_points": 1001}).solve(p)
