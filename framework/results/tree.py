@@ -342,6 +342,7 @@ def provenance_attrs(*, title: str, vehicle: Any, strategies: dict[str, dict[str
         "emsbench_version": __version__,
         "vehicle_name": vehicle.name,
         "vehicle_source": vehicle.source,
+        "vehicle_topology": getattr(vehicle, "topology", ""),
         "vehicle_parameters": yaml.safe_dump(vehicle.parameters, sort_keys=False),
         "strategy_options": json.dumps(strategies, default=str),
         "scenarios": json.dumps(scenarios),

@@ -22,7 +22,8 @@ def test_solve_writes_netcdf_schema(tmp_path):
         assert root[name].dims == ("strategy", "cycle", "scenario"), name
         assert "units" in root[name].attrs and root[name].attrs["long_name"]
     assert str(root["status"].values.item()) == "ok"
-    for key in ("dt_s", "battery_capacity_ah", "vehicle_parameters", "emsbench_version", "strategy_options"):
+    for key in ("dt_s", "battery_capacity_ah", "vehicle_parameters", "vehicle_topology", "emsbench_version",
+                "strategy_options"):
         assert key in root.attrs
     ts = tree["timeseries/nedc"].to_dataset()
     for name in TIMESERIES_VARIABLES:
