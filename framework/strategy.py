@@ -9,6 +9,7 @@ beside the evaluated figures, never instead of them.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -29,6 +30,22 @@ class StrategyOptions(BaseModel):
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+
+def memory_limit_bytes() -> float | None:
+    """Memory one solve may claim [B]: ``EMSBENCH_MAX_MEMORY_GIB`` if set, else three quarters of the
+    machine's memory (None where the platform cannot say)."""
+    raw = os.environ.get("EMSBENCH_MAX_MEMORY_GIB")
+    if raw:
+        try:
+            return float(raw) * 2 ** 30
+        except ValueError:
+            from emsbench.errors import InputError
+            raise InputError(f"EMSBENCH_MAX_MEMORY_GIB must be a number, got {raw!r}") from None
+    try:
+        return 0.75 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return None
 
 
 class Status(StrEnum):
@@ -97,7 +114,7 @@ class Decisions:
             self.planned_soc = np.asarray(self.planned_soc, dtype=float)
 
     @classmethod
-    def zeros(cls, n: int, mode: int | np.ndarray = 0) -> "Decisions":
+    def zeros(cls, n: int, mode: int | np.ndarray = 0) -> Decisions:
         """Decisions with the given mode(s) and all torques zero."""
         modes = np.broadcast_to(np.asarray(mode, dtype=np.int64), (n,)).copy()
         z = np.zeros(n)
@@ -130,8 +147,17 @@ class Strategy:
             merged.update(kwargs)
             self.options = self.Options(**merged)
 
-    def solve(self, problem: "Problem") -> Decisions:  # pragma: no cover - abstract
+    def solve(self, problem: Problem) -> Decisions:  # pragma: no cover - abstract
         raise NotImplementedError
+
+    @classmethod
+    def memory_estimate_bytes(cls, options: StrategyOptions, n_intervals: int, n_modes: int) -> int | None:
+        """Memory [B] a solve with `options` needs on a problem of this size, if it can say (optional).
+
+        ``validate`` compares it with :func:`memory_limit_bytes` before any
+        work; the default (None) makes no claim.
+        """
+        return None
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.options!r})"

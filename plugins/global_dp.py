@@ -28,7 +28,7 @@ import numpy as np
 from pydantic import Field
 
 from emsbench import hookimpl
-from emsbench.optimal.global_dp import solve_global
+from emsbench.optimal.global_dp import memory_estimate_bytes, solve_global
 from emsbench.optimal.options import SplitGridOptions, build_table
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions, Strategy
@@ -74,6 +74,10 @@ class GlobalDp(Strategy):
     summary = "global optimum: dynamic programming over SoC grid and mode with the ddp_ecms candidates"
     Options = GlobalDpOptions
     global_optimum = True
+
+    @classmethod
+    def memory_estimate_bytes(cls, options, n_intervals: int, n_modes: int) -> int:
+        return memory_estimate_bytes(n_intervals, n_modes, options.soc_points)
 
     def solve(self, problem: Problem) -> Decisions:
         o = self.options

@@ -51,7 +51,6 @@ Read-out
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -63,7 +62,7 @@ from emsbench.optimal.extended import _transition_kinds, transition_battery
 from emsbench.optimal.split import SplitTable
 from emsbench.powertrain import operating_point, sync_stretch
 from emsbench.problem import Problem
-from emsbench.strategy import Decisions
+from emsbench.strategy import Decisions, memory_limit_bytes
 from emsbench.vehicle import components as comp
 
 _INF = np.inf
@@ -253,15 +252,8 @@ def check_memory(problem: Problem, soc_points: int) -> None:
     """Refuse a grid whose backward pass would not fit: more than ``EMSBENCH_MAX_MEMORY_GIB`` (default:
     three quarters of the machine's memory), before any of it is allocated."""
     need = memory_estimate_bytes(problem.n_intervals, problem.n_modes, soc_points)
-    raw = os.environ.get("EMSBENCH_MAX_MEMORY_GIB")
-    if raw:
-        limit = float(raw) * 2 ** 30
-    else:
-        try:
-            limit = 0.75 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-        except (ValueError, OSError, AttributeError):  # not POSIX: no guard
-            return
-    if need > limit:
+    limit = memory_limit_bytes()
+    if limit is not None and need > limit:
         raise InputError(f"global_dp needs about {need / 2 ** 30:.1f} GiB for {problem.n_intervals} intervals x "
                          f"{soc_points} SoC points x {problem.n_modes} modes, above the limit of "
                          f"{limit / 2 ** 30:.1f} GiB; fewer soc_points or a larger dt_s fit, "

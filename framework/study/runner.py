@@ -90,11 +90,12 @@ def run_study(study: Study, out_dir: str | os.PathLike | None = None, *, executo
                               {**file_attrs, "run_id": task.run_id, "inputs_hash": task.inputs_hash})
                 except OSError as exc:  # the output went away or filled up: stop, keep what is written
                     saved = len(computed) + len(reused)
+                    lost = [t.run_id for t in todo if t.run_id not in set(computed)]
+                    named = ", ".join(lost[:3]) + (f" and {len(lost) - 3} more" if len(lost) > 3 else "")
                     raise StudyWriteError(
                         f"cannot write the run {task.run_id} into {out}: {exc.strerror or exc}; {saved} of "
-                        f"{total} runs are saved in {out / 'runs'}, the other {total - saved} are not (the "
-                        f"unwritten one and those in flight); fix the folder and continue with --resume -o {out}"
-                    ) from None
+                        f"{total} runs are saved in {out / 'runs'}; not saved: {named}; fix the folder and "
+                        f"continue with --resume -o {out}") from None
                 computed.append(task.run_id)
                 if result.status in ("failed", "infeasible"):
                     n_failed += 1

@@ -8,6 +8,7 @@ window.
 
 from __future__ import annotations
 
+import copy
 import math
 import os
 import re
@@ -21,6 +22,7 @@ from emsbench.cycles.route import route_item
 from emsbench.errors import EmsbenchError, InputError, InputErrors
 from emsbench.registry import describe_options, registries, resolve_cycle
 from emsbench.results import netcdf_name_problem
+from emsbench.strategy import memory_limit_bytes
 from emsbench.study.plan import SWEEP_VEHICLES, CycleEntry, ScenarioEntry, StrategyEntry, Study, sha256_file
 from emsbench.study.schema import (
     DEFAULT_VEHICLE,
@@ -34,6 +36,7 @@ from emsbench.study.schema import (
     read_study_tree,
 )
 from emsbench.vehicle import load_vehicle
+from emsbench.vehicle.modes import operating_modes
 
 
 def load_study(path: str | os.PathLike) -> Study:
@@ -66,12 +69,7 @@ def study_from_tree(tree: dict, lines: dict[str, int] | None = None, *, text: st
 
     out = ErrorCollector(source, lines or {})
     base_dir = Path(base_dir)
-    try:
-        spec = StudySpec.model_validate(tree)
-    except ValidationError as exc:
-        pydantic_errors(exc, tree, out)
-        out.check()
-        raise  # pragma: no cover - check() raised
+    spec = _schema_checked(tree, out)
     regs = registries()
 
     name = spec.name if spec.name is not None else default_name
@@ -91,8 +89,10 @@ def study_from_tree(tree: dict, lines: dict[str, int] | None = None, *, text: st
         others = [lb for lb in labels if lb != reference]
         cref = others[0] if others else (reference or None)
     file_hashes: dict[str, str] = {}
-    cycles = _check_cycles(spec, base_dir, regs, out, file_hashes)
+    intervals: dict[str, int] = {}
+    cycles = _check_cycles(spec, base_dir, regs, out, file_hashes, intervals)
     vehicle_desc, vehicle = _check_vehicle(spec, base_dir, regs, out, file_hashes)
+    _check_memory(entries, intervals, vehicle, regs, out)
     scenarios = _check_scenarios(spec, cycles, vehicle, out)
     mode = spec.sweeps.mode if spec.sweeps is not None else None
     raw = dict(spec.sweeps.parameters) if spec.sweeps is not None else {}
@@ -188,14 +188,15 @@ def _check_strategies(spec: StudySpec, regs, out: ErrorCollector) -> tuple[list[
 
 
 def _check_cycles(spec: StudySpec, base_dir: Path, regs, out: ErrorCollector,
-                  file_hashes: dict[str, str]) -> list[CycleEntry]:
-    """The cycle entries with unique labels; the files they read are hashed into `file_hashes`."""
+                  file_hashes: dict[str, str], intervals: dict[str, int]) -> list[CycleEntry]:
+    """The cycle entries with unique labels; the files they read are hashed into `file_hashes`, their
+    interval counts at the study's time step go into `intervals`."""
     cycles: list[CycleEntry] = []
     loaded: dict[str, Any] = {}
     for i, c in enumerate(spec.cycles):
         key = f"cycles[{i}]"
         entry = _check_cycle(c, key, base_dir, regs, out)
-        if entry is None or not _check_cycle_data(entry, key, float(spec.dt_s), loaded, out):
+        if entry is None or not _check_cycle_data(entry, key, float(spec.dt_s), loaded, out, intervals):
             continue
         for f in entry.files:
             digest = sha256_file(f)
@@ -330,6 +331,81 @@ def _check_sweeps(spec: StudySpec, entries: list[StrategyEntry], seen: dict[str,
     return params
 
 
+#: sections whose entries are checked one by one: a bad entry is set aside, the others go on
+_ENTRY_SECTIONS = ("strategies", "cycles", "scenarios")
+
+
+def _schema_checked(tree: Any, out: ErrorCollector) -> StudySpec:
+    """The schema stage, reporting every problem; what is left after setting aside the places with
+    problems is validated on, so the later checks (registries, files, vehicles) report theirs too."""
+    try:
+        return StudySpec.model_validate(tree)
+    except ValidationError as exc:
+        pydantic_errors(exc, tree, out)
+        first = exc
+    if not isinstance(tree, dict):
+        out.check()
+    rest = copy.deepcopy(tree)
+    for _ in range(8):  # each pass sets aside the places of the last pass's errors
+        try:
+            return StudySpec.model_validate(rest)
+        except ValidationError as exc:
+            if not _set_aside(rest, exc):
+                break
+    out.check()
+    raise first  # pragma: no cover - check() raised
+
+
+def _set_aside(tree: dict, exc: ValidationError) -> bool:
+    """Remove from `tree` the entry or key each error is about; False if nothing could be removed."""
+    removed = False
+    doomed: dict[str, set] = {}
+    for err in exc.errors(include_url=False):
+        loc = tuple(x for x in err["loc"] if not (isinstance(x, str) and x.startswith("{")))  # union branches
+        if not loc:
+            return False
+        head = loc[0]
+        if head in _ENTRY_SECTIONS and len(loc) >= 2 and isinstance(tree.get(head), (dict, list)):
+            doomed.setdefault(head, set()).add(loc[1])
+        elif head == "outputs" and len(loc) >= 2 and isinstance(tree.get("outputs"), dict):
+            removed |= tree["outputs"].pop(loc[1], None) is not None
+        elif head in ("strategies", "cycles") and err["type"] == "missing":
+            return False  # required, nothing to set aside
+        elif head in tree:
+            del tree[head]
+            removed = True
+    for head, keys in doomed.items():
+        section = tree[head]
+        if isinstance(section, dict):
+            for k in keys:
+                removed |= section.pop(k, None) is not None
+        else:
+            tree[head] = [x for i, x in enumerate(section) if i not in keys]
+            removed = True
+        if not tree[head] and head != "scenarios":
+            return False  # nothing of it left to check
+        if not tree[head]:
+            del tree[head]
+    return removed
+
+
+def _check_memory(entries: list[StrategyEntry], intervals: dict[str, int], vehicle, regs,
+                  out: ErrorCollector) -> None:
+    """Each strategy that can estimate its memory, on the study's largest problem, against the limit."""
+    limit = memory_limit_bytes()
+    if vehicle is None or not intervals or limit is None:
+        return
+    n_modes = len(operating_modes(vehicle))
+    label, n = max(intervals.items(), key=lambda kv: kv[1])
+    for e in entries:
+        cls = regs.strategies.get(e.strategy)
+        need = cls.memory_estimate_bytes(cls.Options.model_validate(e.resolved_options), n, n_modes)
+        if need is not None and need > limit:
+            out.add(e.key, f"strategy {e.strategy!r} needs about {need / 2 ** 30:.1f} GiB on cycle {label!r} "
+                           f"({n} intervals x {n_modes} modes), above the limit of {limit / 2 ** 30:.1f} GiB; "
+                           "lighter options or a larger dt_s fit, EMSBENCH_MAX_MEMORY_GIB raises it on purpose")
+
+
 def _check_swept_vehicles(spec: StudySpec, names: list, key: str, vehicle_desc: dict[str, Any], regs,
                           out: ErrorCollector) -> bool:
     """The ``vehicles`` sweep: registered names, each loading with the study's overrides and holding
@@ -357,7 +433,8 @@ def _check_swept_vehicles(spec: StudySpec, names: list, key: str, vehicle_desc: 
     return ok
 
 
-def _check_cycle_data(entry: CycleEntry, key: str, dt_s: float, loaded: dict[str, Any], out: ErrorCollector) -> bool:
+def _check_cycle_data(entry: CycleEntry, key: str, dt_s: float, loaded: dict[str, Any], out: ErrorCollector,
+                      intervals: dict[str, int]) -> bool:
     """Read every part of a cycle entry (as ``run`` will) and check its size at the study's time step.
 
     The route's duration is added up from its parts, so ``nedc*10000`` is
@@ -377,7 +454,7 @@ def _check_cycle_data(entry: CycleEntry, key: str, dt_s: float, loaded: dict[str
         duration += k * (float(cyc.duration_s) + step)
     duration = duration * entry.repeat - step  # the parts follow each other one sampling step apart
     try:
-        check_interval_count(duration, dt_s, entry.label)
+        intervals[entry.label] = check_interval_count(duration, dt_s, entry.label)
     except InputError as exc:
         out.add(key, exc.message)
         return False

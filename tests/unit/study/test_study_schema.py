@@ -412,3 +412,33 @@ def test_a_bad_value_in_the_vehicle_file_is_reported_at_its_own_line(tmp_path):
     own = find(errors, "chassis.mass_kg")
     assert own.source.endswith("car.yaml") and own.line == line
     assert "got -1" in find(errors, "vehicle.overrides.battery.capacity_ah").message
+
+
+def test_validate_reports_schema_and_later_problems_together(tmp_path):
+    """A bad entry is set aside after the schema stage, so the registry and value checks still run."""
+    errors = errors_of(write(tmp_path, """
+        strategies:
+          base: {strategy: baseline_cdcs, options: {ice_on_power_kw: "15"}}
+          ddp: {strategy: no_such_strategy}
+          ok1: {strategy: ddp_ecms, optionz: {}}
+        cycles: [nedc, no_such_cycle, {route: udds, grade_pct: "x"}]
+        dt_s: -1
+        scenarios:
+          cs: {soc_initial: 0.5, soc_final: 2.0}
+        """))
+    fields = {e.field for e in errors}
+    assert {"strategies.ok1.optionz", "cycles[2].grade_pct", "dt_s", "scenarios.cs.soc_final",  # schema
+            "strategies.base.options.ice_on_power_kw", "strategies.ddp.strategy", "cycles[1]"} <= fields
+
+
+def test_validate_refuses_a_strategy_whose_memory_would_not_fit(tmp_path, monkeypatch):
+    monkeypatch.setenv("EMSBENCH_MAX_MEMORY_GIB", "1")
+    errors = errors_of(write(tmp_path, """
+        strategies:
+          dp: {strategy: global_dp, options: {soc_points: 20001}}
+          light: {strategy: ddp_ecms}
+        cycles: [wltc_class3b]
+        """))
+    err = find(errors, "strategies.dp")
+    assert "needs about 5.7 GiB" in err.message and "1800 intervals x 20 modes" in err.message
+    assert not any(e.field == "strategies.light" for e in errors)
