@@ -383,14 +383,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.max_intervals is not None:
-        if args.max_intervals < 1:
-            parser.error("--max-intervals must be a positive whole number")
-        os.environ["EMSBENCH_MAX_INTERVALS"] = str(args.max_intervals)  # local workers inherit it
-    if args.max_runs is not None:
-        if args.max_runs < 1:
-            parser.error("--max-runs must be a positive whole number")
-        os.environ["EMSBENCH_MAX_RUNS"] = str(args.max_runs)
+    for flag, value, variable in (("--max-intervals", args.max_intervals, "EMSBENCH_MAX_INTERVALS"),
+                                  ("--max-runs", args.max_runs, "EMSBENCH_MAX_RUNS")):
+        if value is not None:
+            if value < 1:
+                parser.error(f"{flag} must be a positive whole number")
+            os.environ[variable] = str(value)  # emsbench.limits reads it; local workers inherit it
     try:
         with warnings.catch_warnings():
             if not args.debug:

@@ -9,7 +9,6 @@ beside the evaluated figures, never instead of them.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -30,22 +29,6 @@ class StrategyOptions(BaseModel):
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
-
-
-def memory_limit_bytes() -> float | None:
-    """Memory one solve may claim [B]: ``EMSBENCH_MAX_MEMORY_GIB`` if set, else three quarters of the
-    machine's memory (None where the platform cannot say)."""
-    raw = os.environ.get("EMSBENCH_MAX_MEMORY_GIB")
-    if raw:
-        try:
-            return float(raw) * 2 ** 30
-        except ValueError:
-            from emsbench.errors import InputError
-            raise InputError(f"EMSBENCH_MAX_MEMORY_GIB must be a number, got {raw!r}") from None
-    try:
-        return 0.75 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    except (ValueError, OSError, AttributeError):
-        return None
 
 
 class Status(StrEnum):
@@ -154,7 +137,7 @@ class Strategy:
     def memory_estimate_bytes(cls, options: StrategyOptions, n_intervals: int, n_modes: int) -> int | None:
         """Memory [B] a solve with `options` needs on a problem of this size, if it can say (optional).
 
-        ``validate`` compares it with :func:`memory_limit_bytes` before any
+        ``validate`` compares it with :func:`emsbench.limits.memory_limit_bytes` before any
         work; the default (None) makes no claim.
         """
         return None

@@ -13,13 +13,13 @@ so that the distance is sum_k v_k * dt and the speed change is sum_k a_k * dt.
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 
 import numpy as np
 
 from emsbench.cycles.cycle import Cycle
 from emsbench.errors import InputError
+from emsbench.limits import max_intervals
 
 
 @dataclass(frozen=True, eq=False)
@@ -70,20 +70,6 @@ class QuasiStaticGrid:
     def distance_m(self) -> float:
         """Distance sum_k v_k dt [m]."""
         return float(np.sum(self.speed_mps) * self.dt_s)
-
-
-#: Largest number of intervals of one problem (27.8 h at 1 s): the problem's arrays alone take about
-#: 0.5 kB per interval and mode.  ``--max-intervals`` (environment ``EMSBENCH_MAX_INTERVALS``) moves it.
-DEFAULT_MAX_INTERVALS = 100_000
-
-
-def max_intervals() -> int:
-    """The interval limit in force: ``EMSBENCH_MAX_INTERVALS`` if set, else :data:`DEFAULT_MAX_INTERVALS`."""
-    raw = os.environ.get("EMSBENCH_MAX_INTERVALS")
-    try:
-        return int(raw) if raw else DEFAULT_MAX_INTERVALS
-    except ValueError:
-        raise InputError(f"EMSBENCH_MAX_INTERVALS must be a whole number, got {raw!r}") from None
 
 
 def check_interval_count(duration_s: float, dt_s: float, what: str) -> int:

@@ -58,11 +58,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from emsbench.errors import InfeasibleError, InputError
+from emsbench.limits import memory_limit_bytes
 from emsbench.optimal.extended import _transition_kinds, transition_battery
 from emsbench.optimal.split import SplitTable
 from emsbench.powertrain import operating_point, sync_stretch
 from emsbench.problem import Problem
-from emsbench.strategy import Decisions, memory_limit_bytes
+from emsbench.strategy import Decisions
 from emsbench.vehicle import components as comp
 
 _INF = np.inf

@@ -20,9 +20,9 @@ from pydantic import ValidationError
 from emsbench.cycles.resample import check_interval_count
 from emsbench.cycles.route import route_item
 from emsbench.errors import EmsbenchError, InputError, InputErrors
+from emsbench.limits import max_runs, memory_limit_bytes
 from emsbench.registry import describe_options, registries, resolve_cycle
 from emsbench.results import netcdf_name_problem
-from emsbench.strategy import memory_limit_bytes
 from emsbench.study.plan import SWEEP_VEHICLES, CycleEntry, ScenarioEntry, StrategyEntry, Study, sha256_file
 from emsbench.study.schema import (
     DEFAULT_VEHICLE,
@@ -106,19 +106,6 @@ def study_from_tree(tree: dict, lines: dict[str, int] | None = None, *, text: st
                  reference=reference, cycles=cycles, scenarios=scenarios,
                  sweep_mode=mode if params else None, sweep_parameters=params,
                  outputs=spec.outputs, costate_reference=cref, file_hashes=file_hashes)
-
-
-#: Largest number of results of one study; ``--max-runs`` (environment ``EMSBENCH_MAX_RUNS``) moves it.
-DEFAULT_MAX_RUNS = 100_000
-
-
-def max_runs() -> int:
-    """The run limit in force: ``EMSBENCH_MAX_RUNS`` if set, else :data:`DEFAULT_MAX_RUNS`."""
-    raw = os.environ.get("EMSBENCH_MAX_RUNS")
-    try:
-        return int(raw) if raw else DEFAULT_MAX_RUNS
-    except ValueError:
-        raise InputError(f"EMSBENCH_MAX_RUNS must be a whole number, got {raw!r}") from None
 
 
 def _check_run_count(n_strategies: int, n_cycles: int, n_scenarios: int, mode, params: dict,
