@@ -32,7 +32,9 @@ from __future__ import annotations
 import itertools
 import json
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -524,6 +526,96 @@ def plot_gap(tree: xr.DataTree, scenario: str) -> tuple[Figure | None, str]:
 # All of them
 # ---------------------------------------------------------------------------
 
+@dataclass(frozen=True)
+class FigureJob:
+    """One figure that :func:`plot_results` may write: its file name, what it shows, how to draw it.
+
+    ``draw()`` returns the figure, or None with a note when the results lack
+    its data.  ``caption`` is one sentence for a report (thesis figure numbers
+    where the figure follows one).
+    """
+
+    name: str
+    kind: str  # soc, actuators, bisection, solution_split, fuel_vs_energy, gap_to_optimum, erad_sync
+    caption: str
+    draw: Callable[[], tuple[Figure | None, str]]
+    cycle: str | None = None
+    scenario: str | None = None
+    strategy: str | None = None
+
+
+#: Section titles of the figure kinds, in the order :func:`figure_jobs` lists them.
+FIGURE_KINDS: dict[str, str] = {
+    "soc": "State of charge",
+    "actuators": "Actuators",
+    "bisection": "Costate bisection",
+    "solution_split": "Solution split",
+    "fuel_vs_energy": "Fuel against electric energy",
+    "gap_to_optimum": "Gap to the global optimum",
+    "erad_sync": "ERAD synchronisation",
+}
+
+
+def _scenario_text(sc: dict | None, scenario: str) -> str:
+    if not sc:
+        return f"scenario {scenario}"
+    return f"scenario {scenario} (SoC {sc['soc_initial']:g} → {sc['soc_final']:g})"
+
+
+def figure_jobs(tree: xr.DataTree) -> list[FigureJob]:
+    """Every figure of a results tree, in the order :func:`plot_results` writes them (nothing drawn yet)."""
+    root = tree.to_dataset()
+    cycles = [str(c) for c in root["cycle"].values]
+    scenarios = [str(s) for s in root["scenario"].values]
+    strategies = [str(s) for s in root["strategy"].values]
+    scs = _scenarios(root)
+    dims = _sweep_dims(root)
+    first = f" At the first sweep point ({_point_label(root, {d: 0 for d in dims})})." if dims else ""
+    jobs: list[FigureJob] = []
+    for cyc in cycles:
+        for scen in scenarios:
+            where = f"on {cyc}, {_scenario_text(scs.get(scen), scen)}"
+            jobs.append(FigureJob(
+                f"soc_{slug(cyc)}_{slug(scen)}.png", "soc",
+                f"SoC of every strategy {where}, with the SoC target (dotted) and the window (dashed), "
+                "above the speed profile (thesis Figures 7.1-7.3).",
+                partial(plot_soc, tree, cyc, scen), cyc, scen))
+            for strat in strategies:
+                jobs.append(FigureJob(
+                    f"actuators_{slug(cyc)}_{slug(scen)}_{slug(strat)}.png", "actuators",
+                    f"Actuators of {strat} {where}: engine and ERAD states, gear, and the mechanical powers of "
+                    f"the engine, ISG, ERAD and friction brakes against the wheel demand (thesis Figure 7.4).{first}",
+                    partial(plot_actuators, tree, cyc, scen, strat), cyc, scen, strat))
+            jobs.append(FigureJob(
+                f"bisection_{slug(cyc)}_{slug(scen)}.png", "bisection",
+                f"Costate bisection {where}: the final-SoC error against the costate λ in iteration order, and "
+                f"its convergence (thesis Figure 8.1).{first}",
+                partial(plot_bisection, tree, cyc, scen), cyc, scen))
+            for strat in strategies:
+                jobs.append(FigureJob(
+                    f"solution_split_{slug(cyc)}_{slug(scen)}_{slug(strat)}.png", "solution_split",
+                    f"Solution split of {strat} {where}: SoC with its window and the split times, and the costate "
+                    f"of each segment (thesis Figure 7.6).{first}",
+                    partial(plot_solution_split, tree, cyc, scen, strat), cyc, scen, strat))
+        jobs.append(FigureJob(
+            f"fuel_vs_energy_{slug(cyc)}.png", "fuel_vs_energy",
+            f"Fuel against the electric energy taken from the battery on {cyc}, over the scenarios or the "
+            "sweep points.", partial(plot_fuel_vs_energy, tree, cyc), cyc))
+    if "gap_to_optimum_pct" in root:
+        optimum = str(root.attrs.get("optimum_strategy", ""))
+        for scen in scenarios:
+            jobs.append(FigureJob(
+                f"gap_to_optimum_{slug(scen)}.png", "gap_to_optimum",
+                f"Equivalent fuel of every strategy above the fuel of the global optimum ({optimum}) per cycle, "
+                f"{_scenario_text(scs.get(scen), scen)}, in %.{first}", partial(plot_gap, tree, scen),
+                scenario=scen))
+    jobs.append(FigureJob("erad_sync.png", "erad_sync",
+                          "ERAD synchronisation time from standstill against the ERAD speed, by Euler-forward "
+                          "integration of J ω̇ = T_max(ω) (thesis Figure 5.5, eq. 5.6-5.9).",
+                          partial(plot_erad_sync, tree)))
+    return jobs
+
+
 def plot_results(tree_or_path: xr.DataTree | str | os.PathLike, out_dir: str | os.PathLike
                  ) -> PlotReport:
     """Write every figure the results have data for into `out_dir`.
@@ -546,38 +638,17 @@ def plot_results(tree_or_path: xr.DataTree | str | os.PathLike, out_dir: str | o
         tree = open_results(tree_or_path)
     out = Path(out_dir)
     report = PlotReport()
-    root = tree.to_dataset()
-    cycles = [str(c) for c in root["cycle"].values]
-    scenarios = [str(s) for s in root["scenario"].values]
-    strategies = [str(s) for s in root["strategy"].values]
-
-    def emit(result: tuple[Figure | None, str], name: str) -> None:
-        fig, note = result
+    for job in figure_jobs(tree):
+        fig, note = job.draw()
         if fig is not None:
-            _save(fig, out / name, report)
+            _save(fig, out / job.name, report)
         if note:
             report.skipped.append(note)
-
-    for cyc in cycles:
-        for scen in scenarios:
-            emit(plot_soc(tree, cyc, scen), f"soc_{slug(cyc)}_{slug(scen)}.png")
-            for strat in strategies:
-                emit(plot_actuators(tree, cyc, scen, strat),
-                     f"actuators_{slug(cyc)}_{slug(scen)}_{slug(strat)}.png")
-            emit(plot_bisection(tree, cyc, scen), f"bisection_{slug(cyc)}_{slug(scen)}.png")
-            for strat in strategies:
-                emit(plot_solution_split(tree, cyc, scen, strat),
-                     f"solution_split_{slug(cyc)}_{slug(scen)}_{slug(strat)}.png")
-        emit(plot_fuel_vs_energy(tree, cyc), f"fuel_vs_energy_{slug(cyc)}.png")
-    if "gap_to_optimum_pct" in root:
-        for scen in scenarios:
-            emit(plot_gap(tree, scen), f"gap_to_optimum_{slug(scen)}.png")
-    emit(plot_erad_sync(tree), "erad_sync.png")
-    report.skipped = _compact(report.skipped)
+    report.skipped = compact_notes(report.skipped)
     return report
 
 
-def _compact(notes: list[str]) -> list[str]:
+def compact_notes(notes: list[str]) -> list[str]:
     """Collapse the per-figure notes of one kind of absent data into one line."""
     out: list[str] = []
     kinds: dict[str, int] = {}
