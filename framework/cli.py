@@ -211,6 +211,22 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_report(args: argparse.Namespace) -> int:
+    """``emsbench report RESULTS.nc [-o report.html]``: one self-contained HTML report of a results file."""
+    from pathlib import Path
+
+    from emsbench.results import check_output_dir
+    from emsbench.results.report import REPORT_NAME, open_results_file, write_report
+
+    tree = open_results_file(args.results)
+    out = Path(args.output) if args.output else Path(args.results).parent / REPORT_NAME
+    if out.is_dir():
+        out = out / REPORT_NAME
+    check_output_dir(out.parent)
+    print(write_report(tree, out, source=args.results))
+    return 0
+
+
 # ---------------------------------------------------------------------------
 # Parser and entry point
 # ---------------------------------------------------------------------------
@@ -304,6 +320,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", metavar="DIR",
                    help="folder for the figures (default: figures/ next to RESULTS.nc)")
     p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser("report", help="write one self-contained HTML report of a results file",
+                       description="Write one HTML file with the study's description, its tables, every "
+                                   "figure with its caption, the gap to the optimum and the provenance "
+                                   "(vehicle, strategies and options, versions, inputs hash). Figures and "
+                                   "styles are embedded: it opens without network, on a phone or a laptop.")
+    p.add_argument("results", metavar="RESULTS.nc", help="results file of `run` or `solve`")
+    p.add_argument("-o", "--output", metavar="FILE",
+                   help="the HTML file, or a folder for report.html (default: report.html next to RESULTS.nc)")
+    p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("bench", help="speed and memory figures of the fixed benchmark problems",
                        description="Run the fixed benchmark problems several times and print the "

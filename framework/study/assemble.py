@@ -32,6 +32,7 @@ from emsbench.results import (
     write_results,
 )
 from emsbench.results.plotting import plot_results
+from emsbench.results.report import REPORT_NAME, write_report
 from emsbench.results.tables import write_tables
 from emsbench.results.tree import DIGEST_ATTR, run_file_intact
 from emsbench.strategy import USABLE_STATUSES, Status
@@ -53,6 +54,7 @@ class StudyOutcome:
     tables: list[Path] = field(default_factory=list)
     figures: list[Path] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    report: Path | None = None  # report.html (outputs.report)
 
     @property
     def exit_code(self) -> int:
@@ -78,6 +80,8 @@ class StudyOutcome:
             lines.append(f"table: {p}")
         if self.figures:
             lines.append(f"figures: {len(self.figures)} in {self.figures[0].parent}")
+        if self.report is not None:
+            lines.append(f"report: {self.report}")
         lines += [f"note: {n}" for n in self.notes]
         return "\n".join(lines)
 
@@ -162,7 +166,7 @@ def assemble_study(study: Study, out_dir: str | os.PathLike, tasks: list[RunTask
         counts[r.status] = counts.get(r.status, 0) + 1
         if r.status in ("failed", "infeasible"):
             failures.append((run_id, r.status, r.message))
-    tree = _study_tree(study, results)
+    tree = _study_tree(study, results, {t.run_id: t.inputs_hash for t in tasks})
     results_path = write_results(tree, out / "results.nc")
     outcome = StudyOutcome(out, results_path, counts, list(computed), list(reused), failures)
     if study.outputs.tables:
@@ -173,6 +177,10 @@ def assemble_study(study: Study, out_dir: str | os.PathLike, tasks: list[RunTask
 
         report = plot_results(tree, out / "figures")
         outcome.figures, outcome.notes = report.written, report.skipped
+    if study.outputs.report:  # the figures just written are embedded as they are, else drawn for it
+        outcome.report = write_report(tree, out / REPORT_NAME, source=results_path,
+                                      figures=outcome.figures if study.outputs.plots else None,
+                                      notes=outcome.notes)
     return outcome
 
 
@@ -206,7 +214,7 @@ def _versions(study: Study) -> dict[str, Any]:
                                      "version": e.version} for e in study.strategies}}
 
 
-def _study_tree(study: Study, results: list):
+def _study_tree(study: Study, results: list, inputs_hashes: dict[str, str]):
 
 
     vehicle = resolve_study_vehicle(study.vehicle)
@@ -229,6 +237,9 @@ def _study_tree(study: Study, results: list):
         sweeps=json.dumps({"mode": study.sweep_mode, "parameters": study.sweep_parameters}),
         costate_reference=study.costate_reference or "",
         table_layout=study.outputs.table_layout,
+        # every run's inputs hash (as in its run file) and one hash over them all
+        inputs_hashes=json.dumps(inputs_hashes, sort_keys=True),
+        inputs_sha256=hashlib.sha256(json.dumps(inputs_hashes, sort_keys=True).encode()).hexdigest(),
     )
     optimum = next((e.label for e in study.strategies if get_strategy(e.strategy).global_optimum), None)
     tree = build_tree(results, reference_strategy=study.reference, attrs=attrs,

@@ -164,6 +164,9 @@ class OutputSpec(_Strict):
     tables: StrictBool = Field(True, description="write table.md and table.csv")
     plots: StrictBool = Field(True, description="write the PNG figures into figures/")
     timeseries: StrictBool = Field(True, description="store the time series in results.nc")
+    report: StrictBool = Field(False, description=(
+        "write report.html: one self-contained HTML file with the description, the tables, the figures "
+        "and the provenance, to open on any device without network (emsbench report does the same later)"))
     table_layout: Literal["ratios", "scenarios", "both"] = Field("ratios", description=(
         "ratios: thesis Tables 7.1-7.6 (each strategy relative to the reference, rows cycle x "
         "scenario); scenarios: Tables 7.7-7.9 (rows strategy, per scenario: m_f relative to the "
