@@ -253,7 +253,7 @@ def _summary_html(ds: xr.Dataset) -> str:
     frame = frame[frame["status"] != "missing"]
     gap = "gap_to_optimum_pct" in frame
     optimum = str(ds.attrs.get("optimum_strategy", ""))
-    headers = ["Strategy", "Runs ok", "Fuel [g]", "Equiv. fuel ratio to the reference"]
+    headers = ["Strategy", "Runs ok", "Fuel [g]", "Equiv. fuel / reference"]
     if gap:
         headers.append("Gap to the optimum [%]")
     rows = []
@@ -474,6 +474,8 @@ tbody td:first-child{background:#fff}
 tbody tr:nth-child(even) td:first-child{background:#fafbfd}
 tbody tr:hover td:first-child{background:#f0f6ff}
 table.kv th{width:12em;background:#f7f9fc;font-weight:600;white-space:nowrap}
+table.summary-table thead th{white-space:normal}
+table.prov-table code{overflow-wrap:normal;white-space:nowrap}
 table.kv td{overflow-wrap:anywhere}
 td.status,span.status{font-weight:600}
 td.status-ok,span.status-ok{color:var(--ok)}
@@ -492,10 +494,15 @@ pre{background:#f3f5f8;border:1px solid var(--line);border-radius:8px;padding:10
 max-height:420px}
 footer{color:var(--muted);font-size:13px;padding:0 16px 28px}
 @media (max-width:600px){body{font-size:15px}section{padding:2px 12px 12px;border-radius:8px}
-main{padding:4px 8px 24px}th,td{padding:5px 8px}table{font-size:13px}table.kv th{width:auto;white-space:normal}}
+main{padding:4px 8px 24px}th,td{padding:5px 8px}table{font-size:13px}table.kv th{width:auto;white-space:normal}
+table.summary-table td.num{white-space:normal}}
 @media print{nav.toc{display:none}section{box-shadow:none;break-inside:auto}figure{break-inside:avoid}
 header.top{background:none;color:#000}.chips li{border-color:#999}}
 """
+
+
+def _count(n: int, one: str, many: str | None = None) -> str:
+    return f"{n} {one if n == 1 else (many or one + 's')}"
 
 
 def render_report(tree: xr.DataTree, *, figures: Sequence[str | os.PathLike] | None = None,
@@ -529,8 +536,9 @@ def render_report(tree: xr.DataTree, *, figures: Sequence[str | os.PathLike] | N
     n_ok = int((present == "ok").sum())
     chips = [f"vehicle {a.get('vehicle_name', '?')}" + (f" ({a['vehicle_topology']})" if a.get("vehicle_topology")
                                                           else ""),
-             f"{ds.sizes['strategy']} strategies", f"{ds.sizes['cycle']} cycles", f"{ds.sizes['scenario']} scenarios",
-             f"{present.size} results, {n_ok} ok", f"{len(figs)} figures"]
+             _count(ds.sizes["strategy"], "strategy", "strategies"), _count(ds.sizes["cycle"], "cycle"),
+             _count(ds.sizes["scenario"], "scenario"), f"{_count(present.size, 'result')}, {n_ok} ok",
+             _count(len(figs), "figure")]
     generated = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     sections = [
         ("summary", "At a glance", _summary_html(ds)),

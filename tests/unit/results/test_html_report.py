@@ -27,7 +27,7 @@ import pytest
 from emsbench.cli import main
 from emsbench.executors import SerialExecutor
 from emsbench.results import open_results
-from emsbench.results.report import REPORT_NAME, count_markdown_tables, markdown_html
+from emsbench.results.report import REPORT_NAME, count_markdown_tables, markdown_html, render_report
 from emsbench.study import load_study, run_study
 
 PHONE = (390, 844)
@@ -185,6 +185,20 @@ def test_a_bad_results_file_is_named(study, tmp_path, capsys, what):
     err = capsys.readouterr().err
     assert err.startswith(f"emsbench: error: {path}: ") and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "r.html").exists()
+
+
+def test_runs_that_are_not_ok_are_listed_first(study):
+    tree = open_results(study.results_path)
+    root = tree.to_dataset(inherit=False)
+    status = root["status"].values.astype(object)
+    status[0, 0, 0] = "failed"
+    root["status"] = (root["status"].dims, status.astype(str), root["status"].attrs)
+    tree.dataset = root
+    text = render_report(tree, figures=[])
+    glance = text.split('<section id="summary">', 1)[1].split("</section>", 1)[0]
+    assert "1 of 3 results are not ok" in glance and '<span class="status status-failed">failed</span>' in glance
+    assert "1 / 1" in glance and '<span class="warn">0 / 1</span>' in glance
+    assert "3 results, 2 ok" in text and "0 figures" in text
 
 
 def test_markdown_tables_keep_their_numeric_columns():
