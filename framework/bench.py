@@ -37,7 +37,7 @@ from emsbench import __version__
 from emsbench.evaluator import evaluate
 from emsbench.problem import Scenario
 from emsbench.registry import make_strategy, resolve_cycle, resolve_vehicle
-from emsbench.solve import build_problem
+from emsbench.single import build_problem
 from emsbench.text import format_table
 
 

@@ -131,7 +131,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     cycle = resolve_cycle(args.cycle)
     vehicle = resolve_vehicle(args.vehicle)
     from emsbench.results import check_output_dir, netcdf_name_problem  # after the inputs: bad input first
-    from emsbench.solve import run_solve
+    from emsbench.single import run_solve
     if args.output:
         check_output_dir(args.output)
     problem = netcdf_name_problem(cycle.name) if args.output else None
@@ -169,6 +169,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     outcome = run_study(study, args.output, executor=executor, resume=args.resume,
                         progress=not args.no_progress)
     print(outcome.summary())
+    if outcome.tree is not None and not args.quiet:
+        from emsbench.results.tables import summary_table
+
+        print("\n" + summary_table(outcome.tree))
     return outcome.exit_code
 
 
@@ -287,6 +291,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true",
                    help="keep the finished runs in DIR/runs and do only the missing or failed ones")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="no results table at the end (the counts and paths are still printed)")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("validate", help="check a study file without running it",

@@ -12,8 +12,10 @@ class EmsbenchError(Exception):
     """Base class of all errors raised deliberately by emsbench."""
 
 
-class InputError(EmsbenchError):
+class InputError(EmsbenchError, ValueError):
     """Bad user input: a file, a name, an option or a value.
+
+    A ``ValueError``, so that code calling the Python API can catch it as one.
 
     Parameters
     ----------

@@ -24,7 +24,7 @@ from emsbench.cycles import load_builtin_cycle, parse_route
 from emsbench.evaluator import evaluate
 from emsbench.problem import Scenario
 from emsbench.registry import make_strategy, resolve_vehicle
-from emsbench.solve import build_problem
+from emsbench.single import build_problem
 
 MILE_KM = 1.609344
 GALLON_L = 3.785411784

@@ -220,3 +220,72 @@ def write_tables(tree, out_dir: str | os.PathLike, layout: str = "ratios",
     csv = out / "table.csv"
     comparison_frame(tree, costate_reference=costate_reference).to_csv(csv, index=False)
     return [md, csv]
+
+
+# ---------------------------------------------------------------------------
+# The command line's summary
+# ---------------------------------------------------------------------------
+
+#: rows of the summary printed after a study; the rest are in table.md / table.csv
+SUMMARY_ROWS = 40
+
+
+def _clip(text: str, width: int) -> str:
+    return text if len(text) <= width else text[: width - 1] + "~"
+
+
+def summary_table(tree, width: int = 100, max_rows: int = SUMMARY_ROWS) -> str:
+    """The results at a glance, for the terminal: one row per cycle, scenario, sweep point and strategy.
+
+    Columns: fuel [g], equivalent fuel [g], its ratio to the reference strategy, the gap to the global
+    optimum [%] when the study has one, and the status.  Names are shortened (``~``, to 6 characters at
+    the least) so that no line is longer than ``width``; after ``max_rows`` rows a line says how many more there are.
+    """
+    ds = root_dataset(tree)
+    frame = comparison_frame(ds)
+    ref = str(ds.attrs.get("reference_strategy") or frame["strategy"].iloc[0])
+    sweeps = _sweep_columns(frame, ds)
+    if len(sweeps) > 1:  # a zipped sweep: its values say more than the point's index
+        sweeps = [c for c in sweeps if c != "sweep"]
+    gap = "gap_to_optimum_pct" in frame and frame["gap_to_optimum_pct"].notna().any()
+    headers = ["cycle", "scenario", *(["/".join(c.rsplit(".", 1)[-1] for c in sweeps)] if sweeps else []), "strategy", "fuel [g]", "eq. fuel [g]",
+               "x ref", *(["gap [%]"] if gap else []), "status"]
+    numeric = [False, False, *([False] if sweeps else []), False, True, True, True, *([True] if gap else []),
+               False]
+    rows, last = [], None
+    for _, r in frame.head(max_rows).iterrows():
+        point = "/".join(_coord(r[c]) for c in sweeps)
+        key = (r["cycle"], r["scenario"], point)
+        lead = ["", "", *([""] if sweeps else [])] if key == last else [str(k) for k in key[: 3 if sweeps else 2]]
+        last = key
+        rows.append([*lead, str(r["strategy"]), _num(r["fuel_g"], "{:.1f}"), _num(r["equivalent_fuel_g"], "{:.1f}"),
+                     _num(r["equivalent_fuel_ratio"], "{:.3f}"),
+                     *([_num(r["gap_to_optimum_pct"], "{:+.2f}")] if gap else []), str(r["status"])])
+    # shorten the name columns, widest first, until the table fits
+    names = [i for i in range(len(headers)) if not numeric[i] and headers[i] != "status"]  # cycle ... strategy
+
+    def line_width() -> int:
+        cols = [max(len(str(x[i])) for x in [headers, *rows]) for i in range(len(headers))]
+        return sum(cols) + 2 * (len(cols) - 1)
+
+    def room(i: int) -> int:  # how much a name column can still shrink
+        return max(len(str(x[i])) for x in [headers, *rows]) - 6
+
+    while line_width() > width:
+        col = max(names, key=room)
+        if room(col) <= 0:
+            break
+        w = max(len(str(x[col])) for x in [headers, *rows])
+        for x in [headers, *rows]:
+            x[col] = _clip(x[col], w - 1)
+    from emsbench.text import format_table
+
+    text = format_table(headers, rows, numeric)
+    notes = [f"eq. fuel: SoC-corrected; x ref: equivalent fuel relative to the reference strategy, {ref}"]
+    if gap:
+        notes.append(f"gap: equivalent fuel above the global optimum's fuel, {ds.attrs.get('optimum_strategy', '')}")
+    if sweeps:
+        notes.append("sweep: " + " / ".join(sweeps))
+    if len(frame) > max_rows:
+        notes.append(f"... and {len(frame) - max_rows} more rows in table.csv")
+    return text + "\n" + "\n".join(_clip(n, width) for n in notes)

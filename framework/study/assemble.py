@@ -53,6 +53,7 @@ class StudyOutcome:
     tables: list[Path] = field(default_factory=list)
     figures: list[Path] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    tree: Any = None  # the results tree written to results_path
 
     @property
     def exit_code(self) -> int:
@@ -164,7 +165,7 @@ def assemble_study(study: Study, out_dir: str | os.PathLike, tasks: list[RunTask
             failures.append((run_id, r.status, r.message))
     tree = _study_tree(study, results)
     results_path = write_results(tree, out / "results.nc")
-    outcome = StudyOutcome(out, results_path, counts, list(computed), list(reused), failures)
+    outcome = StudyOutcome(out, results_path, counts, list(computed), list(reused), failures, tree=tree)
     if study.outputs.tables:
 
         outcome.tables = write_tables(tree, out, layout=study.outputs.table_layout,

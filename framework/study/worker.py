@@ -20,7 +20,7 @@ from emsbench.cycles import Cycle, shape_route
 from emsbench.errors import EmsbenchError, InfeasibleError
 from emsbench.registry import make_strategy, resolve_cycle, resolve_vehicle
 from emsbench.results import RunResult
-from emsbench.solve import build_problem, run_one
+from emsbench.single import build_problem, run_one
 from emsbench.strategy import Status
 from emsbench.study.plan import RunTask, ScenarioEntry
 

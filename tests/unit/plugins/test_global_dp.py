@@ -14,7 +14,7 @@ from emsbench.executors import LocalExecutor
 from emsbench.results.plotting import DPI, FIGSIZE_IN, plot_results
 from emsbench.registry import make_strategy
 from emsbench.results import open_results
-from emsbench.solve import run_one
+from emsbench.single import run_one
 from emsbench.study import load_study, run_study
 
 from helpers import make_problem

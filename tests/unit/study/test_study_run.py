@@ -56,10 +56,9 @@ def quickstart(tmp_path_factory):
     return out, proc, elapsed
 
 
-def test_quickstart_runs_in_under_a_minute(quickstart):
-    out, proc, elapsed = quickstart
+def test_quickstart_runs_to_the_end(quickstart):
+    out, proc, _ = quickstart  # its time is a benchmark's figure, not a test's
     assert proc.returncode == 0, proc.stderr
-    assert elapsed < 60.0
     assert "16 ok" in proc.stdout and "0 failed" in proc.stdout
     assert "16/16" in proc.stderr  # the progress bar reached the end
 

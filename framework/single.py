@@ -1,7 +1,7 @@
 """One strategy on one route: build the problem, solve, evaluate, report.
 
-This is what ``emsbench solve`` runs; the study runner uses
-:func:`run_one` for every point of a study.
+This is what ``emsbench solve`` and :func:`emsbench.solve` run; the study
+runner uses :func:`run_one` for every point of a study.
 """
 
 from __future__ import annotations
@@ -52,12 +52,40 @@ class SolveOutcome:
 
     result: RunResult
     path: Path | None
+    tree: xr.DataTree | None = None
 
     def table(self) -> str:
         text = metrics_table([self.result])
         if self.path is not None:
             text += f"\nwritten: {self.path}"
         return text
+
+
+def solve_scenario(soc_initial: float | None, soc_final: float | None, soc_min: float | None = None,
+                   soc_max: float | None = None) -> Scenario:
+    """The scenario of a single solve: charge sustaining at 0.5 without SoC arguments (or at the one given)."""
+    s0 = soc_initial if soc_initial is not None else (soc_final if soc_final is not None else 0.5)
+    sf = soc_final if soc_final is not None else s0
+    return Scenario(soc_initial=float(s0), soc_final=float(sf), name="cs" if s0 == sf else "cd",
+                    soc_min=None if soc_min is None else float(soc_min),
+                    soc_max=None if soc_max is None else float(soc_max))
+
+
+def solve_tree(result: RunResult, strategy: Strategy, cycle: Cycle, vehicle: Vehicle, scenario: Scenario,
+               dt_s: float) -> xr.DataTree:
+    """The results tree of one run, with its provenance: what ``solve -o`` writes and ``emsbench.solve`` returns."""
+    lo, hi = scenario.window(vehicle)
+    attrs = provenance_attrs(
+        title=f"emsbench solve: {strategy.name} on {cycle.name}", vehicle=vehicle,
+        strategies={strategy.name: {"strategy": strategy.name, "options": strategy.options.model_dump()}},
+        scenarios={scenario.name: {"soc_initial": scenario.soc_initial, "soc_final": scenario.soc_final,
+                                   "soc_min": lo, "soc_max": hi}},
+        dt_s=dt_s, cycle_source=cycle.source)
+    tree = build_tree([result], reference_strategy=strategy.name, attrs=attrs)
+    sync = vehicle_group(vehicle)
+    if sync is not None:
+        tree["vehicle"] = xr.DataTree(sync)
+    return tree
 
 
 def run_solve(strategy: Strategy, cycle: Cycle, vehicle: Vehicle, soc_initial: float | None,
@@ -68,25 +96,9 @@ def run_solve(strategy: Strategy, cycle: Cycle, vehicle: Vehicle, soc_initial: f
     Without SoC arguments the run is charge sustaining at 0.5 (or at the one
     SoC given); ``soc_min``/``soc_max`` narrow the SoC window (default: the battery's).
     """
-    s0 = soc_initial if soc_initial is not None else (soc_final if soc_final is not None else 0.5)
-    sf = soc_final if soc_final is not None else s0
-    scenario = Scenario(soc_initial=float(s0), soc_final=float(sf), name="cs" if s0 == sf else "cd",
-                        soc_min=None if soc_min is None else float(soc_min),
-                        soc_max=None if soc_max is None else float(soc_max))
+    scenario = solve_scenario(soc_initial, soc_final, soc_min, soc_max)
     problem = build_problem(cycle, vehicle, scenario, dt_s)
     result = run_one(strategy, problem, cycle_name=cycle.name)
-    path = None
-    if out_dir is not None:
-        lo, hi = scenario.window(vehicle)
-        attrs = provenance_attrs(
-            title=f"emsbench solve: {strategy.name} on {cycle.name}", vehicle=vehicle,
-            strategies={strategy.name: {"strategy": strategy.name, "options": strategy.options.model_dump()}},
-            scenarios={scenario.name: {"soc_initial": scenario.soc_initial, "soc_final": scenario.soc_final,
-                                       "soc_min": lo, "soc_max": hi}},
-            dt_s=problem.dt_s, cycle_source=cycle.source)
-        tree = build_tree([result], reference_strategy=strategy.name, attrs=attrs)
-        sync = vehicle_group(vehicle)
-        if sync is not None:
-            tree["vehicle"] = xr.DataTree(sync)
-        path = write_results(tree, Path(out_dir) / "results.nc")
-    return SolveOutcome(result, path)
+    tree = solve_tree(result, strategy, cycle, vehicle, scenario, problem.dt_s)
+    path = write_results(tree, Path(out_dir) / "results.nc") if out_dir is not None else None
+    return SolveOutcome(result, path, tree)
