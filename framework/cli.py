@@ -219,15 +219,18 @@ def cmd_report(args: argparse.Namespace) -> int:
     """``emsbench report RESULTS.nc [-o report.html]``: one self-contained HTML report of a results file."""
     from pathlib import Path
 
+    from emsbench.api import open_results
     from emsbench.results import check_output_dir
-    from emsbench.results.report import REPORT_NAME, open_results_file, write_report
+    from emsbench.results.report import REPORT_NAME, write_report
 
-    tree = open_results_file(args.results)
-    out = Path(args.output) if args.output else Path(args.results).parent / REPORT_NAME
+    tree = open_results(args.results)  # a results.nc or the folder that holds one
+    given = Path(args.results)
+    source = given / "results.nc" if given.is_dir() else given
+    out = Path(args.output) if args.output else source.parent / REPORT_NAME
     if out.is_dir():
         out = out / REPORT_NAME
     check_output_dir(out.parent)
-    print(write_report(tree, out, source=args.results))
+    print(write_report(tree, out, source=source))
     return 0
 
 
@@ -332,7 +335,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "figure with its caption, the gap to the optimum and the provenance "
                                    "(vehicle, strategies and options, versions, inputs hash). Figures and "
                                    "styles are embedded: it opens without network, on a phone or a laptop.")
-    p.add_argument("results", metavar="RESULTS.nc", help="results file of `run` or `solve`")
+    p.add_argument("results", metavar="RESULTS.nc", help="results file of `run` or `solve` (or its folder)")
     p.add_argument("-o", "--output", metavar="FILE",
                    help="the HTML file, or a folder for report.html (default: report.html next to RESULTS.nc)")
     p.set_defaults(func=cmd_report)

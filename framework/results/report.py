@@ -39,11 +39,9 @@ import xarray as xr
 import yaml
 
 from emsbench import __version__
-from emsbench.errors import InputError
 from emsbench.results.compare import comparison_frame, root_dataset
 from emsbench.results.plotting import DPI, FIGURE_KINDS, FigureJob, compact_notes, figure_jobs
 from emsbench.results.tables import tables_markdown
-from emsbench.results.tree import open_results
 
 #: File name of the report in a study's output folder.
 REPORT_NAME = "report.html"
@@ -51,32 +49,6 @@ REPORT_NAME = "report.html"
 MAX_LISTED_RUNS = 200
 NUM = ' class="num"'
 _STATUS_WORDS = {"ok", "failed", "infeasible", "target_missed", "missing"}
-
-
-# ---------------------------------------------------------------------------
-# Reading
-# ---------------------------------------------------------------------------
-
-def open_results_file(path: str | os.PathLike) -> xr.DataTree:
-    """Read an emsbench ``results.nc`` for a report or figures.
-
-    Raises
-    ------
-    InputError
-        Naming the file if it does not exist, cannot be read as NetCDF, or
-        holds no emsbench metrics (no ``fuel_g`` at the root).
-    """
-    p = Path(path)
-    if not p.is_file():
-        raise InputError("results file not found", source=str(p))
-    try:
-        tree = open_results(p)
-    except (OSError, ValueError, KeyError) as exc:
-        raise InputError(f"cannot read results: {' '.join(str(exc).split()) or type(exc).__name__}",
-                         source=str(p)) from None
-    if "fuel_g" not in tree.to_dataset():
-        raise InputError("not an emsbench results file (no fuel_g at the root)", source=str(p))
-    return tree
 
 
 # ---------------------------------------------------------------------------
@@ -579,36 +551,27 @@ Self-contained: the figures are embedded, nothing is loaded from elsewhere.</foo
 """
 
 
-def write_report(results: xr.DataTree | str | os.PathLike, out_path: str | os.PathLike | None = None, *,
+def write_report(tree: xr.DataTree, out_path: str | os.PathLike, *,
                  figures: Sequence[str | os.PathLike] | None = None, notes: Sequence[str] = (),
                  source: str | os.PathLike | None = None) -> Path:
-    """Write the self-contained HTML report of a results tree or file; returns its path.
+    """Write the self-contained HTML report of a results tree; returns its path.
 
     Parameters
     ----------
-    results
-        A results tree, or the path of a ``results.nc`` (read with
-        :func:`open_results_file`).
+    tree
+        A results tree (``emsbench.open_results`` reads one from a file and
+        says what is wrong with a file that is not one).
     out_path
-        The HTML file (default: ``report.html`` beside the results file); an
-        existing folder gets ``report.html`` inside it.
+        The HTML file; an existing folder gets ``report.html`` inside it.
+        Written to a temporary file beside it, then renamed into place.
     figures
         PNG files already drawn from these results, embedded as they are
         (default: every figure drawn from the tree).
     notes
         Why figures were skipped, shown below them (with `figures`).
     source
-        The results file's path shown in the report (default: `results` when
-        it is a path).
+        The results file's path shown in the report.
     """
-    if isinstance(results, xr.DataTree):
-        tree = results
-        if out_path is None:
-            raise ValueError("out_path is needed when the results are a tree")
-    else:
-        tree = open_results_file(results)
-        source = results if source is None else source
-        out_path = Path(results).parent / REPORT_NAME if out_path is None else out_path
     out = Path(out_path)
     if out.is_dir():
         out = out / REPORT_NAME
