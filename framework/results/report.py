@@ -42,13 +42,14 @@ from emsbench import __version__
 from emsbench.results.compare import comparison_frame, root_dataset
 from emsbench.results.plotting import DPI, FIGURE_KINDS, FigureJob, compact_notes, figure_jobs
 from emsbench.results.tables import tables_markdown
+from emsbench.strategy import USABLE_STATUSES, Status
 
 #: File name of the report in a study's output folder.
 REPORT_NAME = "report.html"
 #: Run inputs listed one by one in the provenance; beyond this only their number and combined hash.
 MAX_LISTED_RUNS = 200
 NUM = ' class="num"'
-_STATUS_WORDS = {"ok", "failed", "infeasible", "target_missed", "missing"}
+_STATUS_WORDS = {str(s) for s in Status} | {"missing"}  # "missing": a pair the study left out
 
 
 # ---------------------------------------------------------------------------
@@ -176,9 +177,10 @@ def _figures_html(figs: list[tuple[FigureJob, bytes]], notes: list[str]) -> str:
             number += 1
             data = base64.b64encode(png).decode("ascii")
             alt = html.escape(job.caption)
+            width, height = int.from_bytes(png[16:20], "big"), int.from_bytes(png[20:24], "big")  # PNG IHDR
             parts.append(
                 f'<figure id="{html.escape(job.name.removesuffix(".png"))}" data-file="{html.escape(job.name)}">'
-                f'<img src="data:image/png;base64,{data}" alt="{alt}" width="1000" height="600" loading="eager">'
+                f'<img src="data:image/png;base64,{data}" alt="{alt}" width="{width}" height="{height}">'
                 f"<figcaption><strong>Figure {number}.</strong> {html.escape(job.caption)} "
                 f'<span class="file">{html.escape(job.name)}</span></figcaption></figure>')
         parts.append("</div>")
@@ -233,8 +235,8 @@ def _summary_html(ds: xr.Dataset) -> str:
         sub = frame[frame["strategy"] == strat]
         if sub.empty:
             continue
-        usable = sub[sub["status"].isin(["ok", "target_missed"])]
-        n_ok = int((sub["status"] == "ok").sum())
+        usable = sub[sub["status"].isin([str(x) for x in USABLE_STATUSES])]
+        n_ok = int((sub["status"] == Status.OK).sum())
         ok_cell = f"{n_ok} / {len(sub)}"
         if n_ok < len(sub):
             ok_cell = f'<span class="warn">{ok_cell}</span>'
@@ -252,7 +254,7 @@ def _summary_html(ds: xr.Dataset) -> str:
     if gap:
         text += (f" The gap is the equivalent fuel above the fuel of the global optimum "
                  f"(<strong>{html.escape(optimum)}</strong>), in %.")
-    bad = frame[~frame["status"].isin(["ok"])]
+    bad = frame[frame["status"] != Status.OK]
     notes = ""
     if len(bad):
         items = "".join(f"<li><span class=\"status status-{html.escape(str(r['status']))}\">"
@@ -505,7 +507,7 @@ def render_report(tree: xr.DataTree, *, figures: Sequence[str | os.PathLike] | N
     skipped = skipped + list(notes)
     status = ds["status"].values.ravel().astype(str)
     present = status[status != "missing"]
-    n_ok = int((present == "ok").sum())
+    n_ok = int((present == Status.OK).sum())
     chips = [f"vehicle {a.get('vehicle_name', '?')}" + (f" ({a['vehicle_topology']})" if a.get("vehicle_topology")
                                                           else ""),
              _count(ds.sizes["strategy"], "strategy", "strategies"), _count(ds.sizes["cycle"], "cycle"),

@@ -239,7 +239,7 @@ def _chromium(binary: str, *args: str) -> str:
 
 
 @pytest.fixture(scope="module")
-def rendered(study, chromium, tmp_path_factory):
+def rendered(chromium, study, tmp_path_factory):
     """The DOM Chromium renders at phone and laptop width, with what a probe script saw after loading.
 
     The probe (added to a copy of the report) records each image's decoded size and the page's
@@ -256,7 +256,7 @@ def rendered(study, chromium, tmp_path_factory):
     return out
 
 
-def test_chromium_renders_every_table_and_figure(study, rendered):
+def test_chromium_renders_every_table_and_figure(rendered, study):
     _check_report(rendered[LAPTOP]["dom"], study.out_dir, same_bytes=True)
     n_png = len(list((study.out_dir / "figures").glob("*.png")))
     for size, seen in rendered.items():
@@ -266,7 +266,7 @@ def test_chromium_renders_every_table_and_figure(study, rendered):
 
 
 @pytest.mark.parametrize("size", [PHONE, LAPTOP], ids=["phone", "laptop"])
-def test_screenshots_are_not_blank(study, chromium, rendered, tmp_path, size):
+def test_screenshots_are_not_blank(chromium, rendered, study, tmp_path, size):
     """The whole page, shot in one tall window: every window-high band of it shows something."""
     height = min(rendered[size]["height"], 16000)
     shot = tmp_path / "shot.png"
