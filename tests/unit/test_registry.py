@@ -142,6 +142,20 @@ def test_builtins_are_found_through_the_entry_point_group():
     assert "spa_t8" in regs.vehicles
 
 
+def test_every_builtin_cycle_and_vehicle_has_a_one_line_description():
+    """`emsbench list` shows them; the cycles' come from the provenance table, the vehicles' from their files."""
+    from emsbench.cycles import builtin_cycle_names
+
+    regs = registry.registries()
+    names = builtin_cycle_names()
+    assert {"jp1015_dpm", "nedc_manual_qss"} <= set(names)
+    blank = [n for n in names if not regs.cycles.entry(n).description.strip()]
+    assert not blank, f"built-in cycles without a description: {blank}"
+    assert all(len(regs.cycles.entry(n).description) <= 60 for n in names)  # fits the listing
+    assert all(regs.vehicles.entry(n).description.strip() for n in regs.vehicles.names()
+               if regs.vehicles.entry(n).distribution == "emsbench")
+
+
 def test_entries_record_plugin_distribution_and_version(fake_dist, monkeypatch):
     fake_dist("fakeplug", "1.2.3", {"fake_alpha": STRATEGY_PLUGIN.format(cls="Alpha", name="alpha")})
     monkeypatch.setenv(ENV_ALLOW, "fake_alpha")
