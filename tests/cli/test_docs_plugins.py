@@ -15,7 +15,7 @@ import pytest
 
 from emsbench import PROJECT_NAME, hookspecs, registry
 
-from helpers import REPO_ROOT
+from helpers import EXAMPLE_PLUGIN, REPO_ROOT
 
 SPECS = {name: fn for name, fn in vars(hookspecs).items()
          if callable(fn) and hasattr(fn, f"{PROJECT_NAME}_spec")}
@@ -69,3 +69,17 @@ def test_readme_plugin_section_shows_the_hooks():
     section = match.group(1)
     missing = [name for name in SPECS if name not in section]
     assert not missing, f"README's plugin section does not show: {', '.join(missing)}"
+
+
+def test_readme_toolkit_tutorial_is_the_example_plugins_code():
+    """The tutorial's strategies are the example plugin's, which the contract suite and
+    tests/cli/test_example_plugin.py run: every Python block of the section is in that file."""
+    text = README.read_text("utf-8")
+    match = re.search(r"^## A strategy of one's own: `emsbench.toolkit`\s*$(.*?)(?=^## |\Z)", text,
+                      re.MULTILINE | re.DOTALL)
+    assert match, "README has no section '## A strategy of one's own: `emsbench.toolkit`'"
+    blocks = re.findall(r"^```python\n(.*?)^```", match.group(1), re.MULTILINE | re.DOTALL)
+    source = (EXAMPLE_PLUGIN / "emsbench_example_plugin.py").read_text("utf-8")
+    assert any('name = "thermostat"' in b for b in blocks) and any('name = "feedback_ecms"' in b for b in blocks)
+    for block in blocks:
+        assert block in source, f"README block not in the example plugin:\n{block[:300]}"

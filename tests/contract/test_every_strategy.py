@@ -78,4 +78,4 @@ def test_third_party_strategies_pass_the_same_contract(plugin_site, tmp_path):
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=tmp_path,
                           timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert "late_sustain" in proc.stdout.split()
+    assert {"late_sustain", "thermostat", "feedback_ecms"} <= set(proc.stdout.split())
