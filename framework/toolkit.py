@@ -281,26 +281,66 @@ def battery_step(problem: Problem, soc: float, p_batt_w, i: int, *, prev_mode: i
         The SoC at the end of the interval [-], of the shape of ``p_batt_w``; NaN where the cells
         cannot deliver the power.
     """
-    bat = problem.vehicle.battery
-    dt = problem.dt_s
     pb = np.asarray(p_batt_w, dtype=float)
     m = np.broadcast_to(np.asarray(problem.initial_mode if mode is None else mode, dtype=np.int64), pb.shape)
-    e_ice, e_sync, t_sync = _transition_battery(problem, i, None if mode is None else prev_mode, m)
-    p_base = pb + e_ice / dt
+    out = _step(problem, soc, pb, *_transition_battery(problem, i, None if mode is None else prev_mode, m))
+    return float(out) if out.ndim == 0 else out
+
+
+def _step(problem: Problem, soc: float, pb: np.ndarray, e_ice_j, e_sync_j, t_sync_s) -> np.ndarray:
+    """:func:`battery_step` with the transition's engine-start energy, synchronisation energy and time given."""
+    bat = problem.vehicle.battery
+    dt = problem.dt_s
+    p_base = pb + e_ice_j / dt
     i_base = comp.battery_effective_current_a(bat, comp.battery_current_a(bat, p_base, soc))
-    has = t_sync > 0
+    has = t_sync_s > 0
     if not np.any(has):
         charge = i_base * dt
     else:
         p_lo, p_hi = comp.battery_power_limits_w(bat, soc)
         # entries without a synchronisation get placeholders, then take none
-        ts, p_peak = sync_stretch(np.where(has, e_sync, 1.0), np.where(has, t_sync, dt), p_base, p_lo, p_hi, dt)
+        ts, p_peak = sync_stretch(np.where(has, e_sync_j, 1.0), np.where(has, t_sync_s, dt), p_base, p_lo, p_hi, dt)
         ts = np.where(has, ts, 0.0)
         i_peak = comp.battery_effective_current_a(bat, comp.battery_current_a(bat, np.where(has, p_peak, p_base),
                                                                               soc))
         charge = i_base * (dt - ts) + i_peak * ts
-    out = soc - charge / bat.capacity_as
-    return float(out) if out.ndim == 0 else out
+    return soc - charge / bat.capacity_as
+
+
+@dataclass(frozen=True)
+class _Interval:
+    """One interval's candidates at one SoC, per (mode row, candidate): (M', K) arrays."""
+
+    modes: np.ndarray  # (M',) the modes considered, ascending
+    admissible: np.ndarray
+    p_ech_w: np.ndarray
+    soc_end: np.ndarray
+    transition_fuel_g: np.ndarray  # (M',)
+
+
+def _interval(candidates: SplitCandidates, i: int, soc: float, modes, prev_mode: int | None) -> _Interval:
+    """Admissibility, P_ech and the SoC step of every candidate of interval ``i`` (see :func:`admissible_splits`)."""
+    p, t = candidates.problem, candidates.table
+    dt = p.dt_s
+    ms = np.arange(p.n_modes) if modes is None else np.unique(np.asarray(modes, dtype=np.int64))
+    ms = ms[p.allowed[i, ms]]
+    e_ice, e_sync, t_sync = _transition_battery(p, i, prev_mode, ms)
+    # one row per mode: (M', 1, K) views whose battery power is the interval-mean terminal power
+    mean_extra_w = ((e_ice + e_sync) / dt)[:, None, None]
+    view = SplitTable(p_batt_w=t.p_batt_w[i, ms][:, None] + mean_extra_w, p_fuel_w=t.p_fuel_w[i, ms][:, None],
+                      t_ice_nm=t.t_ice_nm[i, ms][:, None], t_isg_nm=t.t_isg_nm[i, ms][:, None],
+                      t_erad_nm=t.t_erad_nm[i, ms][:, None], feasible=t.feasible[i, ms][:, None])
+    p_lo, p_hi = (float(x) for x in comp.battery_power_limits_w(p.vehicle.battery, soc))
+    # the evaluator checks the steady power (the engine start's included, the synchronisation's not)
+    adm = view.admissible(p_lo + e_sync / dt, p_hi + e_sync / dt)[:, 0]
+    p_ech = view.chemical_power_w(p, soc)[:, 0]
+    pb = t.p_batt_w[i, ms]
+    shape = pb.shape
+    soc_end = _step(p, soc, np.where(adm, pb, 0.0), e_ice[:, None], np.broadcast_to(e_sync[:, None], shape),
+                    np.broadcast_to(t_sync[:, None], shape))
+    adm &= np.isfinite(p_ech) & (soc_end >= p.soc_min) & (soc_end <= p.soc_max)
+    fuel_tr = p.transition_fuel_g[i, prev_mode, ms] if prev_mode is not None else np.zeros(ms.size)
+    return _Interval(ms, adm, p_ech, soc_end, fuel_tr)
 
 
 def admissible_splits(candidates: SplitCandidates, i: int, soc: float, *, modes=None,
@@ -327,30 +367,13 @@ def admissible_splits(candidates: SplitCandidates, i: int, soc: float, *, modes=
         Mode of the interval before (``problem.initial_mode`` before the first); gives the
         transitions' fuel and battery energy.  None: no transitions.
     """
-    p, t = candidates.problem, candidates.table
-    bat, dt = p.vehicle.battery, p.dt_s
-    ms = np.arange(p.n_modes) if modes is None else np.unique(np.asarray(modes, dtype=np.int64))
-    ms = ms[p.allowed[i, ms]]
-    e_ice, e_sync, _ = _transition_battery(p, i, prev_mode, ms)
-    p_mean_extra_w = ((e_ice + e_sync) / dt)[:, None, None]
-    # one row per mode: (M', 1, K) views whose battery power is the interval-mean terminal power
-    view = SplitTable(p_batt_w=t.p_batt_w[i, ms][:, None] + p_mean_extra_w, p_fuel_w=t.p_fuel_w[i, ms][:, None],
-                      t_ice_nm=t.t_ice_nm[i, ms][:, None], t_isg_nm=t.t_isg_nm[i, ms][:, None],
-                      t_erad_nm=t.t_erad_nm[i, ms][:, None], feasible=t.feasible[i, ms][:, None])
-    p_lo, p_hi = (float(x) for x in comp.battery_power_limits_w(bat, soc))
-    # the evaluator checks the steady power (the engine start's included) against the limits
-    shift = (e_sync / dt)
-    adm = view.admissible(p_lo + shift, p_hi + shift)
-    p_ech = view.chemical_power_w(p, soc)
-    pb = t.p_batt_w[i, ms]
-    soc_end = battery_step(p, soc, np.where(adm[:, 0], pb, 0.0), i, prev_mode=prev_mode,
-                           mode=np.broadcast_to(ms[:, None], pb.shape))
-    adm = adm[:, 0] & np.isfinite(p_ech[:, 0]) & (soc_end >= p.soc_min) & (soc_end <= p.soc_max)
-    r, k = np.nonzero(adm)
-    fuel_tr = p.transition_fuel_g[i, prev_mode, ms] if prev_mode is not None else np.zeros(ms.size)
-    return IntervalSplits(int(i), float(soc), prev_mode, ms[r], k, t.t_ice_nm[i, ms[r], k], t.t_isg_nm[i, ms[r], k],
-                          t.t_erad_nm[i, ms[r], k], pb[r, k], t.p_fuel_w[i, ms[r], k], p_ech[r, 0, k], fuel_tr[r],
-                          soc_end[r, k])
+    t = candidates.table
+    iv = _interval(candidates, i, soc, modes, prev_mode)
+    r, k = np.nonzero(iv.admissible)
+    m = iv.modes[r]
+    return IntervalSplits(int(i), float(soc), prev_mode, m, k, t.t_ice_nm[i, m, k], t.t_isg_nm[i, m, k],
+                          t.t_erad_nm[i, m, k], t.p_batt_w[i, m, k], t.p_fuel_w[i, m, k], iv.p_ech_w[r, k],
+                          iv.transition_fuel_g[r], iv.soc_end[r, k])
 
 
 def best_split(candidates: SplitCandidates, i: int, lam: float, soc: float, *, modes=None,
@@ -372,25 +395,22 @@ def best_split(candidates: SplitCandidates, i: int, lam: float, soc: float, *, m
         When no candidate of ``modes`` is admissible.
     """
     p, t = candidates.problem, candidates.table
-    splits = admissible_splits(candidates, i, soc, modes=modes, prev_mode=prev_mode)
-    if not len(splits):
+    iv = _interval(candidates, i, soc, modes, prev_mode)
+    rows = np.flatnonzero(iv.admissible.any(axis=1))
+    if not rows.size:
         raise InfeasibleError(f"no admissible power split at interval {i} (t = {p.grid.time_s[i]:g} s, "
                               f"SoC {soc:.4f})" + ("" if modes is None else f" in modes {list(np.atleast_1d(modes))}"))
-    ms, first = np.unique(splits.mode, return_index=True)
-    k_max = t.p_fuel_w.shape[2]
-    shape = (ms.size, 1, k_max)
-    fuel, ech = np.full(shape, np.inf), np.zeros(shape)
-    adm = np.zeros(shape, dtype=bool)
-    row = np.searchsorted(ms, splits.mode)
-    fuel[row, 0, splits.candidate] = splits.p_fuel_w
-    ech[row, 0, splits.candidate] = splits.p_ech_w
-    adm[row, 0, splits.candidate] = True
-    h = minimise(fuel, ech, adm, float(lam))
-    lhv_jpg = p.vehicle.engine.fuel_lhv_jpkg / 1000.0
-    cost_j = h.h_w[:, 0] * p.dt_s + splits.transition_fuel_g[first] * lhv_jpg
+    ms = iv.modes[rows]
+    adm = iv.admissible[rows][:, None]
+    h = minimise(np.where(adm, t.p_fuel_w[i, ms][:, None], np.inf), np.where(adm, iv.p_ech_w[rows][:, None], 0.0),
+                 adm, float(lam))
+    cost_j = h.h_w[:, 0] * p.dt_s + iv.transition_fuel_g[rows] * (p.vehicle.engine.fuel_lhv_jpkg / 1000.0)
     r = int(np.argmin(cost_j))
-    j = first[r] + int(np.searchsorted(splits.candidate[first[r]:first[r] + np.sum(row == r)], h.best[r, 0]))
-    return splits.choice(j)
+    m, k = int(ms[r]), int(h.best[r, 0])
+    return SplitChoice(int(i), m, k, float(t.t_ice_nm[i, m, k]), float(t.t_isg_nm[i, m, k]),
+                       float(t.t_erad_nm[i, m, k]), float(t.p_batt_w[i, m, k]), float(t.p_fuel_w[i, m, k]),
+                       float(iv.p_ech_w[rows[r], k]), float(iv.transition_fuel_g[rows[r]]),
+                       float(iv.soc_end[rows[r], k]), prev_mode)
 
 
 def to_decisions(problem: Problem, choices, *, costate=None, planned_soc=None, info: dict | None = None) -> Decisions:

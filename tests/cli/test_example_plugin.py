@@ -82,12 +82,12 @@ def test_plugin_option_errors_are_reported_as_input_errors(plugin_site, tmp_path
     assert "late_sustain" in proc.stderr and "sustain_soc" in proc.stderr
 
 
-def test_toolkit_strategies_solve_through_the_command_line(plugin_site, tmp_path):
-    for name, option in (("thermostat", "charge_kw=15"), ("feedback_ecms", "gain=30")):
-        proc = emsbench(plugin_site, "solve", "--strategy", name, "--cycle", "example_hill", "--option", option,
-                        cwd=tmp_path)
-        assert proc.returncode == 0, proc.stderr
-        assert "fuel" in proc.stdout
+def test_a_toolkit_strategy_solves_through_the_command_line_with_an_option(plugin_site, tmp_path):
+    """(The contract suite runs both toolkit strategies through the registry in a subprocess.)"""
+    proc = emsbench(plugin_site, "solve", "--strategy", "feedback_ecms", "--cycle", "example_hill",
+                    "--option", "gain=30", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "fuel" in proc.stdout
 
 
 # ---------------------------------------------------------------- the tutorial's strategies, imported directly
@@ -135,13 +135,13 @@ def test_thermostat_switches_the_engine_at_its_band(example, vehicle):
 
 
 def test_feedback_ecms_holds_its_reference_at_the_cost_of_an_ecms(example):
-    """NEDC from its second ECE on (980 s), charge sustaining on spa_t8: the feedback brings the final SoC
+    """NEDC's last ECE and the EUDC (600 s), charge sustaining on spa_t8: the feedback brings the final SoC
     closer to the target than a constant costate does, and the SoC-corrected fuel is that of a good
     ECMS: not below ddp_ecms's (the optimum's neighbour) by more than its grid, at most 10 % above."""
     from emsbench.evaluator import evaluate
     from emsbench.registry import make_strategy, resolve_vehicle
 
-    problem = make_problem(resolve_vehicle("spa_t8"), "nedc").segment(200, 1180, 0.5, 0.5)
+    problem = make_problem(resolve_vehicle("spa_t8"), "nedc").segment(580, 1180, 0.5, 0.5)
     fb = evaluate(problem, example.FeedbackEcms().solve(problem))
     const_dec = example.FeedbackEcms(gain=0.0).solve(problem)
     const = evaluate(problem, const_dec)

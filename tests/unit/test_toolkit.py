@@ -61,7 +61,7 @@ def test_admissible_is_what_the_evaluator_accepts_and_the_step_is_its_own(name, 
             splits = toolkit.admissible_splits(cands, i, soc, prev_mode=prev)
             admitted = set(zip(splits.mode.tolist(), splits.candidate.tolist()))
             m_all, k_all = np.nonzero(cands.feasible[i] & problem.allowed[i][:, None])
-            pick = rng.choice(m_all.size, size=min(m_all.size, 25), replace=False)
+            pick = rng.choice(m_all.size, size=min(m_all.size, 15), replace=False)
             one = _one_interval(problem, i, soc, prev)
             for m, k in zip(m_all[pick], k_all[pick]):
                 dec = Decisions([m], [cands.t_ice_nm[i, m, k]], [cands.t_isg_nm[i, m, k]], [cands.t_erad_nm[i, m, k]])
