@@ -1,0 +1,518 @@
+"""Recorded routes: a GPX track (timestamps, positions, elevation) turned into a drive cycle.
+
+The XML is read with gpxpy; everything after that is numpy/scipy:
+
+1. **Time.** Points without a timestamp are dropped.  Of the rest, the
+   longest run with strictly increasing time is kept (a longest increasing
+   subsequence), so a repeated timestamp keeps one of its points and a
+   timestamp that jumps back (or far ahead) drops the one point out of line,
+   not the rest of the track.
+2. **Distance.** Positions go to Earth-centred Cartesian coordinates on the
+   WGS84 ellipsoid (height 0).  The straight chord between two points on the
+   ellipsoid is shorter than the geodesic between them by less than
+   d^3 / (24 R^2): 3e-12 m for a 40 m step, 2.5e-6 m for a 1 km gap, 1e-7 of
+   the distance for a 10 km gap.  So the distances are geodesic on WGS84 to
+   far better than the GPS measures them.  (A spherical Earth, as gpxpy's own
+   distances assume, is off by up to 0.5 %, depending on latitude and
+   heading: the whole tolerance of a fuel comparison.)
+3. **Spikes.** A point is a spike when it lies further from the straight
+   interpolation between its neighbours than a vehicle could move:
+   ``spike_tolerance_m`` plus ``max_accel_mps2 * t1 * t2 / 2`` (the largest
+   deviation of any path whose acceleration, lateral included, stays within
+   the limit; t1, t2 the time steps to its neighbours).  The worst spikes are
+   dropped first, and the test is repeated until none is left.  An end point
+   that would need more than ``max_speed_mps`` to reach its neighbour is
+   dropped too.
+4. **Missing points.** The positions are interpolated linearly in time onto
+   the cycle's 1 s grid; a gap longer than ``max_gap_s`` between two kept
+   points is refused (a logger paused while the car drove on).
+5. **Speed.** A Savitzky-Golay filter (quadratic, ``position_window_s``)
+   gives the velocity vector at each second; its length is the horizontal
+   speed.  Below ``standstill_speed_mps`` the car stands (GPS drift while
+   parked would otherwise count as creeping).
+6. **Grade.** Elevations (spikes removed by a running median over
+   ``elevation_median_points`` points) are averaged into bins of
+   ``elevation_step_m`` along the distance driven, so standing still
+   averages the jitter instead of making a slope; a Savitzky-Golay filter
+   over ``elevation_smoothing_m`` of distance gives the slope dh/dx, the
+   grade angle is atan(dh/dx).  The speed along the road is the horizontal
+   speed times sqrt(1 + (dh/dx)^2).
+
+A track without elevation is an error, unless ``flat=True`` (``emsbench
+cycles import --flat``) says on purpose that it is to be driven flat: a
+hilly route read as flat gives plausible but wrong fuel figures.
+"""
+
+from __future__ import annotations
+
+import bisect
+import dataclasses
+import datetime as dt
+import math
+import pathlib
+import re
+from dataclasses import dataclass
+from os import PathLike
+
+import gpxpy
+import gpxpy.gpx
+import numpy as np
+from scipy.interpolate import Akima1DInterpolator
+from scipy.signal import savgol_filter
+
+from emsbench.cycles.cycle import Cycle
+from emsbench.errors import InputError
+
+# --- filter settings (defaults of GpxFilter) -------------------------------------------------------
+STANDSTILL_SPEED_MPS = 0.5     # below this filtered speed the car stands [m/s] (1.8 km/h)
+STANDSTILL_MOVE_M = 5.0        # a movement shorter than this between two standstills is drift [m]
+MAX_ACCEL_MPS2 = 8.0           # largest plausible acceleration, braking and cornering included [m/s^2]
+SPIKE_TOLERANCE_M = 15.0       # position deviation beyond what max_accel allows that marks a spike [m]
+MAX_SPEED_MPS = 75.0           # fastest plausible speed between two points [m/s] (270 km/h)
+MAX_GAP_S = 120.0              # longest time between two kept points that is bridged [s]
+POSITION_WINDOW_S = 9.0        # Savitzky-Golay window of the positions [s]
+POSITION_POLYORDER = 4         # its polynomial order: exact for speeds cubic in time over the window
+ELEVATION_STEP_M = 10.0        # bin length of the elevation profile along the distance [m]
+ELEVATION_SMOOTHING_M = 200.0  # Savitzky-Golay window of the elevation profile [m]
+ELEVATION_MEDIAN_POINTS = 5    # running median over this many points against elevation spikes [-]
+MIN_POINTS = 10                # fewest usable points of a track [-]
+GRID_STEP_S = 1.0              # time step of the resulting cycle [s]
+
+# WGS84 ellipsoid
+WGS84_A_M = 6378137.0
+WGS84_F = 1.0 / 298.257223563
+WGS84_E2 = WGS84_F * (2.0 - WGS84_F)
+
+_TRKPT = re.compile(r"<(?:[A-Za-z_][\w.-]*:)?trkpt\b")
+
+
+@dataclass(frozen=True)
+class GpxFilter:
+    """Settings of the GPX filter (see the module docstring for what each does).
+
+    Attributes
+    ----------
+    standstill_speed_mps
+        Filtered speed below which the car stands [m/s].
+    standstill_move_m
+        A movement between two standstills shorter than this is drift of the fix [m].
+    max_accel_mps2
+        Largest plausible acceleration, braking and cornering included [m/s^2].
+    spike_tolerance_m
+        Position deviation beyond the acceleration bound that marks a spike [m].
+    max_speed_mps
+        Fastest plausible speed between an end point and its neighbour [m/s].
+    max_gap_s
+        Longest time between two kept points that is interpolated [s].
+    position_window_s
+        Savitzky-Golay window of the positions [s].
+    elevation_step_m
+        Bin length of the elevation profile [m].
+    elevation_smoothing_m
+        Savitzky-Golay window of the elevation profile [m].
+    elevation_median_points
+        Running median over this many points against elevation spikes [-] (1: none).
+    min_points
+        Fewest usable points [-].
+    flat
+        Drive the track flat (grade 0), ignoring its elevation or its lack of one.
+    """
+
+    standstill_speed_mps: float = STANDSTILL_SPEED_MPS
+    standstill_move_m: float = STANDSTILL_MOVE_M
+    max_accel_mps2: float = MAX_ACCEL_MPS2
+    spike_tolerance_m: float = SPIKE_TOLERANCE_M
+    max_speed_mps: float = MAX_SPEED_MPS
+    max_gap_s: float = MAX_GAP_S
+    position_window_s: float = POSITION_WINDOW_S
+    elevation_step_m: float = ELEVATION_STEP_M
+    elevation_smoothing_m: float = ELEVATION_SMOOTHING_M
+    elevation_median_points: int = ELEVATION_MEDIAN_POINTS
+    min_points: int = MIN_POINTS
+    flat: bool = False
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.name == "flat":
+                if not isinstance(value, bool):
+                    raise InputError(f"must be true or false, got {value!r}", field=f.name)
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise InputError(f"must be a finite number, got {value!r}", field=f.name)
+            if f.name in ("elevation_median_points", "min_points") and value != int(value):
+                raise InputError(f"must be a whole number, got {value!r}", field=f.name)
+            if value < 0 or (value == 0 and f.name not in ("standstill_speed_mps", "standstill_move_m",
+                                                              "spike_tolerance_m")):
+                raise InputError(f"must be > 0, got {value!r}", field=f.name)
+        if self.min_points < 3:
+            raise InputError(f"must be at least 3, got {self.min_points}", field="min_points")
+
+    @classmethod
+    def from_mapping(cls, values: dict) -> GpxFilter:
+        """Settings from ``{name: value}``; an unknown name is an InputError listing the known ones."""
+        known = [f.name for f in dataclasses.fields(cls)]
+        for key in values:
+            if key not in known:
+                raise InputError(f"unknown filter setting; known: {', '.join(known)}", field=str(key))
+        return cls(**values)
+
+    def as_dict(self) -> dict:
+        """The settings as ``{name: value}``."""
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True, eq=False)
+class GpxImport:
+    """A GPX track read into a cycle, with what the filter did.
+
+    Attributes
+    ----------
+    cycle
+        The drive cycle on a 1 s grid (speed along the road, grade angle).
+    settings
+        The filter settings used.
+    points_read
+        Track points in the file.
+    dropped_without_time, dropped_time_order, dropped_spikes
+        Points dropped: no timestamp; a repeated or out-of-order timestamp; a position spike.
+    points_without_elevation
+        Kept points without an elevation (bridged in the profile).
+    longest_gap_s
+        Longest time between two kept points [s].
+    """
+
+    cycle: Cycle
+    settings: GpxFilter
+    points_read: int
+    dropped_without_time: int
+    dropped_time_order: int
+    dropped_spikes: int
+    points_without_elevation: int
+    longest_gap_s: float
+
+    def summary(self) -> str:
+        """One line: points read, dropped and why, the longest gap, the distance."""
+        kept = self.points_read - self.dropped_without_time - self.dropped_time_order - self.dropped_spikes
+        return (f"{self.points_read} points, {kept} kept (dropped: {self.dropped_without_time} without time, "
+                f"{self.dropped_time_order} repeated or out-of-order time, {self.dropped_spikes} position "
+                f"spikes; {self.points_without_elevation} without elevation), longest gap "
+                f"{self.longest_gap_s:g} s, {self.cycle.distance_m / 1000:.3f} km in {self.cycle.duration_s:g} s")
+
+
+# ---------------------------------------------------------------------------
+# Reading
+# ---------------------------------------------------------------------------
+
+def _point_lines(text: str, n_points: int) -> list[int | None]:
+    """1-based line of each ``<trkpt`` in document order (gpxpy's order); None where they do not tally."""
+    starts = [m.start() for m in _TRKPT.finditer(text)]
+    if len(starts) != n_points:
+        return [None] * n_points
+    lines, line, at = [], 1, 0
+    for pos in starts:
+        line += text.count("\n", at, pos)
+        lines.append(line)
+        at = pos
+    return lines
+
+
+def _parse(path: pathlib.Path, src: str) -> tuple[list, list[int | None]]:
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise InputError("GPX file not found", source=src) from None
+    except OSError as exc:
+        raise InputError(f"cannot read GPX file: {exc.strerror or exc}", source=src) from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"not UTF-8 text (byte {exc.start})", source=src) from None
+    try:
+        gpx = gpxpy.parse(text)
+    except gpxpy.gpx.GPXXMLSyntaxException as exc:
+        detail = str(exc).removeprefix("Error parsing XML: ")
+        m = re.search(r"line (\d+)", detail)
+        raise InputError(f"not readable as XML: {detail}", source=src,
+                         line=int(m.group(1)) if m else None) from None
+    except (gpxpy.gpx.GPXException, ValueError) as exc:
+        raise InputError(f"not a valid GPX file: {exc}", source=src) from None
+    points = [p for trk in gpx.tracks for seg in trk.segments for p in seg.points]
+    if not points:
+        what = " (it has only route points or waypoints, which carry no driving times)" \
+            if gpx.routes or gpx.waypoints else ""
+        raise InputError(f"no track points (<trkpt>){what}", source=src)
+    return points, _point_lines(text, len(points))
+
+
+def _utc(t: dt.datetime) -> dt.datetime:
+    """`t` with a zone; GPX times are UTC, so a time without one is read as UTC."""
+    return t.replace(tzinfo=dt.UTC) if t.tzinfo is None else t
+
+
+def longest_increasing(values: np.ndarray) -> np.ndarray:
+    """Boolean mask of a longest strictly increasing subsequence of `values` (O(n log n)).
+
+    Ties between equally long subsequences go to the one that keeps earlier values.
+    """
+    tails: list[float] = []          # smallest tail value of an increasing run of each length
+    tail_idx: list[int] = []
+    prev = np.full(values.size, -1, dtype=np.int64)
+    for i, x in enumerate(values.tolist()):
+        k = bisect.bisect_left(tails, x)
+        if k == len(tails):
+            tails.append(x)
+            tail_idx.append(i)
+        else:
+            tails[k] = x
+            tail_idx[k] = i
+        prev[i] = tail_idx[k - 1] if k > 0 else -1
+    keep = np.zeros(values.size, dtype=bool)
+    i = tail_idx[-1] if tail_idx else -1
+    while i >= 0:
+        keep[i] = True
+        i = prev[i]
+    return keep
+
+
+def _unique_times(t: np.ndarray, lat: np.ndarray, lon: np.ndarray) -> np.ndarray:
+    """Indices of the timed points, one per timestamp: a repeated time whose points are all at one place
+    keeps the first; one whose points differ keeps none (which of them is right cannot be told)."""
+    idx = np.flatnonzero(np.isfinite(t))
+    order = idx[np.argsort(t[idx], kind="stable")]
+    _, first, count = np.unique(t[order], return_index=True, return_counts=True)
+    keep = np.zeros(t.size, dtype=bool)
+    for f, c in zip(first, count):
+        group = order[f:f + c]
+        if c == 1 or (np.all(lat[group] == lat[group[0]]) and np.all(lon[group] == lon[group[0]])):
+            keep[group.min()] = True
+    return np.flatnonzero(keep)
+
+
+def ecef_m(lat_deg: np.ndarray, lon_deg: np.ndarray) -> np.ndarray:
+    """Earth-centred Cartesian coordinates of points on the WGS84 ellipsoid (height 0) [m], shape (n, 3)."""
+    lat = np.radians(lat_deg)
+    lon = np.radians(lon_deg)
+    n = WGS84_A_M / np.sqrt(1.0 - WGS84_E2 * np.sin(lat) ** 2)
+    return np.column_stack((n * np.cos(lat) * np.cos(lon), n * np.cos(lat) * np.sin(lon),
+                            n * (1.0 - WGS84_E2) * np.sin(lat)))
+
+
+def path_length_m(lat_deg, lon_deg) -> float:
+    """Length of the polyline through the points on the WGS84 ellipsoid [m] (sum of chords, see module doc)."""
+    xyz = ecef_m(np.asarray(lat_deg, float), np.asarray(lon_deg, float))
+    return float(np.sum(np.linalg.norm(np.diff(xyz, axis=0), axis=1)))
+
+
+# ---------------------------------------------------------------------------
+# Filtering
+# ---------------------------------------------------------------------------
+
+def _drop_spikes(t: np.ndarray, xyz: np.ndarray, s: GpxFilter, min_points: int) -> np.ndarray:
+    """Mask of the points kept after removing position spikes (see the module docstring, step 3)."""
+    keep = np.ones(t.size, dtype=bool)
+    for _ in range(t.size):
+        idx = np.flatnonzero(keep)
+        if idx.size < max(3, min_points):
+            break
+        tk, pk = t[idx], xyz[idx]
+        t1, t2 = tk[1:-1] - tk[:-2], tk[2:] - tk[1:-1]
+        w = (t1 / (t1 + t2))[:, None]
+        dev = np.linalg.norm(pk[1:-1] - (pk[:-2] + w * (pk[2:] - pk[:-2])), axis=1)
+        ratio = np.concatenate(([0.0], dev / (s.spike_tolerance_m + s.max_accel_mps2 * t1 * t2 / 2), [0.0]))
+        end_speed = np.linalg.norm(pk[[1, -1]] - pk[[0, -2]], axis=1) / np.array([tk[1] - tk[0], tk[-1] - tk[-2]])
+        ratio[[0, -1]] = end_speed / s.max_speed_mps
+        bad = ratio > 1.0
+        if not np.any(bad):
+            break
+        # drop local maxima only: a spike also displaces its neighbours' interpolation
+        left = np.concatenate(([0.0], ratio[:-1]))
+        right = np.concatenate((ratio[1:], [0.0]))
+        worst = bad & (ratio >= left) & (ratio >= right)
+        keep[idx[worst]] = False
+    return keep
+
+
+def _standstill(v_mps: np.ndarray, s: GpxFilter) -> np.ndarray:
+    """`v_mps` with the standstills set to 0 (module docstring, step 5).
+
+    Below ``standstill_speed_mps`` the car stands; a run of samples at or above it that covers
+    less than ``standstill_move_m`` (its speeds integrated over the run and one step either side)
+    is drift of the fix around a standing car, and is set to 0 too.
+    """
+    v = np.where(v_mps < s.standstill_speed_mps, 0.0, v_mps)
+    moving = np.concatenate(([False], v > 0, [False]))
+    edges = np.flatnonzero(np.diff(moving.astype(np.int8)))
+    for a, b in zip(edges[::2], edges[1::2]):
+        if np.sum(v[a:b]) * GRID_STEP_S < s.standstill_move_m:
+            v[a:b] = 0.0
+    return v
+
+
+def _odd_window(length: float, step: float, n: int) -> int:
+    """An odd Savitzky-Golay window of about `length` / `step` samples, at least 3, at most n (odd)."""
+    w = max(3, round(length / step) | 1)
+    if w > n:
+        w = n if n % 2 else n - 1
+    return w
+
+
+def _slope(s_grid_m: np.ndarray, s_pts_m: np.ndarray, ele_pts_m: np.ndarray, s: GpxFilter) -> np.ndarray:
+    """dh/dx [-] at the distances `s_grid_m` from the point elevations (module docstring, step 6)."""
+    total = float(s_grid_m[-1])
+    n_bins = int(total // s.elevation_step_m)
+    if n_bins < 3:
+        return np.zeros_like(s_grid_m)
+    k = int(s.elevation_median_points)
+    if k > 1 and ele_pts_m.size >= k:
+        pad = np.pad(ele_pts_m, (k // 2, k - 1 - k // 2), mode="edge")
+        ele_pts_m = np.median(np.lib.stride_tricks.sliding_window_view(pad, k), axis=1)
+    step = total / n_bins
+    b = np.clip((s_pts_m / step).astype(np.int64), 0, n_bins - 1)
+    count = np.bincount(b, minlength=n_bins)
+    mean = np.bincount(b, weights=ele_pts_m, minlength=n_bins) / np.maximum(count, 1)
+    centres = (np.arange(n_bins) + 0.5) * step
+    filled = count > 0
+    profile = np.interp(centres, centres[filled], mean[filled])
+    w = _odd_window(s.elevation_smoothing_m, step, n_bins)
+    if w < 3:
+        return np.zeros_like(s_grid_m)
+    slope = savgol_filter(profile, w, min(2, w - 1), deriv=1, delta=step, mode="interp")
+    return np.interp(s_grid_m, centres, slope)
+
+
+def track_to_cycle(time_s: np.ndarray, lat_deg: np.ndarray, lon_deg: np.ndarray, ele_m: np.ndarray, *,
+                   name: str, source: str, lines: list[int | None] | None = None,
+                   settings: GpxFilter | None = None) -> GpxImport:
+    """Filter a recorded track and resample it onto a 1 s drive cycle (the module docstring's steps).
+
+    Parameters
+    ----------
+    time_s
+        Timestamp of each point [s] (any origin), NaN where a point has none.
+    lat_deg, lon_deg
+        WGS84 latitude and longitude [deg].
+    ele_m
+        Elevation [m], NaN where a point has none.
+    name, source
+        Name and source of the resulting cycle (`source` also names the file in errors).
+    lines
+        Source line of each point, for error messages.
+    settings
+        Filter settings (default :class:`GpxFilter`).
+
+    Returns
+    -------
+    GpxImport
+
+    Raises
+    ------
+    InputError
+        For a track without time, without elevation (unless ``settings.flat``), with fewer than
+        ``settings.min_points`` usable points, positions out of range, or a gap longer than
+        ``settings.max_gap_s``.
+    """
+    s = GpxFilter() if settings is None else settings
+    t_all = np.asarray(time_s, float)
+    lat_all, lon_all = np.asarray(lat_deg, float), np.asarray(lon_deg, float)
+    ele_all = np.asarray(ele_m, float)
+    lines = [None] * t_all.size if lines is None else list(lines)
+    bad_pos = ~(np.isfinite(lat_all) & np.isfinite(lon_all) & (np.abs(lat_all) <= 90) & (np.abs(lon_all) <= 180))
+    if np.any(bad_pos):
+        k = int(np.argmax(bad_pos))
+        raise InputError(f"point {k + 1}: latitude {lat_all[k]:g} / longitude {lon_all[k]:g} out of range",
+                         source=source, line=lines[k])
+    timed = np.isfinite(t_all)
+    if not np.any(timed):
+        raise InputError("the track has no timestamps (<time> in its points): speeds cannot be derived",
+                         source=source)
+    if not s.flat and not np.any(np.isfinite(ele_all)):
+        raise InputError("the track has no elevation (<ele> in its points), so its grade is unknown; "
+                         "import it with `emsbench cycles import TRACK.gpx --flat -o route.csv` to drive it "
+                         "flat on purpose", source=source)
+    idx = _unique_times(t_all, lat_all, lon_all)
+    order = longest_increasing(t_all[idx])
+    idx_ordered = idx[order]
+    xyz = ecef_m(lat_all[idx_ordered], lon_all[idx_ordered])
+    spike_keep = _drop_spikes(t_all[idx_ordered], xyz, s, s.min_points)
+    kept = idx_ordered[spike_keep]
+    if kept.size < s.min_points:
+        raise InputError(f"too few usable points: {kept.size} of {t_all.size} (at least {s.min_points} with "
+                         f"increasing timestamps are needed; {int((~timed).sum())} have no time, "
+                         f"{int(timed.sum() - idx_ordered.size)} a repeated or out-of-order one, "
+                         f"{int((~spike_keep).sum())} are position spikes)", source=source)
+    t = t_all[kept] - t_all[kept[0]]
+    xyz = xyz[spike_keep]
+    gaps = np.diff(t)
+    j = int(np.argmax(gaps))
+    if gaps[j] > s.max_gap_s:
+        where = f" (lines {lines[kept[j]]} and {lines[kept[j + 1]]})" if lines[kept[j]] else ""
+        raise InputError(f"{gaps[j]:g} s without a point between points {kept[j] + 1} and {kept[j + 1] + 1}"
+                         f"{where}, more than max_gap_s = {s.max_gap_s:g} s", source=source,
+                         line=lines[kept[j]])
+    n = math.floor(t[-1] / GRID_STEP_S + 1e-9) + 1
+    if n < 3:
+        raise InputError(f"the track lasts only {t[-1]:g} s", source=source)
+    grid = np.arange(n) * GRID_STEP_S
+    pos = Akima1DInterpolator(t, xyz, axis=0, method="makima")(grid)
+    w = _odd_window(s.position_window_s, GRID_STEP_S, n)
+    vel = savgol_filter(pos, w, min(POSITION_POLYORDER, w - 1), deriv=1, delta=GRID_STEP_S, axis=0,
+                        mode="interp")
+    v_h = np.linalg.norm(vel, axis=1)
+    v_h = _standstill(v_h, s)
+    ele_kept = ele_all[kept]
+    has_ele = np.isfinite(ele_kept)
+    if s.flat:
+        slope = np.zeros(n)
+    else:
+        s_grid = np.concatenate(([0.0], np.cumsum((v_h[1:] + v_h[:-1]) / 2 * GRID_STEP_S)))
+        s_pts = np.interp(t[has_ele], grid, s_grid)
+        slope = _slope(s_grid, s_pts, ele_kept[has_ele], s)
+    cycle = Cycle(name=name, time_s=grid, speed_mps=v_h * np.sqrt(1.0 + slope ** 2),
+                  grade_rad=np.arctan(slope), source=source)
+    return GpxImport(cycle=cycle, settings=s, points_read=int(t_all.size),
+                     dropped_without_time=int((~timed).sum()),
+                     dropped_time_order=int(timed.sum() - idx_ordered.size),
+                     dropped_spikes=int((~spike_keep).sum()),
+                     points_without_elevation=0 if s.flat else int((~has_ele).sum()),
+                     longest_gap_s=float(gaps[j]))
+
+
+def import_gpx(path: str | PathLike, name: str | None = None, settings: GpxFilter | None = None) -> GpxImport:
+    """Read a GPX file's track points (all tracks and segments, in file order) into a cycle.
+
+    Parameters
+    ----------
+    path
+        The GPX file.
+    name
+        Cycle name; defaults to the file stem.
+    settings
+        Filter settings (default :class:`GpxFilter`).
+
+    Returns
+    -------
+    GpxImport
+
+    Raises
+    ------
+    InputError
+        For a missing or unreadable file, XML that does not parse (with its line), no track points,
+        and whatever :func:`track_to_cycle` refuses; each message names the file.
+    """
+    p = pathlib.Path(path)
+    src = str(path)
+    points, lines = _parse(p, src)
+    timed = [q.time for q in points if q.time is not None]
+    t0 = _utc(timed[0]) if timed else None
+    t = np.array([np.nan if q.time is None else (_utc(q.time) - t0).total_seconds() for q in points], dtype=float)
+    lat = np.array([q.latitude for q in points], dtype=float)
+    lon = np.array([q.longitude for q in points], dtype=float)
+    ele = np.array([np.nan if q.elevation is None else q.elevation for q in points], dtype=float)
+    return track_to_cycle(t, lat, lon, ele, name=p.stem if name is None else name, source=src, lines=lines,
+                          settings=settings)
+
+
+def load_cycle_gpx(path: str | PathLike, name: str | None = None, settings: GpxFilter | None = None) -> Cycle:
+    """The drive cycle of a GPX track (:func:`import_gpx` with the default filter); ``source`` is `path`."""
+    return import_gpx(path, name=name, settings=settings).cycle
