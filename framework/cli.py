@@ -69,10 +69,16 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 def cmd_cycles(args: argparse.Namespace) -> int:
-    """``emsbench cycles [NAME ...] [--json]``: duration, distance and speeds of cycles."""
+    """``emsbench cycles [NAME ...] [--json]``: duration, distance and speeds of cycles;
+    ``emsbench cycles import TRACK.gpx -o CSV``: a recorded track as a cycle CSV."""
     from emsbench.cycles import cycle_stats
     from emsbench.registry import registries, resolve_cycle
 
+    if args.names[:1] == ["import"]:
+        return _cycles_import(args)
+    for flag, value in (("-o", args.output), ("--flat", args.flat), ("--filter", args.filter)):
+        if value:
+            raise InputError(f"{flag} goes with `emsbench cycles import TRACK.gpx -o CSV`", field=flag)
     specs = args.names or registries().cycles.names()
     stats = [cycle_stats(resolve_cycle(spec)) for spec in specs]
     if args.json:
@@ -82,6 +88,42 @@ def cmd_cycles(args: argparse.Namespace) -> int:
              f"{s['max_speed_kmh']:.1f}", f"{s['mean_speed_kmh']:.1f}") for s in stats]
     print(format_table(("name", "duration [s]", "distance [km]", "max speed [km/h]",
                         "mean speed [km/h]"), rows, numeric=(False, True, True, True, True)))
+    return 0
+
+
+def _cycles_import(args: argparse.Namespace) -> int:
+    """``emsbench cycles import TRACK.gpx -o CSV [--flat] [--filter KEY=VALUE ...]``."""
+    import hashlib
+    from pathlib import Path
+
+    from emsbench.cycles import GpxFilter, import_gpx, write_cycle_csv
+
+    tracks = args.names[1:]
+    if len(tracks) != 1:
+        raise InputError(f"`cycles import` takes one GPX file, got {len(tracks)}", field="TRACK.gpx")
+    if not args.output:
+        raise InputError("`cycles import` needs -o CSV, the cycle file to write", field="-o")
+    values: dict[str, Any] = {}
+    for key, value in args.filter or []:
+        if key in values:
+            raise InputError("filter setting given twice", field=key)
+        values[key] = value
+    if args.flat:
+        values["flat"] = True
+    settings = GpxFilter.from_mapping(values)
+    track = Path(tracks[0])
+    result = import_gpx(track, settings=settings)
+    digest = hashlib.sha256(track.read_bytes()).hexdigest()
+    out = Path(args.output)
+    comments = [f"cycle imported by {PROJECT_NAME} {__version__} (emsbench cycles import)",
+                f"source: {track.resolve()}", f"source sha256: {digest}",
+                "filter: " + ", ".join(f"{k}={v}" for k, v in settings.as_dict().items()),
+                f"points: {result.summary()}",
+                "grade: flat on purpose (--flat)" if settings.flat else
+                "grade: from the track's elevation; speed along the road"]
+    write_cycle_csv(result.cycle, out, comments)
+    print(f"{track}: {result.summary()}", file=sys.stderr)
+    print(f"written: {out}")
     return 0
 
 
@@ -238,12 +280,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
     p.set_defaults(func=cmd_list)
 
-    p = sub.add_parser("cycles", help="duration, distance and speeds of drive cycles",
+    p = sub.add_parser("cycles", help="statistics of drive cycles; `cycles import` reads a GPX track",
+                       usage="%(prog)s [NAME ...] [--json]\n       %(prog)s import TRACK.gpx -o CSV [--flat] "
+                             "[--filter KEY=VALUE ...]",
                        description="Show duration, distance, maximum and mean speed of drive "
-                                   "cycles (all registered cycles when none is given).")
+                                   "cycles (all registered cycles when none is given). "
+                                   "`cycles import TRACK.gpx -o CSV` turns a recorded GPX track "
+                                   "(timestamps, positions, elevation) into a cycle CSV with a grade "
+                                   "column and a header recording the source, its SHA-256, the filter "
+                                   "settings and the version.")
     p.add_argument("names", nargs="*", metavar="NAME",
-                   help="cycle name, CSV path or route spec such as 'udds+hwfet' or 'nedc*2'")
+                   help="cycle name, CSV or GPX path or route spec such as 'udds+hwfet' or 'nedc*2'; "
+                        "or `import TRACK.gpx`")
     p.add_argument("--json", action="store_true", help="print the statistics as a JSON list")
+    p.add_argument("-o", "--output", metavar="CSV", help="with import: the cycle CSV to write")
+    p.add_argument("--flat", action="store_true",
+                   help="with import: drive the track flat (grade 0), e.g. one recorded without elevation")
+    p.add_argument("--filter", action="append", type=_key_value, metavar="KEY=VALUE",
+                   help="with import: a GPX filter setting (emsbench.cycles.GpxFilter, e.g. "
+                        "elevation_smoothing_m=300; repeatable)")
     p.set_defaults(func=cmd_cycles)
 
     p = sub.add_parser("solve", help="run one strategy on one cycle and print its metrics",
@@ -251,7 +306,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "the shared evaluator and print the metrics.")
     p.add_argument("--strategy", required=True, metavar="NAME", help="registered strategy name")
     p.add_argument("--cycle", required=True, metavar="NAME|PATH",
-                   help="cycle name, CSV path or route spec")
+                   help="cycle name, CSV or GPX path (a recorded track) or route spec")
     p.add_argument("--vehicle", default=DEFAULT_VEHICLE, metavar="NAME|PATH",
                    help=f"vehicle name or YAML path (default: {DEFAULT_VEHICLE})")
     p.add_argument("--soc-initial", type=_fraction, metavar="X",

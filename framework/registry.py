@@ -531,12 +531,12 @@ def make_strategy(name: str, options: Mapping[str, Any] | None = None) -> Strate
 
 
 def resolve_cycle(spec: str | PathLike) -> Cycle:
-    """Turn a cycle name, CSV path or route spec into a :class:`~emsbench.cycles.Cycle`.
+    """Turn a cycle name, CSV or GPX path or route spec into a :class:`~emsbench.cycles.Cycle`.
 
-    - an existing file: read with :func:`emsbench.cycles.load_cycle_csv`;
+    - an existing file: read with :func:`emsbench.cycles.load_cycle_file` (a ``.gpx`` track or a CSV);
     - a spec containing ``+`` or ``*`` (``"udds+hwfet"``, ``"wltc_class3b*3"``,
-      ``"a.csv+b.csv"``): a route whose parts are resolved by this function;
-    - a path ending in ``.csv``: a file (reported missing);
+      ``"a.csv+b.gpx"``): a route whose parts are resolved by this function;
+    - a path ending in ``.csv`` or ``.gpx``: a file (reported missing);
     - anything else: a registered cycle.
 
     Raises
@@ -545,15 +545,15 @@ def resolve_cycle(spec: str | PathLike) -> Cycle:
         For a missing or malformed file (naming it), a bad route, or an
         unknown name (listing the known cycles).
     """
-    from emsbench.cycles import load_cycle_csv, parse_route
+    from emsbench.cycles import CYCLE_FILE_SUFFIXES, load_cycle_file, parse_route
 
     text = str(spec).strip()
     if Path(text).is_file():
-        return load_cycle_csv(text)
-    if "+" in text or "*" in text:  # a route, also of CSV files ("a.csv+b.csv")
+        return load_cycle_file(text)
+    if "+" in text or "*" in text:  # a route, also of cycle files ("a.csv+b.gpx")
         return parse_route(text, resolve_cycle)
-    if text.lower().endswith(".csv"):
-        return load_cycle_csv(text)  # reports the missing file
+    if text.lower().endswith(CYCLE_FILE_SUFFIXES):
+        return load_cycle_file(text)  # reports the missing file
     return registries().cycles.load(text)
 
 

@@ -341,6 +341,33 @@ def _gear_column(g: np.ndarray, lines: list[int], src: str, field: str) -> np.nd
     return g.astype(np.int64)
 
 
+def write_cycle_csv(cycle: Cycle, path: str | PathLike, comments: list[str] | tuple[str, ...] = ()) -> pathlib.Path:
+    """Write `cycle` as a CSV that :func:`load_cycle_csv` reads back.
+
+    Columns ``time_s``, ``speed_kmh`` (3 decimals, 1 mm/s) and ``grade_pct`` (100 tan(angle),
+    3 decimals; 0 for a flat cycle), and ``gear`` when the cycle prescribes one; `comments` go
+    first, each as a ``#`` line.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
+    p = pathlib.Path(path)
+    grade = np.zeros(cycle.n_samples) if cycle.grade_rad is None else np.tan(cycle.grade_rad) * 100.0
+    head = [f"# {c}".rstrip() for text in comments for c in str(text).splitlines()]
+    cols = ["time_s", "speed_kmh", "grade_pct"] + (["gear"] if cycle.gear is not None else [])
+    rows = []
+    for k in range(cycle.n_samples):
+        row = f"{cycle.time_s[k]:.6g},{cycle.speed_mps[k] * KMH_PER_MPS:.3f},{grade[k]:.3f}"
+        rows.append(row + (f",{cycle.gear[k]}" if cycle.gear is not None else ""))
+    try:
+        p.write_text("\n".join(head + [",".join(cols)] + rows) + "\n", encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot write cycle file: {exc.strerror or exc}", source=str(p)) from None
+    return p
+
+
 # ---------------------------------------------------------------------------
 # Built-in cycles
 # ---------------------------------------------------------------------------

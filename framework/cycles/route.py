@@ -9,7 +9,11 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from emsbench.cycles.cycle import Cycle, load_builtin_cycle, load_cycle_csv
+from emsbench.cycles.gpx import load_cycle_gpx
 from emsbench.errors import InputError
+
+#: file suffixes read as cycle files (lower case): a cycle CSV, a recorded GPX track
+CYCLE_FILE_SUFFIXES = (".csv", ".gpx")
 
 MAX_REPEAT = 10_000
 _ITEM = re.compile(r"^(?P<name>[^*]+?)(?:\*(?P<k>[^*]*))?$")
@@ -65,12 +69,19 @@ def concatenate(cycles: Sequence[Cycle], name: str) -> Cycle:
                  grade_rad=grade, gear=gear, source=" + ".join(c.source or c.name for c in cycles))
 
 
+def load_cycle_file(path: str, name: str | None = None) -> Cycle:
+    """A cycle file: a GPX track (``.gpx``, :func:`emsbench.cycles.gpx.load_cycle_gpx`) or a cycle CSV."""
+    if str(path).lower().endswith(".gpx"):
+        return load_cycle_gpx(path, name=name)
+    return load_cycle_csv(path, name=name)
+
+
 def _builtin_or_csv(name: str) -> Cycle:
-    """parse_route's default for a route's parts: a path ending in ``.csv`` from file, anything else
-    built in.  The public resolver, which knows the plugins' cycles too, is
+    """parse_route's default for a route's parts: a path ending in ``.csv`` or ``.gpx`` from file,
+    anything else built in.  The public resolver, which knows the plugins' cycles too, is
     :func:`emsbench.registry.resolve_cycle`."""
-    if name.lower().endswith(".csv"):
-        return load_cycle_csv(name)
+    if name.lower().endswith(CYCLE_FILE_SUFFIXES):
+        return load_cycle_file(name)
     return load_builtin_cycle(name)
 
 

@@ -101,7 +101,8 @@ class CycleSpec(_Strict):
 
     route: StrictStr | list[StrictStr] | None = Field(None, description=(
         "cycle name or route spec, or a list of parts driven one after the other"))
-    path: StrictStr | None = Field(None, description="cycle CSV file, relative to the study file")
+    path: StrictStr | None = Field(None, description=(
+        "cycle CSV file or recorded GPX track (.gpx), relative to the study file"))
     name: StrictStr | None = Field(None, description="label in results (default: derived from the spec)")
     repeat: StrictInt = Field(1, ge=1, le=MAX_REPEAT, description="drive the whole route this many times")
     grade_pct: float | None = Field(None, gt=-100, lt=100, description=(

@@ -18,7 +18,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from emsbench.cycles.resample import check_interval_count
-from emsbench.cycles.route import route_item
+from emsbench.cycles.route import CYCLE_FILE_SUFFIXES, route_item
 from emsbench.errors import EmsbenchError, InputError, InputErrors
 from emsbench.limits import max_runs, memory_limit_bytes
 from emsbench.registry import describe_options, registries, resolve_cycle
@@ -476,7 +476,7 @@ def _check_cycle(c: CycleSpec, key: str, base_dir: Path, regs, out: ErrorCollect
                 continue
             k_txt = str(k) if "*" in text else None
         candidate = base_dir / name
-        if is_path or name.lower().endswith(".csv") or candidate.is_file():
+        if is_path or name.lower().endswith(CYCLE_FILE_SUFFIXES) or candidate.is_file():
             full = candidate.resolve()
             if not full.is_file():
                 out.add(pkey, f"cycle file not found: {full}")
@@ -492,7 +492,7 @@ def _check_cycle(c: CycleSpec, key: str, base_dir: Path, regs, out: ErrorCollect
             label_parts.append(text)
         else:
             out.add(pkey, f"unknown cycle {name!r}; known cycles: {', '.join(regs.cycles.names())} "
-                          "(or a CSV file)")
+                          "(or a CSV or GPX file)")
     if len(out.errors) > n_before:
         return None
     label = c.name
