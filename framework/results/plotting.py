@@ -21,6 +21,12 @@ which it skipped and why:
 ``fuel_vs_energy_<cycle>.png``
     Fuel against electric energy over the scenarios or a sweep (e.g. of a
     costate or of the SoC target).
+``sweep_<parameter>_<cycle>_<scenario>.png``
+    Fuel, equivalent fuel relative to the reference strategy, engine starts
+    and gear shifts against one numeric swept parameter, one line per
+    strategy; in ``grid`` mode the other swept parameters stay at their first
+    value, in ``zip`` mode the x-axis is the first swept parameter and the
+    others move with it.
 
 Figures are built with matplotlib's object API on the Agg canvas, so no
 display and no global backend setting are needed.  Every figure is
@@ -524,6 +530,69 @@ def plot_gap(tree: xr.DataTree, scenario: str) -> tuple[Figure | None, str]:
 # All of them
 # ---------------------------------------------------------------------------
 
+SWEEP_PANELS = (("fuel_g", "fuel [g]"), ("equivalent_fuel_g", "equivalent fuel / reference [-]"),
+                ("ice_starts", "engine starts [-]"), ("gear_shifts", "gear shifts [-]"))
+
+
+def _numeric(values: np.ndarray) -> bool:
+    return np.asarray(values).dtype.kind in "iuf"
+
+
+def sweep_axes(root: xr.Dataset) -> list[tuple[str, str, dict[str, int]]]:
+    """(swept parameter, its dimension, the other dimensions' fixed index) for each numeric swept parameter."""
+    dims = _sweep_dims(root)
+    if dims == ["sweep"]:
+        coords = [c for c in root.coords if c not in root.dims and root[c].dims == ("sweep",)
+                  and _numeric(root[c].values)]
+        return [(coords[0], "sweep", {})] if coords and root.sizes["sweep"] > 1 else []
+    return [(d, d, {o: 0 for o in dims if o != d}) for d in dims
+            if _numeric(root[d].values) and root.sizes[d] > 1]
+
+
+def plot_sweep(tree: xr.DataTree, cycle: str, scenario: str, parameter: str
+               ) -> tuple[Figure | None, str]:
+    """Fuel, equivalent fuel relative to the reference, engine starts and gear shifts against `parameter`."""
+    root = tree.to_dataset()
+    axes_of = {p: (dim, fixed) for p, dim, fixed in sweep_axes(root)}
+    if parameter not in axes_of:
+        return None, f"sweep {parameter}: not a numeric swept parameter"
+    dim, fixed = axes_of[parameter]
+    strategies = [str(s) for s in root["strategy"].values]
+    reference = str(tree.attrs.get("reference_strategy", strategies[0]))
+    colors = _colors(strategies)
+    sel = {"cycle": cycle, "scenario": scenario}
+    x = np.asarray(root[parameter].values, dtype=float)
+    fig, axes = _new_figure(2, 2, sharex=True)
+    ref = root["equivalent_fuel_g"].sel(sel).isel(fixed)
+    ref = ref.sel(strategy=reference) if reference in strategies else None
+    drawn = False
+    for ax, (var, label) in zip(axes.flat, SWEEP_PANELS):
+        for strat in strategies:
+            y = np.asarray(root[var].sel({**sel, "strategy": strat}).isel(fixed).values, dtype=float)
+            if var == "equivalent_fuel_g":
+                if ref is None:
+                    continue
+                y = y / np.asarray(ref.values, dtype=float)
+            ok = np.isfinite(y)
+            if ok.sum() >= 2:
+                ax.plot(x[ok], y[ok], "-o", color=colors[strat], ms=4, label=strat)
+                drawn = True
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    if not drawn:
+        return None, f"sweep {parameter} {cycle} {scenario}: fewer than two finished points per strategy"
+    others = ", ".join(f"{o.rsplit('.', 1)[-1]}={_fmt(root[o].values[i])}" for o, i in fixed.items())
+    if dim == "sweep":
+        others = "with " + ", ".join(c.rsplit(".", 1)[-1] for c in root.coords if c not in root.dims
+                                     and root[c].dims == ("sweep",) and c != parameter)
+    for ax in axes[1]:
+        ax.set_xlabel(parameter)
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(f"{cycle}, {scenario}: against {parameter.rsplit('.', 1)[-1]}" + (f" ({others})" if others else ""),
+                 fontsize=10)
+    return fig, ""
+
+
 def plot_results(tree_or_path: xr.DataTree | str | os.PathLike, out_dir: str | os.PathLike
                  ) -> PlotReport:
     """Write every figure the results have data for into `out_dir`.
@@ -569,6 +638,10 @@ def plot_results(tree_or_path: xr.DataTree | str | os.PathLike, out_dir: str | o
                 emit(plot_solution_split(tree, cyc, scen, strat),
                      f"solution_split_{slug(cyc)}_{slug(scen)}_{slug(strat)}.png")
         emit(plot_fuel_vs_energy(tree, cyc), f"fuel_vs_energy_{slug(cyc)}.png")
+        for parameter, _, _ in sweep_axes(root):
+            for scen in scenarios:
+                emit(plot_sweep(tree, cyc, scen, parameter),
+                     f"sweep_{slug(parameter.rsplit('.', 1)[-1])}_{slug(cyc)}_{slug(scen)}.png")
     if "gap_to_optimum_pct" in root:
         for scen in scenarios:
             emit(plot_gap(tree, scen), f"gap_to_optimum_{slug(scen)}.png")

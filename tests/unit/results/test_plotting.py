@@ -95,3 +95,45 @@ def test_solve_results_can_be_plotted(tmp_path):
     report = plot_results(tmp_path / "results.nc", tmp_path / "figs")
     names = {p.name for p in report.written}
     assert {"soc_c_cs.png", "actuators_c_cs_baseline_cdcs.png", "erad_sync.png"} <= names
+
+
+def test_sweep_figure_draws_each_strategy_against_the_swept_parameter(results):
+    from emsbench.results.plotting import plot_sweep, sweep_axes
+    tree = open_results(results.results_path)
+    root = tree.to_dataset()
+    dim = "strategy.eager.ice_on_speed_kmh"
+    assert [a[0] for a in sweep_axes(root)] == [dim]
+    assert {"sweep_ice_on_speed_kmh_hill_cs.png", "sweep_ice_on_speed_kmh_hill_low.png"} <= {
+        p.name for p in results.figures}
+    fig, note = plot_sweep(tree, "hill", "cs", dim)
+    assert note == ""
+    fuel_ax, ratio_ax = fig.axes[0], fig.axes[1]
+    lines = {ln.get_label(): ln for ln in fuel_ax.get_lines()}
+    sel = {"cycle": "hill", "scenario": "cs"}
+    for strat in ("base", "eager"):
+        np.testing.assert_allclose(lines[strat].get_xdata(), [20, 40, 70])
+        np.testing.assert_allclose(lines[strat].get_ydata(), root["fuel_g"].sel({**sel, "strategy": strat}).values)
+    eq = root["equivalent_fuel_g"].sel(sel)
+    ratio = {ln.get_label(): ln.get_ydata() for ln in ratio_ax.get_lines()}
+    np.testing.assert_allclose(ratio["eager"], (eq.sel(strategy="eager") / eq.sel(strategy="base")).values)
+    np.testing.assert_allclose(ratio["base"], 1.0)
+
+
+def test_sweep_figure_of_a_zip_sweep_uses_its_first_parameter():
+    import xarray as xr
+
+    from emsbench.results.plotting import plot_sweep, sweep_axes
+    shape = (2, 1, 1, 3)
+    dims = ("strategy", "cycle", "scenario", "sweep")
+    fuel = np.arange(6.0).reshape(shape) + 10
+    data = {v: (dims, fuel * k) for k, v in enumerate(("fuel_g", "equivalent_fuel_g", "ice_starts", "gear_shifts"), 1)}
+    ds = xr.Dataset(data, coords={"strategy": ["a", "b"], "cycle": ["c"], "scenario": ["s"], "sweep": [0, 1, 2],
+                                  "x.cost_g": ("sweep", [0.5, 1.0, 2.0]), "x.energy_j": ("sweep", [1, 2, 4])})
+    tree = xr.DataTree(ds)
+    tree.attrs["reference_strategy"] = "b"
+    assert sweep_axes(ds) == [("x.cost_g", "sweep", {})]
+    fig, _ = plot_sweep(tree, "c", "s", "x.cost_g")
+    ratio = {ln.get_label(): ln for ln in fig.axes[1].get_lines()}
+    np.testing.assert_allclose(ratio["a"].get_xdata(), [0.5, 1.0, 2.0])
+    np.testing.assert_allclose(ratio["a"].get_ydata(), np.array([10, 11, 12]) / np.array([13, 14, 15]))
+    assert "with energy_j" in fig.get_suptitle()
