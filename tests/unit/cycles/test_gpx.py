@@ -198,3 +198,22 @@ def test_no_track_points_and_bad_settings(tmp_path):
         GpxFilter.from_mapping({"window": 3})
     with pytest.raises(InputError, match="must be > 0"):
         GpxFilter(position_window_s=0)
+
+
+def test_study_reads_gpx_entries_and_reports_their_problems(tmp_path):
+    from emsbench.study import StudyError, load_study
+    _, tq, lat, lon, ele = _track("nedc")
+    _write(tmp_path, tq, lat, lon, ele, name="commute.gpx")
+    t, la, lo, _ = _short()
+    _write(tmp_path, t, la, lo, None, name="flat.gpx")
+    study = tmp_path / "s.yaml"
+    study.write_text("strategies: [baseline_cdcs]\ncycles:\n  - {path: commute.gpx}\n  - commute.gpx+nedc\n")
+    s = load_study(study)
+    assert [c.label for c in s.cycles] == ["commute", "commute+nedc"]
+    assert str(tmp_path / "commute.gpx") in s.file_hashes          # resume sees a changed track
+    study.write_text("strategies: [baseline_cdcs]\ncycles:\n  - {path: flat.gpx}\n  - nope.gpx+nedc\n")
+    with pytest.raises(StudyError) as exc:
+        load_study(study)
+    text = "\n".join(str(e) for e in exc.value.errors)
+    assert "'cycles[0]'" in text and "no elevation" in text
+    assert "'cycles[1]'" in text and "cycle file not found" in text
