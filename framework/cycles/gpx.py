@@ -462,6 +462,10 @@ def track_to_cycle(time_s: np.ndarray, lat_deg: np.ndarray, lon_deg: np.ndarray,
     v_h = _standstill(v_h, s)
     ele_kept = ele_all[kept]
     has_ele = np.isfinite(ele_kept)
+    if not s.flat and has_ele.sum() < 2:
+        raise InputError(f"only {int(has_ele.sum())} of the {kept.size} usable points have an elevation, so the "
+                         "grade is unknown; import the track with `--flat` to drive it flat on purpose",
+                         source=source)
     if s.flat:
         slope = np.zeros(n)
     else:

@@ -160,6 +160,10 @@ def test_no_elevation_is_an_error_unless_flat(tmp_path):
     flat = import_gpx(path, settings=GpxFilter(flat=True)).cycle
     assert np.all(flat.grade_rad == 0.0)
     assert flat.distance_m == pytest.approx(290.0, rel=0.01)
+    one = np.full(t.size, np.nan)
+    one[3] = 12.0
+    with pytest.raises(InputError, match="only 1 of the 30 usable points have an elevation"):
+        import_gpx(_write(tmp_path, t, lat, lon, one, name="one.gpx"))
 
 
 def test_too_few_points(tmp_path):
