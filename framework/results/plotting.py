@@ -23,8 +23,8 @@ which it skipped and why:
     costate or of the SoC target).
 ``sweep_<parameter>_<cycle>_<scenario>.png``
     Fuel, equivalent fuel relative to the reference strategy, engine starts
-    and gear shifts against one numeric swept parameter, one line per
-    strategy; in ``grid`` mode the other swept parameters stay at their first
+    and gear shifts against one numeric parameter swept over at least three
+    values, one line per strategy; in ``grid`` mode the other swept parameters stay at their first
     value, in ``zip`` mode the x-axis is the first swept parameter and the
     others move with it.
 
@@ -530,6 +530,7 @@ def plot_gap(tree: xr.DataTree, scenario: str) -> tuple[Figure | None, str]:
 # All of them
 # ---------------------------------------------------------------------------
 
+SWEEP_MIN_VALUES = 3  # a sweep figure needs a trend; two values are the table's (and fuel_vs_energy's)
 SWEEP_PANELS = (("fuel_g", "fuel [g]"), ("equivalent_fuel_g", "equivalent fuel / reference [-]"),
                 ("ice_starts", "engine starts [-]"), ("gear_shifts", "gear shifts [-]"))
 
@@ -539,14 +540,15 @@ def _numeric(values: np.ndarray) -> bool:
 
 
 def sweep_axes(root: xr.Dataset) -> list[tuple[str, str, dict[str, int]]]:
-    """(swept parameter, its dimension, the other dimensions' fixed index) for each numeric swept parameter."""
+    """(swept parameter, its dimension, the other dimensions' fixed index) for each numeric parameter swept
+    over at least SWEEP_MIN_VALUES values."""
     dims = _sweep_dims(root)
     if dims == ["sweep"]:
         coords = [c for c in root.coords if c not in root.dims and root[c].dims == ("sweep",)
                   and _numeric(root[c].values)]
-        return [(coords[0], "sweep", {})] if coords and root.sizes["sweep"] > 1 else []
+        return [(coords[0], "sweep", {})] if coords and root.sizes["sweep"] >= SWEEP_MIN_VALUES else []
     return [(d, d, {o: 0 for o in dims if o != d}) for d in dims
-            if _numeric(root[d].values) and root.sizes[d] > 1]
+            if _numeric(root[d].values) and root.sizes[d] >= SWEEP_MIN_VALUES]
 
 
 def plot_sweep(tree: xr.DataTree, cycle: str, scenario: str, parameter: str

@@ -132,6 +132,7 @@ def test_sweep_figure_of_a_zip_sweep_uses_its_first_parameter():
     tree = xr.DataTree(ds)
     tree.attrs["reference_strategy"] = "b"
     assert sweep_axes(ds) == [("x.cost_g", "sweep", {})]
+    assert sweep_axes(ds.isel(sweep=[0, 1])) == []      # two values: no trend to draw
     fig, _ = plot_sweep(tree, "c", "s", "x.cost_g")
     ratio = {ln.get_label(): ln for ln in fig.axes[1].get_lines()}
     np.testing.assert_allclose(ratio["a"].get_xdata(), [0.5, 1.0, 2.0])
