@@ -221,3 +221,24 @@ def test_study_reads_gpx_entries_and_reports_their_problems(tmp_path):
     text = "\n".join(str(e) for e in exc.value.errors)
     assert "'cycles[0]'" in text and "no elevation" in text
     assert "'cycles[1]'" in text and "cycle file not found" in text
+
+
+def test_a_logger_file_with_extensions_segments_and_zones(tmp_path):
+    """GPX 1.0 namespace, a Garmin-style extension per point, two segments, times with a zone offset."""
+    t, lat, lon, ele = _short(40)
+    rows = []
+    for k in range(t.size):
+        stamp = f"2026-05-04T09:{30 + int(t[k]) // 60:02d}:{int(t[k]) % 60:02d}+02:00"
+        rows.append(f'<trkpt lat="{lat[k]:.9f}" lon="{lon[k]:.9f}"><ele>{ele[k]:.1f}</ele><time>{stamp}</time>'
+                    "<extensions><gpxtpx:TrackPointExtension><gpxtpx:hr>92</gpxtpx:hr>"
+                    "</gpxtpx:TrackPointExtension></extensions></trkpt>")
+    text = ('<?xml version="1.0" encoding="UTF-8"?>\n<gpx version="1.0" creator="logger" '
+            'xmlns="http://www.topografix.com/GPX/1/0" '
+            'xmlns:gpxtpx="http://www.garmin.com/xmlschemas/TrackPointExtension/v1">\n<trk><trkseg>\n'
+            + "\n".join(rows[:20]) + "\n</trkseg><trkseg>\n" + "\n".join(rows[20:]) + "\n</trkseg></trk></gpx>\n")
+    path = tmp_path / "logger.gpx"
+    path.write_text(text)
+    cyc = import_gpx(path).cycle
+    assert cyc.duration_s == 39.0
+    assert cyc.distance_m == pytest.approx(390.0, rel=0.01)
+    np.testing.assert_allclose(cyc.speed_mps[5:-5], 10.0, atol=0.05)
