@@ -12,9 +12,9 @@ The XML is read with gpxpy; everything after that is numpy/scipy:
    ellipsoid is shorter than the geodesic between them by less than
    d^3 / (24 R^2): 3e-12 m for a 40 m step, 2.5e-6 m for a 1 km gap, 1e-7 of
    the distance for a 10 km gap.  So the distances are geodesic on WGS84 to
-   far better than the GPS measures them.  (A spherical Earth, as gpxpy's own
-   distances assume, is off by up to 0.5 %, depending on latitude and
-   heading: the whole tolerance of a fuel comparison.)
+   far better than the GPS measures them.  (gpxpy's own distances, on a
+   sphere of the equatorial radius, are off by up to 0.7 %, by 0.05-0.25 % at
+   58 deg N depending on the heading: the tolerance of a fuel comparison.)
 3. **Spikes.** A point is a spike when it lies further from the straight
    interpolation between its neighbours than a vehicle could move:
    ``spike_tolerance_m`` plus ``max_accel_mps2 * t1 * t2 / 2`` (the largest
