@@ -21,6 +21,12 @@ which it skipped and why:
 ``fuel_vs_energy_<cycle>.png``
     Fuel against electric energy over the scenarios or a sweep (e.g. of a
     costate or of the SoC target).
+``sweep_<parameter>_<cycle>_<scenario>.png``
+    Fuel, equivalent fuel relative to the reference strategy, engine starts
+    and gear shifts against one numeric parameter swept over at least three
+    values, one line per strategy; in ``grid`` mode the other swept parameters stay at their first
+    value, in ``zip`` mode the x-axis is the first swept parameter and the
+    others move with it.
 
 Figures are built with matplotlib's object API on the Agg canvas, so no
 display and no global backend setting are needed.  Every figure is
@@ -526,6 +532,71 @@ def plot_gap(tree: xr.DataTree, scenario: str) -> tuple[Figure | None, str]:
 # All of them
 # ---------------------------------------------------------------------------
 
+SWEEP_MIN_VALUES = 3  # a sweep figure needs a trend; two values are the table's (and fuel_vs_energy's)
+SWEEP_PANELS = (("fuel_g", "fuel [g]"), ("equivalent_fuel_g", "equivalent fuel / reference [-]"),
+                ("ice_starts", "engine starts [-]"), ("gear_shifts", "gear shifts [-]"))
+
+
+def _numeric(values: np.ndarray) -> bool:
+    return np.asarray(values).dtype.kind in "iuf"
+
+
+def sweep_axes(root: xr.Dataset) -> list[tuple[str, str, dict[str, int]]]:
+    """(swept parameter, its dimension, the other dimensions' fixed index) for each numeric parameter swept
+    over at least SWEEP_MIN_VALUES values."""
+    dims = _sweep_dims(root)
+    if dims == ["sweep"]:
+        coords = [c for c in root.coords if c not in root.dims and root[c].dims == ("sweep",)
+                  and _numeric(root[c].values)]
+        return [(coords[0], "sweep", {})] if coords and root.sizes["sweep"] >= SWEEP_MIN_VALUES else []
+    return [(d, d, {o: 0 for o in dims if o != d}) for d in dims
+            if _numeric(root[d].values) and root.sizes[d] >= SWEEP_MIN_VALUES]
+
+
+def plot_sweep(tree: xr.DataTree, cycle: str, scenario: str, parameter: str
+               ) -> tuple[Figure | None, str]:
+    """Fuel, equivalent fuel relative to the reference, engine starts and gear shifts against `parameter`."""
+    root = tree.to_dataset()
+    axes_of = {p: (dim, fixed) for p, dim, fixed in sweep_axes(root)}
+    if parameter not in axes_of:
+        return None, f"sweep {parameter}: not a numeric swept parameter"
+    dim, fixed = axes_of[parameter]
+    strategies = [str(s) for s in root["strategy"].values]
+    reference = str(tree.attrs.get("reference_strategy", strategies[0]))
+    colors = _colors(strategies)
+    sel = {"cycle": cycle, "scenario": scenario}
+    x = np.asarray(root[parameter].values, dtype=float)
+    fig, axes = _new_figure(2, 2, sharex=True)
+    ref = root["equivalent_fuel_g"].sel(sel).isel(fixed)
+    ref = ref.sel(strategy=reference) if reference in strategies else None
+    drawn = False
+    for ax, (var, label) in zip(axes.flat, SWEEP_PANELS):
+        for strat in strategies:
+            y = np.asarray(root[var].sel({**sel, "strategy": strat}).isel(fixed).values, dtype=float)
+            if var == "equivalent_fuel_g":
+                if ref is None:
+                    continue
+                y = y / np.asarray(ref.values, dtype=float)
+            ok = np.isfinite(y)
+            if ok.sum() >= 2:
+                ax.plot(x[ok], y[ok], "-o", color=colors[strat], ms=4, label=strat)
+                drawn = True
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    if not drawn:
+        return None, f"sweep {parameter} {cycle} {scenario}: fewer than two finished points per strategy"
+    others = ", ".join(f"{o.rsplit('.', 1)[-1]}={_fmt(root[o].values[i])}" for o, i in fixed.items())
+    if dim == "sweep":
+        others = "with " + ", ".join(c.rsplit(".", 1)[-1] for c in root.coords if c not in root.dims
+                                     and root[c].dims == ("sweep",) and c != parameter)
+    for ax in axes[1]:
+        ax.set_xlabel(parameter)
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(f"{cycle}, {scenario}: against {parameter.rsplit('.', 1)[-1]}" + (f" ({others})" if others else ""),
+                 fontsize=10)
+    return fig, ""
+
+
 @dataclass(frozen=True)
 class FigureJob:
     """One figure that :func:`plot_results` may write: its file name, what it shows, how to draw it.
@@ -536,7 +607,7 @@ class FigureJob:
     """
 
     name: str
-    kind: str  # soc, actuators, bisection, solution_split, fuel_vs_energy, gap_to_optimum, erad_sync
+    kind: str  # a key of FIGURE_KINDS
     caption: str
     draw: Callable[[], tuple[Figure | None, str]]
     cycle: str | None = None
@@ -551,6 +622,7 @@ FIGURE_KINDS: dict[str, str] = {
     "bisection": "Costate bisection",
     "solution_split": "Solution split",
     "fuel_vs_energy": "Fuel against electric energy",
+    "sweep": "Against a swept parameter",
     "gap_to_optimum": "Gap to the global optimum",
     "erad_sync": "ERAD synchronisation",
 }
@@ -601,6 +673,13 @@ def figure_jobs(tree: xr.DataTree) -> list[FigureJob]:
             f"fuel_vs_energy_{slug(cyc)}.png", "fuel_vs_energy",
             f"Fuel against the electric energy taken from the battery on {cyc}, over the scenarios or the "
             "sweep points.", partial(plot_fuel_vs_energy, tree, cyc), cyc))
+        for parameter, _, _ in sweep_axes(root):
+            for scen in scenarios:
+                jobs.append(FigureJob(
+                    f"sweep_{slug(parameter.rsplit('.', 1)[-1])}_{slug(cyc)}_{slug(scen)}.png", "sweep",
+                    f"Fuel, equivalent fuel relative to the reference, engine starts and gear shifts against the "
+                    f"swept {parameter} on {cyc}, {_scenario_text(scs.get(scen), scen)}.",
+                    partial(plot_sweep, tree, cyc, scen, parameter), cyc, scen))
     if "gap_to_optimum_pct" in root:
         optimum = str(root.attrs.get("optimum_strategy", ""))
         for scen in scenarios:
