@@ -12,7 +12,9 @@ these same functions, so planned and evaluated figures agree.  Powers in
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from dataclasses import dataclass
+from math import isnan, sqrt
 
 import numpy as np
 
@@ -337,3 +339,68 @@ def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | No
     p_mean = p_base + p_sync * t_sync / dt
     return BatteryTrajectory(ice_start, erad_start, erad_stop, gear_shift, trans_fuel_g, e_ice_start, e_sync,
                              t_sync, p_base, soc, charge / dt, p_mean, chem, p_lo, p_hi, fail, prev, shaft_fuel_g)
+
+
+def _interp_scalar(x: float, xp: list, fp: list) -> float:
+    """``np.interp(x, xp, fp)`` for one float, bit for bit (numpy's own formula and special cases)."""
+    if isnan(x):
+        return x
+    j = bisect_right(xp, x) - 1
+    if j < 0:
+        return fp[0]
+    if j >= len(xp) - 1 or xp[j] == x:
+        return fp[j]
+    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+    y = slope * (x - xp[j]) + fp[j]
+    if isnan(y):  # NaN in one direction: try the other, as numpy does
+        y = slope * (x - xp[j + 1]) + fp[j + 1]
+        if isnan(y) and fp[j] == fp[j + 1]:
+            y = fp[j]
+    return y
+
+
+class ScalarBattery:
+    """The battery of :mod:`emsbench.vehicle.components` at one SoC, in plain floats, for forward controllers.
+
+    A controller that steps the SoC interval by interval calls the battery
+    once per interval on a scalar; numpy's per-call overhead then dominates
+    its run time.  These are the same formulas (eq. 4.27-4.30, the combined
+    power limits) in the same floating-point order, so the results equal the
+    vectorised functions' bit for bit (a test checks it).  Powers in [W],
+    currents in [A].
+    """
+
+    def __init__(self, battery) -> None:
+        self.battery = battery
+        self._ocv = (battery.ocv_v.x.tolist(), battery.ocv_v.y.tolist())
+        self._r_d = (battery.r_discharge_ohm.x.tolist(), battery.r_discharge_ohm.y.tolist())
+        self._r_c = (battery.r_charge_ohm.x.tolist(), battery.r_charge_ohm.y.tolist())
+        self.capacity_as = float(battery.capacity_as)
+        self.coulombic_efficiency = float(battery.coulombic_efficiency)
+
+    def state(self, soc: float) -> tuple[float, float, float]:
+        """Open-circuit voltage [V], discharge and charge resistance [ohm] at ``soc``."""
+        return (_interp_scalar(soc, *self._ocv), _interp_scalar(soc, *self._r_d), _interp_scalar(soc, *self._r_c))
+
+    def power_limits_w(self, u: float, r_d: float, r_c: float) -> tuple[float, float]:
+        """:func:`~emsbench.vehicle.components.battery_power_limits_w` at the state ``(u, r_d, r_c)``."""
+        b = self.battery
+        i_max = min(min(float(b.discharge_current_max_a), (u - b.voltage_min_v) / r_d), u / (2.0 * r_d))
+        i_min = max(-b.charge_current_max_a, (u - b.voltage_max_v) / r_c)
+        p_max = min(b.discharge_power_max_w, i_max * (u - i_max * r_d))
+        p_min = max(-b.charge_power_max_w, i_min * (u - i_min * r_c))
+        return p_min, p_max
+
+    @staticmethod
+    def current_a(p_batt_w: float, u: float, r_d: float, r_c: float) -> float:
+        """:func:`~emsbench.vehicle.components.battery_current_a` (NaN beyond what the cells deliver)."""
+        r = r_d if p_batt_w >= 0.0 else r_c
+        disc = u * u - 4.0 * r * p_batt_w
+        if not disc >= 0.0:
+            return float("nan")
+        return 2.0 * p_batt_w / (u + sqrt(disc))
+
+    def soc_step(self, current_a: float, dt_s: float) -> float:
+        """:func:`~emsbench.vehicle.components.soc_step`: SoC change over ``dt_s``."""
+        eff = current_a if current_a >= 0.0 else self.coulombic_efficiency * current_a
+        return -eff * dt_s / self.capacity_as

@@ -33,12 +33,14 @@ control.
 
 from __future__ import annotations
 
+from math import isfinite
+
 import numpy as np
 from pydantic import Field
 
 from emsbench import hookimpl
 from emsbench.errors import InfeasibleError
-from emsbench.powertrain import operating_point
+from emsbench.powertrain import ScalarBattery, operating_point
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions, Strategy, StrategyOptions
 from emsbench.vehicle import components as comp
@@ -81,202 +83,198 @@ class BaselineCDCS(Strategy):
         target = o.sustain_soc if o.sustain_soc is not None else problem.scenario.soc_final
         return float(max(target, problem.soc_min + o.sustain_margin))
 
+    def _gear_order(self, problem: Problem, erad: bool) -> np.ndarray:
+        """(N, G) gears of every interval in the schedule's order of preference.
+
+        The schedule's gear first: the highest gear that keeps the engine at or
+        above ``shift_min_rpm`` with at most ``shift_max_load`` of full load, else
+        the gear with the most power to spare, else 1st; then the other gears the
+        engine can turn in by their distance from it (the lower one first), then
+        the rest in ascending order.
+        """
+        veh, o = problem.vehicle, self.options
+        n_g = veh.gearbox.n_gears
+        gears = np.arange(1, n_g + 1)
+        modes = np.array([problem.mode_index(True, erad, int(g)) for g in gears])
+        allowed = problem.allowed[:, modes]
+        w_c = problem.omega_crank_radps[:, modes]
+        w_gb = problem.omega_gbin_radps[:, modes]
+        t_max = veh.engine.max_torque_nm(w_c)
+        t_need = comp.crank_torque_for_front_power_nm(veh.gearbox, np.maximum(problem.p_req_w[:, modes], 0.0), w_gb,
+                                                      problem.tau_inertia_crank_nm[:, modes],
+                                                      problem.p_inertia_gbin_w[:, modes])
+        good = allowed & (t_need <= o.shift_max_load * t_max) & (w_c >= o.shift_min_rpm * RPM)
+        margin = np.where(allowed, t_max * w_c - t_need * w_c, -np.inf)
+        rows = np.arange(problem.n_intervals)
+        top_good = n_g - 1 - np.argmax(good[:, ::-1], axis=1)  # index of the highest good gear
+        first = np.where(good.any(axis=1), top_good, np.where(allowed.any(axis=1), np.argmax(margin, axis=1), 0))
+        dist = np.abs(gears[None, :] - gears[first][:, None])
+        key = np.where(allowed, dist * (n_g + 1) + gears[None, :], (n_g + 1) ** 2 + gears[None, :])
+        key[rows, first] = -1
+        return gears[np.argsort(key, axis=1, kind="stable")]
+
     @staticmethod
-    def _front_split(problem: Problem, i: int, m: int, p_front_w: float, p_charge_w: float,
-                     braking: bool) -> tuple[float, float]:
-        """Engine and ISG torque that put ``p_front_w`` on the front wheels.
+    def _front_split(problem: Problem, i, m, p_front_w, braking, p_charge_w=0.0):
+        """Engine and ISG torque that put ``p_front_w`` on the front wheels, vectorised over (interval, mode).
 
         The ISG takes ``p_charge_w`` (charging > 0) where the engine's limits
         allow; while braking the engine takes the braking torque down to its drag
-        torque (fuel cut-off) and the ISG regenerates the rest it can.
+        torque (fuel cut-off) and the ISG regenerates the rest it can.  Also
+        returns the SoC-independent inputs of the rule (:class:`_ChargeRule`).
         """
         veh = problem.vehicle
+        ratio = veh.isg_ratio
+        has_isg = veh.isg is not None
         w_gb = problem.omega_gbin_radps[i, m]
         w_c = problem.omega_crank_radps[i, m]
-        ratio = veh.isg_ratio
-        t_drag, t_max = (float(x) for x in comp.engine_torque_limits_nm(veh.engine, w_c))
-        if veh.isg is not None:
+        t_drag, t_max = comp.engine_torque_limits_nm(veh.engine, w_c)
+        if has_isg:
             w_isg = problem.omega_isg_radps[i, m]
-            isg_lo, isg_hi = (float(x) for x in comp.machine_torque_limits_nm(veh.isg, w_isg))
+            isg_lo, isg_hi = comp.machine_torque_limits_nm(veh.isg, w_isg)
         else:
-            w_isg, isg_lo, isg_hi = 0.0, 0.0, 0.0
-        tau = float(problem.tau_inertia_crank_nm[i, m])
-        if problem.gear[m] == 0 or w_gb <= 0.0:
-            t_crank = 0.0
-        else:
-            t_crank = float(comp.crank_torque_for_front_power_nm(veh.gearbox, p_front_w, w_gb, tau,
-                                                                 problem.p_inertia_gbin_w[i, m]))
-        if problem.slip[i, m] and (braking or t_crank < tau):
-            # the launch element passes nothing (a slipping element passes no negative torque): the crank
-            # holds its own inertia and the brakes take what the gearbox input's deceleration pushes on
-            return (0.0, tau / ratio) if veh.isg is not None else (tau, 0.0)
-        if braking:
-            # engine drag first (down to fuel cut-off), the ISG regenerates the rest (or, where the
-            # crankshaft speeds up while the car brakes, drives it)
-            t_ice = min(max(t_crank, t_drag), 0.0)
-            top = 0.0 if t_crank <= t_ice else isg_hi
-            t_isg = float(np.clip((t_crank - t_ice) / ratio, isg_lo, top)) if veh.isg is not None else 0.0
-            return t_ice, t_isg
-        t_isg = float(np.clip(-p_charge_w / w_isg, isg_lo, isg_hi)) if (veh.isg is not None and w_isg > 0) else 0.0
-        t_ice = t_crank - ratio * t_isg
-        if t_ice > t_max and veh.isg is not None:
-            t_ice = t_max
-            t_isg = float(np.clip((t_crank - t_max) / ratio, isg_lo, isg_hi))
-        elif t_ice < t_drag and veh.isg is not None:
-            t_ice = t_drag
-            t_isg = float(np.clip((t_crank - t_drag) / ratio, isg_lo, isg_hi))
-        return t_ice, t_isg
-
-    def _gear_order(self, problem: Problem, i: int, erad: bool) -> list[int]:
-        """Gears in the schedule's order of preference for interval ``i``."""
-        veh = problem.vehicle
-        o = self.options
-        cands = []
-        for g in range(1, veh.gearbox.n_gears + 1):
-            m = problem.mode_index(True, erad, g)
-            if not problem.allowed[i, m]:
-                continue
-            w_c = problem.omega_crank_radps[i, m]
-            w_gb = problem.omega_gbin_radps[i, m]
-            t_max = float(veh.engine.max_torque_nm(w_c))
-            p_req = max(problem.p_req_w[i, m], 0.0)
-            t_need = float(comp.crank_torque_for_front_power_nm(veh.gearbox, p_req, w_gb,
-                                                                problem.tau_inertia_crank_nm[i, m],
+            w_isg = isg_lo = isg_hi = np.zeros(np.shape(w_gb))
+        tau = problem.tau_inertia_crank_nm[i, m]
+        t_crank = np.where((problem.gear[m] == 0) | (w_gb <= 0.0), 0.0,
+                           comp.crank_torque_for_front_power_nm(veh.gearbox, p_front_w, w_gb, tau,
                                                                 problem.p_inertia_gbin_w[i, m]))
-            cands.append((g, w_c, t_need <= o.shift_max_load * t_max, t_max * w_c - t_need * w_c))
-        good = [c for c in cands if c[2] and c[1] >= o.shift_min_rpm * RPM]
-        first = max(good, key=lambda c: c[0])[0] if good else (
-            max(cands, key=lambda c: c[3])[0] if cands else 1)
-        rest = sorted((c[0] for c in cands if c[0] != first), key=lambda g: abs(g - first))
-        return [first] + rest
+        # the launch element passes nothing (a slipping element passes no negative torque): the crank
+        # holds its own inertia and the brakes take what the gearbox input's deceleration pushes on
+        slipping = problem.slip[i, m] & (braking | (t_crank < tau))
+        slip_ice, slip_isg = (np.zeros_like(tau), tau / ratio) if has_isg else (tau, np.zeros_like(tau))
+        # braking: engine drag first (down to fuel cut-off), the ISG regenerates the rest (or, where the
+        # crankshaft speeds up while the car brakes, drives it)
+        brake_ice = np.minimum(np.maximum(t_crank, t_drag), 0.0)
+        top = np.where(t_crank <= brake_ice, 0.0, isg_hi)
+        brake_isg = np.clip((t_crank - brake_ice) / ratio, isg_lo, top) if has_isg else np.zeros_like(tau)
+        rule = _ChargeRule(t_crank, w_isg, isg_lo, isg_hi, t_drag, t_max, ratio, has_isg)
+        drive_ice, drive_isg = rule.torques(p_charge_w)
+        t_ice = np.where(slipping, slip_ice, np.where(braking, brake_ice, drive_ice))
+        t_isg = np.where(slipping, slip_isg, np.where(braking, brake_isg, drive_isg))
+        charges = ~slipping & ~braking & has_isg & (w_isg > 0)  # the ISG torque follows p_charge_w
+        return t_ice, t_isg, charges, rule
 
-    def _candidates(self, problem: Problem, i: int, want_ice: bool, p_charge_w: float) -> list[tuple]:
-        """Candidate controls (mode, t_ice, t_isg, t_erad) in the order of preference."""
+    def _candidates(self, problem: Problem) -> tuple[_Slots, _Slots]:
+        """The candidate controls of every interval, engine-on ones and electric ones, in the rules' order.
+
+        Everything here is independent of the SoC.  The one SoC-dependent
+        candidate kind, the load-point shift of the engine-only modes and of
+        charging at standstill (ISG torque from ``p_charge``), is marked with the
+        inputs of its rule; the loop computes its torques on the actual SoC.
+        """
         veh = problem.vehicle
+        n = problem.n_intervals
+        rows = np.arange(n)
         has_erad = veh.rear is not None
-        ev: list[tuple] = []
+        moving = problem.speed_mps > 0
+        ice, ev = _Slots(n), _Slots(n)
+        zeros = np.zeros(n)
         if has_erad:
             m = problem.mode_index(False, True, 0)
-            p_req = problem.p_req_w[i, m]
-            w = problem.omega_erad_radps[i]
-            pj_e = float(problem.p_inertia_erad_w[i])
-            if w > 0:
-                t = float(comp.erad_torque_for_rear_power_nm(veh.rear, p_req, w, pj_e))
-                lo, _ = comp.machine_torque_limits_nm(veh.rear.machine, w)
-                if p_req < 0:
-                    t = max(t, float(lo))
-                    # from the full regeneration to none (the rotor's own inertia torque at most)
-                    t_zero = min(float(comp.erad_torque_for_rear_power_nm(veh.rear, 0.0, w, pj_e)), 0.0)
-                    ev += [(m, 0.0, 0.0, t_zero + (t - t_zero) * f) for f in (1.0, 0.6, 0.3, 0.0)]
-                else:
-                    ev.append((m, 0.0, 0.0, t))
-            else:
-                ev.append((m, 0.0, 0.0, 0.0))
+            p_req = problem.p_req_w[:, m]
+            w = problem.omega_erad_radps
+            pj_e = problem.p_inertia_erad_w
+            t = comp.erad_torque_for_rear_power_nm(veh.rear, p_req, w, pj_e)
+            lo, _ = comp.machine_torque_limits_nm(veh.rear.machine, w)
+            regen = (w > 0) & (p_req < 0)
+            t_regen = np.maximum(t, lo)
+            # from the full regeneration to none (the rotor's own inertia torque at most)
+            t_zero = np.minimum(comp.erad_torque_for_rear_power_nm(veh.rear, 0.0, w, pj_e), 0.0)
+            t_first = np.where(w > 0, np.where(regen, t_zero + (t_regen - t_zero) * 1.0, t), 0.0)
+            ev.add(True, m, zeros, zeros, t_first)
+            for f in (0.6, 0.3, 0.0):
+                ev.add(regen, m, zeros, zeros, t_zero + (t_regen - t_zero) * f)
         if veh.electric_in_gear:
-            ev += self._p2_electric(problem, i)
+            self._p2_electric(problem, ev)
         m_off = problem.initial_mode  # all off (key off)
-        if problem.p_req_w[i, m_off] <= 0:
-            ev.append((m_off, 0.0, 0.0, 0.0))
+        ev.add(problem.p_req_w[:, m_off] <= 0, m_off, zeros, zeros, zeros)
 
-        ice: list[tuple] = []
-        moving = problem.speed_mps[i] > 0
         erad_states = (False, True) if veh.erad_decouplable else ((True,) if has_erad else (False,))
+        col_rows = rows[:, None]
         for erad in erad_states:
-            if not moving:
-                break
-            for g in self._gear_order(problem, i, erad):
-                m = problem.mode_index(True, erad, g)
-                p_req = problem.p_req_w[i, m]
-                braking = p_req < 0
-                if not erad:
-                    for pc in (p_charge_w, 0.0):
-                        t_ice, t_isg = self._front_split(problem, i, m, p_req, pc, braking)
-                        ice.append((m, t_ice, t_isg, 0.0))
-                    continue
-                w = problem.omega_erad_radps[i]
-                if w <= 0:
-                    continue
-                pj_e = float(problem.p_inertia_erad_w[i])
-                lo, hi = (float(x) for x in comp.machine_torque_limits_nm(veh.rear.machine, w))
-                if braking:
-                    t_e = max(float(comp.erad_torque_for_rear_power_nm(veh.rear, p_req, w, pj_e)), lo)
-                    p_r = float(comp.rear_wheel_power_w(veh.rear, t_e, w, pj_e))
-                    t_ice, t_isg = self._front_split(problem, i, m, p_req - p_r, 0.0, True)
-                    ice.append((m, t_ice, t_isg, t_e))
-                    continue
-                # ERAD boosts what the front axle (engine at full load + ISG) cannot deliver
-                for share in (1.0, 0.5, 0.0):
-                    p_r_max = float(comp.rear_wheel_power_w(veh.rear, hi, w, pj_e))
-                    p_r = min(p_req, p_r_max) * (1.0 - share)
-                    t_ice, t_isg = self._front_split(problem, i, m, p_req - p_r, 0.0, False)
-                    w_gb = problem.omega_gbin_radps[i, m]
-                    p_front = float(comp.front_wheel_power_w(veh.gearbox, t_ice + veh.isg_ratio * t_isg, w_gb,
-                                                             problem.tau_inertia_crank_nm[i, m],
-                                                             problem.p_inertia_gbin_w[i, m]))
-                    t_e = float(comp.erad_torque_for_rear_power_nm(veh.rear, p_req - p_front, w, pj_e))
-                    ice.append((m, t_ice, t_isg, t_e))
-        if not moving and problem.ice_on.any():
+            # every gear's candidates at once (N, G), then taken column by column in the schedule's order
+            order = self._gear_order(problem, erad) - 1
+            modes = np.array([problem.mode_index(True, erad, g) for g in range(1, veh.gearbox.n_gears + 1)])
+            m_all = modes[None, :]
+            p_req = problem.p_req_w[:, modes]
+            braking = p_req < 0
+            if not erad:
+                t_ice, t_isg, charges, rule = self._front_split(problem, col_rows, m_all, p_req, braking)
+                for r in range(order.shape[1]):
+                    g = order[:, r]
+                    ice.add(moving, modes[g], t_ice[rows, g], t_isg[rows, g], zeros, rule=rule.take(rows, g),
+                            charges=charges[rows, g])
+                    ice.add(moving, modes[g], t_ice[rows, g], t_isg[rows, g], zeros)
+                continue
+            w = problem.omega_erad_radps[:, None]
+            pj_e = problem.p_inertia_erad_w[:, None]
+            lo, hi = comp.machine_torque_limits_nm(veh.rear.machine, w)
+            t_e = np.maximum(comp.erad_torque_for_rear_power_nm(veh.rear, p_req, w, pj_e), lo)
+            p_r = comp.rear_wheel_power_w(veh.rear, t_e, w, pj_e)
+            b_ice, b_isg, _, _ = self._front_split(problem, col_rows, m_all, p_req - p_r, np.ones(p_req.shape, bool))
+            on = moving & (problem.omega_erad_radps > 0)
+            # braking: the ERAD regenerates what it can; driving: it boosts what the front axle
+            # (engine at full load + ISG) cannot deliver
+            p_r_max = comp.rear_wheel_power_w(veh.rear, hi, w, pj_e)
+            shares = []
+            for share in (1.0, 0.5, 0.0):
+                p_r = np.minimum(p_req, p_r_max) * (1.0 - share)
+                d_ice, d_isg, _, _ = self._front_split(problem, col_rows, m_all, p_req - p_r,
+                                                       np.zeros(p_req.shape, bool))
+                p_front = comp.front_wheel_power_w(veh.gearbox, d_ice + veh.isg_ratio * d_isg,
+                                                   problem.omega_gbin_radps[:, modes],
+                                                   problem.tau_inertia_crank_nm[:, modes],
+                                                   problem.p_inertia_gbin_w[:, modes])
+                shares.append((d_ice, d_isg, comp.erad_torque_for_rear_power_nm(veh.rear, p_req - p_front, w, pj_e)))
+            for r in range(order.shape[1]):
+                g = order[:, r]
+                brk = braking[rows, g]
+                for k, (d_ice, d_isg, d_e) in enumerate(shares):
+                    d_ice, d_isg, d_e = d_ice[rows, g], d_isg[rows, g], d_e[rows, g]
+                    if k == 0:
+                        ice.add(on, modes[g], np.where(brk, b_ice[rows, g], d_ice), np.where(brk, b_isg[rows, g], d_isg),
+                                np.where(brk, t_e[rows, g], d_e))
+                    else:
+                        ice.add(on & ~brk, modes[g], d_ice, d_isg, d_e)
+        if problem.ice_on.any():
             m_n = problem.mode_index(True, has_erad and not veh.erad_decouplable, 0)
-            w_isg = problem.omega_isg_radps[i, m_n]
-            t_isg = 0.0
-            if veh.isg is not None and w_isg > 0 and p_charge_w > 0:
-                lo, _ = comp.machine_torque_limits_nm(veh.isg, w_isg)
-                t_isg = max(-p_charge_w / w_isg, float(lo))
-            ice += [(m_n, -veh.isg_ratio * t_isg, t_isg, 0.0), (m_n, 0.0, 0.0, 0.0)]
-        return ice + ev if want_ice else ev + ice
+            w_isg = problem.omega_isg_radps[:, m_n]
+            standing = ~moving
+            if veh.isg is not None:
+                lo, hi = comp.machine_torque_limits_nm(veh.isg, w_isg)
+                rule = _ChargeRule(zeros, w_isg, lo, hi, *comp.engine_torque_limits_nm(
+                    veh.engine, problem.omega_crank_radps[:, m_n]), veh.isg_ratio, True, standing=True)
+                ice.add(standing, m_n, -veh.isg_ratio * zeros, zeros, zeros, rule=rule, charges=w_isg > 0)
+            else:
+                ice.add(standing, m_n, zeros, zeros, zeros)
+            ice.add(standing, m_n, zeros, zeros, zeros)
+        return ice.done(problem), ev.done(problem)
 
-    def _p2_electric(self, problem: Problem, i: int) -> list[tuple]:
+    def _p2_electric(self, problem: Problem, ev: _Slots) -> None:
         """Electric driving through the gearbox with a P2 machine (K0 open), gears in the schedule's order.
 
         The machine meets the demand, or regenerates while braking as far as its
         torque allows (the brakes take the rest); a coupled P3/P4 machine idles.
         """
         veh = problem.vehicle
-        out = []
+        n = problem.n_intervals
+        rows = np.arange(n)
         rear_on = veh.rear is not None and not veh.rear.decouplable
-        order = self._gear_order(problem, i, rear_on)
-        order += [g for g in range(1, veh.gearbox.n_gears + 1) if g not in order]
-        for g in order:
-            m = problem.mode_index(False, rear_on, g)
-            if not problem.allowed[i, m] or problem.omega_gbin_radps[i, m] <= 0:
-                continue
-            w_gb = problem.omega_gbin_radps[i, m]
-            tau = float(problem.tau_inertia_crank_nm[i, m])
-            pj = problem.p_inertia_gbin_w[i, m]
-            p_req = problem.p_req_w[i, m]
-            t_crank = float(comp.crank_torque_for_front_power_nm(veh.gearbox, p_req, w_gb, tau, pj))
-            lo, hi = (float(x) for x in comp.machine_torque_limits_nm(veh.isg, problem.omega_isg_radps[i, m]))
+        order = self._gear_order(problem, rear_on)
+        mode_of = np.array([0] + [problem.mode_index(False, rear_on, g) for g in range(1, veh.gearbox.n_gears + 1)])
+        zeros = np.zeros(n)
+        for r in range(order.shape[1]):
+            m = mode_of[order[:, r]]
+            w_gb = problem.omega_gbin_radps[rows, m]
+            tau = problem.tau_inertia_crank_nm[rows, m]
+            pj = problem.p_inertia_gbin_w[rows, m]
+            p_req = problem.p_req_w[rows, m]
+            t_crank = comp.crank_torque_for_front_power_nm(veh.gearbox, p_req, w_gb, tau, pj)
+            lo, hi = comp.machine_torque_limits_nm(veh.isg, problem.omega_isg_radps[rows, m])
             t_isg = t_crank / veh.isg_ratio
-            if p_req < 0:
-                t_zero = float(comp.crank_torque_for_front_power_nm(veh.gearbox, 0.0, w_gb, tau, pj))
-                t_isg = float(np.clip(t_isg, lo, max(min(t_zero / veh.isg_ratio, hi), lo)))
-            out.append((m, 0.0, t_isg, 0.0))
-        return out
-
-    @staticmethod
-    def _pick(problem: Problem, i: int, cands: list[tuple], soc: float, prev: int) -> int:
-        """Index of the first candidate the shared physics accepts at this SoC (-1 if none)."""
-        veh = problem.vehicle
-        arr = np.array(cands, dtype=float)
-        modes = arr[:, 0].astype(np.int64)
-        op = operating_point(problem, np.full(len(cands), i), modes, arr[:, 1], arr[:, 2], arr[:, 3])
-        start_e = problem.ice_start[prev, modes] * veh.transitions.ice_start_energy_j / problem.dt_s
-        p_batt = veh.aux_power_w + op.p_elec_w + start_e
-        p_lo, p_hi = comp.battery_power_limits_w(veh.battery, soc)
-        cur = comp.battery_current_a(veh.battery, p_batt, soc)
-        ok = op.feasible() & (p_batt <= p_hi) & (p_batt >= p_lo) & np.isfinite(cur)
-        # the SoC should stay inside its window at the end of the interval; if no
-        # candidate manages, take the one that ends closest to it (the evaluator
-        # then reports the excursion)
-        soc_next = soc + comp.soc_step(veh.battery, np.nan_to_num(cur), problem.dt_s)
-        in_window = ok & (soc_next >= problem.soc_min) & (soc_next <= problem.soc_max)
-        hits = np.flatnonzero(in_window)
-        if hits.size:
-            return int(hits[0])
-        if not ok.any():
-            return -1
-        excess = np.maximum(problem.soc_min - soc_next, 0) + np.maximum(soc_next - problem.soc_max, 0)
-        return int(np.flatnonzero(ok)[np.argmin(excess[ok])])
+            t_zero = comp.crank_torque_for_front_power_nm(veh.gearbox, 0.0, w_gb, tau, pj)
+            t_isg = np.where(p_req < 0, np.clip(t_isg, lo, np.maximum(np.minimum(t_zero / veh.isg_ratio, hi), lo)),
+                             t_isg)
+            ev.add(problem.allowed[rows, m] & (w_gb > 0), m, zeros, t_isg, zeros)
 
     # ------------------------------------------------------------ solve
     def solve(self, problem: Problem) -> Decisions:
@@ -286,19 +284,34 @@ class BaselineCDCS(Strategy):
         sustain = self._sustain(problem)
         # the engine is forced on below this SoC, never closer than 1 % to the window
         low = max(sustain - o.soc_band, problem.soc_min + 0.01)
-        dec = Decisions.zeros(n, problem.initial_mode)
-        soc = problem.scenario.soc_initial
+        with np.errstate(all="ignore"):
+            ice, ev = self._candidates(problem)
+        bat = ScalarBattery(veh.battery)
+        aux = veh.aux_power_w
+        e_start = veh.transitions.ice_start_energy_j
+        soc_min, soc_max = problem.soc_min, problem.soc_max
+        starts = problem.ice_start.tolist()
+        ice_on_mode = problem.ice_on.tolist()
+        erad_starts, erad_stops = problem.erad_start.tolist(), problem.erad_stop.tolist()
+        e_sync_start, e_sync_stop = problem.erad_start_energy_j.tolist(), problem.erad_stop_energy_j.tolist()
+        m_ev = problem.mode_index(False, True, 0) if veh.rear is not None else problem.initial_mode
+        v_kmh_all = (problem.speed_mps * 3.6).tolist()
+        p_wheel_kw_all = (problem.p_req_w[:, m_ev] / 1e3).tolist()
+        electric_only = not problem.has_electric_drive
+        moving = (problem.speed_mps > 0).tolist()
+        out_mode = np.empty(n, dtype=np.int64)
+        out_t = np.empty((n, 3))
         planned = np.empty(n + 1)
+        soc = problem.scenario.soc_initial
         planned[0] = soc
         prev = problem.initial_mode
         ice_on_time = 0.0
         cs = soc <= sustain
-        m_ev = problem.mode_index(False, True, 0) if veh.rear is not None else problem.initial_mode
         for i in range(n):
-            v_kmh = problem.speed_mps[i] * 3.6
-            p_wheel_kw = problem.p_req_w[i, m_ev] / 1e3
+            v_kmh = v_kmh_all[i]
+            p_wheel_kw = p_wheel_kw_all[i]
             cs = cs or soc <= sustain
-            ice_now = bool(problem.ice_on[prev])
+            ice_now = ice_on_mode[prev]
             if cs:
                 want = (p_wheel_kw > o.ice_on_power_kw or v_kmh > o.ice_on_speed_kmh
                         or soc < low)
@@ -306,34 +319,227 @@ class BaselineCDCS(Strategy):
                             and soc > 0.5 * (low + sustain) and ice_on_time >= o.ice_min_on_s)
                 want_ice = want or (ice_now and not may_stop)
                 err_pct = (sustain - soc) * 100.0
-                p_charge = float(np.clip(o.soc_gain_kw_per_pct * err_pct, -o.assist_power_max_kw,
-                                         o.charge_power_max_kw)) * 1e3
+                p_charge = min(max(o.soc_gain_kw_per_pct * err_pct, -o.assist_power_max_kw),
+                               o.charge_power_max_kw) * 1e3
             else:
                 want_ice = v_kmh > o.ev_max_speed_kmh or (ice_now and ice_on_time < o.ice_min_on_s)
                 p_charge = 0.0
-            if not problem.has_electric_drive and problem.speed_mps[i] > 0:
+            if electric_only and moving[i]:
                 want_ice = True
-            cands = self._candidates(problem, i, want_ice, p_charge)
-            k = self._pick(problem, i, cands, soc, prev) if cands else -1
-            if k < 0:
+            # the first candidate the shared physics accepts at this SoC that keeps the SoC inside its
+            # window; if none does, the accepted one that ends closest to it (the evaluator then reports
+            # the excursion)
+            u, r_d, r_c = bat.state(soc)
+            p_lo, p_hi = bat.power_limits_w(u, r_d, r_c)
+            start_row = starts[prev]
+            chosen = fallback = None
+            excess_best = 0.0
+            for g in ((ice, ev) if want_ice else (ev, ice)):
+                for j in range(g.start[i], g.start[i + 1]):
+                    m, t_ice, t_isg, t_erad, p_elec = g.mode[j], g.t_ice[j], g.t_isg[j], g.t_erad[j], g.p_elec[j]
+                    if g.shift[j] >= 0 and p_charge != 0.0:
+                        moved = g.charge(g.shift[j], p_charge)
+                        if moved is None:
+                            continue
+                        t_ice, t_isg, p_elec = moved
+                    elif not g.accepted[j]:
+                        continue
+                    p_batt = aux + p_elec + (start_row[m] * e_start) / dt
+                    if not (p_lo <= p_batt <= p_hi):
+                        continue
+                    cur = bat.current_a(p_batt, u, r_d, r_c)
+                    if not isfinite(cur):
+                        continue
+                    soc_next = soc + bat.soc_step(cur, dt)
+                    if soc_min <= soc_next <= soc_max:
+                        chosen = (m, t_ice, t_isg, t_erad, p_elec)
+                        break
+                    excess = max(soc_min - soc_next, 0.0) + max(soc_next - soc_max, 0.0)
+                    if fallback is None or excess < excess_best:
+                        fallback, excess_best = (m, t_ice, t_isg, t_erad, p_elec), excess
+                if chosen is not None:
+                    break
+            if chosen is None:
+                chosen = fallback
+            if chosen is None:
                 raise InfeasibleError(
                     f"baseline_cdcs found no feasible control at interval {i} "
                     f"(t = {problem.grid.time_s[i]:g} s, v = {v_kmh:.1f} km/h, SoC = {soc:.4f})")
-            m, t_ice, t_isg, t_erad = cands[k]
-            m = int(m)
-            dec.mode[i], dec.t_ice_nm[i], dec.t_isg_nm[i], dec.t_erad_nm[i] = m, t_ice, t_isg, t_erad
+            m, t_ice, t_isg, t_erad, p_elec = chosen
+            out_mode[i] = m
+            out_t[i] = (t_ice, t_isg, t_erad)
             # advance the SoC with the shared battery model (transition energy included)
-            op = operating_point(problem, [i], [m], [t_ice], [t_isg], [t_erad])
-            e_tr = float(problem.transition_battery_energy_j(i)[prev, m])
-            p_batt = veh.aux_power_w + float(op.p_elec_w[0]) + e_tr / dt
-            cur = float(comp.battery_current_a(veh.battery, p_batt, soc))
-            soc = soc + float(comp.soc_step(veh.battery, cur if np.isfinite(cur) else 0.0, dt))
+            e_tr = ((e_start if start_row[m] else 0.0) + (e_sync_start[i] if erad_starts[prev][m] else 0.0)
+                    + (e_sync_stop[i] if erad_stops[prev][m] else 0.0))  # Problem.transition_battery_energy_j
+            p_batt = aux + p_elec + e_tr / dt
+            cur = bat.current_a(p_batt, u, r_d, r_c)
+            soc = soc + bat.soc_step(cur if isfinite(cur) else 0.0, dt)
             planned[i + 1] = soc
-            ice_on_time = ice_on_time + dt if problem.ice_on[m] else 0.0
+            ice_on_time = ice_on_time + dt if ice_on_mode[m] else 0.0
             prev = m
+        dec = Decisions(out_mode, out_t[:, 0].copy(), out_t[:, 1].copy(), out_t[:, 2].copy())
         dec.planned_soc = planned
         dec.info = {"sustain_soc": sustain}
         return dec
+
+
+class _ChargeRule:
+    """The load-point shift of an engine mode: ISG torque from the charge power, on the actual SoC.
+
+    Holds, per slot, what the rule needs that does not depend on the SoC: the
+    net crank torque the demand asks for, the ISG's speed and limits and the
+    engine's.  :meth:`torques` is the rule vectorised (used with 0 W to build
+    the tables); a bound single slot (:meth:`bind`) evaluates one candidate in
+    the loop with the shared physics.
+    """
+
+    def __init__(self, t_crank, w_isg, isg_lo, isg_hi, t_drag, t_max, ratio, has_isg, standing=False):
+        self.t_crank, self.w_isg, self.isg_lo, self.isg_hi = t_crank, w_isg, isg_lo, isg_hi
+        self.t_drag, self.t_max, self.ratio, self.has_isg, self.standing = t_drag, t_max, ratio, has_isg, standing
+
+    def take(self, rows, cols) -> _ChargeRule:
+        """The rule of one candidate column: entry ``[rows[k], cols[k]]`` for interval k."""
+        f = (self.t_crank, self.w_isg, self.isg_lo, self.isg_hi, self.t_drag, self.t_max)
+        return _ChargeRule(*(np.broadcast_to(a, self.t_crank.shape)[rows, cols] for a in f), self.ratio, self.has_isg,
+                           self.standing)
+
+    def torques(self, p_charge_w):
+        """(engine, ISG) torque [Nm] for the charge power ``p_charge_w`` [W] (> 0 charging)."""
+        ratio, w_isg = self.ratio, self.w_isg
+        if self.standing:  # charging at standstill in neutral: the engine holds the ISG's torque
+            t_isg = np.maximum(-p_charge_w / np.where(w_isg > 0, w_isg, 1.0), self.isg_lo) if p_charge_w > 0 else \
+                np.zeros_like(w_isg)
+            t_isg = np.where(w_isg > 0, t_isg, 0.0)
+            return -ratio * t_isg, t_isg
+        if self.has_isg:
+            t_isg = np.where(w_isg > 0, np.clip(-p_charge_w / np.where(w_isg > 0, w_isg, 1.0), self.isg_lo,
+                                                self.isg_hi), 0.0)
+        else:
+            t_isg = np.zeros_like(self.t_crank)
+        t_ice = self.t_crank - ratio * t_isg
+        if self.has_isg:
+            over, under = t_ice > self.t_max, t_ice < self.t_drag
+            t_isg = np.where(over, np.clip((self.t_crank - self.t_max) / ratio, self.isg_lo, self.isg_hi),
+                             np.where(under, np.clip((self.t_crank - self.t_drag) / ratio, self.isg_lo,
+                                                     self.isg_hi), t_isg))
+            t_ice = np.where(over, self.t_max, np.where(under, self.t_drag, t_ice))
+        return t_ice, t_isg
+
+
+class _Slots:
+    """Candidate controls of every interval in one group (engine on, or electric), in order of preference.
+
+    Columns are added in the rules' order, each a candidate kind over all
+    intervals with a ``present`` mask.  :meth:`done` judges every present
+    candidate at once with the shared physics (:func:`operating_point`) and
+    keeps, per interval, those it accepts (the load-point-shift candidates
+    whose mode is possible stay in any case: their torques follow the SoC).
+    """
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self._cols: list[tuple] = []
+
+    def add(self, present, mode, t_ice, t_isg, t_erad, rule: _ChargeRule | None = None, charges=None) -> None:
+        b = (self.n,)
+        self._cols.append((np.broadcast_to(present, b), np.broadcast_to(mode, b), np.broadcast_to(t_ice, b),
+                           np.broadcast_to(t_isg, b), np.broadcast_to(t_erad, b), rule,
+                           None if rule is None else np.broadcast_to(charges, b)))
+
+    def done(self, problem: Problem) -> _Slots:
+        veh = problem.vehicle
+        n, k = self.n, len(self._cols)
+        if k == 0:
+            self.add(False, 0, 0.0, 0.0, 0.0)
+        present, mode, t_ice, t_isg, t_erad = (np.stack([c[j] for c in self._cols], axis=1) for j in range(5))
+        charges = np.stack([c[6] if c[5] is not None else np.zeros(n, dtype=bool) for c in self._cols], axis=1)
+        # row-major: interval by interval, in the order of preference; a mode that is not possible in the
+        # interval is never accepted
+        row, col = np.nonzero(present & problem.allowed[np.arange(n)[:, None], mode])
+        m = mode[row, col]
+        op = operating_point(problem, row, m, t_ice[row, col], t_isg[row, col], t_erad[row, col])
+        feasible = op.feasible()
+        dep = charges[row, col]
+        keep = feasible | dep
+        row, col, m, feasible, dep = row[keep], col[keep], m[keep], feasible[keep], dep[keep]
+        sel = np.flatnonzero(keep)
+        # what the load-point shift needs besides its rule: the mode's speeds, inertia and demand, the
+        # parts its ISG torque does not change (the ERAD's), and its engine and ISG limits
+        d = sel[dep]
+        rd, cd = row[dep], col[dep]
+        fields = ("t_crank", "w_isg", "isg_lo", "isg_hi", "t_drag", "t_max")
+        rule_data = {f: np.zeros(rd.size) for f in fields}
+        standing = np.zeros(rd.size, dtype=bool)
+        for j, c in enumerate(self._cols):
+            if c[5] is not None:
+                here = cd == j
+                for f in fields:
+                    rule_data[f][here] = getattr(c[5], f)[rd[here]]
+                standing[here] = c[5].standing
+        dep_cols = [rule_data[f] for f in fields] + [
+            standing, op.gear[d], op.slip[d], problem.tau_inertia_crank_nm[rd, m[dep]], op.omega_gbin_radps[d],
+            problem.p_inertia_gbin_w[rd, m[dep]], op.p_req_w[d], op.p_rear_w[d], op.p_erad_el_w[d],
+            op.p_shaft_inertia_w[d], feasible[dep], t_ice[row, col][dep], t_isg[row, col][dep], op.p_elec_w[d]]
+        self._dep = np.stack([np.asarray(a, dtype=float) for a in dep_cols], axis=1).tolist()
+        self._isg_power = _point_function(veh.isg.electrical_power_w) if veh.isg is not None else None
+        self._ratio, self._gb = veh.isg_ratio, veh.gearbox
+        #: per kept candidate, in order: mode, torques, electrical power, accepted, load-point-shift id (-1: none)
+        self.mode = m.tolist()
+        self.t_ice, self.t_isg, self.t_erad = (a[row, col].tolist() for a in (t_ice, t_isg, t_erad))
+        self.p_elec = op.p_elec_w[sel].tolist()
+        self.accepted = feasible.tolist()
+        self.shift = np.where(dep, np.cumsum(dep) - 1, -1).tolist()
+        self.start = np.searchsorted(row, np.arange(n + 1)).tolist()
+        return self
+
+    def charge(self, d: int, p_charge_w: float):
+        """Load-point-shift candidate ``d`` at the charge power ``p_charge_w`` [W]: (t_ice, t_isg, p_elec) or None.
+
+        The rule of :class:`_ChargeRule` and the checks of
+        :func:`operating_point` for this one engine mode (engine on, ERAD torque
+        0), in the same floating-point order.
+        """
+        (t_crank, w_isg, lo, hi, t_drag, t_max, standing, gear, slip, tau, w_gbin, p_j_gbin, p_req, p_rear,
+         p_erad_el, p_si, accepted_at_zero, t_ice_zero, t_isg_zero, p_elec_zero) = self._dep[d]
+        standing, slip, accepted_at_zero = standing > 0, slip > 0, accepted_at_zero > 0
+        ratio = self._ratio
+        if standing:
+            if not p_charge_w > 0:
+                return (t_ice_zero, t_isg_zero, p_elec_zero) if accepted_at_zero else None
+            t_isg = max(-p_charge_w / w_isg, lo)
+            t_ice = -ratio * t_isg
+        else:
+            t_isg = min(max(-p_charge_w / w_isg, lo), hi)
+            t_ice = t_crank - ratio * t_isg
+            if t_ice > t_max:
+                t_ice = t_max
+                t_isg = min(max((t_crank - t_max) / ratio, lo), hi)
+            elif t_ice < t_drag:
+                t_ice = t_drag
+                t_isg = min(max((t_crank - t_drag) / ratio, lo), hi)
+        if (t_ice > t_max + 1e-6 or t_ice < t_drag - 1e-6 or t_isg > hi + 1e-6 or t_isg < lo - 1e-6
+                or not (isfinite(t_ice) and isfinite(t_isg))):
+            return None
+        t_clutch = t_ice + ratio * t_isg - tau
+        if (gear == 0 and abs(t_clutch) > 1e-6) or (slip and t_clutch < -1e-6):
+            return None
+        if gear > 0:
+            gb = self._gb
+            p_net = (t_clutch * w_gbin - p_j_gbin) - gb.spin_loss_nm * w_gbin
+            p_front = gb.efficiency * p_net if p_net >= 0.0 else p_net / gb.efficiency
+        else:
+            p_front = 0.0
+        p_brake = p_req - p_front - p_rear
+        tol = 1e-3 + 1e-7 * abs(p_req)
+        if p_brake > tol or p_brake < (-max(-p_si, 0.0) - tol if p_req >= 0 else p_req - tol):
+            return None
+        return t_ice, t_isg, self._isg_power(w_isg, t_isg) + p_erad_el
+
+
+def _point_function(table):
+    """A map's value at one point as a float: its scalar form where it has one (``at``), else a call."""
+    at = getattr(table, "at", None)
+    return at if at is not None else (lambda x, y: float(table(x, y)))
 
 
 @hookimpl

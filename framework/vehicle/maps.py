@@ -7,6 +7,7 @@ outside a map's axes is the caller's responsibility to mark infeasible
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from dataclasses import dataclass
 
 import numpy as np
@@ -72,6 +73,7 @@ class Map2D:
         object.__setattr__(self, "x", x)
         object.__setattr__(self, "y", y)
         object.__setattr__(self, "z", z)
+        object.__setattr__(self, "_lists", (x.tolist(), y.tolist(), z.tolist()))
 
     def __call__(self, x, y):
         x = np.clip(np.asarray(x, dtype=float), self.x[0], self.x[-1])
@@ -88,4 +90,22 @@ class Map2D:
         z00, z10, z01, z11 = z[k], z[k + ny], z[k + 1], z[k + ny + 1]
         a = z00 + u * (z10 - z00)
         b = z01 + u * (z11 - z01)
+        return a + w * (b - a)
+
+    def at(self, x: float, y: float) -> float:
+        """The value at one point, in plain floats: :meth:`__call__`'s formula and order, bit for bit.
+
+        For controllers that evaluate one point at a time, where numpy's
+        per-call overhead would dominate.
+        """
+        xs, ys, z = self._lists
+        x = min(max(x, xs[0]), xs[-1])
+        y = min(max(y, ys[0]), ys[-1])
+        i = min(max(bisect_right(xs, x) - 1, 0), len(xs) - 2)
+        j = min(max(bisect_right(ys, y) - 1, 0), len(ys) - 2)
+        u = (x - xs[i]) / (xs[i + 1] - xs[i])
+        w = (y - ys[j]) / (ys[j + 1] - ys[j])
+        z0, z1 = z[i], z[i + 1]
+        a = z0[j] + u * (z1[j] - z0[j])
+        b = z0[j + 1] + u * (z1[j + 1] - z0[j + 1])
         return a + w * (b - a)

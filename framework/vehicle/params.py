@@ -116,6 +116,12 @@ class EfficiencyTable:
         p_mech = t * w
         return np.where(t >= 0.0, p_mech / eta, p_mech * eta)
 
+    def at(self, omega_radps: float, torque_nm: float) -> float:
+        """:meth:`__call__` at one point, in plain floats (same formula and order)."""
+        eta = self.eta.at(omega_radps, abs(torque_nm))
+        p_mech = torque_nm * omega_radps
+        return p_mech / eta if torque_nm >= 0.0 else p_mech * eta
+
 
 class BeltDriven:
     """Electrical power of a belt-driven (P0) machine against the torque at its pulley on the crank side.
@@ -135,6 +141,11 @@ class BeltDriven:
         t = np.asarray(torque_nm, dtype=float)
         t_machine = np.where(t >= 0.0, t / self.efficiency, t * self.efficiency)
         return self.inner(omega_radps, t_machine)
+
+    def at(self, omega_radps: float, torque_nm: float) -> float:
+        """:meth:`__call__` at one point, in plain floats (same formula and order)."""
+        t = torque_nm / self.efficiency if torque_nm >= 0.0 else torque_nm * self.efficiency
+        return self.inner.at(omega_radps, t)
 
 
 @dataclass(frozen=True, eq=False)
