@@ -341,22 +341,29 @@ def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | No
                              t_sync, p_base, soc, charge / dt, p_mean, chem, p_lo, p_hi, fail, prev, shaft_fuel_g)
 
 
-def _interp_scalar(x: float, xp: list, fp: list) -> float:
-    """``np.interp(x, xp, fp)`` for one float, bit for bit (numpy's own formula and special cases)."""
-    if isnan(x):
-        return x
-    j = bisect_right(xp, x) - 1
-    if j < 0:
-        return fp[0]
-    if j >= len(xp) - 1 or xp[j] == x:
-        return fp[j]
-    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
-    y = slope * (x - xp[j]) + fp[j]
-    if isnan(y):  # NaN in one direction: try the other, as numpy does
-        y = slope * (x - xp[j + 1]) + fp[j + 1]
-        if isnan(y) and fp[j] == fp[j + 1]:
-            y = fp[j]
-    return y
+class _Curve:
+    """``np.interp(x, xp, fp)`` for one float, bit for bit: numpy's slope formula and special cases."""
+
+    def __init__(self, table) -> None:
+        self.x, self.y = table.x.tolist(), table.y.tolist()
+        self.slope = [(self.y[j + 1] - self.y[j]) / (self.x[j + 1] - self.x[j]) for j in range(len(self.x) - 1)]
+        self.last = len(self.x) - 1
+
+    def __call__(self, x: float) -> float:
+        if isnan(x):
+            return x
+        xp = self.x
+        j = bisect_right(xp, x) - 1
+        if j < 0:
+            return self.y[0]
+        if j >= self.last or xp[j] == x:
+            return self.y[j]
+        y = self.slope[j] * (x - xp[j]) + self.y[j]
+        if isnan(y):  # NaN in one direction: try the other, as numpy does
+            y = self.slope[j] * (x - xp[j + 1]) + self.y[j + 1]
+            if isnan(y) and self.y[j] == self.y[j + 1]:
+                y = self.y[j]
+        return y
 
 
 class ScalarBattery:
@@ -372,24 +379,24 @@ class ScalarBattery:
 
     def __init__(self, battery) -> None:
         self.battery = battery
-        self._ocv = (battery.ocv_v.x.tolist(), battery.ocv_v.y.tolist())
-        self._r_d = (battery.r_discharge_ohm.x.tolist(), battery.r_discharge_ohm.y.tolist())
-        self._r_c = (battery.r_charge_ohm.x.tolist(), battery.r_charge_ohm.y.tolist())
+        self._ocv, self._r_d, self._r_c = (_Curve(c) for c in (battery.ocv_v, battery.r_discharge_ohm,
+                                                               battery.r_charge_ohm))
         self.capacity_as = float(battery.capacity_as)
         self.coulombic_efficiency = float(battery.coulombic_efficiency)
+        self._limits = tuple(float(getattr(battery, k)) for k in (
+            "discharge_current_max_a", "voltage_min_v", "charge_current_max_a", "voltage_max_v",
+            "discharge_power_max_w", "charge_power_max_w"))
 
     def state(self, soc: float) -> tuple[float, float, float]:
         """Open-circuit voltage [V], discharge and charge resistance [ohm] at ``soc``."""
-        return (_interp_scalar(soc, *self._ocv), _interp_scalar(soc, *self._r_d), _interp_scalar(soc, *self._r_c))
+        return self._ocv(soc), self._r_d(soc), self._r_c(soc)
 
     def power_limits_w(self, u: float, r_d: float, r_c: float) -> tuple[float, float]:
         """:func:`~emsbench.vehicle.components.battery_power_limits_w` at the state ``(u, r_d, r_c)``."""
-        b = self.battery
-        i_max = min(min(float(b.discharge_current_max_a), (u - b.voltage_min_v) / r_d), u / (2.0 * r_d))
-        i_min = max(-b.charge_current_max_a, (u - b.voltage_max_v) / r_c)
-        p_max = min(b.discharge_power_max_w, i_max * (u - i_max * r_d))
-        p_min = max(-b.charge_power_max_w, i_min * (u - i_min * r_c))
-        return p_min, p_max
+        i_dis, v_min, i_chg, v_max, p_dis, p_chg = self._limits
+        i_max = min(min(i_dis, (u - v_min) / r_d), u / (2.0 * r_d))
+        i_min = max(-i_chg, (u - v_max) / r_c)
+        return max(-p_chg, i_min * (u - i_min * r_c)), min(p_dis, i_max * (u - i_max * r_d))
 
     @staticmethod
     def current_a(p_batt_w: float, u: float, r_d: float, r_c: float) -> float:

@@ -46,6 +46,8 @@ from emsbench.strategy import Decisions, Strategy, StrategyOptions
 from emsbench.vehicle import components as comp
 
 RPM = np.pi / 30.0
+#: candidates per interval and group judged up front; the loop rarely needs more (the rest are judged on demand)
+EAGER = 4
 
 
 class BaselineOptions(StrategyOptions):
@@ -114,32 +116,39 @@ class BaselineCDCS(Strategy):
         return gears[np.argsort(key, axis=1, kind="stable")]
 
     @staticmethod
-    def _front_split(problem: Problem, i, m, p_front_w, braking, p_charge_w=0.0):
+    def _front_context(problem: Problem, i, m) -> tuple:
+        """What :meth:`_front_split` needs of the modes ``m`` in intervals ``i``: speeds, limits, inertia."""
+        veh = problem.vehicle
+        w_gb = problem.omega_gbin_radps[i, m]
+        w_c = problem.omega_crank_radps[i, m]
+        t_drag, t_max = comp.engine_torque_limits_nm(veh.engine, w_c)
+        if veh.isg is not None:
+            w_isg = problem.omega_isg_radps[i, m]
+            isg_lo, isg_hi = comp.machine_torque_limits_nm(veh.isg, w_isg)
+        else:
+            w_isg = isg_lo = isg_hi = np.zeros(np.shape(w_gb))
+        return (w_gb, t_drag, t_max, w_isg, isg_lo, isg_hi, problem.tau_inertia_crank_nm[i, m],
+                problem.p_inertia_gbin_w[i, m], problem.slip[i, m], (problem.gear[m] == 0) | (w_gb <= 0.0))
+
+    @staticmethod
+    def _front_split(problem: Problem, ctx: tuple, p_front_w, braking, p_charge_w=0.0):
         """Engine and ISG torque that put ``p_front_w`` on the front wheels, vectorised over (interval, mode).
 
         The ISG takes ``p_charge_w`` (charging > 0) where the engine's limits
         allow; while braking the engine takes the braking torque down to its drag
         torque (fuel cut-off) and the ISG regenerates the rest it can.  Also
         returns the SoC-independent inputs of the rule (:class:`_ChargeRule`).
+        ``ctx`` is :meth:`_front_context` of the (interval, mode) pairs.
         """
         veh = problem.vehicle
         ratio = veh.isg_ratio
         has_isg = veh.isg is not None
-        w_gb = problem.omega_gbin_radps[i, m]
-        w_c = problem.omega_crank_radps[i, m]
-        t_drag, t_max = comp.engine_torque_limits_nm(veh.engine, w_c)
-        if has_isg:
-            w_isg = problem.omega_isg_radps[i, m]
-            isg_lo, isg_hi = comp.machine_torque_limits_nm(veh.isg, w_isg)
-        else:
-            w_isg = isg_lo = isg_hi = np.zeros(np.shape(w_gb))
-        tau = problem.tau_inertia_crank_nm[i, m]
-        t_crank = np.where((problem.gear[m] == 0) | (w_gb <= 0.0), 0.0,
-                           comp.crank_torque_for_front_power_nm(veh.gearbox, p_front_w, w_gb, tau,
-                                                                problem.p_inertia_gbin_w[i, m]))
+        w_gb, t_drag, t_max, w_isg, isg_lo, isg_hi, tau, p_j_gbin, slip, no_drive = ctx
+        t_crank = np.where(no_drive, 0.0, comp.crank_torque_for_front_power_nm(veh.gearbox, p_front_w, w_gb, tau,
+                                                                               p_j_gbin))
         # the launch element passes nothing (a slipping element passes no negative torque): the crank
         # holds its own inertia and the brakes take what the gearbox input's deceleration pushes on
-        slipping = problem.slip[i, m] & (braking | (t_crank < tau))
+        slipping = slip & (braking | (t_crank < tau))
         slip_ice, slip_isg = (np.zeros_like(tau), tau / ratio) if has_isg else (tau, np.zeros_like(tau))
         # braking: engine drag first (down to fuel cut-off), the ISG regenerates the rest (or, where the
         # crankshaft speeds up while the car brakes, drives it)
@@ -197,8 +206,9 @@ class BaselineCDCS(Strategy):
             m_all = modes[None, :]
             p_req = problem.p_req_w[:, modes]
             braking = p_req < 0
+            ctx = self._front_context(problem, col_rows, m_all)
             if not erad:
-                t_ice, t_isg, charges, rule = self._front_split(problem, col_rows, m_all, p_req, braking)
+                t_ice, t_isg, charges, rule = self._front_split(problem, ctx, p_req, braking)
                 for r in range(order.shape[1]):
                     g = order[:, r]
                     ice.add(moving, modes[g], t_ice[rows, g], t_isg[rows, g], zeros, rule=rule.take(rows, g),
@@ -210,7 +220,7 @@ class BaselineCDCS(Strategy):
             lo, hi = comp.machine_torque_limits_nm(veh.rear.machine, w)
             t_e = np.maximum(comp.erad_torque_for_rear_power_nm(veh.rear, p_req, w, pj_e), lo)
             p_r = comp.rear_wheel_power_w(veh.rear, t_e, w, pj_e)
-            b_ice, b_isg, _, _ = self._front_split(problem, col_rows, m_all, p_req - p_r, np.ones(p_req.shape, bool))
+            b_ice, b_isg, _, _ = self._front_split(problem, ctx, p_req - p_r, np.ones(p_req.shape, bool))
             on = moving & (problem.omega_erad_radps > 0)
             # braking: the ERAD regenerates what it can; driving: it boosts what the front axle
             # (engine at full load + ISG) cannot deliver
@@ -218,8 +228,7 @@ class BaselineCDCS(Strategy):
             shares = []
             for share in (1.0, 0.5, 0.0):
                 p_r = np.minimum(p_req, p_r_max) * (1.0 - share)
-                d_ice, d_isg, _, _ = self._front_split(problem, col_rows, m_all, p_req - p_r,
-                                                       np.zeros(p_req.shape, bool))
+                d_ice, d_isg, _, _ = self._front_split(problem, ctx, p_req - p_r, np.zeros(p_req.shape, bool))
                 p_front = comp.front_wheel_power_w(veh.gearbox, d_ice + veh.isg_ratio * d_isg,
                                                    problem.omega_gbin_radps[:, modes],
                                                    problem.tau_inertia_crank_nm[:, modes],
@@ -335,7 +344,7 @@ class BaselineCDCS(Strategy):
             chosen = fallback = None
             excess_best = 0.0
             for g in ((ice, ev) if want_ice else (ev, ice)):
-                for j in range(g.start[i], g.start[i + 1]):
+                for j in (j for a, b in g.ranges(i) for j in range(a, b)):
                     m, t_ice, t_isg, t_erad, p_elec = g.mode[j], g.t_ice[j], g.t_isg[j], g.t_erad[j], g.p_elec[j]
                     if g.shift[j] >= 0 and p_charge != 0.0:
                         moved = g.charge(g.shift[j], p_charge)
@@ -447,29 +456,57 @@ class _Slots:
                            None if rule is None else np.broadcast_to(charges, b)))
 
     def done(self, problem: Problem) -> _Slots:
+        """Judge the first :data:`EAGER` candidates of every interval now, the rest when the loop reaches them."""
         veh = problem.vehicle
-        n, k = self.n, len(self._cols)
-        if k == 0:
+        n = self.n
+        if not self._cols:
             self.add(False, 0, 0.0, 0.0, 0.0)
-        present, mode, t_ice, t_isg, t_erad = (np.stack([c[j] for c in self._cols], axis=1) for j in range(5))
-        charges = np.stack([c[6] if c[5] is not None else np.zeros(n, dtype=bool) for c in self._cols], axis=1)
+        self._problem = problem
+        self._arrays = tuple(np.stack([c[j] for c in self._cols], axis=1) for j in range(5))
+        present, mode = self._arrays[:2]
+        self._charges = np.stack([c[6] if c[5] is not None else np.zeros(n, dtype=bool) for c in self._cols], axis=1)
+        self._isg_power = _point_function(veh.isg.electrical_power_w) if veh.isg is not None else None
+        self._ratio, self._gb = veh.isg_ratio, veh.gearbox
         # row-major: interval by interval, in the order of preference; a mode that is not possible in the
         # interval is never accepted
         row, col = np.nonzero(present & problem.allowed[np.arange(n)[:, None], mode])
+        first = np.searchsorted(row, np.arange(n + 1))
+        eager = np.arange(row.size) - first[row] < EAGER
+        self._later = (row[~eager], col[~eager], np.searchsorted(row[~eager], np.arange(n + 1)).tolist())
+        #: per kept candidate, in order: mode, torques, electrical power, accepted, load-point-shift id (-1: none)
+        self.mode, self.t_ice, self.t_isg, self.t_erad, self.p_elec, self.accepted, self.shift = ([] for _ in range(7))
+        self._dep: list[list[float]] = []
+        kept_row = self._judge(row[eager], col[eager])
+        self.start = np.searchsorted(kept_row, np.arange(n + 1)).tolist()
+        return self
+
+    def ranges(self, i: int):
+        """Index ranges of interval ``i``'s kept candidates in the lists: the first ones, then (judged on the
+        first request) the rest."""
+        yield self.start[i], self.start[i + 1]
+        row, col, start = self._later
+        if start[i] < start[i + 1]:
+            a = len(self.mode)
+            self._judge(row[start[i]:start[i + 1]], col[start[i]:start[i + 1]])
+            yield a, len(self.mode)
+
+    def _judge(self, row, col):
+        """Judge candidates ``[row, col]`` with the shared physics, append the kept ones; returns their rows."""
+        problem = self._problem
+        _, mode, t_ice, t_isg, t_erad = self._arrays
         m = mode[row, col]
-        op = operating_point(problem, row, m, t_ice[row, col], t_isg[row, col], t_erad[row, col])
+        ti, ts, te = t_ice[row, col], t_isg[row, col], t_erad[row, col]
+        op = operating_point(problem, row, m, ti, ts, te)
         feasible = op.feasible()
-        dep = charges[row, col]
+        dep = self._charges[row, col]
         keep = feasible | dep
-        row, col, m, feasible, dep = row[keep], col[keep], m[keep], feasible[keep], dep[keep]
-        sel = np.flatnonzero(keep)
         # what the load-point shift needs besides its rule: the mode's speeds, inertia and demand, the
         # parts its ISG torque does not change (the ERAD's), and its engine and ISG limits
-        d = sel[dep]
-        rd, cd = row[dep], col[dep]
+        d = np.flatnonzero(dep)
+        rd, cd, md = row[d], col[d], m[d]
         fields = ("t_crank", "w_isg", "isg_lo", "isg_hi", "t_drag", "t_max")
-        rule_data = {f: np.zeros(rd.size) for f in fields}
-        standing = np.zeros(rd.size, dtype=bool)
+        rule_data = {f: np.zeros(d.size) for f in fields}
+        standing = np.zeros(d.size, dtype=bool)
         for j, c in enumerate(self._cols):
             if c[5] is not None:
                 here = cd == j
@@ -477,20 +514,16 @@ class _Slots:
                     rule_data[f][here] = getattr(c[5], f)[rd[here]]
                 standing[here] = c[5].standing
         dep_cols = [rule_data[f] for f in fields] + [
-            standing, op.gear[d], op.slip[d], problem.tau_inertia_crank_nm[rd, m[dep]], op.omega_gbin_radps[d],
-            problem.p_inertia_gbin_w[rd, m[dep]], op.p_req_w[d], op.p_rear_w[d], op.p_erad_el_w[d],
-            op.p_shaft_inertia_w[d], feasible[dep], t_ice[row, col][dep], t_isg[row, col][dep], op.p_elec_w[d]]
-        self._dep = np.stack([np.asarray(a, dtype=float) for a in dep_cols], axis=1).tolist()
-        self._isg_power = _point_function(veh.isg.electrical_power_w) if veh.isg is not None else None
-        self._ratio, self._gb = veh.isg_ratio, veh.gearbox
-        #: per kept candidate, in order: mode, torques, electrical power, accepted, load-point-shift id (-1: none)
-        self.mode = m.tolist()
-        self.t_ice, self.t_isg, self.t_erad = (a[row, col].tolist() for a in (t_ice, t_isg, t_erad))
-        self.p_elec = op.p_elec_w[sel].tolist()
-        self.accepted = feasible.tolist()
-        self.shift = np.where(dep, np.cumsum(dep) - 1, -1).tolist()
-        self.start = np.searchsorted(row, np.arange(n + 1)).tolist()
-        return self
+            standing, op.gear[d], op.slip[d], problem.tau_inertia_crank_nm[rd, md], op.omega_gbin_radps[d],
+            problem.p_inertia_gbin_w[rd, md], op.p_req_w[d], op.p_rear_w[d], op.p_erad_el_w[d],
+            op.p_shaft_inertia_w[d], feasible[d], ti[d], ts[d], op.p_elec_w[d]]
+        shift = np.full(row.size, -1)
+        shift[d] = len(self._dep) + np.arange(d.size)
+        self._dep += np.stack([np.asarray(a, dtype=float) for a in dep_cols], axis=1).tolist()
+        for lst, a in ((self.mode, m), (self.t_ice, ti), (self.t_isg, ts), (self.t_erad, te),
+                       (self.p_elec, op.p_elec_w), (self.accepted, feasible), (self.shift, shift)):
+            lst += a[keep].tolist()
+        return row[keep]
 
     def charge(self, d: int, p_charge_w: float):
         """Load-point-shift candidate ``d`` at the charge power ``p_charge_w`` [W]: (t_ice, t_isg, p_elec) or None.
