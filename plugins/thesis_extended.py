@@ -77,15 +77,11 @@ class DdpEcmsReplay(Strategy):
         reference = solve_with_costate(problem, make_planner, settings)
         segments = reference.segments
         lam_ref = np.concatenate([np.full(sg.stop - sg.start, sg.result.lam) for sg in segments])
-        # look-up table: mode sequences at costates scaled around each segment's optimum
+        # look-up table: mode sequences at costates scaled around each segment's optimum, made when the
+        # search first asks for an entry (most are never visited); one planner per segment serves every
+        # factor (a planner at a costate is a pure function of it)
         factors = np.linspace(1 - o.lookup_span, 1 + o.lookup_span, o.lookup_points)
-        lookup = []
-        for f in factors:
-            parts = []
-            for sg in segments:
-                sub = problem.segment(sg.start, sg.stop, sg.soc_initial, sg.soc_final, sg.initial_mode)
-                parts.append(make_planner(sub, sg.start, sg.stop)(sg.result.lam * f).decisions.mode)
-            lookup.append(np.concatenate(parts))
+        lookup = _Lookup(problem, segments, factors, make_planner)
         # the entry at factor 1 is the reference's own mode sequence: where the SoC jumps across a
         # segment's target, that sequence is a join of the solutions either side of the jump, which
         # no single costate gives
@@ -134,6 +130,7 @@ class DdpEcmsReplay(Strategy):
             "reference_costate": float(np.mean(lam_ref)),
             "lookup_factors": factors,
             "costate_factor": res.lam,
+            "lookup_entries_made": lookup.made,
         })
         return dec
 
@@ -169,6 +166,33 @@ class DdpEcmsReplay(Strategy):
                        f"{b.info['lookup_index']}; their mode sequences are joined at interval {t}")
         dec.info["joined_at_interval"] = t
         return dec
+
+
+class _Lookup:
+    """The replay's look-up table: entry j is the mode sequence of ``ddp_ecms`` at ``factors[j]`` times each
+    segment's costate, made on first use."""
+
+    def __init__(self, problem: Problem, segments, factors, make_planner) -> None:
+        self.problem, self.segments, self.factors, self.make_planner = problem, segments, factors, make_planner
+        self._entries: dict[int, np.ndarray] = {}
+        self._planners: dict[tuple[int, int], DdpPlanner] = {}
+        self.made = 0
+
+    def __setitem__(self, j: int, modes: np.ndarray) -> None:
+        self._entries[j] = modes
+
+    def __getitem__(self, j: int) -> np.ndarray:
+        if j not in self._entries:
+            parts = []
+            for sg in self.segments:
+                key = (sg.start, sg.stop)
+                if key not in self._planners:
+                    sub = self.problem.segment(sg.start, sg.stop, sg.soc_initial, sg.soc_final, sg.initial_mode)
+                    self._planners[key] = self.make_planner(sub, sg.start, sg.stop)
+                parts.append(self._planners[key](sg.result.lam * self.factors[j]).decisions.mode)
+            self._entries[j] = np.concatenate(parts)
+            self.made += 1
+        return self._entries[j]
 
 
 @hookimpl

@@ -24,7 +24,7 @@ from emsbench.errors import InfeasibleError
 from emsbench.optimal.ddp import transition_costs
 from emsbench.optimal.planner import Plan, battery_bounds, planned_fuel_g
 from emsbench.optimal.split import SplitTable
-from emsbench.powertrain import operating_point
+from emsbench.powertrain import ScalarBattery, operating_point
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions
 from emsbench.vehicle import components as comp
@@ -162,6 +162,61 @@ def replay_forward(problem: Problem, table: SplitTable, modes: np.ndarray, lam) 
     return forward_ecms(problem, table, lam, modes=modes)
 
 
+class _EcmsStep:
+    """One interval of :func:`forward_ecms`: the lowest H dt (plus transition fuel) over given modes' candidates.
+
+    The interval battery model of :func:`_interval_chem` with the battery's
+    state (U_oc, R) at the interval's SoC given as floats, in the same
+    floating-point order.
+    """
+
+    def __init__(self, problem: Problem, table: SplitTable, kind, fuel_tr_j, t_sync_i, e_start_i, e_stop_i) -> None:
+        bat = problem.vehicle.battery
+        self.table, self.kind, self.fuel_tr_j = table, kind, fuel_tr_j
+        self.t_sync_i, self.e_start_i, self.e_stop_i = t_sync_i, e_start_i, e_stop_i
+        self.dt, self.q_as, self.ce = problem.dt_s, bat.capacity_as, bat.coulombic_efficiency
+        self.start_w = problem.vehicle.transitions.ice_start_energy_j / problem.dt_s
+        self.soc_min, self.soc_max = problem.soc_min, problem.soc_max
+
+    def _effective_current(self, p_w, u, r_d, r_c):
+        """Effective current [A] at terminal power ``p_w`` (+inf beyond the cells) and where it exists.
+
+        The current is finite or NaN (U_oc > 0), so replacing NaN by +inf is
+        what ``np.nan_to_num(cur, nan=np.inf)`` does in :func:`_interval_chem`.
+        """
+        cur = comp.battery_current_from_ocv_a(p_w, u, np.where(p_w >= 0.0, r_d, r_c))
+        ok = np.isfinite(cur)
+        return np.where(ok, np.where(cur >= 0.0, cur, self.ce * cur), np.inf), ok
+
+    def __call__(self, i, prev, modes_try, with_transition_fuel, lam, soc, u, r_d, r_c, lo, hi):
+        """(H dt [J], mode, candidate index, charge [A s]) of the best candidate; H is +inf if none is admissible."""
+        table, dt = self.table, self.dt
+        kd = self.kind[prev, modes_try]
+        extra = np.where(kd & 1, self.start_w, 0.0)[:, None]
+        pb = table.p_batt_w[i, modes_try]
+        adm = table.feasible[i, modes_try] & (pb >= lo) & (pb <= hi)
+        base = np.where(adm, pb, 0.0) + extra
+        i1, ok = self._effective_current(base, u, r_d, r_c)
+        e_sync = np.where(kd & 2, self.e_start_i[i], np.where(kd & 4, self.e_stop_i[i], 0.0))
+        tsy = np.where(((kd & 6) > 0) & (e_sync != 0.0), self.t_sync_i[i], 0.0)[:, None]
+        if np.any(tsy > 0):
+            i2, ok2 = self._effective_current(base + _sync_power_w(e_sync[:, None], tsy), u, r_d, r_c)
+            charge = i1 * (dt - tsy) + np.where(tsy > 0, i2, 0.0) * tsy
+            ok = ok & (ok2 | (tsy <= 0))
+        else:
+            charge = i1 * dt
+        chem = u * charge / dt
+        # SoC guard: never leave the window (a forward controller knows its SoC)
+        soc_next = soc - charge / self.q_as
+        ok = ok & (soc_next >= self.soc_min) & (soc_next <= self.soc_max)
+        h = np.where(adm & ok, table.p_fuel_w[i, modes_try] + lam * chem, _INF) * dt
+        if with_transition_fuel:
+            h = h + self.fuel_tr_j[i, prev, modes_try][:, None]
+        flat = int(np.argmin(h))
+        r, k = divmod(flat, h.shape[1])
+        return h[r, k], modes_try[r], k, charge[r, k]
+
+
 def forward_ecms(problem: Problem, table: SplitTable, costate, modes: np.ndarray | None = None) -> Decisions:
     """Forward simulation choosing the split (and, without ``modes``, the mode) online by ECMS.
 
@@ -171,20 +226,28 @@ def forward_ecms(problem: Problem, table: SplitTable, costate, modes: np.ndarray
     prescribed ``modes`` the mode with the lowest H dt plus the transition
     fuel it can see now (from the previous interval's mode) is taken; the
     transitions' battery energy is inside P_ech through the interval battery
-    model.  Candidates that would leave the SoC window are never taken.
+    model (:func:`_interval_chem`, here with the battery's state at the
+    interval's SoC computed once in plain floats).  Candidates that would leave
+    the SoC window are never taken.
     """
     p = problem
     veh = p.vehicle
-    bat = veh.battery
+    bat = ScalarBattery(veh.battery)
     n, dt = p.n_intervals, p.dt_s
+    q_as = veh.battery.capacity_as
     kind = _transition_kinds(p)
     e_ice = veh.transitions.ice_start_energy_j
+    start_w = e_ice / dt
     fuel_tr_j = p.transition_fuel_g * (veh.engine.fuel_lhv_jpkg / 1000.0)
+    # the interval's synchronisation time min(dt_sync, dt) and energies (transition_battery)
+    t_sync_i = [min(ts, dt) if ts > 0 else 0.0 for ts in p.erad_sync_time_s.tolist()]
+    e_start_i, e_stop_i = p.erad_start_energy_j.tolist(), p.erad_stop_energy_j.tolist()
     if callable(costate):
         lam_of = costate
     else:
         lam_arr = np.broadcast_to(np.asarray(costate, dtype=float), (n,))
-        lam_of = lambda i, soc: float(lam_arr[i])  # noqa: E731
+        def lam_of(i, soc):
+            return float(lam_arr[i])
     lam_used = np.empty(n)
     soc = p.scenario.soc_initial
     prev = p.initial_mode
@@ -193,31 +256,21 @@ def forward_ecms(problem: Problem, table: SplitTable, costate, modes: np.ndarray
     overrides = 0
     planned = np.empty(n + 1)
     planned[0] = soc
+    allowed_modes = [np.flatnonzero(row) for row in p.allowed]
+    step = _EcmsStep(p, table, kind, fuel_tr_j, t_sync_i, e_start_i, e_stop_i)
     for i in range(n):
         lam = float(lam_of(i, soc))
         lam_used[i] = lam
-        lo, hi = comp.battery_power_limits_w(bat, soc)
-        hi = hi - e_ice / dt
+        u, r_d, r_c = bat.state(soc)
+        lo, hi = bat.power_limits_w(u, r_d, r_c)
+        battery = (soc, u, r_d, r_c, lo, hi - start_w)
 
-        def best_in(modes_try, with_transition_fuel):
-            extra, e_sync, tsy = (x[:, None] for x in transition_battery(p, i, kind[prev, modes_try]))
-            sync = _sync_power_w(e_sync, tsy)
-            pb = table.p_batt_w[i, modes_try]
-            adm = table.feasible[i, modes_try] & (pb >= lo) & (pb <= hi)
-            charge, chem, ok = _interval_chem(bat, np.where(adm, pb, 0.0), extra, sync, tsy, dt, soc)
-            # SoC guard: never leave the window (a forward controller knows its SoC)
-            soc_next = soc - charge / bat.capacity_as
-            ok = ok & (soc_next >= p.soc_min) & (soc_next <= p.soc_max)
-            h = np.where(adm & ok, table.p_fuel_w[i, modes_try] + lam * chem, _INF) * dt
-            if with_transition_fuel:
-                h = h + fuel_tr_j[i, prev, modes_try][:, None]
-            flat = int(np.argmin(h))
-            r, k = divmod(flat, h.shape[1])
-            return h[r, k], modes_try[r], k, charge[r, k]
+        def best_in(modes_try, with_transition_fuel, i=i, prev=prev, lam=lam, battery=battery):
+            return step(i, prev, modes_try, with_transition_fuel, lam, *battery)
 
-        allowed = np.flatnonzero(p.allowed[i])
+        allowed = allowed_modes[i]
         if modes is not None:
-            h, m, k, charge = best_in(np.array([modes[i]]), False)
+            h, m, k, charge = best_in(modes[i:i + 1], False)
             if not np.isfinite(h):
                 h, m, k, charge = best_in(allowed, False)
                 overrides += 1
@@ -227,7 +280,7 @@ def forward_ecms(problem: Problem, table: SplitTable, costate, modes: np.ndarray
             raise InfeasibleError(f"no feasible control at interval {i} (t = {p.grid.time_s[i]:g} s, "
                                   f"SoC {soc:.4f})")
         out_modes[i], ks[i] = m, k
-        soc = soc - charge / bat.capacity_as
+        soc = soc - charge / q_as
         planned[i + 1] = soc
         prev = m
     idx = np.arange(n)
