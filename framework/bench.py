@@ -14,6 +14,15 @@ SoC points over the window and all 20 modes within 60 s and 4 GiB (one timed
 run, then the traced one).  A
 benchmark reports figures; it does not fail a test suite.
 
+Forward strategies (``baseline_cdcs``, ``aecms``, ``ddp_ecms_replay``) on
+UDDS and HWFET are timed over solve *plus evaluate* (``evaluate=True``),
+what a user's forward simulation of a cycle costs, and compared with FASTSim
+(:func:`run_fastsim`): FASTSim 3.1's 2016 Prius on its own UDDS and HWFET
+files, ``SimDrive.walk()``, median of 7, measured in the same run.  The
+target is a ratio emsbench / FASTSim of at most 1.0 (issue tracker; aim
+0.2).  FASTSim is no dependency: without it the comparison is skipped with a
+note.
+
 Grid convergence (:data:`CONVERGENCE`): ``global_dp`` on NEDC, charge
 sustaining, at N, 2N and 4N SoC points over the window (no band
 refinement): the evaluated fuel and the DP's own cost-to-go at each, and the
@@ -27,7 +36,9 @@ import platform
 import statistics
 import time
 import tracemalloc
+import warnings
 from dataclasses import dataclass, field
+from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -55,6 +66,7 @@ class BenchCase:
     dt_s: float = 1.0
     targets: dict = field(default_factory=dict)  # e.g. {"median_s": 1.0, "step_median_s": 0.02, "peak_mib": 1024}
     repeat: int | None = None  # fixed number of timed runs for a long case (default: the command's --repeat)
+    evaluate: bool = False  # time solve plus the evaluator's judgement (a forward simulation's full cost)
 
     @property
     def label(self) -> str:
@@ -73,7 +85,15 @@ BENCH_CASES: list[BenchCase] = [
     BenchCase("ddp_ecms", "jp1015_dpm", vehicle="dpm_hev", soc=0.55, soc_min=0.4, soc_max=0.7),
     BenchCase("global_dp", "jp1015_dpm", options={"soc_points": 1001, "refine": 0}, vehicle="dpm_hev", soc=0.55,
               soc_min=0.4, soc_max=0.7, repeat=3),
+    # forward strategies, solve + evaluate, against FASTSim's forward simulation of the same cycle
+    *(BenchCase(s, c, evaluate=True, targets={"ratio_to_fastsim": 1.0})
+      for s in ("baseline_cdcs", "aecms", "ddp_ecms_replay") for c in ("udds", "hwfet")),
 ]
+
+#: FASTSim's comparison: its vehicle and, per emsbench cycle, its own file of that cycle.
+FASTSIM_VEHICLE = "2016_TOYOTA_Prius_Two.yaml"
+FASTSIM_CYCLES = {"udds": "udds.csv", "hwfet": "hwfet.csv"}
+FASTSIM_REPEAT = 7
 
 #: Grid convergence of global_dp: (cycle, SoC points N, 2N, 4N).
 CONVERGENCE: tuple[str, tuple[int, ...]] = ("nedc", (501, 1001, 2001))
@@ -91,6 +111,8 @@ def run_case(case: BenchCase, repeat: int = 5) -> dict[str, Any]:
         strategy = make_strategy(case.strategy, case.options)
         t0 = time.perf_counter()
         decisions = strategy.solve(problem)
+        if case.evaluate:
+            evaluate(problem, decisions)
         times.append(time.perf_counter() - t0)
         steps.append(decisions.info.get("bisection_steps", 0))
         step_medians.append(decisions.info.get("step_median_s", float("nan")))
@@ -104,6 +126,7 @@ def run_case(case: BenchCase, repeat: int = 5) -> dict[str, Any]:
     record: dict[str, Any] = {
         "strategy": case.strategy, "cycle": case.cycle, "vehicle": case.vehicle, "dt_s": case.dt_s,
         "intervals": problem.n_intervals, "modes": problem.n_modes, "repeat": repeat,
+        "timed": "solve+evaluate" if case.evaluate else "solve",
         "median_s": statistics.median(times), "min_s": min(times), "max_s": max(times),
         "step_median_s": float(np.nanmedian(step_medians)) if any(np.isfinite(step_medians)) else None,
         "steps": int(statistics.median(steps)), "peak_mib": peak / 2 ** 20,
@@ -119,10 +142,66 @@ def run_case(case: BenchCase, repeat: int = 5) -> dict[str, Any]:
     return record
 
 
-def run_bench(cases: list[BenchCase] | None = None, repeat: int = 5, progress=None) -> list[dict[str, Any]]:
-    """Run every case (default: :data:`BENCH_CASES`)."""
+def run_fastsim(cycles, repeat: int = FASTSIM_REPEAT) -> list[dict[str, Any]]:
+    """FASTSim's forward simulation of its 2016 Prius on its own files of ``cycles`` (emsbench names).
+
+    One record per cycle (``kind: fastsim``): the median, min and max wall
+    time of ``SimDrive.walk()`` over ``repeat`` runs, the simulation built
+    beforehand.  Without FASTSim installed each record is ``skipped`` with a
+    note instead.
+    """
+    cycles = [c for c in cycles if c in FASTSIM_CYCLES]
+    try:
+        import fastsim
+    except ImportError:
+        note = "fastsim is not installed (pip install fastsim==3.1.0 to compare); no ratio"
+        return [{"kind": "fastsim", "cycle": c, "skipped": note} for c in cycles]
+    veh = fastsim.Vehicle.from_resource(FASTSIM_VEHICLE)
     records = []
-    for case in cases if cases is not None else BENCH_CASES:
+    for c in cycles:
+        cyc = fastsim.Cycle.from_resource(FASTSIM_CYCLES[c])
+        times = []
+        for _ in range(repeat):
+            sd = fastsim.SimDrive(veh, cyc)
+            with warnings.catch_warnings():  # 3.1 calls walk() deprecated in favour of run(); the same work
+                warnings.simplefilter("ignore", DeprecationWarning)
+                t0 = time.perf_counter()
+                sd.walk()
+                times.append(time.perf_counter() - t0)
+        records.append({"kind": "fastsim", "cycle": c, "vehicle": FASTSIM_VEHICLE.removesuffix(".yaml"),
+                        "fastsim_version": metadata.version("fastsim"), "steps": int(cyc.len()), "repeat": repeat,
+                        "median_s": statistics.median(times), "min_s": min(times), "max_s": max(times)})
+    return records
+
+
+def attach_fastsim_ratios(records: list[dict[str, Any]], fastsim_records: list[dict[str, Any]]) -> None:
+    """Set ``ratio_to_fastsim`` (median over FASTSim's median on the same cycle) on the records that target it."""
+    ref = {r["cycle"]: r for r in fastsim_records}
+    for r in records:
+        if "target_ratio_to_fastsim" not in r:
+            continue
+        f = ref.get(r["cycle"])
+        if f is None or "median_s" not in f:
+            r["ratio_to_fastsim"] = None
+            r["fastsim_note"] = f["skipped"] if f is not None else "no FASTSim file of this cycle"
+            r.pop("meets_ratio_to_fastsim", None)
+            continue
+        r["fastsim_median_s"] = f["median_s"]
+        r["ratio_to_fastsim"] = r["median_s"] / f["median_s"]
+        r["meets_ratio_to_fastsim"] = bool(r["ratio_to_fastsim"] <= r["target_ratio_to_fastsim"])
+
+
+def run_bench(cases: list[BenchCase] | None = None, repeat: int = 5, progress=None) -> list[dict[str, Any]]:
+    """Run every case (default: :data:`BENCH_CASES`); FASTSim's records follow where a case compares with it."""
+    records = []
+    cases = cases if cases is not None else BENCH_CASES
+    fastsim_cycles = list(dict.fromkeys(c.cycle for c in cases if "ratio_to_fastsim" in c.targets))
+    fastsim_records = []
+    if fastsim_cycles:
+        if progress is not None:
+            progress(f"bench: FASTSim {', '.join(fastsim_cycles)} x{FASTSIM_REPEAT} ...")
+        fastsim_records = run_fastsim(fastsim_cycles)
+    for case in cases:
         if progress is not None:
             progress(f"bench: {case.label} x{case.repeat or repeat} ...")
         records.append(run_case(case, repeat))
@@ -133,7 +212,8 @@ def run_bench(cases: list[BenchCase] | None = None, repeat: int = 5, progress=No
             base = ref.get(r["cycle"])
             r["ratio_to_ddp_ecms"] = r["median_s"] / base if base else None
             r["meets_ratio_to_ddp_ecms"] = bool(base and r["ratio_to_ddp_ecms"] <= r["target_ratio_to_ddp_ecms"])
-    return records
+    attach_fastsim_ratios(records, fastsim_records)
+    return records + fastsim_records
 
 
 def run_convergence(cycle: str | None = None, points: tuple[int, ...] | None = None,
@@ -181,13 +261,25 @@ def format_records(records: list[dict[str, Any]]) -> str:
     """Plain-text table of benchmark records."""
     header = ["case", "N", "median [s]", "step [ms]", "steps", "peak [MiB]", "status", "targets"]
     rows = []
+    fastsim = [r for r in records if r.get("kind") == "fastsim"]
     for r in records:
+        if r.get("kind") is not None:
+            continue
         met = [k[len("meets_"):] + ("" if v else " MISSED") for k, v in r.items() if k.startswith("meets_")]
         step = r["step_median_s"]
         case = f"{r['strategy']}/{r['cycle']}" + ("" if r.get("vehicle", "spa_t8") == "spa_t8" else f"/{r['vehicle']}")
+        if r.get("timed") == "solve+evaluate":
+            case += " (+eval)"
+        targets = ", ".join(f"{m} ok" if "MISSED" not in m else m for m in met)
+        if r.get("ratio_to_fastsim") is not None:
+            targets = f"{r['ratio_to_fastsim']:.2f} x FASTSim" + (f"; {targets}" if targets else "")
         rows.append([case, str(r["intervals"]), f"{r['median_s']:.3f}",
                      "-" if step is None else f"{step * 1e3:.1f}", str(r["steps"]), f"{r['peak_mib']:.1f}",
-                     r["status"], ", ".join(f"{m} ok" if "MISSED" not in m else m for m in met) or "-"])
+                     r["status"], targets or "-"])
+    for f in fastsim:
+        rows.append([f"FASTSim {f.get('vehicle', '')}/{f['cycle']}".replace(" /", " "), str(f.get("steps", "-")),
+                     f"{f['median_s']:.3f}" if "median_s" in f else "-", "-", "-", "-",
+                     "skipped" if "skipped" in f else "ok", f.get("skipped", "SimDrive.walk(), median of 7")])
     return (format_table(header, rows) + f"\nemsbench {__version__}, Python {platform.python_version()}, "
             f"numpy {np.__version__}, {platform.machine()}")
 

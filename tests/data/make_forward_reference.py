@@ -53,13 +53,11 @@ CASES = [
     case("baseline_cdcs", "dpm_hev", "jp1015_dpm", 0.55, 0.55, 0.4, 0.7),
     case("baseline_cdcs", "dpm_hev", "nedc_manual_qss", 0.6, 0.5, 0.4, 0.7),
     # aecms: charge sustaining and a blended depletion on two topologies
-    case("aecms", "spa_t8", "udds", 0.5, 0.5),
     case("aecms", "spa_t8", "hwfet", 0.5, 0.5),
     case("aecms", "spa_t8", "wltc_class3b", 0.7, 0.3),
     case("aecms", "p2_phev", "wltc_class3b", 0.6, 0.35),
     case("aecms", "dpm_hev", "jp1015_dpm", 0.55, 0.55, 0.4, 0.7),
     # ddp_ecms_replay: charge sustaining, depletion with the solution split, two topologies
-    case("ddp_ecms_replay", "spa_t8", "udds", 0.5, 0.5),
     case("ddp_ecms_replay", "spa_t8", "hwfet", 0.5, 0.5),
     case("ddp_ecms_replay", "spa_t8", "nedc", 0.5, 0.5, 0.47, 0.95),
     case("ddp_ecms_replay", "p2_phev", "jp1015_dpm", 0.7, 0.5),

@@ -37,3 +37,41 @@ def test_grid_convergence_records_and_the_dp_cost_falls_as_the_grid_is_refined()
     assert records[1]["change_fuel_g"] == records[1]["fuel_g"] - records[0]["fuel_g"]
     text = format_convergence(records)
     assert "grid convergence" in text and "201" in text
+
+
+def _forward_case():
+    from emsbench.bench import BenchCase
+    return BenchCase("baseline_cdcs", "hwfet", evaluate=True, targets={"ratio_to_fastsim": 1.0})
+
+
+def test_a_forward_case_times_solve_plus_evaluate_against_fastsim_when_it_is_installed():
+    import importlib.util
+
+    from emsbench.bench import format_records, run_bench
+    records = run_bench([_forward_case()], repeat=1)
+    case = next(r for r in records if r.get("kind") is None)
+    fastsim = [r for r in records if r.get("kind") == "fastsim"]
+    assert case["timed"] == "solve+evaluate" and case["status"] == "ok"
+    assert [r["cycle"] for r in fastsim] == ["hwfet"]  # measured in the same run, only the cycles compared
+    if importlib.util.find_spec("fastsim") is None:
+        assert "not installed" in fastsim[0]["skipped"] and case["ratio_to_fastsim"] is None
+    else:
+        assert fastsim[0]["repeat"] == 7 and fastsim[0]["steps"] > 700 and fastsim[0]["median_s"] > 0
+        assert case["ratio_to_fastsim"] == case["median_s"] / fastsim[0]["median_s"]
+        assert "x FASTSim" in format_records(records)
+
+
+def test_without_fastsim_the_comparison_is_skipped_with_a_note(monkeypatch):
+    import sys
+
+    from emsbench.bench import attach_fastsim_ratios, format_records, run_fastsim
+    monkeypatch.setitem(sys.modules, "fastsim", None)  # import fails as if it were not installed
+    skipped = run_fastsim(["udds", "hwfet", "nedc"])
+    assert [r["cycle"] for r in skipped] == ["udds", "hwfet"]  # FASTSim has no file of NEDC
+    assert all("not installed" in r["skipped"] for r in skipped)
+    rec = {"strategy": "baseline_cdcs", "cycle": "udds", "median_s": 0.01, "target_ratio_to_fastsim": 1.0,
+           "intervals": 1369, "step_median_s": None, "steps": 0, "peak_mib": 1.0, "status": "ok"}
+    attach_fastsim_ratios([rec], skipped)
+    assert rec["ratio_to_fastsim"] is None and "not installed" in rec["fastsim_note"]
+    assert "meets_ratio_to_fastsim" not in rec
+    assert "skipped" in format_records([rec] + skipped)
