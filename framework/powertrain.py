@@ -76,8 +76,11 @@ class OperatingPoint:
         return ~bad
 
 
-def operating_point(problem: Problem, idx, mode, t_ice, t_isg, t_erad) -> OperatingPoint:
+def operating_point(problem: Problem, idx, mode, t_ice, t_isg, t_erad, fuel: bool = True) -> OperatingPoint:
     """Evaluate actuator torques in given modes and intervals (vectorised).
+
+    ``fuel=False`` leaves out the engine's fuel map (``fuel_rate_gps`` is
+    then NaN), for a caller that needs only the powers and the checks.
 
     The front path is crank -> launch element (slips in 1st gear below idle)
     -> gearbox -> front wheels (eq. 5.12-5.13); the rear path ERAD -> EGB ->
@@ -132,7 +135,8 @@ def operating_point(problem: Problem, idx, mode, t_ice, t_isg, t_erad) -> Operat
     t_min, t_max = comp.engine_torque_limits_nm(eng, w_crank)
     flag(ice_on & (t_ice > t_max + 1e-6), "engine torque above full load", t_ice, t_max)
     flag(ice_on & (t_ice < t_min - 1e-6), "engine torque below drag torque", t_ice, t_min)
-    fuel_rate = np.where(ice_on, comp.engine_fuel_rate_gps(eng, w_crank, t_ice), 0.0)
+    fuel_rate = (np.where(ice_on, comp.engine_fuel_rate_gps(eng, w_crank, t_ice), 0.0) if fuel
+                 else np.full(mode.shape, np.nan))
     p_ice = t_ice * w_crank
     if veh.isg is not None:
         lo, hi = comp.machine_torque_limits_nm(veh.isg, w_isg)
@@ -381,6 +385,8 @@ class ScalarBattery:
         self.battery = battery
         self._ocv, self._r_d, self._r_c = (_Curve(c) for c in (battery.ocv_v, battery.r_discharge_ohm,
                                                                battery.r_charge_ohm))
+        # (the interpolation cannot give NaN on finite tables: the curves' slopes are finite)
+        self._shared_axis = self._ocv.x == self._r_d.x == self._r_c.x
         self.capacity_as = float(battery.capacity_as)
         self.coulombic_efficiency = float(battery.coulombic_efficiency)
         self._limits = tuple(float(getattr(battery, k)) for k in (
@@ -389,7 +395,14 @@ class ScalarBattery:
 
     def state(self, soc: float) -> tuple[float, float, float]:
         """Open-circuit voltage [V], discharge and charge resistance [ohm] at ``soc``."""
-        return self._ocv(soc), self._r_d(soc), self._r_c(soc)
+        ocv = self._ocv
+        if self._shared_axis and not isnan(soc):  # one look-up for the three curves
+            xp = ocv.x
+            j = bisect_right(xp, soc) - 1
+            if 0 <= j < ocv.last and xp[j] != soc:
+                d = soc - xp[j]
+                return tuple(c.slope[j] * d + c.y[j] for c in (ocv, self._r_d, self._r_c))
+        return ocv(soc), self._r_d(soc), self._r_c(soc)
 
     def power_limits_w(self, u: float, r_d: float, r_c: float) -> tuple[float, float]:
         """:func:`~emsbench.vehicle.components.battery_power_limits_w` at the state ``(u, r_d, r_c)``."""

@@ -47,7 +47,7 @@ from emsbench.vehicle import components as comp
 
 RPM = np.pi / 30.0
 #: candidates per interval and group judged up front; the loop rarely needs more (the rest are judged on demand)
-EAGER = 4
+EAGER = 3
 
 
 class BaselineOptions(StrategyOptions):
@@ -450,10 +450,7 @@ class _Slots:
         self._cols: list[tuple] = []
 
     def add(self, present, mode, t_ice, t_isg, t_erad, rule: _ChargeRule | None = None, charges=None) -> None:
-        b = (self.n,)
-        self._cols.append((np.broadcast_to(present, b), np.broadcast_to(mode, b), np.broadcast_to(t_ice, b),
-                           np.broadcast_to(t_isg, b), np.broadcast_to(t_erad, b), rule,
-                           None if rule is None else np.broadcast_to(charges, b)))
+        self._cols.append((present, mode, t_ice, t_isg, t_erad, rule, False if rule is None else charges))
 
     def done(self, problem: Problem) -> _Slots:
         """Judge the first :data:`EAGER` candidates of every interval now, the rest when the loop reaches them."""
@@ -462,9 +459,15 @@ class _Slots:
         if not self._cols:
             self.add(False, 0, 0.0, 0.0, 0.0)
         self._problem = problem
-        self._arrays = tuple(np.stack([c[j] for c in self._cols], axis=1) for j in range(5))
-        present, mode = self._arrays[:2]
-        self._charges = np.stack([c[6] if c[5] is not None else np.zeros(n, dtype=bool) for c in self._cols], axis=1)
+        k = len(self._cols)
+        present, charges = np.empty((n, k), dtype=bool), np.empty((n, k), dtype=bool)
+        mode = np.empty((n, k), dtype=np.int64)
+        t_ice, t_isg, t_erad = np.empty((n, k)), np.empty((n, k)), np.empty((n, k))
+        for j, c in enumerate(self._cols):  # each column broadcast over the intervals
+            present[:, j], mode[:, j], t_ice[:, j], t_isg[:, j], t_erad[:, j], charges[:, j] = (c[0], c[1], c[2],
+                                                                                                c[3], c[4], c[6])
+        self._arrays = (present, mode, t_ice, t_isg, t_erad)
+        self._charges = charges
         self._isg_power = _point_function(veh.isg.electrical_power_w) if veh.isg is not None else None
         self._ratio, self._gb = veh.isg_ratio, veh.gearbox
         # row-major: interval by interval, in the order of preference; a mode that is not possible in the
@@ -496,7 +499,7 @@ class _Slots:
         _, mode, t_ice, t_isg, t_erad = self._arrays
         m = mode[row, col]
         ti, ts, te = t_ice[row, col], t_isg[row, col], t_erad[row, col]
-        op = operating_point(problem, row, m, ti, ts, te)
+        op = operating_point(problem, row, m, ti, ts, te, fuel=False)
         feasible = op.feasible()
         dep = self._charges[row, col]
         keep = feasible | dep
