@@ -12,7 +12,9 @@ these same functions, so planned and evaluated figures agree.  Powers in
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from dataclasses import dataclass
+from math import isnan, sqrt
 
 import numpy as np
 
@@ -74,8 +76,11 @@ class OperatingPoint:
         return ~bad
 
 
-def operating_point(problem: Problem, idx, mode, t_ice, t_isg, t_erad) -> OperatingPoint:
+def operating_point(problem: Problem, idx, mode, t_ice, t_isg, t_erad, fuel: bool = True) -> OperatingPoint:
     """Evaluate actuator torques in given modes and intervals (vectorised).
+
+    ``fuel=False`` leaves out the engine's fuel map (``fuel_rate_gps`` is
+    then NaN), for a caller that needs only the powers and the checks.
 
     The front path is crank -> launch element (slips in 1st gear below idle)
     -> gearbox -> front wheels (eq. 5.12-5.13); the rear path ERAD -> EGB ->
@@ -130,7 +135,8 @@ def operating_point(problem: Problem, idx, mode, t_ice, t_isg, t_erad) -> Operat
     t_min, t_max = comp.engine_torque_limits_nm(eng, w_crank)
     flag(ice_on & (t_ice > t_max + 1e-6), "engine torque above full load", t_ice, t_max)
     flag(ice_on & (t_ice < t_min - 1e-6), "engine torque below drag torque", t_ice, t_min)
-    fuel_rate = np.where(ice_on, comp.engine_fuel_rate_gps(eng, w_crank, t_ice), 0.0)
+    fuel_rate = (np.where(ice_on, comp.engine_fuel_rate_gps(eng, w_crank, t_ice), 0.0) if fuel
+                 else np.full(mode.shape, np.nan))
     p_ice = t_ice * w_crank
     if veh.isg is not None:
         lo, hi = comp.machine_torque_limits_nm(veh.isg, w_isg)
@@ -337,3 +343,84 @@ def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | No
     p_mean = p_base + p_sync * t_sync / dt
     return BatteryTrajectory(ice_start, erad_start, erad_stop, gear_shift, trans_fuel_g, e_ice_start, e_sync,
                              t_sync, p_base, soc, charge / dt, p_mean, chem, p_lo, p_hi, fail, prev, shaft_fuel_g)
+
+
+class _Curve:
+    """``np.interp(x, xp, fp)`` for one float, bit for bit: numpy's slope formula and special cases."""
+
+    def __init__(self, table) -> None:
+        self.x, self.y = table.x.tolist(), table.y.tolist()
+        self.slope = [(self.y[j + 1] - self.y[j]) / (self.x[j + 1] - self.x[j]) for j in range(len(self.x) - 1)]
+        self.last = len(self.x) - 1
+
+    def __call__(self, x: float) -> float:
+        if isnan(x):
+            return x
+        xp = self.x
+        j = bisect_right(xp, x) - 1
+        if j < 0:
+            return self.y[0]
+        if j >= self.last or xp[j] == x:
+            return self.y[j]
+        y = self.slope[j] * (x - xp[j]) + self.y[j]
+        if isnan(y):  # NaN in one direction: try the other, as numpy does
+            y = self.slope[j] * (x - xp[j + 1]) + self.y[j + 1]
+            if isnan(y) and self.y[j] == self.y[j + 1]:
+                y = self.y[j]
+        return y
+
+
+class ScalarBattery:
+    """The battery of :mod:`emsbench.vehicle.components` at one SoC, in plain floats, for forward controllers.
+
+    A controller that steps the SoC interval by interval calls the battery
+    once per interval on a scalar; numpy's per-call overhead then dominates
+    its run time.  These are the same formulas (eq. 4.27-4.30, the combined
+    power limits) in the same floating-point order, so the results equal the
+    vectorised functions' bit for bit (a test checks it).  Powers in [W],
+    currents in [A].
+    """
+
+    def __init__(self, battery) -> None:
+        self.battery = battery
+        self._ocv, self._r_d, self._r_c = (_Curve(c) for c in (battery.ocv_v, battery.r_discharge_ohm,
+                                                               battery.r_charge_ohm))
+        # (the interpolation cannot give NaN on finite tables: the curves' slopes are finite)
+        self._shared_axis = self._ocv.x == self._r_d.x == self._r_c.x
+        self.capacity_as = float(battery.capacity_as)
+        self.coulombic_efficiency = float(battery.coulombic_efficiency)
+        self._limits = tuple(float(getattr(battery, k)) for k in (
+            "discharge_current_max_a", "voltage_min_v", "charge_current_max_a", "voltage_max_v",
+            "discharge_power_max_w", "charge_power_max_w"))
+
+    def state(self, soc: float) -> tuple[float, float, float]:
+        """Open-circuit voltage [V], discharge and charge resistance [ohm] at ``soc``."""
+        ocv = self._ocv
+        if self._shared_axis and not isnan(soc):  # one look-up for the three curves
+            xp = ocv.x
+            j = bisect_right(xp, soc) - 1
+            if 0 <= j < ocv.last and xp[j] != soc:
+                d = soc - xp[j]
+                return tuple(c.slope[j] * d + c.y[j] for c in (ocv, self._r_d, self._r_c))
+        return ocv(soc), self._r_d(soc), self._r_c(soc)
+
+    def power_limits_w(self, u: float, r_d: float, r_c: float) -> tuple[float, float]:
+        """:func:`~emsbench.vehicle.components.battery_power_limits_w` at the state ``(u, r_d, r_c)``."""
+        i_dis, v_min, i_chg, v_max, p_dis, p_chg = self._limits
+        i_max = min(min(i_dis, (u - v_min) / r_d), u / (2.0 * r_d))
+        i_min = max(-i_chg, (u - v_max) / r_c)
+        return max(-p_chg, i_min * (u - i_min * r_c)), min(p_dis, i_max * (u - i_max * r_d))
+
+    @staticmethod
+    def current_a(p_batt_w: float, u: float, r_d: float, r_c: float) -> float:
+        """:func:`~emsbench.vehicle.components.battery_current_a` (NaN beyond what the cells deliver)."""
+        r = r_d if p_batt_w >= 0.0 else r_c
+        disc = u * u - 4.0 * r * p_batt_w
+        if not disc >= 0.0:
+            return float("nan")
+        return 2.0 * p_batt_w / (u + sqrt(disc))
+
+    def soc_step(self, current_a: float, dt_s: float) -> float:
+        """:func:`~emsbench.vehicle.components.soc_step`: SoC change over ``dt_s``."""
+        eff = current_a if current_a >= 0.0 else self.coulombic_efficiency * current_a
+        return -eff * dt_s / self.capacity_as
