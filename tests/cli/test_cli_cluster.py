@@ -1,0 +1,222 @@
+"""A real Dask cluster: a scheduler and two workers started apart from emsbench, as a user starts them.
+
+``emsbench run --executor dask --scheduler ADDRESS`` sends a study to them, and one worker (its nanny
+and the worker process together) is killed with SIGKILL while it computes a run, so that its work is
+really lost.  The study still completes, every run ok, with exactly the numbers of the local executor.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import psutil  # a dependency of distributed
+import pytest
+import xarray as xr
+from distributed import Client
+
+from emsbench.cycles import builtin_cycle_path
+
+STUDY = """
+name: cluster
+vehicle: {name: dpm_hev}
+strategies: [ddp_ecms, aecms]
+cycles: [jp1015_dpm, {path: city.csv, name: city_uphill, grade_pct: 1}]
+scenarios:
+  cs: {soc_initial: 0.5, soc_final: 0.5}
+  cd: {soc_initial: 0.6, soc_final: 0.45}
+  low: {soc_initial: 0.4, soc_final: 0.4}
+outputs: {tables: false, plots: false}
+"""
+N_RUNS = 12  # 2 strategies x 2 cycles x 3 scenarios, 0.1-0.5 s each
+
+#: wall-clock measurements, which differ from run to run on any executor
+TIMING = {"solve_time_s", "step_median_s", "build_time_s", "backward_time_s", "forward_time_s"}
+STARTUP_TIMEOUT_S = 120.0  # generous: the machine may be loaded; a healthy start takes seconds
+
+
+def _dask(*args: str) -> list[str]:
+    """The ``dask`` command of this environment (the one emsbench is installed in)."""
+    exe = Path(sys.executable).with_name("dask")
+    return [str(exe), *args] if exe.exists() else [sys.executable, "-m", "dask", *args]
+
+
+def _spawn(cmd: list[str], log: Path) -> subprocess.Popen:
+    """`cmd` in a session of its own (its children share its process group), output to `log`, Dask's
+    scratch files in a folder named like `log`."""
+    env = {**os.environ, "DASK_TEMPORARY_DIRECTORY": str(log.with_suffix(""))}
+    with open(log, "w") as fh:
+        return subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                start_new_session=True, env=env)
+
+
+def _kill_group(proc: subprocess.Popen) -> None:
+    """SIGKILL `proc` and every process of its group at once (a nanny and its worker process)."""
+    if proc.poll() is None:  # not reaped yet, so its pid still names its group
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+
+
+def _gone(proc: psutil.Process) -> bool:
+    """`proc` has ended (a zombie not reaped yet counts as ended)."""
+    try:
+        return proc.status() == psutil.STATUS_ZOMBIE
+    except psutil.NoSuchProcess:
+        return True
+
+
+def _logs(paths: list[Path]) -> str:
+    return "\n".join(f"--- {p.name}\n{p.read_text()[-3000:]}" for p in paths if p.exists())
+
+
+def _until(what: str, condition, timeout_s: float, watch: list[subprocess.Popen], logs: list[Path]):
+    """Poll `condition` until it returns a true value; fail, showing `logs`, on timeout or when a process
+    of `watch` ends first."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        value = condition()
+        if value:
+            return value
+        if any(p.poll() is not None for p in watch):
+            pytest.fail(f"{what}: a process ended\n{_logs(logs)}")
+        time.sleep(0.05)
+    pytest.fail(f"{what}: not within {timeout_s} s\n{_logs(logs)}")
+
+
+def _scheduler_address(path: Path) -> str | None:
+    try:
+        return json.loads(path.read_text())["address"]
+    except (OSError, ValueError, KeyError):  # not written yet, or half written
+        return None
+
+
+@dataclass
+class _Cluster:
+    address: str
+    client: Client  # the test's own view of the scheduler
+    workers: dict[str, subprocess.Popen]  # by worker name: the ``dask worker`` (nanny) process
+    logs: list[Path]
+    procs: list[subprocess.Popen] = field(default_factory=list)
+
+
+@contextlib.contextmanager
+def _dask_cluster(folder: Path, n_workers: int = 2) -> Iterator[_Cluster]:
+    """``dask scheduler`` and `n_workers` ``dask worker`` processes on 127.0.0.1 (free ports, one thread each),
+    as a user starts them; every one of them is killed on the way out, also on failure."""
+    logs = [folder / "scheduler.log"] + [folder / f"worker-{i}.log" for i in range(n_workers)]
+    procs: list[subprocess.Popen] = []
+    children: list[psutil.Process] = []
+    client = None
+    try:
+        scheduler_file = folder / "scheduler.json"
+        procs.append(_spawn(_dask("scheduler", "--host", "127.0.0.1", "--port", "0",
+                                  "--dashboard-address", "127.0.0.1:0", "--scheduler-file", str(scheduler_file)),
+                            logs[0]))
+        address = _until("the scheduler did not start", lambda: _scheduler_address(scheduler_file),
+                         STARTUP_TIMEOUT_S, procs, logs)
+        workers = {}
+        for i in range(n_workers):
+            workers[f"w{i}"] = _spawn(_dask("worker", address, "--name", f"w{i}", "--nthreads", "1", "--nworkers", "1",
+                                            "--host", "127.0.0.1", "--dashboard-address", "127.0.0.1:0"), logs[1 + i])
+            procs.append(workers[f"w{i}"])
+        client = Client(address, timeout="60s")
+        client.wait_for_workers(n_workers, timeout=STARTUP_TIMEOUT_S)
+        for proc in procs:  # the nannies' worker processes, killed even if one outlives its group
+            children += psutil.Process(proc.pid).children(recursive=True)
+        yield _Cluster(address, client, workers, logs, procs)
+    finally:
+        if client is not None:
+            client.close()
+        for proc in reversed(procs):
+            _kill_group(proc)
+        for child in children:
+            with contextlib.suppress(psutil.NoSuchProcess):
+                child.kill()
+
+
+def _emsbench_run(study: Path, out: Path, log: Path, *extra: str) -> subprocess.Popen:
+    """``emsbench run STUDY -o OUT ...``, its stdout and stderr in `log`."""
+    with open(log, "w") as fh:
+        return subprocess.Popen([sys.executable, "-m", "emsbench", "run", str(study), "--no-progress", "-o", str(out),
+                                 *extra], stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+
+
+def _runs_written(out: Path) -> int:
+    return len(list((out / "runs").glob("*.nc")))
+
+
+def _assert_same_results(expected: Path, actual: Path) -> None:
+    """Every group and variable of two results.nc files equal, bit for bit, but for the timing fields."""
+    a, b = xr.open_datatree(expected), xr.open_datatree(actual)
+    try:
+        assert sorted(a.groups) == sorted(b.groups)
+        compared = 0
+        for group in a.groups:
+            va, vb = a[group].to_dataset(inherit=False).variables, b[group].to_dataset(inherit=False).variables
+            assert sorted(va) == sorted(vb), group
+            for name in va:
+                if name in TIMING:
+                    continue
+                x, y = va[name].values, vb[name].values
+                assert x.dtype == y.dtype and x.shape == y.shape, f"{group}/{name}"
+                assert np.array_equal(x, y, equal_nan=x.dtype.kind in "fc"), f"{group}/{name} differs"
+                compared += 1
+        assert compared > 50 and sum(g.startswith("/timeseries/") for g in a.groups) >= 2
+    finally:
+        a.close()
+        b.close()
+
+
+@pytest.mark.skipif(not hasattr(os, "killpg"), reason="kills process groups")
+def test_a_cluster_that_loses_a_worker_gives_the_local_numbers(tmp_path):
+    shutil.copyfile(builtin_cycle_path("jp1015_dpm"), tmp_path / "city.csv")  # a cycle file by (shared) path
+    study = tmp_path / "cluster.yaml"
+    study.write_text(STUDY)
+    local = _emsbench_run(study, tmp_path / "local", tmp_path / "local.log", "--workers", "2")
+    assert local.wait(timeout=600) == 0, (tmp_path / "local.log").read_text()
+
+    out, log = tmp_path / "dask", tmp_path / "emsbench.log"
+    with _dask_cluster(tmp_path) as cluster:
+        logs = [*cluster.logs, log]
+        run = _emsbench_run(study, out, log, "--executor", "dask", "--scheduler", cluster.address)
+        try:
+            def busy_worker() -> str | None:
+                """A worker computing a run, once one run is written and two or more are still to come."""
+                if not 1 <= _runs_written(out) <= N_RUNS - 2:
+                    return None
+                return next((addr for addr, keys in cluster.client.processing().items() if keys), None)
+
+            victim = _until("no run was in flight on a worker", busy_worker, 600, [run], logs)
+            name = cluster.client.scheduler_info()["workers"][victim]["name"]
+            nanny = cluster.workers[name]
+            worker = psutil.Process(nanny.pid).children(recursive=True)
+            in_flight = cluster.client.processing()[victim]
+            _kill_group(nanny)  # the nanny and its worker process: no restart, the runs in flight are lost
+            assert worker and in_flight and _runs_written(out) < N_RUNS
+            _until("the worker process outlived its nanny", lambda: all(map(_gone, worker)), 60, [], logs)
+            _until("the scheduler did not notice the lost worker",
+                   lambda: victim not in cluster.client.scheduler_info()["workers"], 60, [], logs)
+
+            assert run.wait(timeout=600) == 0, _logs(logs)
+            assert f"{N_RUNS} runs: {N_RUNS} ok" in log.read_text() and f"({N_RUNS} computed" in log.read_text()
+            assert len(cluster.client.scheduler_info()["workers"]) == 1  # the other worker finished the study
+        finally:
+            if run.poll() is None:
+                run.kill()
+                run.wait(timeout=30)
+
+    root = xr.open_datatree(out / "results.nc").to_dataset()
+    assert root["status"].size == N_RUNS and (root["status"].values == "ok").all(), root["status"].values
+    assert _runs_written(out) == N_RUNS
+    _assert_same_results(tmp_path / "local" / "results.nc", out / "results.nc")
