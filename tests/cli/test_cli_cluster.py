@@ -16,16 +16,19 @@ import subprocess
 import sys
 import time
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import psutil  # a dependency of distributed
 import pytest
 import xarray as xr
-from distributed import Client
 
 from emsbench.cycles import builtin_cycle_path
+
+if TYPE_CHECKING:
+    import distributed
 
 STUDY = """
 name: cluster
@@ -104,16 +107,18 @@ def _scheduler_address(path: Path) -> str | None:
 @dataclass
 class _Cluster:
     address: str
-    client: Client  # the test's own view of the scheduler
+    client: distributed.Client  # the test's own view of the scheduler
     workers: dict[str, subprocess.Popen]  # by worker name: the ``dask worker`` (nanny) process
     logs: list[Path]
-    procs: list[subprocess.Popen] = field(default_factory=list)
+    procs: list[subprocess.Popen]  # the scheduler's and the workers'
 
 
 @contextlib.contextmanager
 def _dask_cluster(folder: Path, n_workers: int = 2) -> Iterator[_Cluster]:
     """``dask scheduler`` and `n_workers` ``dask worker`` processes on 127.0.0.1 (free ports, one thread each),
     as a user starts them; every one of them is killed on the way out, also on failure."""
+    from distributed import Client
+
     logs = [folder / "scheduler.log"] + [folder / f"worker-{i}.log" for i in range(n_workers)]
     procs: list[subprocess.Popen] = []
     children: list[psutil.Process] = []
@@ -183,40 +188,65 @@ def test_a_cluster_that_loses_a_worker_gives_the_local_numbers(tmp_path):
     shutil.copyfile(builtin_cycle_path("jp1015_dpm"), tmp_path / "city.csv")  # a cycle file by (shared) path
     study = tmp_path / "cluster.yaml"
     study.write_text(STUDY)
-    local = _emsbench_run(study, tmp_path / "local", tmp_path / "local.log", "--workers", "2")
-    assert local.wait(timeout=600) == 0, (tmp_path / "local.log").read_text()
-
+    # the reference, by the local executor (one worker process: the least CPU), runs while the cluster starts
+    local = _emsbench_run(study, tmp_path / "local", tmp_path / "local.log", "--workers", "1")
     out, log = tmp_path / "dask", tmp_path / "emsbench.log"
-    with _dask_cluster(tmp_path) as cluster:
-        logs = [*cluster.logs, log]
-        run = _emsbench_run(study, out, log, "--executor", "dask", "--scheduler", cluster.address)
-        try:
-            def busy_worker() -> str | None:
-                """A worker computing a run, once one run is written and two or more are still to come."""
-                if not 1 <= _runs_written(out) <= N_RUNS - 2:
-                    return None
-                return next((addr for addr, keys in cluster.client.processing().items() if keys), None)
-
-            victim = _until("no run was in flight on a worker", busy_worker, 600, [run], logs)
-            name = cluster.client.scheduler_info()["workers"][victim]["name"]
-            nanny = cluster.workers[name]
-            worker = psutil.Process(nanny.pid).children(recursive=True)
-            in_flight = cluster.client.processing()[victim]
-            _kill_group(nanny)  # the nanny and its worker process: no restart, the runs in flight are lost
-            assert worker and in_flight and _runs_written(out) < N_RUNS
-            _until("the worker process outlived its nanny", lambda: all(map(_gone, worker)), 60, [], logs)
-            _until("the scheduler did not notice the lost worker",
-                   lambda: victim not in cluster.client.scheduler_info()["workers"], 60, [], logs)
-
-            assert run.wait(timeout=600) == 0, _logs(logs)
-            assert f"{N_RUNS} runs: {N_RUNS} ok" in log.read_text() and f"({N_RUNS} computed" in log.read_text()
-            assert len(cluster.client.scheduler_info()["workers"]) == 1  # the other worker finished the study
-        finally:
-            if run.poll() is None:
-                run.kill()
-                run.wait(timeout=30)
+    try:
+        with _dask_cluster(tmp_path) as cluster:
+            assert local.wait(timeout=600) == 0, (tmp_path / "local.log").read_text()
+            _run_and_kill_a_worker(cluster, study, out, log)
+    finally:
+        if local.poll() is None:
+            local.kill()
+            local.wait(timeout=30)
 
     root = xr.open_datatree(out / "results.nc").to_dataset()
     assert root["status"].size == N_RUNS and (root["status"].values == "ok").all(), root["status"].values
     assert _runs_written(out) == N_RUNS
     _assert_same_results(tmp_path / "local" / "results.nc", out / "results.nc")
+
+
+def _run_and_kill_a_worker(cluster: _Cluster, study: Path, out: Path, log: Path) -> None:
+    """``emsbench run STUDY --scheduler`` on `cluster`; a worker computing a run is killed mid-study, and the
+    study completes."""
+    logs = [*cluster.logs, log]
+    names = {addr: w["name"] for addr, w in cluster.client.scheduler_info()["workers"].items()}
+    nannies = {addr: cluster.workers[name] for addr, name in names.items()}
+    worker_procs = {addr: psutil.Process(p.pid).children(recursive=True) for addr, p in nannies.items()}
+    run = _emsbench_run(study, out, log, "--executor", "dask", "--scheduler", cluster.address)
+    try:
+        def busy_worker() -> tuple[str, tuple] | None:
+            """A worker and the runs it computes, once a run is done and three or more are still to do (as the
+            scheduler sees it: the run files are written later, and the workers may run ahead)."""
+            def runs(dask_scheduler):  # runs on the scheduler
+                done = {t[0] for t in dask_scheduler.transition_log if t[2] == "memory"}
+                todo = [k for k, ts in dask_scheduler.tasks.items() if ts.state not in ("memory", "erred")]
+                busy = {ws.address: tuple(ts.key for ts in ws.processing) for ws in dask_scheduler.workers.values()}
+                return len(done), len(todo), busy
+
+            done, todo, busy = cluster.client.run_on_scheduler(runs)
+            if done < 1 or todo < 3:
+                return None
+            return next(((addr, keys) for addr, keys in busy.items() if keys), None)
+
+        victim, in_flight = _until("no run was in flight on a worker", busy_worker, 600, [run], logs)
+        _kill_group(nannies[victim])  # the nanny and its worker process at once: no restart, its runs are lost
+        assert worker_procs[victim] and _runs_written(out) < N_RUNS
+        _until("the worker process outlived its nanny", lambda: all(map(_gone, worker_procs[victim])), 60, [], logs)
+        _until("the scheduler did not notice the lost worker",
+               lambda: victim not in cluster.client.scheduler_info()["workers"], 60, [], logs)
+
+        assert run.wait(timeout=600) == 0, _logs(logs)
+        text = log.read_text()
+        assert f"{N_RUNS} runs: {N_RUNS} ok" in text and f"({N_RUNS} computed" in text, text
+        assert list(cluster.client.scheduler_info()["workers"]) == [a for a in names if a != victim]
+        # the scheduler took the lost runs back from the dead worker and had them computed again
+        story = cluster.client.run_on_scheduler(
+            lambda dask_scheduler: [tuple(t[:3]) for t in dask_scheduler.story(*in_flight)])
+        retried = {key for key, start, finish in story if (start, finish) == ("processing", "released")}
+        done = {key for key, start, finish in story if finish == "memory"}
+        assert retried and retried <= done, story
+    finally:
+        if run.poll() is None:
+            run.kill()
+            run.wait(timeout=30)
