@@ -165,15 +165,18 @@ class DaskExecutor:
             from emsbench.errors import EmsbenchError
             raise EmsbenchError("--executor dask needs the package 'distributed' "
                                 "(pip install 'dask[distributed]')") from exc
+        # the client is not made the process's default dask scheduler (set_as_default=False): it serves only
+        # these runs, and xarray, which locks each NetCDF write the runner makes with a lock of the default
+        # scheduler, keeps a local lock instead of one held by the (possibly remote, possibly lost) scheduler
         cluster = None
         if self.scheduler is None:
             cluster = LocalCluster(n_workers=min(self.workers, len(tasks)), threads_per_worker=1,
                                    processes=True, dashboard_address=None,
                                    silence_logs=logging.ERROR)
-            client = Client(cluster)
+            client = Client(cluster, set_as_default=False)
         else:
             try:
-                client = Client(self.scheduler, timeout="20s")
+                client = Client(self.scheduler, timeout="20s", set_as_default=False)
             except (OSError, TimeoutError, ValueError, TypeError) as exc:  # unreachable, or a malformed address
                 from emsbench.errors import InputError
                 raise InputError(f"cannot connect to the Dask scheduler: {' '.join(str(exc).split())}",
@@ -186,7 +189,7 @@ class DaskExecutor:
                 fut = client.submit(fn, t, key=f"emsbench-{batch}-{i}", pure=False)
                 futures.append(fut)
                 by_key[fut.key] = t
-            for fut in as_completed(futures):
+            for fut in as_completed(futures, loop=client.loop):
                 task = by_key[fut.key]
                 try:
                     outcome = fut.result()

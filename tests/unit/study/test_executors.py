@@ -40,3 +40,17 @@ def test_make_executor():
         make_executor("local", scheduler="tcp://127.0.0.1:8786")
     with pytest.raises(ValueError):
         LocalExecutor(0)
+
+
+def test_dask_results_come_back_and_the_client_is_not_the_default_scheduler():
+    """The study's Dask client serves only its runs: it is not made the process's default dask scheduler,
+    so the runner's NetCDF writes take xarray's local lock, not a distributed lock held by the scheduler
+    (with one, a lost scheduler was reported as a failed write to the output folder)."""
+    from xarray.backends.locks import get_dask_scheduler
+
+    got, schedulers = {}, []
+    for task, outcome in DaskExecutor(workers=1).run(math.sqrt, [4.0, -1.0]):
+        got[task] = outcome
+        schedulers.append(get_dask_scheduler())  # what a run file written now would lock with
+    assert got[4.0] == 2.0 and isinstance(got[-1.0], ValueError)
+    assert len(schedulers) == 2 and "distributed" not in schedulers
