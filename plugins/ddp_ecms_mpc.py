@@ -94,7 +94,8 @@ class DdpEcmsMpcOptions(CostateSearchOptions):
 
     @model_validator(mode="after")
     def _preview_options_need_noisy(self):
-        given = [k for k in PREVIEW_KEYS if k in self.model_fields_set]
+        fields = type(self).model_fields
+        given = [k for k in PREVIEW_KEYS if getattr(self, k) != fields[k].default]
         if self.preview == "exact" and given:
             raise ValueError(f"{', '.join(given)} shape(s) a noisy preview; set preview: noisy to use it")
         if self.horizon_s < self.replan_s:
