@@ -57,7 +57,7 @@ from emsbench.problem import Problem
 from emsbench.strategy import Decisions, Status, Strategy
 
 #: the options that shape an imperfect preview (ignored by, hence refused with, ``preview: exact``)
-PREVIEW_KEYS = ("traffic_factor", "time_shift_s", "speed_noise_kmh", "grade_noise_pct", "noise_correlation_s",
+PREVIEW_KEYS = ("traffic_factor", "time_shift_s", "speed_noise_kmh", "grade_noise_pct", "noise_smoothing_s",
                 "seed")
 
 
@@ -80,11 +80,12 @@ class DdpEcmsMpcOptions(CostateSearchOptions):
     time_shift_s: float = Field(2.0, ge=-120, le=120, description="noisy preview: delay of the previewed "
                                 "speed and grade against the route [s]")
     speed_noise_kmh: float = Field(3.0, ge=0, le=50, description="noisy preview: standard deviation of the "
-                                   "speed noise [km/h] (Gauss-Markov, where the preview moves)")
+                                   "speed noise [km/h] (smoothed Gaussian, where the preview moves)")
     grade_noise_pct: float = Field(0.5, ge=0, le=20, description="noisy preview: standard deviation of the "
                                    "grade noise [% grade]")
-    noise_correlation_s: float = Field(10.0, ge=0, le=600, description="noisy preview: correlation time of "
-                                       "the speed and grade noise [s] (0: white)")
+    noise_smoothing_s: float = Field(5.0, ge=0, le=600, description="noisy preview: standard deviation in "
+                                     "time of the Gaussian kernel that smooths the speed and grade noise [s] "
+                                     "(0: white)")
     seed: int = Field(0, ge=0, description="noisy preview: seed of the noise")
     # the costate search of each horizon starts at the last one, which is close: a narrower first bracket
     # and a coarser smallest step than ddp_ecms's keep a re-plan to about ten DDP solves
@@ -110,7 +111,7 @@ def previewed_problem(problem: Problem, options: DdpEcmsMpcOptions) -> Problem:
     o = options
     grid = preview_grid(problem.grid, traffic_factor=o.traffic_factor, time_shift_s=o.time_shift_s,
                         speed_noise_kmh=o.speed_noise_kmh, grade_noise_pct=o.grade_noise_pct,
-                        noise_correlation_s=o.noise_correlation_s, seed=o.seed)
+                        noise_smoothing_s=o.noise_smoothing_s, seed=o.seed)
     out = Problem(grid, problem.vehicle, problem.scenario)
     out.initial_mode = problem.initial_mode
     return out
@@ -153,7 +154,9 @@ class DdpEcmsMpc(Strategy):
         soc_path = np.empty(n + 1)
         soc_path[0] = soc
         rec = {k: [] for k in ("time", "start", "target", "costate", "steps")}
-        resplit = overrides = fallbacks = 0
+        resplit = overrides = fallbacks = kept_plans = 0
+        kept: tuple[int, Decisions, np.ndarray] | None = None  # the last plan that met the final target
+        lam_default = problem.vehicle.equivalence_factor
         for i0 in range(0, n, step):
             t0 = time.perf_counter()
             i1 = min(i0 + reach, n)
@@ -165,18 +168,23 @@ class DdpEcmsMpc(Strategy):
                 soc_ref = 0.5 * (seg.scenario.soc_initial + seg.scenario.soc_final)
                 return DdpPlanner(seg, plan_table.segment(offset + start, offset + stop), soc_ref)
 
-            planned, steps = None, 0
-            try:
-                if o.terminal == "costate" and parts and i1 < n:
-                    planned, steps = make_planner(sub, 0, i1 - i0)(lam).decisions, 1
-                else:
-                    outcome = solve_with_costate(sub, make_planner, dataclasses.replace(settings, costate_initial=lam))
-                    planned, steps = outcome.decisions, outcome.steps
-                lam_h = np.broadcast_to(np.asarray(planned.costate, dtype=float), (i1 - i0,))[: j1 - i0]
-                lam = float(lam_h[0])
-            except InfeasibleError:
-                lam_h = np.full(j1 - i0, lam)
-                fallbacks += 1
+            if not abs(lam) >= 0.05 * lam_default:  # a bracket search cannot widen from a costate of zero
+                lam = lam_default
+            planned, lam_h, steps = _plan(sub, make_planner, settings, lam, carry=o.terminal == "costate" and bool(parts)
+                                          and i1 < n)
+            if i1 == n and kept is not None and (planned is None or planned.status != Status.OK):
+                # a horizon that reaches the end and misses the target: the rest of the last plan that
+                # reached it is kept where, from the SoC the car has, it ends closer to the target
+                k0 = i0 - kept[0]
+                rest = _slice(kept[1], k0, n - kept[0])
+                if planned is None or _final_miss(sub, rest) < _final_miss(sub, planned):
+                    planned, lam_h, kept_plans = rest, kept[2][k0:], kept_plans + 1
+            if planned is None:
+                lam_h, fallbacks = np.full(i1 - i0, lam), fallbacks + 1
+            elif i1 == n and planned.status == Status.OK:
+                kept = (i0, planned, lam_h)
+            lam = float(lam_h[0])
+            lam_h = lam_h[: j1 - i0]
             real = problem.segment(i0, j1, soc, float(np.clip(soc, lo, hi)), prev_mode)
             dec, how = _apply(real, real_table.segment(i0, j1), planned, lam_h, j1 - i0, exact=preview is problem)
             resplit += how == "resplit"
@@ -212,12 +220,45 @@ class DdpEcmsMpc(Strategy):
             "replans": int(times.size),
             "replans_resplit": int(resplit),
             "replan_fallbacks": int(fallbacks),
+            "replans_kept_previous": int(kept_plans),
             "mode_overrides": int(overrides),
             "build_time_s": build_s,
             "preview": o.preview,
             "terminal": o.terminal,
         })
         return out
+
+
+def _plan(sub: Problem, make_planner, settings, lam: float, carry: bool
+          ) -> tuple[Decisions | None, np.ndarray, int]:
+    """One horizon's plan, its costate per interval and the DDP solves it took (None: no feasible plan).
+
+    ``carry``: a single solve at ``lam`` (terminal ``costate``); otherwise the
+    costate search and solution split of ``ddp_ecms``, started at ``lam``.
+    """
+    n = sub.n_intervals
+    try:
+        if carry:
+            planned, steps = make_planner(sub, 0, n)(lam).decisions, 1
+        else:
+            outcome = solve_with_costate(sub, make_planner, dataclasses.replace(settings, costate_initial=lam))
+            planned, steps = outcome.decisions, outcome.steps
+    except InfeasibleError:
+        return None, np.full(n, lam), 0
+    return planned, np.broadcast_to(np.asarray(planned.costate, dtype=float), (n,)).copy(), steps
+
+
+def _slice(dec: Decisions, start: int, stop: int) -> Decisions:
+    """Intervals ``start:stop`` of a plan."""
+    return Decisions(dec.mode[start:stop], dec.t_ice_nm[start:stop], dec.t_isg_nm[start:stop],
+                     dec.t_erad_nm[start:stop])
+
+
+def _final_miss(sub: Problem, dec: Decisions) -> float:
+    """|final SoC - target| of a plan driven on the previewed horizon from its actual start."""
+    k = np.arange(sub.n_intervals)
+    op = operating_point(sub, k, dec.mode, dec.t_ice_nm, dec.t_isg_nm, dec.t_erad_nm)
+    return abs(float(battery_trajectory(sub, dec.mode, op.p_elec_w).soc[-1]) - sub.scenario.soc_final)
 
 
 def _apply(real: Problem, table: SplitTable, planned: Decisions | None, lam_h: np.ndarray, k: int,

@@ -9,9 +9,12 @@ drive) and differs from it by
   slower than it is driven);
 - a time shift [s] (positive: the preview expects every event, a stop, an
   acceleration, that much later than it happens; the ends are held);
-- noise on the speed trace [km/h] and on the grade [% grade], each a
-  stationary first-order autoregressive (Gauss-Markov) process with the
-  given standard deviation and correlation time [s]; the speed noise acts
+- noise on the speed trace [km/h] and on the grade [% grade]: white
+  Gaussian noise smoothed by a Gaussian kernel whose standard deviation in
+  time is ``noise_smoothing_s``, scaled to the stated standard deviation
+  (a smooth, stationary error: a prediction is wrong by a few km/h for a
+  while, not from one second to the next, which would turn into an
+  acceleration noise no navigation system predicts); the speed noise acts
   only where the preview moves, so a predicted stop stays a stop, and the
   speed is clipped at zero.
 
@@ -29,26 +32,25 @@ import numpy as np
 from emsbench.cycles.resample import QuasiStaticGrid
 
 
-def gauss_markov(rng: np.random.Generator, n: int, dt_s: float, correlation_s: float) -> np.ndarray:
-    """``n`` samples of a stationary first-order Gauss-Markov process with unit variance.
+def smooth_noise(rng: np.random.Generator, n: int, dt_s: float, smoothing_s: float) -> np.ndarray:
+    """``n`` samples, ``dt_s`` apart, of stationary Gaussian noise with unit variance, smoothed in time.
 
-    x_k = a x_{k-1} + sqrt(1 - a^2) e_k with a = exp(-dt / correlation) and
-    e_k standard normal; ``correlation_s`` = 0 gives white noise.
+    White standard-normal noise convolved with a Gaussian kernel of standard
+    deviation ``smoothing_s`` [s] (cut at 4 of them), normalised so that the
+    result has unit variance; its autocorrelation at lag tau is
+    exp(-tau^2 / (4 smoothing_s^2)).  ``smoothing_s`` = 0 gives white noise.
     """
-    e = rng.standard_normal(n)
-    if correlation_s <= 0 or n == 0:
-        return e
-    a = math.exp(-dt_s / correlation_s)
-    b = math.sqrt(1.0 - a * a)
-    x = np.empty(n)
-    x[0] = e[0]
-    for k in range(1, n):
-        x[k] = a * x[k - 1] + b * e[k]
-    return x
+    if smoothing_s <= 0 or n == 0:
+        return rng.standard_normal(n)
+    half = max(1, math.ceil(4.0 * smoothing_s / dt_s))
+    t = np.arange(-half, half + 1) * dt_s
+    kernel = np.exp(-0.5 * (t / smoothing_s) ** 2)
+    kernel /= math.sqrt(float(np.sum(kernel ** 2)))
+    return np.convolve(rng.standard_normal(n + 2 * half), kernel, mode="valid")
 
 
 def preview_grid(grid: QuasiStaticGrid, *, traffic_factor: float = 1.0, time_shift_s: float = 0.0,
-                 speed_noise_kmh: float = 0.0, grade_noise_pct: float = 0.0, noise_correlation_s: float = 10.0,
+                 speed_noise_kmh: float = 0.0, grade_noise_pct: float = 0.0, noise_smoothing_s: float = 5.0,
                  seed: int = 0) -> QuasiStaticGrid:
     """The preview of ``grid`` (see the module docstring), on the same time intervals.
 
@@ -64,8 +66,8 @@ def preview_grid(grid: QuasiStaticGrid, *, traffic_factor: float = 1.0, time_shi
         Standard deviation of the speed noise at the interval boundaries [km/h].
     grade_noise_pct
         Standard deviation of the grade noise at the interval midpoints [% grade, 100 tan(angle)].
-    noise_correlation_s
-        Correlation time of both noises [s] (0: white).
+    noise_smoothing_s
+        Standard deviation in time of the kernel that smooths both noises [s] (0: white).
     seed
         Seed of the noise.
 
@@ -89,8 +91,8 @@ def preview_grid(grid: QuasiStaticGrid, *, traffic_factor: float = 1.0, time_shi
             gear = gear[src]
     v_b = v_b * float(traffic_factor)
     rng = np.random.default_rng(seed)
-    speed_noise = gauss_markov(rng, n + 1, dt, noise_correlation_s)
-    grade_noise = gauss_markov(rng, n, dt, noise_correlation_s)
+    speed_noise = smooth_noise(rng, n + 1, dt, noise_smoothing_s)
+    grade_noise = smooth_noise(rng, n, dt, noise_smoothing_s)
     if speed_noise_kmh:
         v_b = np.where(v_b > 0, np.maximum(v_b + speed_noise * (speed_noise_kmh / 3.6), 0.0), v_b)
     if grade_noise_pct:

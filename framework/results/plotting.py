@@ -520,6 +520,74 @@ def plot_gap(tree: xr.DataTree, scenario: str) -> tuple[Figure | None, str]:
     return fig, ""
 
 
+def _sweep_axis(root: xr.Dataset) -> tuple[str, str, np.ndarray] | None:
+    """The one sweep dimension and a numeric coordinate along it: (dim, coordinate name, values), or None."""
+    dims = _sweep_dims(root)
+    if len(dims) != 1:
+        return None
+    dim = dims[0]
+    names = [dim] if dim != "sweep" else [c for c in root.coords if c not in root.dims and root[c].dims == (dim,)]
+    for name in names:
+        values = np.asarray(root[name].values)
+        if values.dtype.kind in "iuf" and np.unique(values).size == values.size:
+            return dim, name, values.astype(float)
+    return None
+
+
+def plot_gap_vs_sweep(tree: xr.DataTree, scenario: str) -> tuple[Figure | None, str]:
+    """Gap to the global optimum [%] against the one swept (numeric) parameter, one panel per cycle.
+
+    Strategies the sweep changes are drawn as lines over the swept values; the
+    others (run once) as horizontal dashed lines.  In a zip sweep the first
+    numeric coordinate along ``sweep`` is the abscissa.
+    """
+    root = tree.to_dataset()
+    if "gap_to_optimum_pct" not in root:
+        return None, f"gap vs sweep {scenario}: no global-optimum strategy in the study"
+    axis = _sweep_axis(root)
+    if axis is None:
+        return None, f"gap vs sweep {scenario}: needs exactly one sweep with a numeric parameter"
+    dim, name, x = axis
+    optimum = str(root.attrs.get("optimum_strategy", ""))
+    gap = root["gap_to_optimum_pct"].sel(scenario=scenario)
+    strategies = [str(s) for s in root["strategy"].values if str(s) != optimum]
+    cycles = [str(c) for c in root["cycle"].values]
+    ncols = 2 if len(cycles) > 1 else 1
+    nrows = (len(cycles) + ncols - 1) // ncols
+    fig, axes = _new_figure(nrows, ncols, sharex=True)
+    colors = _colors(strategies)
+    order = np.argsort(x)
+    drawn = False
+    for j, cyc in enumerate(cycles):
+        ax = axes[j // ncols, j % ncols]
+        for strat in strategies:
+            y = np.asarray(gap.sel(strategy=strat, cycle=cyc).transpose(dim).values, dtype=float)[order]
+            finite = y[np.isfinite(y)]
+            if not finite.size:
+                continue
+            drawn = True
+            if np.allclose(finite, finite[0], rtol=0, atol=1e-9):
+                ax.axhline(finite[0], color=colors[strat], ls="--", lw=1.2, label=f"{strat} ({finite[0]:+.2f})")
+            else:
+                ax.plot(x[order], y, "-o", color=colors[strat], ms=4, label=strat)
+        ax.axhline(0.0, color="black", lw=0.8)
+        if x.min() > 0 and x.max() / x.min() >= 10:
+            ax.set_xscale("log")
+            ax.set_xticks(x[order], [_fmt(v) for v in x[order]])
+        ax.set_title(cyc, fontsize=9)
+        ax.grid(True, alpha=0.3)
+        ax.set_ylabel("above the optimum [%]", fontsize=8)
+        ax.legend(fontsize=6)
+    for j in range(len(cycles), nrows * ncols):
+        axes[j // ncols, j % ncols].set_visible(False)
+    if not drawn:
+        return None, f"gap vs sweep {scenario}: no finished pair of a strategy and the optimum"
+    for ax in axes[-1]:
+        ax.set_xlabel(name.rsplit(".", 1)[-1] if dim != "sweep" else name, fontsize=8)
+    fig.suptitle(f"Gap to the global optimum ({optimum}) against {name}, scenario {scenario}", fontsize=10)
+    return fig, ""
+
+
 # ---------------------------------------------------------------------------
 # All of them
 # ---------------------------------------------------------------------------
@@ -572,6 +640,8 @@ def plot_results(tree_or_path: xr.DataTree | str | os.PathLike, out_dir: str | o
     if "gap_to_optimum_pct" in root:
         for scen in scenarios:
             emit(plot_gap(tree, scen), f"gap_to_optimum_{slug(scen)}.png")
+            if len(_sweep_dims(root)) == 1:
+                emit(plot_gap_vs_sweep(tree, scen), f"gap_vs_sweep_{slug(scen)}.png")
     emit(plot_erad_sync(tree), "erad_sync.png")
     report.skipped = _compact(report.skipped)
     return report
@@ -583,7 +653,7 @@ def _compact(notes: list[str]) -> list[str]:
     kinds: dict[str, int] = {}
     for n in notes:
         head, _, why = n.partition(": ")
-        kind = head.split(" ")[0] if not head.startswith(("solution split", "fuel vs", "erad sync")) \
+        kind = head.split(" ")[0] if not head.startswith(("solution split", "fuel vs", "erad sync", "gap vs")) \
             else " ".join(head.split(" ")[:2])
         key = f"{kind}: {why}"
         kinds[key] = kinds.get(key, 0) + 1
