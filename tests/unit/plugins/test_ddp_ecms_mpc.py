@@ -38,7 +38,8 @@ def test_a_horizon_over_the_whole_route_with_exact_preview_matches_ddp_ecms(extr
 
     They differ from it only through the battery's planning SoC (the mean of each horizon's own
     initial and final SoC) and each horizon's costate search to 0.1 % SoC, so the SoC-corrected fuel
-    agrees to 0.5 % (measured: +0.25 %) and the final SoC to the search's tolerance.
+    agrees to 0.5 % (measured: +0.0001 % with re-plans every 40 s, +0.25 % every 10 s) and the final
+    SoC to the search's tolerance.
     """
     p = extra_urban
     ref = DdpEcms().solve(p)
