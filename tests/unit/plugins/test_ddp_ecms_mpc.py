@@ -57,7 +57,7 @@ def test_a_horizon_over_the_whole_route_with_exact_preview_matches_ddp_ecms(extr
 
 def test_the_last_horizon_lands_on_the_final_target_and_the_others_on_the_distance_reference():
     p = _extra_urban("spa_t8", 0.6, 0.45)
-    dec = DdpEcmsMpc(horizon_s=120).solve(p)
+    dec = DdpEcmsMpc(horizon_s=120, replan_s=20).solve(p)
     ev = evaluate(p, dec)
     assert ev.status == "ok", ev.message
     assert abs(ev.metrics["soc_final"] - 0.45) <= 1e-3
