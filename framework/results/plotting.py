@@ -573,6 +573,7 @@ def plot_gap_vs_sweep(tree: xr.DataTree, scenario: str) -> tuple[Figure | None, 
         ax.axhline(0.0, color="black", lw=0.8)
         if x.min() > 0 and x.max() / x.min() >= 10:
             ax.set_xscale("log")
+            ax.minorticks_off()
             ax.set_xticks(x[order], [_fmt(v) for v in x[order]])
         ax.set_title(cyc, fontsize=9)
         ax.grid(True, alpha=0.3)
