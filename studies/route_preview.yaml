@@ -1,12 +1,12 @@
 # What a preview of the route is worth (issue 16; beyond the thesis, its future work): the
 # receding-horizon ddp_ecms_mpc re-plans every 10 s over the next 30-600 s of the route, on an exact
 # preview and on a noisy one (traffic 5 % slower than driven, events expected 2 s late, 3 km/h speed
-# noise and 0.5 % grade noise, correlated over 10 s, seed 0), against ddp_ecms (the whole route known
+# noise and 0.5 % grade noise, smoothed over 5 s, seed 0), against ddp_ecms (the whole route known
 # exactly), aecms (nothing known) and global_dp (the optimum), charge sustaining and in blended
 # depletion.  The horizon is a zip sweep, so the dimension `sweep` carries it as the coordinates
 # strategy.mpc.horizon_s and strategy.mpc_noisy.horizon_s; the strategies without it run once.
 # figures/gap_vs_sweep_<scenario>.png draws the gap to the optimum against the horizon.
-# About 25 minutes on one worker:
+# 104 runs; 55 minutes on one worker of a 2-core machine shared with other jobs (global_dp takes most):
 #   emsbench run studies/route_preview.yaml --workers 1
 name: route_preview
 description: >
