@@ -237,7 +237,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from emsbench.results import open_results
-    from emsbench.results.plotting import plot_results
+    from emsbench.results.figures import plot_results
 
     path = Path(args.results)
     if not path.is_file():

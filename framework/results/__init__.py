@@ -5,7 +5,9 @@
 - :mod:`.compare`: equivalent-fuel re-pricing, Δξ0, the gap to the optimum,
   ratios to the reference;
 - :mod:`.tables`: ``table.md`` and ``table.csv`` (rendering only);
-- :mod:`.plotting`: the figures, from a results tree alone.
+- :mod:`.plotting`: drawing each figure, from a results tree alone;
+- :mod:`.figures`: which figures a results tree has, their captions, writing them;
+- :mod:`.report`: the self-contained HTML report.
 """
 
 from emsbench.evaluator import equivalent_fuel_g

@@ -40,7 +40,8 @@ import yaml
 
 from emsbench import __version__
 from emsbench.results.compare import comparison_frame, root_dataset
-from emsbench.results.plotting import DPI, FIGURE_KINDS, FigureJob, compact_notes, figure_jobs
+from emsbench.results.figures import FIGURE_KINDS, FigureJob, compact_notes, figure_jobs
+from emsbench.results.plotting import DPI
 from emsbench.results.tables import tables_markdown
 from emsbench.strategy import USABLE_STATUSES, Status
 
@@ -492,7 +493,7 @@ def render_report(tree: xr.DataTree, *, figures: Sequence[str | os.PathLike] | N
         embed as they are; None draws every figure from the tree.
     notes
         Why figures were skipped, when `figures` are given (the notes of
-        :func:`emsbench.results.plotting.plot_results`).
+        :func:`emsbench.results.figures.plot_results`).
     source
         The results file's path, shown in the provenance.
     """

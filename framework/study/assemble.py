@@ -31,7 +31,7 @@ from emsbench.results import (
     vehicle_group,
     write_results,
 )
-from emsbench.results.plotting import plot_results
+from emsbench.results.figures import plot_results
 from emsbench.results.report import REPORT_NAME, write_report
 from emsbench.results.tables import write_tables
 from emsbench.results.tree import DIGEST_ATTR, run_file_intact

@@ -11,7 +11,8 @@ import pytest
 from emsbench.errors import InfeasibleError
 from emsbench.evaluator import evaluate
 from emsbench.executors import LocalExecutor
-from emsbench.results.plotting import DPI, FIGSIZE_IN, plot_results
+from emsbench.results.figures import plot_results
+from emsbench.results.plotting import DPI, FIGSIZE_IN
 from emsbench.registry import make_strategy
 from emsbench.results import open_results
 from emsbench.single import run_one

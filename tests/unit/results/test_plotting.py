@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from emsbench.executors import SerialExecutor
-from emsbench.results.plotting import DPI, FIGSIZE_IN, plot_results
+from emsbench.results.figures import plot_results
+from emsbench.results.plotting import DPI, FIGSIZE_IN
 from emsbench.results import open_results
 from emsbench.study import load_study, run_study
 
