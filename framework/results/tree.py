@@ -25,6 +25,18 @@ import yaml
 from emsbench import __version__
 from emsbench.errors import InputError
 from emsbench.results.compare import delta_soc0_pct, gap_to_optimum_pct
+from emsbench.results.encoding import (
+    INFO_LAYOUT_ATTR,
+    TIMESERIES_LAYOUT_ATTR,
+    dataset_encoding,
+    mark_discrete,
+    pack_info,
+    pack_timeseries,
+    stored_integer_dtype,
+    tree_encoding,
+    unpack_info,
+    unpack_timeseries,
+)
 from emsbench.strategy import USABLE_STATUSES
 from emsbench.text import format_table
 from emsbench.vehicle.modes import erad_sync_curve
@@ -219,15 +231,20 @@ def build_tree(results: Sequence[RunResult], *, reference_strategy: str | None =
         for var in names:
             buf = np.full(ts_shape, np.nan)
             attrs_v: dict = {}
+            discrete = []  # an integer or boolean signal: stored as a small integer (results.encoding)
             for r in runs:
                 if var not in r.timeseries:
                     continue
                 k = (strategies.index(r.strategy), scenarios.index(r.scenario),
                      *(sweep_values[s].index(r.sweep.get(s)) for s in sweep_names))
-                vals = np.asarray(r.timeseries[var].values, dtype=float)
+                raw = np.asarray(r.timeseries[var].values)
+                discrete.append(raw if raw.dtype.kind in "biu" else None)
+                vals = raw.astype(float)
                 buf[k + (slice(0, vals.size),)] = vals
                 attrs_v = dict(r.timeseries[var].attrs)
             ds[var] = (ts_dims, buf, attrs_v)
+            if discrete and all(d is not None for d in discrete):
+                mark_discrete(ds[var].variable, stored_integer_dtype(np.concatenate(discrete)))
         ds.attrs.update({k: v for k, v in template.attrs.items() if k in ("dt_s", "battery_capacity_ah",
                                                                           "coulombic_efficiency")})
         children[f"timeseries/{cyc}"] = ds
@@ -390,18 +407,24 @@ def _json_safe(value: Any) -> Any:
 def run_to_dataset(result: RunResult, attrs: dict[str, Any] | None = None) -> xr.Dataset:
     """One run as a NetCDF-safe dataset: time series, info arrays, the rest as JSON attributes.
 
-    The inverse is :func:`run_from_dataset`; floats round-trip exactly.
+    The time series and the 1-D internals are packed into one variable per
+    stored type (:mod:`emsbench.results.encoding`).  The inverse is
+    :func:`run_from_dataset`; values round-trip exactly.
     """
-    ds = result.timeseries.copy() if result.timeseries is not None else xr.Dataset()
+    ds = pack_timeseries(result.timeseries) if result.timeseries is not None else xr.Dataset()
     extra: dict[str, Any] = {}
+    info_arrays: dict[str, np.ndarray] = {}
     for key, value in result.info.items():
         arr = None if isinstance(value, (str, bytes, dict)) or value is None else np.asarray(value)
         if arr is not None and arr.ndim == 1 and arr.dtype.kind in "biuf":
-            ds[_INFO_PREFIX + key] = (f"{_INFO_PREFIX}{key}_index", arr)
+            info_arrays[key] = arr
         elif arr is not None and arr.ndim == 0 and arr.dtype.kind in "biuf":
             extra[key] = arr.item()
         elif isinstance(value, (str, dict)):
             extra[key] = value
+    packed, info_layout = pack_info(info_arrays)
+    for name, (dim, values) in packed.items():
+        ds[name] = (dim, values)
     metrics = {k: float(v) for k, v in result.metrics.items()}
     ds.attrs.update({
         "run_strategy": result.strategy, "run_cycle": result.cycle, "run_scenario": result.scenario,
@@ -413,6 +436,7 @@ def run_to_dataset(result: RunResult, attrs: dict[str, Any] | None = None) -> xr
         "run_has_timeseries": int(result.timeseries is not None),
         "run_timeseries_attrs": json.dumps(_json_safe(dict(result.timeseries.attrs))
                                            if result.timeseries is not None else {}),
+        INFO_LAYOUT_ATTR: info_layout,
         **(attrs or {}),
     })
     return ds
@@ -422,13 +446,17 @@ def run_from_dataset(ds: xr.Dataset) -> RunResult:
     """Rebuild the :class:`RunResult` written by :func:`run_to_dataset`."""
     a = ds.attrs
     info: dict[str, Any] = json.loads(a.get("run_info", "{}"))
-    for name in list(ds.data_vars):
+    if INFO_LAYOUT_ATTR in a:  # packed (results.encoding)
+        info.update(unpack_info(ds))
+    for name in list(ds.data_vars):  # run files written before the packed layout: one variable each
         if name.startswith(_INFO_PREFIX):
             info[name[len(_INFO_PREFIX):]] = np.asarray(ds[name].values)
     timeseries = None
     if int(a.get("run_has_timeseries", 0)):
-        keep = [v for v in ds.data_vars if not v.startswith(_INFO_PREFIX)]
-        timeseries = ds[keep]
+        if TIMESERIES_LAYOUT_ATTR in a:
+            timeseries = unpack_timeseries(ds)
+        else:
+            timeseries = ds[[v for v in ds.data_vars if not v.startswith(_INFO_PREFIX)]]
         timeseries.attrs = json.loads(a.get("run_timeseries_attrs", "{}"))
     return RunResult(strategy=str(a["run_strategy"]), cycle=str(a["run_cycle"]),
                      scenario=str(a["run_scenario"]), status=str(a["run_status"]),
@@ -458,7 +486,8 @@ def data_digest(ds: xr.Dataset) -> str:
 def write_run(result: RunResult, path: str | os.PathLike, attrs: dict[str, Any] | None = None) -> Path:
     """Write one run to NetCDF atomically (see :func:`run_to_dataset`), with the digest of its data
     as stored (:data:`DIGEST_ATTR`), so a file damaged later is found on resume."""
-    return _write_netcdf_atomic(run_to_dataset(result, attrs), path, digest=True)
+    ds = run_to_dataset(result, attrs)
+    return _write_netcdf_atomic(ds, path, digest=True, encoding=dataset_encoding(ds))
 
 
 def read_run(path: str | os.PathLike) -> tuple[RunResult, dict[str, Any]]:
@@ -486,11 +515,16 @@ def _readable(path: str) -> None:
 
 
 def write_results(tree: xr.DataTree, path: str | os.PathLike) -> Path:
-    """Write ``tree`` to NetCDF atomically: a failure leaves no half-written file."""
-    return _write_netcdf_atomic(tree, path)
+    """Write ``tree`` to NetCDF atomically: a failure leaves no half-written file.
+
+    Discrete signals are stored as small integers and large variables
+    compressed, losslessly (:mod:`emsbench.results.encoding`).
+    """
+    return _write_netcdf_atomic(tree, path, encoding=tree_encoding(tree))
 
 
-def _write_netcdf_atomic(obj, path: str | os.PathLike, digest: bool = False) -> Path:
+def _write_netcdf_atomic(obj, path: str | os.PathLike, digest: bool = False,
+                         encoding: dict | None = None) -> Path:
     """Write a Dataset or DataTree to a temporary file beside ``path``, then rename it into place.
 
     With `digest`, the data are read back from the temporary file and their
@@ -501,7 +535,7 @@ def _write_netcdf_atomic(obj, path: str | os.PathLike, digest: bool = False) -> 
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
-        obj.to_netcdf(tmp, engine="netcdf4")
+        obj.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
         if digest:
             import netCDF4
             with xr.open_dataset(tmp, engine="netcdf4") as ds:
