@@ -315,6 +315,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--case", action="append", metavar="STRATEGY/CYCLE", help="run only this case (repeatable; "
                    "skips the grid convergence)")
     p.add_argument("--no-convergence", action="store_true", help="skip the grid convergence of global_dp")
+    p.add_argument("--study-overhead", type=_workers, nargs="?", const=100, metavar="RUNS",
+                   help="instead: a study of RUNS variants of baseline_cdcs on UDDS (default 100; the target is "
+                        "set for 1000): runs per second and the time beyond the strategies per run")
+    p.add_argument("--study-workers", type=_workers, default=2, metavar="N",
+                   help="local workers of --study-overhead (default 2)")
     p.set_defaults(func=cmd_bench)
     return parser
 
@@ -323,6 +328,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     """``emsbench bench``: speed and memory figures of the fixed benchmark problems."""
     from emsbench.bench import BENCH_CASES, format_convergence, format_records, run_bench, run_convergence, write_json
 
+    if args.study_overhead:
+        return _bench_study_overhead(args)
     cases = BENCH_CASES
     if args.case:
         known = {c.label: c for c in BENCH_CASES}
@@ -341,6 +348,19 @@ def cmd_bench(args: argparse.Namespace) -> int:
         records = records + conv
     if args.json:
         print(f"written: {write_json(records, args.json)}")
+    return 0
+
+
+def _bench_study_overhead(args: argparse.Namespace) -> int:
+    """``emsbench bench --study-overhead [RUNS]``: see :mod:`emsbench.bench_study`."""
+    from emsbench.bench import write_json
+    from emsbench.bench_study import format_study_overhead, run_study_overhead
+
+    record = run_study_overhead(args.study_overhead, args.study_workers,
+                                progress=lambda msg: print(msg, file=sys.stderr))
+    print(format_study_overhead(record))
+    if args.json:
+        print(f"written: {write_json([record], args.json)}")
     return 0
 
 

@@ -32,6 +32,7 @@ import json
 from collections.abc import Mapping
 from typing import Any
 
+import netCDF4
 import numpy as np
 import xarray as xr
 
@@ -146,29 +147,28 @@ def pack_timeseries(ts: xr.Dataset) -> xr.Dataset:
         layout.append({"name": str(name), "dtype": values.dtype.str, "variable": key, "row": len(rows),
                        "attrs": _json_attrs(da.attrs)})
         rows.append((str(name), values.astype(stored)))
-    out = xr.Dataset(coords=ts.coords, attrs=dict(ts.attrs))
-    for key, rows in groups.items():
-        out[key] = ((f"{key}_name", "time"), np.stack([v for _, v in rows]))
-        out = out.assign_coords({f"{key}_name": (f"{key}_name", np.array([n for n, _ in rows], dtype=object))})
-    for name, da in kept.items():
-        out[name] = da
-    out.attrs[TIMESERIES_LAYOUT_ATTR] = json.dumps(layout, allow_nan=True)
-    return out
+    data = {key: ((f"{key}_name", "time"), np.stack([v for _, v in rows])) for key, rows in groups.items()}
+    coords = {**{k: v.variable for k, v in ts.coords.items()},
+              **{f"{key}_name": (f"{key}_name", np.array([n for n, _ in rows], dtype=object))
+                 for key, rows in groups.items()}}
+    attrs = {**ts.attrs, TIMESERIES_LAYOUT_ATTR: json.dumps(layout, allow_nan=True)}
+    return xr.Dataset({**data, **{k: da.variable for k, da in kept.items()}}, coords=coords, attrs=attrs)
 
 
 def unpack_timeseries(ds: xr.Dataset) -> xr.Dataset:
     """The time series packed by :func:`pack_timeseries`: same variables, order, types and attributes."""
     layout = json.loads(ds.attrs[TIMESERIES_LAYOUT_ATTR])
     names = {e["variable"] + "_name" for e in layout}
-    coords = {k: v for k, v in ds.coords.items() if k not in names}
-    out = xr.Dataset(coords=coords)
+    coords = {k: v.variable for k, v in ds.coords.items() if k not in names}
+    packed = {e["variable"]: np.asarray(ds.variables[e["variable"]].values) for e in layout if e["row"] is not None}
+    data = {}
     for e in layout:
         if e["row"] is None:  # stored as it is
-            out[e["name"]] = ds[e["variable"]]
-            continue
-        values = np.asarray(ds[e["variable"]].values[e["row"]]).astype(np.dtype(e["dtype"]))
-        out[e["name"]] = ("time", values, dict(e["attrs"]))
-    return out
+            data[e["name"]] = ds.variables[e["variable"]]
+        else:
+            data[e["name"]] = xr.Variable("time", packed[e["variable"]][e["row"]].astype(np.dtype(e["dtype"])),
+                                          dict(e["attrs"]))
+    return xr.Dataset(data, coords=coords)
 
 
 def pack_info(arrays: Mapping[str, np.ndarray]) -> tuple[dict[str, tuple[str, np.ndarray]], str]:
@@ -201,3 +201,51 @@ def unpack_info(ds: xr.Dataset) -> dict[str, np.ndarray]:
     values = {key: np.asarray(ds[key].values) for key in {e["variable"] for e in layout}}
     return {e["name"]: values[e["variable"]][e["start"]:e["start"] + e["length"]].astype(np.dtype(e["dtype"]))
             for e in layout}
+
+
+# ---------------------------------------------------------------------------
+# Run files: a flat dataset written and read with netCDF4 directly
+# ---------------------------------------------------------------------------
+
+def write_flat_netcdf(ds: xr.Dataset, nc: netCDF4.Dataset) -> None:
+    """Write a dataset without groups into the open file `nc`, with :func:`dataset_encoding`.
+
+    What xarray's writer does for such a dataset, without its per-variable
+    machinery (a study writes one run file per run): dimensions, variables
+    with their attributes, the non-index coordinates in the global attribute
+    ``coordinates`` (which ``xarray.open_dataset`` reads), the attributes.
+    """
+    encoding = dataset_encoding(ds)
+    for dim, size in ds.sizes.items():
+        nc.createDimension(str(dim), size)
+    for name, var in ds.variables.items():
+        values = np.asarray(var.values)
+        kind = str if values.dtype.kind in "OUS" else values.dtype
+        enc = encoding.get(name, {})
+        out = nc.createVariable(str(name), kind, tuple(str(d) for d in var.dims), fill_value=False,
+                                **{k: v for k, v in enc.items() if k in ("zlib", "complevel", "shuffle", "chunksizes")})
+        if var.attrs:
+            out.setncatts({str(k): v for k, v in var.attrs.items()})
+        if values.size:
+            out[...] = values.astype(object) if kind is str else values
+    extra = [str(k) for k in ds.coords if k not in ds.dims]
+    attrs = {str(k): v for k, v in ds.attrs.items()}
+    if extra:
+        attrs["coordinates"] = " ".join(extra)
+    nc.setncatts(attrs)
+
+
+def read_flat_netcdf(nc: netCDF4.Dataset) -> xr.Dataset:
+    """The dataset in the open file `nc`, values as stored (no masking or scaling), as
+    :func:`write_flat_netcdf` wrote it; also reads run files written by xarray."""
+    nc.set_auto_maskandscale(False)
+    attrs = {k: nc.getncattr(k) for k in nc.ncattrs()}
+    coord_names = set(str(attrs.pop("coordinates", "")).split())
+    variables: dict[str, xr.Variable] = {}
+    for name, var in nc.variables.items():
+        values = np.asarray(var[...])
+        var_attrs = {k: var.getncattr(k) for k in var.ncattrs()}
+        coord_names.update(str(var_attrs.pop("coordinates", "")).split())
+        variables[name] = xr.Variable(var.dimensions, values, var_attrs)
+    coords = {k: variables.pop(k) for k in list(variables) if k in coord_names or variables[k].dims == (k,)}
+    return xr.Dataset(variables, coords=coords, attrs=attrs)

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import netCDF4
 import numpy as np
 import xarray as xr
 import yaml
@@ -28,14 +29,15 @@ from emsbench.results.compare import delta_soc0_pct, gap_to_optimum_pct
 from emsbench.results.encoding import (
     INFO_LAYOUT_ATTR,
     TIMESERIES_LAYOUT_ATTR,
-    dataset_encoding,
     mark_discrete,
     pack_info,
     pack_timeseries,
+    read_flat_netcdf,
     stored_integer_dtype,
     tree_encoding,
     unpack_info,
     unpack_timeseries,
+    write_flat_netcdf,
 )
 from emsbench.strategy import USABLE_STATUSES
 from emsbench.text import format_table
@@ -136,10 +138,41 @@ def netcdf_name_problem(name: str) -> str | None:
 
 def _unique(values: Sequence) -> list:
     out: list = []
+    seen: set = set()
     for v in values:
-        if v not in out:
-            out.append(v)
+        try:
+            if v in seen:
+                continue
+            seen.add(v)
+        except TypeError:  # unhashable (a list swept as a value): the slow path
+            if v in out:
+                continue
+        out.append(v)
     return out
+
+
+class _IndexOf(dict):
+    """Position of each coordinate value, per dimension: a dict look-up (a study may sweep thousands of points)."""
+
+    def __init__(self, coords: dict[str, list]) -> None:
+        super().__init__({dim: _Positions(values) for dim, values in coords.items()})
+
+
+class _Positions:
+    def __init__(self, values: list) -> None:
+        self.values = values
+        self.hashed: dict = {}
+        for i, v in enumerate(values):
+            try:
+                self.hashed.setdefault(v, i)
+            except TypeError:
+                pass
+
+    def __getitem__(self, value) -> int:
+        try:
+            return self.hashed[value]
+        except (KeyError, TypeError):
+            return self.values.index(value)
 
 
 def build_tree(results: Sequence[RunResult], *, reference_strategy: str | None = None,
@@ -183,9 +216,11 @@ def build_tree(results: Sequence[RunResult], *, reference_strategy: str | None =
     shape = tuple(len(coords[d]) for d in dims)
     ref = reference_strategy or strategies[0]
 
+    index = _IndexOf(coords)
+
     def key(r: RunResult) -> tuple:
-        return (strategies.index(r.strategy), cycles.index(r.cycle), scenarios.index(r.scenario),
-                *(sweep_values[k].index(r.sweep.get(k)) for k in sweep_names))
+        return (index["strategy"][r.strategy], index["cycle"][r.cycle], index["scenario"][r.scenario],
+                *(index[k][r.sweep.get(k)] for k in sweep_names))
 
     arrays = {name: np.full(shape, np.nan) for name in METRIC_VARIABLES if name not in STRING_METRICS}
     strings = {name: np.full(shape, "missing", dtype=object) for name in STRING_METRICS}
@@ -228,6 +263,8 @@ def build_tree(results: Sequence[RunResult], *, reference_strategy: str | None =
                                 **sweep_values, "time_s": ("time", template["time_s"].values,
                                                            dict(template["time_s"].attrs))})
         names = _unique([v for r in runs for v in r.timeseries.data_vars])
+        where = {id(r): (index["strategy"][r.strategy], index["scenario"][r.scenario],
+                         *(index[s][r.sweep.get(s)] for s in sweep_names)) for r in runs}
         for var in names:
             buf = np.full(ts_shape, np.nan)
             attrs_v: dict = {}
@@ -235,9 +272,8 @@ def build_tree(results: Sequence[RunResult], *, reference_strategy: str | None =
             for r in runs:
                 if var not in r.timeseries:
                     continue
-                k = (strategies.index(r.strategy), scenarios.index(r.scenario),
-                     *(sweep_values[s].index(r.sweep.get(s)) for s in sweep_names))
-                raw = np.asarray(r.timeseries[var].values)
+                k = where[id(r)]
+                raw = np.asarray(r.timeseries.variables[var].values)
                 discrete.append(raw if raw.dtype.kind in "biu" else None)
                 vals = raw.astype(float)
                 buf[k + (slice(0, vals.size),)] = vals
@@ -291,9 +327,11 @@ def internals_datasets(results: Sequence[RunResult], strategies: Sequence[str],
     base_dims = ["strategy", "scenario", *sweep_names]
     base_coords = {"strategy": list(strategies), "scenario": list(scenarios), **sweep_values}
 
+    index = _IndexOf({"strategy": list(strategies), "scenario": list(scenarios), **sweep_values})
+
     def pos(r: RunResult) -> tuple:
-        return (list(strategies).index(r.strategy), list(scenarios).index(r.scenario),
-                *(sweep_values[k].index(r.sweep.get(k)) for k in sweep_names))
+        return (index["strategy"][r.strategy], index["scenario"][r.scenario],
+                *(index[k][r.sweep.get(k)] for k in sweep_names))
 
     out: dict[str, xr.Dataset] = {}
     cycles = _unique([r.cycle for r in results])
@@ -328,6 +366,7 @@ def internals_datasets(results: Sequence[RunResult], strategies: Sequence[str],
         dims = ["strategy", "cycle", "scenario", *sweep_names]
         shape = (len(strategies), len(cyc_list), len(scenarios), *sweep_shape)
         terms = _unique([k for r in ledgers for k in r.info["ledger"]])
+        cyc_index = {c: i for i, c in enumerate(cyc_list)}
         ds = xr.Dataset(coords={"strategy": list(strategies), "cycle": cyc_list,
                                 "scenario": list(scenarios), **sweep_values})
         for term in terms:
@@ -335,7 +374,7 @@ def internals_datasets(results: Sequence[RunResult], strategies: Sequence[str],
             for r in ledgers:
                 if term in r.info["ledger"]:
                     k = pos(r)
-                    buf[(k[0], cyc_list.index(r.cycle), *k[1:])] = float(r.info["ledger"][term])
+                    buf[(k[0], cyc_index[r.cycle], *k[1:])] = float(r.info["ledger"][term])
             unit = "J" if term.endswith("_j") else ""
             ds[term] = (dims, buf, {"units": unit, "long_name": f"energy ledger: {term}"})
         out["ledger"] = ds
@@ -423,8 +462,8 @@ def run_to_dataset(result: RunResult, attrs: dict[str, Any] | None = None) -> xr
         elif isinstance(value, (str, dict)):
             extra[key] = value
     packed, info_layout = pack_info(info_arrays)
-    for name, (dim, values) in packed.items():
-        ds[name] = (dim, values)
+    if packed:
+        ds = ds.assign(packed)
     metrics = {k: float(v) for k, v in result.metrics.items()}
     ds.attrs.update({
         "run_strategy": result.strategy, "run_cycle": result.cycle, "run_scenario": result.scenario,
@@ -486,22 +525,24 @@ def data_digest(ds: xr.Dataset) -> str:
 def write_run(result: RunResult, path: str | os.PathLike, attrs: dict[str, Any] | None = None) -> Path:
     """Write one run to NetCDF atomically (see :func:`run_to_dataset`), with the digest of its data
     as stored (:data:`DIGEST_ATTR`), so a file damaged later is found on resume."""
-    ds = run_to_dataset(result, attrs)
-    return _write_netcdf_atomic(ds, path, digest=True, encoding=dataset_encoding(ds))
+    return _write_netcdf_atomic(run_to_dataset(result, attrs), path, digest=True)
+
+
+def _read_run_dataset(path: str | os.PathLike) -> xr.Dataset:
+    with netCDF4.Dataset(path, "r") as nc:
+        return read_flat_netcdf(nc)
 
 
 def read_run(path: str | os.PathLike) -> tuple[RunResult, dict[str, Any]]:
     """Read a run written by :func:`write_run`: the result and the file's attributes."""
-    with xr.open_dataset(path, engine="netcdf4") as ds:
-        ds = ds.load()
+    ds = _read_run_dataset(path)
     return run_from_dataset(ds), dict(ds.attrs)
 
 
 def run_file_intact(path: str | os.PathLike) -> bool:
     """True if the run file opens and its data match the digest written with it."""
     try:
-        with xr.open_dataset(path, engine="netcdf4") as ds:
-            ds = ds.load()
+        ds = _read_run_dataset(path)
     except Exception:  # noqa: BLE001 - any damage that keeps it from opening
         return False
     return ds.attrs.get(DIGEST_ATTR) == data_digest(ds)
@@ -527,21 +568,24 @@ def _write_netcdf_atomic(obj, path: str | os.PathLike, digest: bool = False,
                          encoding: dict | None = None) -> Path:
     """Write a Dataset or DataTree to a temporary file beside ``path``, then rename it into place.
 
-    With `digest`, the data are read back from the temporary file and their
-    :func:`data_digest` stored as an attribute before the rename.
+    With `digest` (a run file: a Dataset), it is written with netCDF4 directly
+    (:func:`~emsbench.results.encoding.write_flat_netcdf`), the data are read
+    back from the temporary file and their :func:`data_digest` stored as an
+    attribute before the rename.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
-        obj.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
         if digest:
-            import netCDF4
-            with xr.open_dataset(tmp, engine="netcdf4") as ds:
-                value = data_digest(ds.load())
+            with netCDF4.Dataset(tmp, "w", format="NETCDF4") as nc:
+                write_flat_netcdf(obj, nc)
             with netCDF4.Dataset(tmp, "a") as nc:
+                value = data_digest(read_flat_netcdf(nc))
                 nc.setncattr(DIGEST_ATTR, value)
+        else:
+            obj.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
         _readable(tmp)
         os.replace(tmp, path)
     finally:

@@ -183,9 +183,11 @@ def _equivalent_fuel(study: Study, results: list) -> None:
     points = {json.dumps(sp.coords, sort_keys=True, default=str): sp for sp in study.sweep_points()}
 
     def vehicle_at(sweep: dict):
-        key = json.dumps(sweep, sort_keys=True, default=str)
+        # keyed by the vehicle itself: a sweep of strategy options shares one vehicle over all its points
+        spec = study.vehicle_spec(points[json.dumps(sweep, sort_keys=True, default=str)])
+        key = json.dumps(spec, sort_keys=True, default=str)
         if key not in vehicles:
-            vehicles[key] = resolve_study_vehicle(study.vehicle_spec(points[key]))
+            vehicles[key] = resolve_study_vehicle(spec)
         return vehicles[key]
 
     reprice_equivalent_fuel(results, study.reference, vehicle_at)
