@@ -581,9 +581,7 @@ def _write_netcdf_atomic(obj, path: str | os.PathLike, digest: bool = False,
         if digest:
             with netCDF4.Dataset(tmp, "w", format="NETCDF4") as nc:
                 write_flat_netcdf(obj, nc)
-            with netCDF4.Dataset(tmp, "a") as nc:
-                value = data_digest(read_flat_netcdf(nc))
-                nc.setncattr(DIGEST_ATTR, value)
+                nc.setncattr(DIGEST_ATTR, data_digest(read_flat_netcdf(nc)))
         else:
             obj.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
         _readable(tmp)

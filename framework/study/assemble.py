@@ -13,7 +13,7 @@ import hashlib
 import json
 import os
 import platform
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -124,13 +124,17 @@ def reference_targets(study: Study, out: Path) -> dict[tuple, float]:
 
 def assemble_study(study: Study, out_dir: str | os.PathLike, tasks: list[RunTask] | None = None,
                    points: list[RunPoint] | None = None, *, computed: Iterable[str] = (),
-                   reused: Iterable[str] = ()) -> StudyOutcome:
+                   reused: Iterable[str] = (), in_memory: Mapping[str, Any] | None = None) -> StudyOutcome:
     """Build ``results.nc``, the tables and the figures from the run files in ``out_dir/runs``.
 
     The equivalent fuel of every run is recomputed here with the study's
     equivalence factor: the reference strategy's costate for the same cycle,
     scenario and sweep point, or the vehicle's default
     (``vehicle.equivalence_factor``) when the reference has none.
+
+    ``in_memory`` are runs already in memory by run id (the runner's, whose
+    files it has just written: the same values as read back); the others
+    are read from their files.
     """
 
     out = Path(out_dir)
@@ -144,6 +148,9 @@ def assemble_study(study: Study, out_dir: str | os.PathLike, tasks: list[RunTask
         path = run_file_path(out, run_id)
         if not path.is_file():
             missing.append(run_id)
+            continue
+        if in_memory is not None and run_id in in_memory:
+            loaded[run_id] = in_memory[run_id]
             continue
         loaded[run_id], _ = read_run(path)
     if missing:

@@ -59,6 +59,7 @@ def run_study(study: Study, out_dir: str | os.PathLike | None = None, *, executo
     file_attrs = {"study_name": study.name, "emsbench_version": __version__}
     computed: list[str] = []
     reused: list[str] = []
+    kept = ResultCache()  # the runs computed here, for the assembly (it need not read them back)
     n_failed = 0
     bar = None
     total = len(study.expand(AnyTarget() if study.matches_reference else None)[0])
@@ -97,6 +98,7 @@ def run_study(study: Study, out_dir: str | os.PathLike | None = None, *, executo
                         f"{total} runs are saved in {out / 'runs'}; not saved: {named}; fix the folder and "
                         f"continue with --resume -o {out}") from None
                 computed.append(task.run_id)
+                kept.add(task.run_id, result)
                 if result.status in ("failed", "infeasible"):
                     n_failed += 1
                 if bar is not None:
@@ -111,7 +113,23 @@ def run_study(study: Study, out_dir: str | os.PathLike | None = None, *, executo
     finally:
         if bar is not None:
             bar.close()
-    return assemble_study(study, out, tasks, points, computed=computed, reused=reused)
+    return assemble_study(study, out, tasks, points, computed=computed, reused=reused, in_memory=kept)
+
+
+class ResultCache(dict):
+    """Run results kept in memory after their run file is written, up to `max_bytes` of time series
+    [bytes] (512 MiB: about 1800 runs of WLTC class 3b); the assembly reads the others from their files."""
+
+    def __init__(self, max_bytes: int = 2**29) -> None:
+        super().__init__()
+        self.max_bytes = max_bytes
+        self.bytes = 0
+
+    def add(self, run_id: str, result: RunResult) -> None:
+        size = int(result.timeseries.nbytes) if result.timeseries is not None else 0
+        if self.bytes + size <= self.max_bytes:
+            self[run_id] = result
+            self.bytes += size
 
 
 class StudyWriteError(EmsbenchError):
