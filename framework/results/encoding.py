@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import netCDF4
@@ -135,7 +136,8 @@ def pack_timeseries(ts: xr.Dataset) -> xr.Dataset:
     groups: dict[str, list[tuple[str, np.ndarray]]] = {}
     layout = []
     kept = {}
-    for name, da in ts.data_vars.items():
+    for name in ts.data_vars:
+        da = ts.variables[name]
         values = np.asarray(da.values)
         if da.dims != ("time",) or values.dtype.kind not in "biuf":
             kept[name] = da
@@ -152,7 +154,7 @@ def pack_timeseries(ts: xr.Dataset) -> xr.Dataset:
               **{f"{key}_name": (f"{key}_name", np.array([n for n, _ in rows], dtype=object))
                  for key, rows in groups.items()}}
     attrs = {**ts.attrs, TIMESERIES_LAYOUT_ATTR: json.dumps(layout, allow_nan=True)}
-    return xr.Dataset({**data, **{k: da.variable for k, da in kept.items()}}, coords=coords, attrs=attrs)
+    return xr.Dataset({**data, **kept}, coords=coords, attrs=attrs)
 
 
 def unpack_timeseries(ds: xr.Dataset) -> xr.Dataset:
@@ -238,6 +240,23 @@ def write_flat_netcdf(ds: xr.Dataset, nc: netCDF4.Dataset) -> None:
 def read_flat_netcdf(nc: netCDF4.Dataset) -> xr.Dataset:
     """The dataset in the open file `nc`, values as stored (no masking or scaling), as
     :func:`write_flat_netcdf` wrote it; also reads run files written by xarray."""
+    flat = read_flat_variables(nc)
+    variables, coord_names = dict(flat.variables), flat.coord_names
+    coords = {k: variables.pop(k) for k in list(variables) if k in coord_names or variables[k].dims == (k,)}
+    return xr.Dataset(variables, coords=coords, attrs=flat.attrs)
+
+
+@dataclass
+class FlatFile:
+    """The variables and attributes of a flat NetCDF file, without building a Dataset."""
+
+    variables: dict[str, xr.Variable]
+    attrs: dict[str, Any]
+    coord_names: set[str]
+
+
+def read_flat_variables(nc: netCDF4.Dataset) -> FlatFile:
+    """What :func:`read_flat_netcdf` reads, before the Dataset is built (enough for a digest)."""
     nc.set_auto_maskandscale(False)
     attrs = {k: nc.getncattr(k) for k in nc.ncattrs()}
     coord_names = set(str(attrs.pop("coordinates", "")).split())
@@ -247,5 +266,4 @@ def read_flat_netcdf(nc: netCDF4.Dataset) -> xr.Dataset:
         var_attrs = {k: var.getncattr(k) for k in var.ncattrs()}
         coord_names.update(str(var_attrs.pop("coordinates", "")).split())
         variables[name] = xr.Variable(var.dimensions, values, var_attrs)
-    coords = {k: variables.pop(k) for k in list(variables) if k in coord_names or variables[k].dims == (k,)}
-    return xr.Dataset(variables, coords=coords, attrs=attrs)
+    return FlatFile(variables, attrs, coord_names)

@@ -33,6 +33,7 @@ from emsbench.results.encoding import (
     pack_info,
     pack_timeseries,
     read_flat_netcdf,
+    read_flat_variables,
     stored_integer_dtype,
     tree_encoding,
     unpack_info,
@@ -510,7 +511,11 @@ DIGEST_ATTR = "data_sha256"
 
 
 def data_digest(ds: xr.Dataset) -> str:
-    """SHA-256 of a dataset's variables and attributes as read from its file (the digest itself excluded)."""
+    """SHA-256 of a dataset's variables and attributes as read from its file (the digest itself excluded).
+
+    `ds` is anything with ``variables`` and ``attrs`` (a Dataset, or
+    :class:`~emsbench.results.encoding.FlatFile`).
+    """
     h = hashlib.sha256()
     for name in sorted(ds.variables):
         var = ds.variables[name]
@@ -581,7 +586,7 @@ def _write_netcdf_atomic(obj, path: str | os.PathLike, digest: bool = False,
         if digest:
             with netCDF4.Dataset(tmp, "w", format="NETCDF4") as nc:
                 write_flat_netcdf(obj, nc)
-                nc.setncattr(DIGEST_ATTR, data_digest(read_flat_netcdf(nc)))
+                nc.setncattr(DIGEST_ATTR, data_digest(read_flat_variables(nc)))
         else:
             obj.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
         _readable(tmp)
