@@ -315,7 +315,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--case", action="append", metavar="STRATEGY/CYCLE", help="run only this case (repeatable; "
                    "skips the grid convergence)")
     p.add_argument("--no-convergence", action="store_true", help="skip the grid convergence of global_dp")
-    p.add_argument("--study-overhead", type=_workers, nargs="?", const=100, metavar="RUNS",
+    p.add_argument("--study-overhead", type=_run_count, nargs="?", const=100, metavar="RUNS",
                    help="instead: a study of RUNS variants of baseline_cdcs on UDDS (default 100; the target is "
                         "set for 1000): runs per second and the time beyond the strategies per run")
     p.add_argument("--study-workers", type=_workers, default=2, metavar="N",
@@ -349,6 +349,16 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.json:
         print(f"written: {write_json(records, args.json)}")
     return 0
+
+
+def _run_count(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of runs, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {n}")
+    return n
 
 
 def _bench_study_overhead(args: argparse.Namespace) -> int:
