@@ -12,6 +12,7 @@ import sys
 import time
 from pathlib import Path
 
+import netCDF4
 import numpy as np
 import pytest
 import xarray as xr
@@ -139,13 +140,15 @@ def test_resume_redoes_a_damaged_run_file(uninterrupted, tmp_path):
     _, err = proc.communicate(timeout=600)
     assert proc.returncode == 0, err
     victim = sorted((out / "runs").glob("baseline_cdcs--nedc--cs*.nc"))[0]
-    result, _ = read_run(victim)
-    soc = np.asarray(result.timeseries["soc"].values, dtype="<f8")
-    data = bytearray(victim.read_bytes())
-    pos = data.find(soc[2:4].tobytes())
-    assert pos > 0
-    data[pos + 3] ^= 0x10  # one bit of one stored SoC value
-    victim.write_bytes(data)
+    # one bit of one stored SoC value (the time series are compressed: changed through the file's API, so the
+    # file stays readable and only the digest can tell)
+    with netCDF4.Dataset(victim, "a") as nc:
+        names = list(nc.variables["timeseries_float64_name"][:])
+        var = nc.variables["timeseries_float64"]
+        row = np.array(var[names.index("soc")], dtype="<f8")
+        row.view("<u8")[2] ^= np.uint64(0x10 << 24)
+        var[names.index("soc")] = row
+    assert read_run(victim)[0].timeseries["soc"].values[2] == row[2]  # stored, and unlike the digest
     proc = _start(study, out, "--resume")
     outp, err = proc.communicate(timeout=600)
     assert proc.returncode == 0, err
