@@ -39,6 +39,12 @@ from typing import Any
 import numpy as np
 
 from emsbench.executors import LocalExecutor
+from emsbench.problem import Scenario
+from emsbench.registry import make_strategy, resolve_cycle, resolve_vehicle
+from emsbench.results import open_results
+from emsbench.solve import build_problem
+from emsbench.study import load_study, run_study
+from emsbench.study.assemble import assemble_study
 from emsbench.text import format_table
 
 #: Default number of runs of ``emsbench bench --study-overhead`` without a count.
@@ -72,10 +78,6 @@ def _bytes(path: Path) -> int:
 def run_study_overhead(runs: int = DEFAULT_RUNS, workers: int = 2, cycle: str = "udds",
                        progress=None) -> dict[str, Any]:
     """Run the overhead study (see the module docstring) and return its record."""
-    from emsbench.results import open_results
-    from emsbench.study import load_study, run_study
-    from emsbench.study.assemble import assemble_study
-
     if runs < 1 or workers < 1:
         raise ValueError("runs and workers must be >= 1")
     with tempfile.TemporaryDirectory(prefix="emsbench-study-overhead-") as tmp:
@@ -121,10 +123,6 @@ def run_study_overhead(runs: int = DEFAULT_RUNS, workers: int = 2, cycle: str = 
 
 def _strategy_cpu_s(runs: int, cycle: str) -> float:
     """Mean processor time [s] of one ``baseline_cdcs`` solve at three of the sweep's option values."""
-    from emsbench.problem import Scenario
-    from emsbench.registry import make_strategy, resolve_cycle, resolve_vehicle
-    from emsbench.solve import build_problem
-
     problem = build_problem(resolve_cycle(cycle), resolve_vehicle("spa_t8"), Scenario(0.5, 0.5), 1.0)
     times = []
     for kw in sorted({15.0, 25.0, 35.0} if runs > 2 else {15.0}):
