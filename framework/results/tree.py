@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import netCDF4
 import numpy as np
 import xarray as xr
 import yaml
@@ -25,6 +26,20 @@ import yaml
 from emsbench import __version__
 from emsbench.errors import InputError
 from emsbench.results.compare import delta_soc0_pct, gap_to_optimum_pct
+from emsbench.results.encoding import (
+    INFO_LAYOUT_ATTR,
+    TIMESERIES_LAYOUT_ATTR,
+    mark_discrete,
+    pack_info,
+    pack_timeseries,
+    read_flat_netcdf,
+    read_flat_variables,
+    stored_integer_dtype,
+    tree_encoding,
+    unpack_info,
+    unpack_timeseries,
+    write_flat_netcdf,
+)
 from emsbench.strategy import USABLE_STATUSES
 from emsbench.text import format_table
 from emsbench.vehicle.modes import erad_sync_curve
@@ -124,10 +139,41 @@ def netcdf_name_problem(name: str) -> str | None:
 
 def _unique(values: Sequence) -> list:
     out: list = []
+    seen: set = set()
     for v in values:
-        if v not in out:
-            out.append(v)
+        try:
+            if v in seen:
+                continue
+            seen.add(v)
+        except TypeError:  # unhashable (a list swept as a value): the slow path
+            if v in out:
+                continue
+        out.append(v)
     return out
+
+
+class _IndexOf(dict):
+    """Position of each coordinate value, per dimension: a dict look-up (a study may sweep thousands of points)."""
+
+    def __init__(self, coords: dict[str, list]) -> None:
+        super().__init__({dim: _Positions(values) for dim, values in coords.items()})
+
+
+class _Positions:
+    def __init__(self, values: list) -> None:
+        self.values = values
+        self.hashed: dict = {}
+        for i, v in enumerate(values):
+            try:
+                self.hashed.setdefault(v, i)
+            except TypeError:
+                pass
+
+    def __getitem__(self, value) -> int:
+        try:
+            return self.hashed[value]
+        except (KeyError, TypeError):
+            return self.values.index(value)
 
 
 def build_tree(results: Sequence[RunResult], *, reference_strategy: str | None = None,
@@ -171,9 +217,11 @@ def build_tree(results: Sequence[RunResult], *, reference_strategy: str | None =
     shape = tuple(len(coords[d]) for d in dims)
     ref = reference_strategy or strategies[0]
 
+    index = _IndexOf(coords)
+
     def key(r: RunResult) -> tuple:
-        return (strategies.index(r.strategy), cycles.index(r.cycle), scenarios.index(r.scenario),
-                *(sweep_values[k].index(r.sweep.get(k)) for k in sweep_names))
+        return (index["strategy"][r.strategy], index["cycle"][r.cycle], index["scenario"][r.scenario],
+                *(index[k][r.sweep.get(k)] for k in sweep_names))
 
     arrays = {name: np.full(shape, np.nan) for name in METRIC_VARIABLES if name not in STRING_METRICS}
     strings = {name: np.full(shape, "missing", dtype=object) for name in STRING_METRICS}
@@ -216,18 +264,24 @@ def build_tree(results: Sequence[RunResult], *, reference_strategy: str | None =
                                 **sweep_values, "time_s": ("time", template["time_s"].values,
                                                            dict(template["time_s"].attrs))})
         names = _unique([v for r in runs for v in r.timeseries.data_vars])
+        where = {id(r): (index["strategy"][r.strategy], index["scenario"][r.scenario],
+                         *(index[s][r.sweep.get(s)] for s in sweep_names)) for r in runs}
         for var in names:
             buf = np.full(ts_shape, np.nan)
             attrs_v: dict = {}
+            discrete = []  # an integer or boolean signal: stored as a small integer (results.encoding)
             for r in runs:
                 if var not in r.timeseries:
                     continue
-                k = (strategies.index(r.strategy), scenarios.index(r.scenario),
-                     *(sweep_values[s].index(r.sweep.get(s)) for s in sweep_names))
-                vals = np.asarray(r.timeseries[var].values, dtype=float)
+                k = where[id(r)]
+                raw = np.asarray(r.timeseries.variables[var].values)
+                discrete.append(raw if raw.dtype.kind in "biu" else None)
+                vals = raw.astype(float)
                 buf[k + (slice(0, vals.size),)] = vals
                 attrs_v = dict(r.timeseries[var].attrs)
             ds[var] = (ts_dims, buf, attrs_v)
+            if discrete and all(d is not None for d in discrete):
+                mark_discrete(ds[var].variable, stored_integer_dtype(np.concatenate(discrete)))
         ds.attrs.update({k: v for k, v in template.attrs.items() if k in ("dt_s", "battery_capacity_ah",
                                                                           "coulombic_efficiency")})
         children[f"timeseries/{cyc}"] = ds
@@ -274,9 +328,11 @@ def internals_datasets(results: Sequence[RunResult], strategies: Sequence[str],
     base_dims = ["strategy", "scenario", *sweep_names]
     base_coords = {"strategy": list(strategies), "scenario": list(scenarios), **sweep_values}
 
+    index = _IndexOf({"strategy": list(strategies), "scenario": list(scenarios), **sweep_values})
+
     def pos(r: RunResult) -> tuple:
-        return (list(strategies).index(r.strategy), list(scenarios).index(r.scenario),
-                *(sweep_values[k].index(r.sweep.get(k)) for k in sweep_names))
+        return (index["strategy"][r.strategy], index["scenario"][r.scenario],
+                *(index[k][r.sweep.get(k)] for k in sweep_names))
 
     out: dict[str, xr.Dataset] = {}
     cycles = _unique([r.cycle for r in results])
@@ -311,6 +367,7 @@ def internals_datasets(results: Sequence[RunResult], strategies: Sequence[str],
         dims = ["strategy", "cycle", "scenario", *sweep_names]
         shape = (len(strategies), len(cyc_list), len(scenarios), *sweep_shape)
         terms = _unique([k for r in ledgers for k in r.info["ledger"]])
+        cyc_index = {c: i for i, c in enumerate(cyc_list)}
         ds = xr.Dataset(coords={"strategy": list(strategies), "cycle": cyc_list,
                                 "scenario": list(scenarios), **sweep_values})
         for term in terms:
@@ -318,7 +375,7 @@ def internals_datasets(results: Sequence[RunResult], strategies: Sequence[str],
             for r in ledgers:
                 if term in r.info["ledger"]:
                     k = pos(r)
-                    buf[(k[0], cyc_list.index(r.cycle), *k[1:])] = float(r.info["ledger"][term])
+                    buf[(k[0], cyc_index[r.cycle], *k[1:])] = float(r.info["ledger"][term])
             unit = "J" if term.endswith("_j") else ""
             ds[term] = (dims, buf, {"units": unit, "long_name": f"energy ledger: {term}"})
         out["ledger"] = ds
@@ -390,18 +447,24 @@ def _json_safe(value: Any) -> Any:
 def run_to_dataset(result: RunResult, attrs: dict[str, Any] | None = None) -> xr.Dataset:
     """One run as a NetCDF-safe dataset: time series, info arrays, the rest as JSON attributes.
 
-    The inverse is :func:`run_from_dataset`; floats round-trip exactly.
+    The time series and the 1-D internals are packed into one variable per
+    stored type (:mod:`emsbench.results.encoding`).  The inverse is
+    :func:`run_from_dataset`; values round-trip exactly.
     """
-    ds = result.timeseries.copy() if result.timeseries is not None else xr.Dataset()
+    ds = pack_timeseries(result.timeseries) if result.timeseries is not None else xr.Dataset()
     extra: dict[str, Any] = {}
+    info_arrays: dict[str, np.ndarray] = {}
     for key, value in result.info.items():
         arr = None if isinstance(value, (str, bytes, dict)) or value is None else np.asarray(value)
         if arr is not None and arr.ndim == 1 and arr.dtype.kind in "biuf":
-            ds[_INFO_PREFIX + key] = (f"{_INFO_PREFIX}{key}_index", arr)
+            info_arrays[key] = arr
         elif arr is not None and arr.ndim == 0 and arr.dtype.kind in "biuf":
             extra[key] = arr.item()
         elif isinstance(value, (str, dict)):
             extra[key] = value
+    packed, info_layout = pack_info(info_arrays)
+    if packed:
+        ds = ds.assign(packed)
     metrics = {k: float(v) for k, v in result.metrics.items()}
     ds.attrs.update({
         "run_strategy": result.strategy, "run_cycle": result.cycle, "run_scenario": result.scenario,
@@ -413,6 +476,7 @@ def run_to_dataset(result: RunResult, attrs: dict[str, Any] | None = None) -> xr
         "run_has_timeseries": int(result.timeseries is not None),
         "run_timeseries_attrs": json.dumps(_json_safe(dict(result.timeseries.attrs))
                                            if result.timeseries is not None else {}),
+        INFO_LAYOUT_ATTR: info_layout,
         **(attrs or {}),
     })
     return ds
@@ -422,13 +486,17 @@ def run_from_dataset(ds: xr.Dataset) -> RunResult:
     """Rebuild the :class:`RunResult` written by :func:`run_to_dataset`."""
     a = ds.attrs
     info: dict[str, Any] = json.loads(a.get("run_info", "{}"))
-    for name in list(ds.data_vars):
+    if INFO_LAYOUT_ATTR in a:  # packed (results.encoding)
+        info.update(unpack_info(ds))
+    for name in list(ds.data_vars):  # run files written before the packed layout: one variable each
         if name.startswith(_INFO_PREFIX):
             info[name[len(_INFO_PREFIX):]] = np.asarray(ds[name].values)
     timeseries = None
     if int(a.get("run_has_timeseries", 0)):
-        keep = [v for v in ds.data_vars if not v.startswith(_INFO_PREFIX)]
-        timeseries = ds[keep]
+        if TIMESERIES_LAYOUT_ATTR in a:
+            timeseries = unpack_timeseries(ds)
+        else:
+            timeseries = ds[[v for v in ds.data_vars if not v.startswith(_INFO_PREFIX)]]
         timeseries.attrs = json.loads(a.get("run_timeseries_attrs", "{}"))
     return RunResult(strategy=str(a["run_strategy"]), cycle=str(a["run_cycle"]),
                      scenario=str(a["run_scenario"]), status=str(a["run_status"]),
@@ -443,7 +511,11 @@ DIGEST_ATTR = "data_sha256"
 
 
 def data_digest(ds: xr.Dataset) -> str:
-    """SHA-256 of a dataset's variables and attributes as read from its file (the digest itself excluded)."""
+    """SHA-256 of a dataset's variables and attributes as read from its file (the digest itself excluded).
+
+    `ds` is anything with ``variables`` and ``attrs`` (a Dataset, or
+    :class:`~emsbench.results.encoding.FlatFile`).
+    """
     h = hashlib.sha256()
     for name in sorted(ds.variables):
         var = ds.variables[name]
@@ -461,18 +533,21 @@ def write_run(result: RunResult, path: str | os.PathLike, attrs: dict[str, Any] 
     return _write_netcdf_atomic(run_to_dataset(result, attrs), path, digest=True)
 
 
+def _read_run_dataset(path: str | os.PathLike) -> xr.Dataset:
+    with netCDF4.Dataset(path, "r") as nc:
+        return read_flat_netcdf(nc)
+
+
 def read_run(path: str | os.PathLike) -> tuple[RunResult, dict[str, Any]]:
     """Read a run written by :func:`write_run`: the result and the file's attributes."""
-    with xr.open_dataset(path, engine="netcdf4") as ds:
-        ds = ds.load()
+    ds = _read_run_dataset(path)
     return run_from_dataset(ds), dict(ds.attrs)
 
 
 def run_file_intact(path: str | os.PathLike) -> bool:
     """True if the run file opens and its data match the digest written with it."""
     try:
-        with xr.open_dataset(path, engine="netcdf4") as ds:
-            ds = ds.load()
+        ds = _read_run_dataset(path)
     except Exception:  # noqa: BLE001 - any damage that keeps it from opening
         return False
     return ds.attrs.get(DIGEST_ATTR) == data_digest(ds)
@@ -486,28 +561,34 @@ def _readable(path: str) -> None:
 
 
 def write_results(tree: xr.DataTree, path: str | os.PathLike) -> Path:
-    """Write ``tree`` to NetCDF atomically: a failure leaves no half-written file."""
-    return _write_netcdf_atomic(tree, path)
+    """Write ``tree`` to NetCDF atomically: a failure leaves no half-written file.
+
+    Discrete signals are stored as small integers and large variables
+    compressed, losslessly (:mod:`emsbench.results.encoding`).
+    """
+    return _write_netcdf_atomic(tree, path, encoding=tree_encoding(tree))
 
 
-def _write_netcdf_atomic(obj, path: str | os.PathLike, digest: bool = False) -> Path:
+def _write_netcdf_atomic(obj, path: str | os.PathLike, digest: bool = False,
+                         encoding: dict | None = None) -> Path:
     """Write a Dataset or DataTree to a temporary file beside ``path``, then rename it into place.
 
-    With `digest`, the data are read back from the temporary file and their
-    :func:`data_digest` stored as an attribute before the rename.
+    With `digest` (a run file: a Dataset), it is written with netCDF4 directly
+    (:func:`~emsbench.results.encoding.write_flat_netcdf`), the data are read
+    back from the temporary file and their :func:`data_digest` stored as an
+    attribute before the rename.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
-        obj.to_netcdf(tmp, engine="netcdf4")
         if digest:
-            import netCDF4
-            with xr.open_dataset(tmp, engine="netcdf4") as ds:
-                value = data_digest(ds.load())
-            with netCDF4.Dataset(tmp, "a") as nc:
-                nc.setncattr(DIGEST_ATTR, value)
+            with netCDF4.Dataset(tmp, "w", format="NETCDF4") as nc:
+                write_flat_netcdf(obj, nc)
+                nc.setncattr(DIGEST_ATTR, data_digest(read_flat_variables(nc)))
+        else:
+            obj.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
         _readable(tmp)
         os.replace(tmp, path)
     finally:
