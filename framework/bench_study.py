@@ -42,7 +42,7 @@ from emsbench.executors import LocalExecutor
 from emsbench.problem import Scenario
 from emsbench.registry import make_strategy, resolve_cycle, resolve_vehicle
 from emsbench.results import open_results
-from emsbench.solve import build_problem
+from emsbench.single import build_problem
 from emsbench.study import load_study, run_study
 from emsbench.study.assemble import assemble_study
 from emsbench.text import format_table
