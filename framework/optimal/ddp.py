@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from emsbench.optimal import kernels
 from emsbench.problem import Problem
 
 
@@ -56,27 +57,11 @@ def solve_modes(h_w: np.ndarray, dt_s: float, fuel_j: np.ndarray, batt_j: np.nda
         Mode the vehicle is in before the first interval.
     """
     n, m = h_w.shape
-    stage = h_w * dt_s
-    nxt = np.empty((n, m), dtype=np.int64)
-    value = np.empty((n, m))
-    v = stage[n - 1].copy()
-    value[n - 1] = v
-    nxt[n - 1] = -1
-    rows = np.arange(m)
-    cost = batt_j * lam
-    cost += fuel_j
-    for i in range(n - 2, -1, -1):
-        tot = cost[i + 1] + v
-        a = tot.argmin(axis=1)
-        v = stage[i] + tot[rows, a]
-        nxt[i] = a
-        value[i] = v
-    first = cost[0][initial_mode] + value[0]
-    mode0 = int(np.argmin(first))
-    modes = np.empty(n, dtype=np.int64)
-    modes[0] = mode0
-    for i in range(n - 1):
-        modes[i + 1] = nxt[i, modes[i]]
+    fuel3 = fuel_j if fuel_j.ndim == 3 else np.broadcast_to(fuel_j, (n, m, m))
+    modes, value, first = kernels.ddp_solve(np.ascontiguousarray(h_w, dtype=float), float(dt_s),
+                                            np.ascontiguousarray(fuel3, dtype=float),
+                                            np.ascontiguousarray(batt_j, dtype=float), float(lam), int(initial_mode))
+    mode0 = int(modes[0])
     return ModePath(modes, float(first[mode0]), value)
 
 

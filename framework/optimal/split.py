@@ -40,6 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from emsbench.optimal import kernels
 from emsbench.problem import Problem
 from emsbench.vehicle import components as comp
 
@@ -102,12 +103,13 @@ def minimise(p_fuel_w: np.ndarray, p_ech_w: np.ndarray, admissible: np.ndarray |
 
     ``admissible`` may be None when ``p_fuel_w`` is already +inf at inadmissible candidates.
     """
-    h = p_ech_w * lam
-    h += p_fuel_w
-    if admissible is not None:
-        h[~admissible] = _INF
-    best = np.argmin(h, axis=2)
-    return Hamiltonian(np.take_along_axis(h, best[..., None], axis=2)[..., 0], best)
+    shape = np.broadcast_shapes(np.shape(p_fuel_w), np.shape(p_ech_w))
+    fuel = np.ascontiguousarray(np.broadcast_to(p_fuel_w, shape), dtype=float)
+    ech = np.ascontiguousarray(np.broadcast_to(p_ech_w, shape), dtype=float)
+    adm = (np.ascontiguousarray(np.broadcast_to(admissible, shape), dtype=bool) if admissible is not None
+           else np.ones((1, 1, 1), dtype=bool))
+    h_w, best = kernels.hamiltonian_min(fuel, ech, adm, admissible is not None, float(lam))
+    return Hamiltonian(h_w, best)
 
 
 def _linspace_rows(lo, hi, k):
@@ -229,13 +231,13 @@ def _three_actuator_envelope(p, rows, m, t_drag, t_max, i_lo, i_hi, p_req, braki
         p_isg = np.where(valid, 0.0, _INF)
     j = np.arange(n_ice, dtype=np.int64)
     lat_best_base = j[None, :] * q[:, None]  # (R, n_ice) lattice index of ISG grid point kk = 0
-    flat = (lat_best_base + (np.arange(n_rows) * n_lat)[:, None])[:, :, None] + kk[None, None, :]
     # the arg-min over the ISG grid runs in single precision (it only selects);
     # the selected candidate's power is then taken in double precision
-    p_el = lat_p.astype(np.float32).ravel().take(flat)
-    p_el += p_isg.astype(np.float32)[:, None, :]  # +inf at padded ISG points
-    p_el[p_el < p_elec_min_w] = np.inf  # beyond the battery's charge limit
-    best = p_el.argmin(axis=2)
+    # (+inf at padded ISG points; beyond the battery's charge limit: +inf), compared in numpy's promotion
+    # of float32 with the limit's type
+    lim_w = float(np.asarray(p_elec_min_w, dtype=np.result_type(np.zeros(1, np.float32), p_elec_min_w)))
+    best = kernels.envelope_argmin(np.ascontiguousarray(lat_p), np.ascontiguousarray(p_isg),
+                                   np.ascontiguousarray(lat_best_base), lim_w)
     p_best = (np.take_along_axis(lat_p, lat_best_base + best, axis=1)
               + np.take_along_axis(p_isg, best, axis=1))
     t_isg_best = np.take_along_axis(t_isg_grid, best, axis=1)

@@ -1,0 +1,177 @@
+"""Compiled kernels of the optimisers' sequential loops (numba).
+
+The DDP recursion over intervals (thesis eq. 5.5), the minimisation of the
+Hamiltonian over the split candidates (eq. 5.16) and the arg-min of the
+three-actuator envelope are loops whose numpy form materialises large
+temporary arrays or calls numpy thousands of times per solve.  Each kernel
+here performs exactly the floating-point operations of the numpy expression
+it replaces, in the same order and on the same operands (no fast-math, no
+fused multiply-add, float64 where numpy used float64), so its results are
+bit-identical; the docstrings name the expression.
+
+Arg-min follows numpy: the first minimum, or the first NaN if there is one.
+
+The kernels are compiled on first use and cached on disk next to this module
+(``__pycache__``) or, where that is not writable, in numba's user-wide cache
+(``NUMBA_CACHE_DIR`` sets another folder); without any writable cache folder
+they are compiled in every process.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+
+def _jit(func):
+    """``numba.njit`` with an on-disk cache where one can be written (the same machine code either way)."""
+    try:
+        return numba.njit(cache=True, nogil=True)(func)
+    except RuntimeError:  # no writable cache location: compile in each process
+        return numba.njit(cache=False, nogil=True)(func)
+
+
+@_jit
+def argmin_first(x):
+    """``int(np.argmin(x))`` of a 1-D array."""
+    best = 0
+    best_v = x[0]
+    if math.isnan(best_v):
+        return 0
+    for k in range(1, x.size):
+        t = x[k]
+        if math.isnan(t):
+            return k
+        if t < best_v:
+            best = k
+            best_v = t
+    return best
+
+
+@_jit
+def ddp_solve(h_w, dt_s, fuel_j, batt_j, lam, initial_mode):
+    """Backward recursion of the mode DDP (eq. 5.5) and its read-out; ``fuel_j``, ``batt_j`` (N, M, M).
+
+    Same as, with ``stage = h_w * dt_s`` and ``cost = batt_j * lam + fuel_j``::
+
+        v = stage[n - 1]
+        for i in range(n - 2, -1, -1):
+            tot = cost[i + 1] + v
+            a = tot.argmin(axis=1)
+            v = stage[i] + tot[rows, a]
+
+    then ``first = cost[0][initial_mode] + value[0]``, ``modes[0] = first.argmin()`` and
+    ``modes[i + 1] = nxt[i, modes[i]]``.  Returns (modes (N,), cost-to-go (N, M), first (M,)).
+    """
+    n, m = h_w.shape
+    nxt = np.empty((n, m), dtype=np.int64)
+    value = np.empty((n, m))
+    v = np.empty(m)
+    for b in range(m):
+        v[b] = h_w[n - 1, b] * dt_s
+        value[n - 1, b] = v[b]
+        nxt[n - 1, b] = -1
+    v_new = np.empty(m)
+    for i in range(n - 2, -1, -1):
+        for a in range(m):
+            best = 0
+            best_v = batt_j[i + 1, a, 0] * lam + fuel_j[i + 1, a, 0] + v[0]
+            if not math.isnan(best_v):
+                for b in range(1, m):
+                    t = batt_j[i + 1, a, b] * lam + fuel_j[i + 1, a, b] + v[b]
+                    if math.isnan(t):  # NaN: numpy's arg-min stops at the first one
+                        best = b
+                        best_v = t
+                        break
+                    if t < best_v:
+                        best = b
+                        best_v = t
+            nxt[i, a] = best
+            v_new[a] = h_w[i, a] * dt_s + best_v
+        for a in range(m):
+            v[a] = v_new[a]
+            value[i, a] = v[a]
+    first = np.empty(m)
+    for b in range(m):
+        first[b] = batt_j[0, initial_mode, b] * lam + fuel_j[0, initial_mode, b] + value[0, b]
+    modes = np.empty(n, dtype=np.int64)
+    modes[0] = argmin_first(first)
+    for i in range(n - 1):
+        modes[i + 1] = nxt[i, modes[i]]
+    return modes, value, first
+
+
+@_jit
+def hamiltonian_min(p_fuel_w, p_ech_w, admissible, use_admissible, lam):
+    """Minimised Hamiltonian over the candidates (eq. 5.16), ties to the lowest index.
+
+    Same as ``h = p_ech_w * lam; h += p_fuel_w; h[~admissible] = inf`` (the
+    last only with ``use_admissible``), then ``best = h.argmin(axis=2)`` and
+    ``h_w = h[best]``; arrays (N, M, K).  Returns (h_w (N, M), best (N, M)).
+    """
+    n, m, k = p_fuel_w.shape
+    h_w = np.empty((n, m))
+    best = np.empty((n, m), dtype=np.int64)
+    for i in range(n):
+        for j in range(m):
+            b = 0
+            bv = np.inf
+            for c in range(k):
+                t = p_ech_w[i, j, c] * lam + p_fuel_w[i, j, c]
+                if use_admissible and not admissible[i, j, c]:
+                    t = np.inf
+                if math.isnan(t):
+                    b = c
+                    bv = t
+                    break
+                if c == 0 or t < bv:
+                    b = c
+                    bv = t
+            h_w[i, j] = bv
+            best[i, j] = b
+    return h_w, best
+
+
+@_jit
+def envelope_argmin(lat_p, p_isg, lat_best_base, p_elec_min_w):
+    """Arg-min over the ISG grid of the three-actuator envelope, in single precision (it only selects).
+
+    Same as::
+
+        flat = (lat_best_base + (arange(R) * n_lat)[:, None])[:, :, None] + kk[None, None, :]
+        p_el = lat_p.astype(float32).ravel().take(flat)
+        p_el += p_isg.astype(float32)[:, None, :]
+        p_el[p_el < p_elec_min_w] = inf
+        best = p_el.argmin(axis=2)
+
+    with ``lat_p`` (R, n_lat), ``p_isg`` (R, K), ``lat_best_base`` (R, J); ``p_elec_min_w`` [W] is given as
+    the float64 value of the limit in the type numpy compares it in (float32 for a Python float), so the
+    float32 sums are compared exactly as numpy does.  Returns best (R, J).
+    """
+    n_rows, n_j = lat_best_base.shape
+    k_w = p_isg.shape[1]
+    lim = p_elec_min_w
+    inf32 = np.float32(np.inf)
+    best = np.empty((n_rows, n_j), dtype=np.int64)
+    isg32 = np.empty(k_w, dtype=np.float32)
+    for r in range(n_rows):
+        for kk in range(k_w):
+            isg32[kk] = np.float32(p_isg[r, kk])
+        for j in range(n_j):
+            base = lat_best_base[r, j]
+            b = 0
+            bv = inf32
+            for kk in range(k_w):
+                t = np.float32(lat_p[r, base + kk]) + isg32[kk]
+                if t < lim:
+                    t = inf32
+                if math.isnan(t):
+                    b = kk
+                    break
+                if kk == 0 or t < bv:
+                    b = kk
+                    bv = t
+            best[r, j] = b
+    return best
