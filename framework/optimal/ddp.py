@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from emsbench.optimal import kernels
+from emsbench import kernels
 from emsbench.problem import Problem
 
 

@@ -58,6 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from emsbench.errors import InfeasibleError, InputError
+from emsbench.kernels import value_interp
 from emsbench.limits import memory_limit_bytes
 from emsbench.optimal.extended import _transition_kinds, transition_battery
 from emsbench.optimal.split import SplitTable
@@ -170,41 +171,12 @@ class ValueFunction:
         boundary point and the upper grid point.  ``x`` must lie in the
         window (callers mask the rest).
         """
-        m = values.shape[1]
-        with np.errstate(invalid="ignore"):
-            pos = (x - self.s0) / self.h
-            pos = np.where(pos >= 0.0, pos, 0.0)  # NaN and below-window queries: masked by the callers
-            j = np.minimum(pos.astype(np.int64), self.n - 2)
-            f = pos - j
-            idx = j * m + cols
-            flat = values.reshape(-1)
-            lo = np.take(flat, idx)
-            hi = np.take(flat, idx + m)
-            out = hi - lo
-            out *= f
-            out += lo
-        bad = ~(out < _INF)  # inf or NaN: an infeasible neighbour, handled on this (small) subset
-        if bad.any():
-            shape = out.shape
-            out = out.reshape(-1)
-            sel = np.flatnonzero(bad)
-            xb = np.broadcast_to(x, shape).reshape(-1)[sel]
-            cb = np.broadcast_to(cols, shape).reshape(-1)[sel]
-            jb, fb = np.broadcast_to(j, shape).reshape(-1)[sel], np.broadcast_to(f, shape).reshape(-1)[sel]
-            lob, hib = lo.reshape(-1)[sel], hi.reshape(-1)[sel]
-            bc, vbc = b[cb], vb[cb]
-            s_lo = self.s0 + jb * self.h
-            with np.errstate(invalid="ignore", divide="ignore"):
-                g = (xb - bc) / np.maximum(s_lo + self.h - bc, 1e-300)
-                from_b = np.where(g > 0.0, vbc + g * (hib - vbc), vbc)
-            # on a feasible grid point its own value; in the boundary's cell (lower point below the
-            # boundary) from the boundary point; an infeasible point above the boundary (a hole the
-            # window's top can leave) stays infeasible
-            res = np.where(np.isfinite(lob) & (fb <= 0.0), lob,
-                           np.where(~np.isfinite(lob) & (s_lo < bc) & (xb >= bc - 1e-12), from_b, _INF))
-            out[sel] = np.where(res < _INF, res, _INF)
-            out = out.reshape(shape)
-        return out
+        xb, cb = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(cols, dtype=np.int64))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out = value_interp(np.ascontiguousarray(values), np.ascontiguousarray(b, dtype=float),
+                               np.ascontiguousarray(vb, dtype=float), xb.ravel(), cb.ravel(), float(self.s0),
+                               float(self.h), int(self.n))
+        return out.reshape(xb.shape)
 
 
 @dataclass

@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from emsbench.kernels import bilinear
+
 
 def _check_axis(axis: np.ndarray, what: str) -> np.ndarray:
     axis = np.asarray(axis, dtype=float)
@@ -74,18 +76,6 @@ class Map2D:
         object.__setattr__(self, "z", z)
 
     def __call__(self, x, y):
-        x = np.clip(np.asarray(x, dtype=float), self.x[0], self.x[-1])
-        y = np.clip(np.asarray(y, dtype=float), self.y[0], self.y[-1])
-        i = np.clip(np.searchsorted(self.x, x, side="right") - 1, 0, self.x.size - 2)
-        j = np.clip(np.searchsorted(self.y, y, side="right") - 1, 0, self.y.size - 2)
-        x0, x1 = self.x[i], self.x[i + 1]
-        y0, y1 = self.y[j], self.y[j + 1]
-        u = (x - x0) / (x1 - x0)
-        w = (y - y0) / (y1 - y0)
-        z = self.z.ravel()
-        ny = self.y.size
-        k = i * ny + j
-        z00, z10, z01, z11 = z[k], z[k + ny], z[k + 1], z[k + ny + 1]
-        a = z00 + u * (z10 - z00)
-        b = z01 + u * (z11 - z01)
-        return a + w * (b - a)
+        xb, yb = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        out = bilinear(self.x, self.y, self.z, xb.ravel(), yb.ravel())
+        return out.reshape(xb.shape) if xb.ndim else out[0]

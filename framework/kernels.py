@@ -1,9 +1,10 @@
-"""Compiled kernels of the optimisers' sequential loops (numba).
+"""Compiled kernels of the optimisers' loops and of the map look-ups (numba).
 
 The DDP recursion over intervals (thesis eq. 5.5), the minimisation of the
-Hamiltonian over the split candidates (eq. 5.16) and the arg-min of the
-three-actuator envelope are loops whose numpy form materialises large
-temporary arrays or calls numpy thousands of times per solve.  Each kernel
+Hamiltonian over the split candidates (eq. 5.16), the arg-min of the
+three-actuator envelope and the bilinear map look-up are loops whose numpy
+form materialises large temporary arrays or calls numpy thousands of times
+per solve.  Each kernel
 here performs exactly the floating-point operations of the numpy expression
 it replaces, in the same order and on the same operands (no fast-math, no
 fused multiply-add, float64 where numpy used float64), so its results are
@@ -175,3 +176,113 @@ def envelope_argmin(lat_p, p_isg, lat_best_base, p_elec_min_w):
                     bv = t
             best[r, j] = b
     return best
+
+
+@_jit
+def _axis_cell(axis, v):
+    """``clip(searchsorted(axis, v, side="right") - 1, 0, axis.size - 2)`` for a clipped query ``v``."""
+    n = axis.size
+    if math.isnan(v):
+        return n - 2
+    lo = 0
+    hi = n
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if axis[mid] <= v:
+            lo = mid + 1
+        else:
+            hi = mid
+    i = lo - 1
+    if i < 0:
+        return 0
+    if i > n - 2:
+        return n - 2
+    return i
+
+
+@_jit
+def _clip(v, lo, hi):
+    """``np.clip`` of a scalar (NaN stays NaN)."""
+    if v < lo:
+        return lo
+    if v > hi:
+        return hi
+    return v
+
+
+@_jit
+def bilinear(ax_x, ax_y, z, xq, yq):
+    """Bilinear look-up of :class:`emsbench.vehicle.maps.Map2D` at flat queries ``xq``, ``yq`` (clipped).
+
+    Same operations as ``Map2D.__call__``: ``u = (x - x0) / (x1 - x0)``, ``a = z00 + u (z10 - z00)``,
+    ``b = z01 + u (z11 - z01)``, ``a + w (b - a)``.
+    """
+    n = xq.size
+    out = np.empty(n)
+    x_lo, x_hi = ax_x[0], ax_x[ax_x.size - 1]
+    y_lo, y_hi = ax_y[0], ax_y[ax_y.size - 1]
+    for q in range(n):
+        x = _clip(xq[q], x_lo, x_hi)
+        y = _clip(yq[q], y_lo, y_hi)
+        i = _axis_cell(ax_x, x)
+        j = _axis_cell(ax_y, y)
+        x0 = ax_x[i]
+        x1 = ax_x[i + 1]
+        y0 = ax_y[j]
+        y1 = ax_y[j + 1]
+        u = (x - x0) / (x1 - x0)
+        w = (y - y0) / (y1 - y0)
+        z00 = z[i, j]
+        z10 = z[i + 1, j]
+        z01 = z[i, j + 1]
+        z11 = z[i + 1, j + 1]
+        a = z00 + u * (z10 - z00)
+        b = z01 + u * (z11 - z01)
+        out[q] = a + w * (b - a)
+    return out
+
+
+@_jit
+def value_interp(values, b, vb, x, cols, s0, h, n_points):
+    """Cost-to-go look-up of :class:`emsbench.optimal.global_dp.ValueFunction` at flat queries.
+
+    Same operations as its numpy form: ``pos = (x - s0) / h`` (0 where not >= 0),
+    ``j = min(int(pos), n - 2)``, ``f = pos - j``, ``(hi - lo) f + lo`` on the grid, and where that is
+    not below +inf the boundary rule (from the grid point, from the boundary point, or +inf).
+    """
+    n = x.size
+    out = np.empty(n)
+    inf = np.inf
+    for q in range(n):
+        xq = x[q]
+        c = cols[q]
+        pos = (xq - s0) / h
+        if not pos >= 0.0:
+            pos = 0.0
+        j = int(pos)
+        if j > n_points - 2:  # noqa: PLR1730 (the numpy form's order, NaN rules as there)
+            j = n_points - 2
+        f = pos - j
+        lo = values[j, c]
+        hi = values[j + 1, c]
+        o = hi - lo
+        o *= f
+        o += lo
+        if not o < inf:
+            bc = b[c]
+            vbc = vb[c]
+            s_lo = s0 + j * h
+            d = s_lo + h - bc
+            if d < 1e-300:  # noqa: PLR1730 (np.maximum keeps a NaN; max() would not)
+                d = 1e-300
+            g = (xq - bc) / d
+            from_b = vbc + g * (hi - vbc) if g > 0.0 else vbc
+            if math.isfinite(lo) and f <= 0.0:
+                res = lo
+            elif not math.isfinite(lo) and s_lo < bc and xq >= bc - 1e-12:
+                res = from_b
+            else:
+                res = inf
+            o = res if res < inf else inf  # noqa: FURB136 (NaN -> +inf)
+        out[q] = o
+    return out
