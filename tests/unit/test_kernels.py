@@ -1,0 +1,164 @@
+"""The compiled kernels against the numpy expressions they replace: bit for bit, NaN, inf and ties included."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from emsbench import kernels
+from emsbench.optimal.global_dp import ValueFunction
+from emsbench.vehicle.maps import Map2D
+
+# values with ties, infinities and NaN, as the cost arrays hold them
+_special = st.sampled_from([0.0, 1.0, 1.0, -2.5, np.inf, -np.inf, np.nan, 1e300])
+_value = st.one_of(st.floats(-1e6, 1e6, allow_nan=False), _special)
+
+
+def _array(draw, shape):
+    return np.array(draw(st.lists(_value, min_size=int(np.prod(shape)), max_size=int(np.prod(shape))))).reshape(shape)
+
+
+def _ddp_numpy(h_w, dt_s, fuel_j, batt_j, lam, initial_mode):
+    """The recursion as ddp.solve_modes wrote it before the kernel."""
+    n, m = h_w.shape
+    stage = h_w * dt_s
+    nxt = np.empty((n, m), dtype=np.int64)
+    value = np.empty((n, m))
+    v = stage[n - 1].copy()
+    value[n - 1] = v
+    rows = np.arange(m)
+    cost = batt_j * lam
+    cost += fuel_j
+    for i in range(n - 2, -1, -1):
+        tot = cost[i + 1] + v
+        a = tot.argmin(axis=1)
+        v = stage[i] + tot[rows, a]
+        nxt[i] = a
+        value[i] = v
+    first = cost[0][initial_mode] + value[0]
+    modes = np.empty(n, dtype=np.int64)
+    modes[0] = int(np.argmin(first))
+    for i in range(n - 1):
+        modes[i + 1] = nxt[i, modes[i]]
+    return modes, value, first
+
+
+@given(st.data())
+@settings(max_examples=80, deadline=None)
+def test_ddp_kernel_is_the_numpy_recursion(data):
+    n, m = data.draw(st.integers(1, 6)), data.draw(st.integers(1, 5))
+    h = _array(data.draw, (n, m))
+    fuel = _array(data.draw, (n, m, m))
+    batt = _array(data.draw, (n, m, m))
+    lam = data.draw(st.sampled_from([0.0, 0.7, 2.5, -1.0]))
+    init = data.draw(st.integers(0, m - 1))
+    with np.errstate(invalid="ignore", over="ignore"):
+        want = _ddp_numpy(h, 1.0, fuel, batt, lam, init)
+    got = kernels.ddp_solve(h, 1.0, fuel, batt, lam, init)
+    for w, g in zip(want, got):
+        assert np.array_equal(w, g, equal_nan=True)
+
+
+@given(st.data())
+@settings(max_examples=80, deadline=None)
+def test_hamiltonian_kernel_is_the_numpy_minimum(data):
+    shape = (data.draw(st.integers(1, 3)), data.draw(st.integers(1, 3)), data.draw(st.integers(1, 6)))
+    fuel, ech = _array(data.draw, shape), _array(data.draw, shape)
+    adm = np.array(data.draw(st.lists(st.booleans(), min_size=int(np.prod(shape)),
+                                      max_size=int(np.prod(shape))))).reshape(shape)
+    lam = data.draw(st.sampled_from([0.0, 0.7, 2.5, -1.0]))
+    with np.errstate(invalid="ignore", over="ignore"):
+        h = ech * lam
+        h += fuel
+    h[~adm] = np.inf
+    best = np.argmin(h, axis=2)
+    h_w, got = kernels.hamiltonian_min(fuel, ech, adm, True, lam)
+    assert np.array_equal(got, best)
+    assert np.array_equal(h_w, np.take_along_axis(h, best[..., None], axis=2)[..., 0], equal_nan=True)
+
+
+@given(st.data())
+@settings(max_examples=100, deadline=None)
+def test_envelope_kernel_is_the_float32_numpy_argmin(data):
+    n_rows, n_j, k_w, q = (data.draw(st.integers(1, 3)), data.draw(st.integers(1, 4)), data.draw(st.integers(1, 5)),
+                           data.draw(st.integers(0, 2)))
+    n_lat = (n_j - 1) * q + k_w
+    lat_p = _array(data.draw, (n_rows, n_lat))
+    p_isg = _array(data.draw, (n_rows, k_w))
+    base = np.broadcast_to(np.arange(n_j, dtype=np.int64)[None, :] * q, (n_rows, n_j)).copy()
+    limit = data.draw(st.sampled_from([-5000.0, 0.1, -1e-7, 123456.789]))
+    flat = (base + (np.arange(n_rows) * n_lat)[:, None])[:, :, None] + np.arange(k_w)[None, None, :]
+    with np.errstate(invalid="ignore", over="ignore"):
+        p_el = lat_p.astype(np.float32).ravel().take(flat)
+        p_el += p_isg.astype(np.float32)[:, None, :]
+    p_el[p_el < limit] = np.inf
+    lim = float(np.asarray(limit, dtype=np.result_type(np.zeros(1, np.float32), limit)))
+    assert np.array_equal(kernels.envelope_argmin(lat_p, p_isg, base, lim), p_el.argmin(axis=2))
+
+
+def _bilinear_numpy(m: Map2D, x, y):
+    """Map2D.__call__ as numpy wrote it before the kernel."""
+    x = np.clip(np.asarray(x, dtype=float), m.x[0], m.x[-1])
+    y = np.clip(np.asarray(y, dtype=float), m.y[0], m.y[-1])
+    i = np.clip(np.searchsorted(m.x, x, side="right") - 1, 0, m.x.size - 2)
+    j = np.clip(np.searchsorted(m.y, y, side="right") - 1, 0, m.y.size - 2)
+    u = (x - m.x[i]) / (m.x[i + 1] - m.x[i])
+    w = (y - m.y[j]) / (m.y[j + 1] - m.y[j])
+    z, ny = m.z.ravel(), m.y.size
+    k = i * ny + j
+    a = z[k] + u * (z[k + ny] - z[k])
+    b = z[k + 1] + u * (z[k + ny + 1] - z[k + 1])
+    return a + w * (b - a)
+
+
+def test_map2d_kernel_is_the_numpy_lookup():
+    rng = np.random.default_rng(7)
+    m = Map2D(np.cumsum(rng.uniform(0.1, 3.0, 9)), np.cumsum(rng.uniform(0.1, 3.0, 13)) - 10.0,
+              rng.normal(0, 100, (9, 13)))
+    x = np.concatenate((rng.uniform(-2, 30, 4000), m.x, [m.x[0] - 1, m.x[-1] + 1]))
+    y = np.concatenate((rng.uniform(-15, 30, 4000), m.y[: 9].repeat(1), m.y[:2], [np.nan] * 9))
+    y = y[: x.size]
+    assert np.array_equal(m(x, y), _bilinear_numpy(m, x, y), equal_nan=True)
+    xx, yy = x[:60].reshape(6, 10), y[:10]  # broadcasting and a scalar keep numpy's shapes
+    assert np.array_equal(m(xx, yy), _bilinear_numpy(m, xx, yy))
+    assert np.ndim(m(3.0, 1.0)) == 0 and m(3.0, 1.0) == _bilinear_numpy(m, 3.0, 1.0)
+
+
+def _value_numpy(vf: ValueFunction, values, b, vb, x, cols):
+    """ValueFunction.__call__ as numpy wrote it before the kernel."""
+    m = values.shape[1]
+    with np.errstate(invalid="ignore"):
+        pos = (x - vf.s0) / vf.h
+        pos = np.where(pos >= 0.0, pos, 0.0)
+        j = np.minimum(pos.astype(np.int64), vf.n - 2)
+        f = pos - j
+        flat = values.reshape(-1)
+        lo, hi = np.take(flat, j * m + cols), np.take(flat, j * m + cols + m)
+        out = (hi - lo) * f + lo
+    bad = ~(out < np.inf)
+    cb, xb = np.broadcast_to(cols, out.shape), np.broadcast_to(x, out.shape)
+    s_lo = vf.s0 + j * vf.h
+    with np.errstate(invalid="ignore", divide="ignore"):
+        g = (xb - b[cb]) / np.maximum(s_lo + vf.h - b[cb], 1e-300)
+        from_b = np.where(g > 0.0, vb[cb] + g * (hi - vb[cb]), vb[cb])
+    res = np.where(np.isfinite(lo) & (f <= 0.0), lo,
+                   np.where(~np.isfinite(lo) & (s_lo < b[cb]) & (xb >= b[cb] - 1e-12), from_b, np.inf))
+    return np.where(bad, np.where(res < np.inf, res, np.inf), out)
+
+
+def test_value_function_kernel_is_the_numpy_interpolation():
+    rng = np.random.default_rng(3)
+    vf = ValueFunction(0.2, 0.6 / 50, 51)
+    values = rng.uniform(0, 500, (51, 4))
+    values[:12, 1] = np.inf  # a boundary inside the grid
+    values[:, 3] = np.inf  # an infeasible column
+    values[30, 2] = np.nan
+    b = np.array([0.2, vf.grid[11] + 0.003, 0.2, np.inf])
+    vb = np.array([values[0, 0], 40.0, values[0, 2], np.inf])
+    x = np.concatenate((rng.uniform(0.19, 0.81, 3000), vf.grid, [np.nan, b[1], b[1] - 1e-13]))
+    cols = rng.integers(0, 4, x.size)
+    assert np.array_equal(vf(values, b, vb, x, cols), _value_numpy(vf, values, b, vb, x, cols), equal_nan=True)
+    xs = x[:40].reshape(10, 4)
+    assert np.array_equal(vf(values, b, vb, xs, np.arange(4)[None, :]),
+                          _value_numpy(vf, values, b, vb, xs, np.arange(4)[None, :]), equal_nan=True)
