@@ -8,11 +8,13 @@ median is reported with the strategy's own median time per costate step and
 its number of steps.  Peak memory is measured in one further run with
 tracemalloc (Python and numpy allocations).
 
-Targets (issue tracker): ``ddp_ecms`` on WLTC class 3b within 1.0 s median,
-20 ms per bisection step and 1 GiB; ``global_dp`` on WLTC class 3b with 1001
-SoC points over the window and all 20 modes within 60 s and 4 GiB (one timed
-run, then the traced one).  A
-benchmark reports figures; it does not fail a test suite.
+Targets (issue 14): ``ddp_ecms`` on WLTC class 3b, bisection included, within
+0.4 s median, 20 ms per bisection step and 1 GiB, at the default split
+resolution; ``global_dp`` on WLTC class 3b with 1001 SoC points over the
+window and all 20 modes within 15 s and 2 GiB (one timed run, then the traced
+one).  The same at 2001 and 4001 points (cases ``global_dp/wltc_class3b@2001``
+and ``@4001``) has no target: it shows what a finer grid costs.  A benchmark
+reports figures; it does not fail a test suite.
 
 Grid convergence (:data:`CONVERGENCE`): ``global_dp`` on NEDC, charge
 sustaining, at N, 2N and 4N SoC points over the window (no band
@@ -58,17 +60,21 @@ class BenchCase:
 
     @property
     def label(self) -> str:
-        return f"{self.strategy}/{self.cycle}" + ("" if self.vehicle == "spa_t8" else f"/{self.vehicle}")
+        points = self.options.get("soc_points", 1001)
+        return (f"{self.strategy}/{self.cycle}" + ("" if self.vehicle == "spa_t8" else f"/{self.vehicle}")
+                + ("" if points == 1001 else f"@{points}"))
 
 
 #: The fixed set; later strategies append their own cases.
 BENCH_CASES: list[BenchCase] = [
     BenchCase("ddp_ecms", "nedc"),
-    BenchCase("ddp_ecms", "wltc_class3b", targets={"median_s": 1.0, "step_median_s": 0.02, "peak_mib": 1024.0}),
+    BenchCase("ddp_ecms", "wltc_class3b", targets={"median_s": 0.4, "step_median_s": 0.02, "peak_mib": 1024.0}),
     BenchCase("baseline_cdcs", "wltc_class3b"),
     BenchCase("ddp_ecms_extended", "wltc_class3b", targets={"ratio_to_ddp_ecms": 30.0}),
     BenchCase("global_dp", "wltc_class3b", options={"soc_points": 1001, "refine": 0}, repeat=1,
-              targets={"median_s": 60.0, "peak_mib": 4096.0}),
+              targets={"median_s": 15.0, "peak_mib": 2048.0}),
+    BenchCase("global_dp", "wltc_class3b", options={"soc_points": 2001, "refine": 0}, repeat=1),
+    BenchCase("global_dp", "wltc_class3b", options={"soc_points": 4001, "refine": 0}, repeat=1),
     # DPM's own problem on its P2 example (12 modes, prescribed gears): charge sustaining at 0.55 in [0.4, 0.7]
     BenchCase("ddp_ecms", "jp1015_dpm", vehicle="dpm_hev", soc=0.55, soc_min=0.4, soc_max=0.7),
     BenchCase("global_dp", "jp1015_dpm", options={"soc_points": 1001, "refine": 0}, vehicle="dpm_hev", soc=0.55,
@@ -184,7 +190,8 @@ def format_records(records: list[dict[str, Any]]) -> str:
     for r in records:
         met = [k[len("meets_"):] + ("" if v else " MISSED") for k, v in r.items() if k.startswith("meets_")]
         step = r["step_median_s"]
-        case = f"{r['strategy']}/{r['cycle']}" + ("" if r.get("vehicle", "spa_t8") == "spa_t8" else f"/{r['vehicle']}")
+        case = (f"{r['strategy']}/{r['cycle']}" + ("" if r.get("vehicle", "spa_t8") == "spa_t8" else f"/{r['vehicle']}")
+                + ("" if r.get("soc_points", 1001) == 1001 else f"@{r['soc_points']}"))
         rows.append([case, str(r["intervals"]), f"{r['median_s']:.3f}",
                      "-" if step is None else f"{step * 1e3:.1f}", str(r["steps"]), f"{r['peak_mib']:.1f}",
                      r["status"], ", ".join(f"{m} ok" if "MISSED" not in m else m for m in met) or "-"])
