@@ -286,3 +286,58 @@ def value_interp(values, b, vb, x, cols, s0, h, n_points):
             o = res if res < inf else inf  # noqa: FURB136 (NaN -> +inf)
         out[q] = o
     return out
+
+
+_FLOAT_MAX = float(np.finfo(np.float64).max)
+
+
+@_jit
+def _nan_to_num_flat(x, nan, posinf, neginf):
+    out = np.empty(x.size)
+    for k in range(x.size):
+        v = x[k]
+        if math.isnan(v):
+            v = nan
+        elif v == np.inf:
+            v = posinf
+        elif v == -np.inf:
+            v = neginf
+        out[k] = v
+    return out
+
+
+def nan_to_num(x, nan: float = 0.0, posinf: float | None = None, neginf: float | None = None):
+    """``np.nan_to_num`` of a float array or scalar (a copy), in one pass instead of numpy's several."""
+    a = np.asarray(x, dtype=float)
+    out = _nan_to_num_flat(a.ravel(), float(nan), _FLOAT_MAX if posinf is None else float(posinf),
+                           -_FLOAT_MAX if neginf is None else float(neginf)).reshape(a.shape)
+    return out if a.ndim else out[()]
+
+
+@_jit
+def chemical_power(p_batt_w, feasible, u_v, r_dis_ohm, r_chg_ohm, coulombic_efficiency):
+    """P_ech of split candidates (N, M, K) with the battery's U_oc and resistances per interval (N,), eq. 5.18.
+
+    Same as ``SplitTable.chemical_power_w``'s numpy form: ``p = feasible ? p_batt : 0``, ``r`` by the sign of
+    ``p``, ``i = 2 p / (u + sqrt(u u - 4 r p))`` (NaN beyond the cells), and ``u i_eff`` where feasible and
+    ``i`` finite, else +inf.
+    """
+    n, m, k = p_batt_w.shape
+    out = np.empty((n, m, k))
+    for i in range(n):
+        u = u_v[i]
+        r_d = r_dis_ohm[i]
+        r_c = r_chg_ohm[i]
+        for j in range(m):
+            for c in range(k):
+                ok = feasible[i, j, c]
+                p = p_batt_w[i, j, c] if ok else 0.0
+                r = r_d if p >= 0.0 else r_c
+                disc = u * u - 4.0 * r * p
+                root = math.sqrt(disc) if disc >= 0.0 else np.nan
+                cur = 2.0 * p / (u + root)
+                if ok and math.isfinite(cur):
+                    out[i, j, c] = u * (cur if cur >= 0.0 else coulombic_efficiency * cur)
+                else:
+                    out[i, j, c] = np.inf
+    return out

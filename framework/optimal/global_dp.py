@@ -58,7 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from emsbench.errors import InfeasibleError, InputError
-from emsbench.kernels import value_interp
+from emsbench.kernels import nan_to_num, value_interp
 from emsbench.limits import memory_limit_bytes
 from emsbench.optimal.extended import _transition_kinds, transition_battery
 from emsbench.optimal.split import SplitTable
@@ -139,13 +139,13 @@ def interval_charge_as(bat, p_w, extra_w, e_sync_j, t_sync_s, dt, soc, at=None):
     has = t_sync > 0
     if not np.any(has):
         q = _charge_as(bat, base, u, r_d, r_c, dt)
-        return np.nan_to_num(q, nan=0.0), np.isfinite(q)
+        return nan_to_num(q, nan=0.0), np.isfinite(q)
     ts, peak = sync_stretch(np.where(has, e_sync_j, 0.0), np.where(has, t_sync, dt), base, lo, hi, dt)
     ts = np.where(has, ts, 0.0)
     q1 = _charge_as(bat, base, u, r_d, r_c, dt - ts)
     q2 = np.where(has, _charge_as(bat, peak, u, r_d, r_c, ts), 0.0)
     q = q1 + q2
-    return np.nan_to_num(q, nan=0.0), np.isfinite(q)
+    return nan_to_num(q, nan=0.0), np.isfinite(q)
 
 
 def _battery_at(bat, soc) -> tuple:
@@ -281,13 +281,13 @@ class _GlobalDP:
         s_st = np.asarray(s_end, dtype=float).copy()
         for _ in range(3):  # the charge hardly depends on the SoC: each pass gains ~3 digits
             charge, _ = interval_charge_as(self.bat, p_w, extra, sync, tsy, self.dt,
-                                           np.clip(np.nan_to_num(s_st, nan=1.0, posinf=1.0), 0.0, 1.0))
+                                           np.clip(nan_to_num(s_st, nan=1.0, posinf=1.0), 0.0, 1.0))
             s_st = s_end + charge / self.q_as
-        return np.nan_to_num(s_st, nan=_INF)
+        return nan_to_num(s_st, nan=_INF)
 
     def _admissible_at(self, s_st, p_w, extra):
         """Battery limits at the start SoC (the engine-start room kept as everywhere) and the window."""
-        lo, hi = comp.battery_power_limits_w(self.bat, np.clip(np.nan_to_num(s_st, posinf=1.0), 0.0, 1.0))
+        lo, hi = comp.battery_power_limits_w(self.bat, np.clip(nan_to_num(s_st, posinf=1.0), 0.0, 1.0))
         return (np.isfinite(s_st) & (p_w >= lo) & (p_w <= hi - self.e_ice_j / self.dt)
                 & (s_st <= self.soc_max + self._EPS))
 

@@ -76,12 +76,11 @@ class SplitTable:
     def chemical_power_w(self, problem: Problem, soc) -> np.ndarray:
         """P_ech of every candidate with the battery at ``soc`` (scalar or (N,)), eq. 5.18."""
         bat = problem.vehicle.battery
-        s = np.asarray(soc, dtype=float)
-        s = s[:, None, None] if s.ndim == 1 else s
-        pb = np.where(self.feasible, self.p_batt_w, 0.0)
-        cur = comp.battery_current_a(bat, pb, s)
-        return np.where(self.feasible & np.isfinite(cur),
-                        comp.battery_chemical_power_w(bat, np.nan_to_num(cur), s), _INF)
+        n = self.p_batt_w.shape[0]
+        s = np.broadcast_to(np.asarray(soc, dtype=float), (n,))
+        u, r_d, r_c = (np.asarray(f(s), dtype=float) for f in (bat.ocv_v, bat.r_discharge_ohm, bat.r_charge_ohm))
+        return kernels.chemical_power(np.ascontiguousarray(self.p_batt_w), np.ascontiguousarray(self.feasible),
+                                      u, r_d, r_c, float(bat.coulombic_efficiency))
 
     def admissible(self, p_lo_w, p_hi_w) -> np.ndarray:
         """Candidates feasible with battery power inside [p_lo, p_hi] (per interval (N,))."""

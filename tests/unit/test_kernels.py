@@ -162,3 +162,32 @@ def test_value_function_kernel_is_the_numpy_interpolation():
     xs = x[:40].reshape(10, 4)
     assert np.array_equal(vf(values, b, vb, xs, np.arange(4)[None, :]),
                           _value_numpy(vf, values, b, vb, xs, np.arange(4)[None, :]), equal_nan=True)
+
+
+def test_nan_to_num_is_numpy_s():
+    x = np.array([[np.nan, np.inf, -np.inf], [0.0, -0.0, 1e308]])
+    for kw in ({}, {"nan": 1.0, "posinf": 1.0}, {"nan": np.inf}, {"posinf": 1.0}):
+        assert np.array_equal(kernels.nan_to_num(x, **kw), np.nan_to_num(x, **kw), equal_nan=True)
+        assert np.array_equal(kernels.nan_to_num(x[:, ::2], **kw), np.nan_to_num(x[:, ::2], **kw), equal_nan=True)
+    assert np.ndim(kernels.nan_to_num(np.nan)) == 0 and kernels.nan_to_num(np.nan) == 0.0
+
+
+def test_chemical_power_kernel_is_the_numpy_form():
+    from emsbench.registry import resolve_vehicle
+    from emsbench.vehicle import components as comp
+    bat = resolve_vehicle("spa_t8").battery
+    rng = np.random.default_rng(5)
+    pb = rng.uniform(-2e5, 4e5, (30, 4, 7))  # beyond what the cells can deliver at the top
+    pb[0, 0, :3] = [0.0, -0.0, 1e9]
+    feasible = rng.random(pb.shape) > 0.2
+    for soc in (0.5, np.linspace(0.2, 0.9, 30)):
+        s = np.asarray(soc)
+        s = s[:, None, None] if s.ndim == 1 else s
+        p = np.where(feasible, pb, 0.0)
+        with np.errstate(invalid="ignore"):
+            cur = comp.battery_current_a(bat, p, s)
+        want = np.where(feasible & np.isfinite(cur), comp.battery_chemical_power_w(bat, np.nan_to_num(cur), s), np.inf)
+        sb = np.broadcast_to(np.asarray(soc, dtype=float), (30,))
+        got = kernels.chemical_power(pb, feasible, bat.ocv_v(sb), bat.r_discharge_ohm(sb), bat.r_charge_ohm(sb),
+                                     bat.coulombic_efficiency)
+        assert np.array_equal(got, want)
