@@ -341,3 +341,29 @@ def chemical_power(p_batt_w, feasible, u_v, r_dis_ohm, r_chg_ohm, coulombic_effi
                 else:
                     out[i, j, c] = np.inf
     return out
+
+
+@_jit
+def _charge_flat(p_w, u, r_dis, r_chg, dt, coulombic_efficiency):
+    n = p_w.size
+    out = np.empty(n)
+    for q in range(n):
+        p = p_w[q]
+        uq = u[q]
+        r = r_dis[q] if p >= 0.0 else r_chg[q]
+        disc = uq * uq - 4.0 * r * p
+        root = math.sqrt(disc) if disc >= 0.0 else np.nan
+        cur = 2.0 * p / (uq + root)
+        out[q] = (cur if cur >= 0.0 else coulombic_efficiency * cur) * dt[q]
+    return out
+
+
+def charge_as(p_w, u_v, r_dis_ohm, r_chg_ohm, dt_s, coulombic_efficiency: float):
+    """Charge drawn [A s] at terminal power ``p_w`` over ``dt_s`` (eq. 4.30 with the coulombic efficiency).
+
+    The numpy form, every argument broadcast: ``r = r_dis if p >= 0 else r_chg``,
+    ``i = 2 p / (u + sqrt(u u - 4 r p))`` (NaN beyond the cells), ``(i if i >= 0 else eta_c i) dt``.
+    """
+    args = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (p_w, u_v, r_dis_ohm, r_chg_ohm, dt_s)))
+    out = _charge_flat(*(a.ravel() for a in args), float(coulombic_efficiency)).reshape(args[0].shape)
+    return out if out.ndim else out[()]

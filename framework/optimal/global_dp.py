@@ -58,7 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from emsbench.errors import InfeasibleError, InputError
-from emsbench.kernels import nan_to_num, value_interp
+from emsbench.kernels import charge_as, nan_to_num, value_interp
 from emsbench.limits import memory_limit_bytes
 from emsbench.optimal.extended import _transition_kinds, transition_battery
 from emsbench.optimal.split import SplitTable
@@ -116,8 +116,7 @@ def exact_candidates(problem: Problem, table: SplitTable) -> tuple[np.ndarray, n
 
 def _charge_as(bat, p_w, u, r_dis, r_chg, dt):
     """Charge drawn [A s] at terminal power ``p_w`` over ``dt`` (eq. 4.30, coulombic efficiency), NaN if impossible."""
-    cur = comp.battery_current_from_ocv_a(p_w, u, np.where(np.asarray(p_w) >= 0.0, r_dis, r_chg))
-    return comp.battery_effective_current_a(bat, cur) * dt
+    return charge_as(p_w, u, r_dis, r_chg, dt, bat.coulombic_efficiency)
 
 
 def interval_charge_as(bat, p_w, extra_w, e_sync_j, t_sync_s, dt, soc, at=None):

@@ -191,3 +191,20 @@ def test_chemical_power_kernel_is_the_numpy_form():
         got = kernels.chemical_power(pb, feasible, bat.ocv_v(sb), bat.r_discharge_ohm(sb), bat.r_charge_ohm(sb),
                                      bat.coulombic_efficiency)
         assert np.array_equal(got, want)
+
+
+def test_charge_kernel_is_the_numpy_form():
+    from emsbench.registry import resolve_vehicle
+    from emsbench.vehicle import components as comp
+    bat = resolve_vehicle("spa_t8").battery
+    rng = np.random.default_rng(11)
+    soc = np.linspace(0.15, 0.95, 40)[:, None]
+    p = np.concatenate((rng.uniform(-1e5, 3e5, 20), [0.0, -0.0, 5e6]))[None, :]  # 5 MW: beyond the cells
+    u, r_d, r_c = bat.ocv_v(soc), bat.r_discharge_ohm(soc), bat.r_charge_ohm(soc)
+    dt = rng.uniform(0.0, 1.0, p.shape)
+    with np.errstate(invalid="ignore"):
+        cur = comp.battery_current_from_ocv_a(p, u, np.where(p >= 0.0, r_d, r_c))
+        want = comp.battery_effective_current_a(bat, cur) * dt
+    got = kernels.charge_as(p, u, r_d, r_c, dt, bat.coulombic_efficiency)
+    assert got.shape == want.shape and np.array_equal(got, want, equal_nan=True)
+    assert np.isnan(want).any()  # the case beyond the cells is covered
