@@ -58,6 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from emsbench.errors import InfeasibleError, InputError
+from emsbench.kernels import charge_as, nan_to_num, value_interp
 from emsbench.limits import memory_limit_bytes
 from emsbench.optimal.extended import _transition_kinds, transition_battery
 from emsbench.optimal.split import SplitTable
@@ -115,8 +116,7 @@ def exact_candidates(problem: Problem, table: SplitTable) -> tuple[np.ndarray, n
 
 def _charge_as(bat, p_w, u, r_dis, r_chg, dt):
     """Charge drawn [A s] at terminal power ``p_w`` over ``dt`` (eq. 4.30, coulombic efficiency), NaN if impossible."""
-    cur = comp.battery_current_from_ocv_a(p_w, u, np.where(np.asarray(p_w) >= 0.0, r_dis, r_chg))
-    return comp.battery_effective_current_a(bat, cur) * dt
+    return charge_as(p_w, u, r_dis, r_chg, dt, bat.coulombic_efficiency)
 
 
 def interval_charge_as(bat, p_w, extra_w, e_sync_j, t_sync_s, dt, soc, at=None):
@@ -138,13 +138,13 @@ def interval_charge_as(bat, p_w, extra_w, e_sync_j, t_sync_s, dt, soc, at=None):
     has = t_sync > 0
     if not np.any(has):
         q = _charge_as(bat, base, u, r_d, r_c, dt)
-        return np.nan_to_num(q, nan=0.0), np.isfinite(q)
+        return nan_to_num(q, nan=0.0), np.isfinite(q)
     ts, peak = sync_stretch(np.where(has, e_sync_j, 0.0), np.where(has, t_sync, dt), base, lo, hi, dt)
     ts = np.where(has, ts, 0.0)
     q1 = _charge_as(bat, base, u, r_d, r_c, dt - ts)
     q2 = np.where(has, _charge_as(bat, peak, u, r_d, r_c, ts), 0.0)
     q = q1 + q2
-    return np.nan_to_num(q, nan=0.0), np.isfinite(q)
+    return nan_to_num(q, nan=0.0), np.isfinite(q)
 
 
 def _battery_at(bat, soc) -> tuple:
@@ -170,41 +170,12 @@ class ValueFunction:
         boundary point and the upper grid point.  ``x`` must lie in the
         window (callers mask the rest).
         """
-        m = values.shape[1]
-        with np.errstate(invalid="ignore"):
-            pos = (x - self.s0) / self.h
-            pos = np.where(pos >= 0.0, pos, 0.0)  # NaN and below-window queries: masked by the callers
-            j = np.minimum(pos.astype(np.int64), self.n - 2)
-            f = pos - j
-            idx = j * m + cols
-            flat = values.reshape(-1)
-            lo = np.take(flat, idx)
-            hi = np.take(flat, idx + m)
-            out = hi - lo
-            out *= f
-            out += lo
-        bad = ~(out < _INF)  # inf or NaN: an infeasible neighbour, handled on this (small) subset
-        if bad.any():
-            shape = out.shape
-            out = out.reshape(-1)
-            sel = np.flatnonzero(bad)
-            xb = np.broadcast_to(x, shape).reshape(-1)[sel]
-            cb = np.broadcast_to(cols, shape).reshape(-1)[sel]
-            jb, fb = np.broadcast_to(j, shape).reshape(-1)[sel], np.broadcast_to(f, shape).reshape(-1)[sel]
-            lob, hib = lo.reshape(-1)[sel], hi.reshape(-1)[sel]
-            bc, vbc = b[cb], vb[cb]
-            s_lo = self.s0 + jb * self.h
-            with np.errstate(invalid="ignore", divide="ignore"):
-                g = (xb - bc) / np.maximum(s_lo + self.h - bc, 1e-300)
-                from_b = np.where(g > 0.0, vbc + g * (hib - vbc), vbc)
-            # on a feasible grid point its own value; in the boundary's cell (lower point below the
-            # boundary) from the boundary point; an infeasible point above the boundary (a hole the
-            # window's top can leave) stays infeasible
-            res = np.where(np.isfinite(lob) & (fb <= 0.0), lob,
-                           np.where(~np.isfinite(lob) & (s_lo < bc) & (xb >= bc - 1e-12), from_b, _INF))
-            out[sel] = np.where(res < _INF, res, _INF)
-            out = out.reshape(shape)
-        return out
+        xb, cb = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(cols, dtype=np.int64))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out = value_interp(np.ascontiguousarray(values), np.ascontiguousarray(b, dtype=float),
+                               np.ascontiguousarray(vb, dtype=float), xb.ravel(), cb.ravel(), float(self.s0),
+                               float(self.h), int(self.n))
+        return out.reshape(xb.shape)
 
 
 @dataclass
@@ -309,13 +280,13 @@ class _GlobalDP:
         s_st = np.asarray(s_end, dtype=float).copy()
         for _ in range(3):  # the charge hardly depends on the SoC: each pass gains ~3 digits
             charge, _ = interval_charge_as(self.bat, p_w, extra, sync, tsy, self.dt,
-                                           np.clip(np.nan_to_num(s_st, nan=1.0, posinf=1.0), 0.0, 1.0))
+                                           np.clip(nan_to_num(s_st, nan=1.0, posinf=1.0), 0.0, 1.0))
             s_st = s_end + charge / self.q_as
-        return np.nan_to_num(s_st, nan=_INF)
+        return nan_to_num(s_st, nan=_INF)
 
     def _admissible_at(self, s_st, p_w, extra):
         """Battery limits at the start SoC (the engine-start room kept as everywhere) and the window."""
-        lo, hi = comp.battery_power_limits_w(self.bat, np.clip(np.nan_to_num(s_st, posinf=1.0), 0.0, 1.0))
+        lo, hi = comp.battery_power_limits_w(self.bat, np.clip(nan_to_num(s_st, posinf=1.0), 0.0, 1.0))
         return (np.isfinite(s_st) & (p_w >= lo) & (p_w <= hi - self.e_ice_j / self.dt)
                 & (s_st <= self.soc_max + self._EPS))
 

@@ -1,0 +1,369 @@
+"""Compiled kernels of the optimisers' loops and of the map look-ups (numba).
+
+The DDP recursion over intervals (thesis eq. 5.5), the minimisation of the
+Hamiltonian over the split candidates (eq. 5.16), the arg-min of the
+three-actuator envelope and the bilinear map look-up are loops whose numpy
+form materialises large temporary arrays or calls numpy thousands of times
+per solve.  Each kernel
+here performs exactly the floating-point operations of the numpy expression
+it replaces, in the same order and on the same operands (no fast-math, no
+fused multiply-add, float64 where numpy used float64), so its results are
+bit-identical; the docstrings name the expression.
+
+Arg-min follows numpy: the first minimum, or the first NaN if there is one.
+
+The kernels are compiled on first use and cached on disk next to this module
+(``__pycache__``) or, where that is not writable, in numba's user-wide cache
+(``NUMBA_CACHE_DIR`` sets another folder); without any writable cache folder
+they are compiled in every process.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+
+def _jit(func):
+    """``numba.njit`` with an on-disk cache where one can be written (the same machine code either way)."""
+    try:
+        return numba.njit(cache=True, nogil=True)(func)
+    except RuntimeError:  # no writable cache location: compile in each process
+        return numba.njit(cache=False, nogil=True)(func)
+
+
+@_jit
+def argmin_first(x):
+    """``int(np.argmin(x))`` of a 1-D array."""
+    best = 0
+    best_v = x[0]
+    if math.isnan(best_v):
+        return 0
+    for k in range(1, x.size):
+        t = x[k]
+        if math.isnan(t):
+            return k
+        if t < best_v:
+            best = k
+            best_v = t
+    return best
+
+
+@_jit
+def ddp_solve(h_w, dt_s, fuel_j, batt_j, lam, initial_mode):
+    """Backward recursion of the mode DDP (eq. 5.5) and its read-out; ``fuel_j``, ``batt_j`` (N, M, M).
+
+    Same as, with ``stage = h_w * dt_s`` and ``cost = batt_j * lam + fuel_j``::
+
+        v = stage[n - 1]
+        for i in range(n - 2, -1, -1):
+            tot = cost[i + 1] + v
+            a = tot.argmin(axis=1)
+            v = stage[i] + tot[rows, a]
+
+    then ``first = cost[0][initial_mode] + value[0]``, ``modes[0] = first.argmin()`` and
+    ``modes[i + 1] = nxt[i, modes[i]]``.  Returns (modes (N,), cost-to-go (N, M), first (M,)).
+    """
+    n, m = h_w.shape
+    nxt = np.empty((n, m), dtype=np.int64)
+    value = np.empty((n, m))
+    v = np.empty(m)
+    for b in range(m):
+        v[b] = h_w[n - 1, b] * dt_s
+        value[n - 1, b] = v[b]
+        nxt[n - 1, b] = -1
+    v_new = np.empty(m)
+    for i in range(n - 2, -1, -1):
+        for a in range(m):
+            best = 0
+            best_v = batt_j[i + 1, a, 0] * lam + fuel_j[i + 1, a, 0] + v[0]
+            if not math.isnan(best_v):
+                for b in range(1, m):
+                    t = batt_j[i + 1, a, b] * lam + fuel_j[i + 1, a, b] + v[b]
+                    if math.isnan(t):  # NaN: numpy's arg-min stops at the first one
+                        best = b
+                        best_v = t
+                        break
+                    if t < best_v:
+                        best = b
+                        best_v = t
+            nxt[i, a] = best
+            v_new[a] = h_w[i, a] * dt_s + best_v
+        for a in range(m):
+            v[a] = v_new[a]
+            value[i, a] = v[a]
+    first = np.empty(m)
+    for b in range(m):
+        first[b] = batt_j[0, initial_mode, b] * lam + fuel_j[0, initial_mode, b] + value[0, b]
+    modes = np.empty(n, dtype=np.int64)
+    modes[0] = argmin_first(first)
+    for i in range(n - 1):
+        modes[i + 1] = nxt[i, modes[i]]
+    return modes, value, first
+
+
+@_jit
+def hamiltonian_min(p_fuel_w, p_ech_w, admissible, use_admissible, lam):
+    """Minimised Hamiltonian over the candidates (eq. 5.16), ties to the lowest index.
+
+    Same as ``h = p_ech_w * lam; h += p_fuel_w; h[~admissible] = inf`` (the
+    last only with ``use_admissible``), then ``best = h.argmin(axis=2)`` and
+    ``h_w = h[best]``; arrays (N, M, K).  Returns (h_w (N, M), best (N, M)).
+    """
+    n, m, k = p_fuel_w.shape
+    h_w = np.empty((n, m))
+    best = np.empty((n, m), dtype=np.int64)
+    for i in range(n):
+        for j in range(m):
+            b = 0
+            bv = np.inf
+            for c in range(k):
+                t = p_ech_w[i, j, c] * lam + p_fuel_w[i, j, c]
+                if use_admissible and not admissible[i, j, c]:
+                    t = np.inf
+                if math.isnan(t):
+                    b = c
+                    bv = t
+                    break
+                if c == 0 or t < bv:
+                    b = c
+                    bv = t
+            h_w[i, j] = bv
+            best[i, j] = b
+    return h_w, best
+
+
+@_jit
+def envelope_argmin(lat_p, p_isg, lat_best_base, p_elec_min_w):
+    """Arg-min over the ISG grid of the three-actuator envelope, in single precision (it only selects).
+
+    Same as::
+
+        flat = (lat_best_base + (arange(R) * n_lat)[:, None])[:, :, None] + kk[None, None, :]
+        p_el = lat_p.astype(float32).ravel().take(flat)
+        p_el += p_isg.astype(float32)[:, None, :]
+        p_el[p_el < p_elec_min_w] = inf
+        best = p_el.argmin(axis=2)
+
+    with ``lat_p`` (R, n_lat), ``p_isg`` (R, K), ``lat_best_base`` (R, J); ``p_elec_min_w`` [W] is given as
+    the float64 value of the limit in the type numpy compares it in (float32 for a Python float), so the
+    float32 sums are compared exactly as numpy does.  Returns best (R, J).
+    """
+    n_rows, n_j = lat_best_base.shape
+    k_w = p_isg.shape[1]
+    lim = p_elec_min_w
+    inf32 = np.float32(np.inf)
+    best = np.empty((n_rows, n_j), dtype=np.int64)
+    isg32 = np.empty(k_w, dtype=np.float32)
+    for r in range(n_rows):
+        for kk in range(k_w):
+            isg32[kk] = np.float32(p_isg[r, kk])
+        for j in range(n_j):
+            base = lat_best_base[r, j]
+            b = 0
+            bv = inf32
+            for kk in range(k_w):
+                t = np.float32(lat_p[r, base + kk]) + isg32[kk]
+                if t < lim:
+                    t = inf32
+                if math.isnan(t):
+                    b = kk
+                    break
+                if kk == 0 or t < bv:
+                    b = kk
+                    bv = t
+            best[r, j] = b
+    return best
+
+
+@_jit
+def _axis_cell(axis, v):
+    """``clip(searchsorted(axis, v, side="right") - 1, 0, axis.size - 2)`` for a clipped query ``v``."""
+    n = axis.size
+    if math.isnan(v):
+        return n - 2
+    lo = 0
+    hi = n
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if axis[mid] <= v:
+            lo = mid + 1
+        else:
+            hi = mid
+    i = lo - 1
+    if i < 0:
+        return 0
+    if i > n - 2:
+        return n - 2
+    return i
+
+
+@_jit
+def _clip(v, lo, hi):
+    """``np.clip`` of a scalar (NaN stays NaN)."""
+    if v < lo:
+        return lo
+    if v > hi:
+        return hi
+    return v
+
+
+@_jit
+def bilinear(ax_x, ax_y, z, xq, yq):
+    """Bilinear look-up of :class:`emsbench.vehicle.maps.Map2D` at flat queries ``xq``, ``yq`` (clipped).
+
+    Same operations as ``Map2D.__call__``: ``u = (x - x0) / (x1 - x0)``, ``a = z00 + u (z10 - z00)``,
+    ``b = z01 + u (z11 - z01)``, ``a + w (b - a)``.
+    """
+    n = xq.size
+    out = np.empty(n)
+    x_lo, x_hi = ax_x[0], ax_x[ax_x.size - 1]
+    y_lo, y_hi = ax_y[0], ax_y[ax_y.size - 1]
+    for q in range(n):
+        x = _clip(xq[q], x_lo, x_hi)
+        y = _clip(yq[q], y_lo, y_hi)
+        i = _axis_cell(ax_x, x)
+        j = _axis_cell(ax_y, y)
+        x0 = ax_x[i]
+        x1 = ax_x[i + 1]
+        y0 = ax_y[j]
+        y1 = ax_y[j + 1]
+        u = (x - x0) / (x1 - x0)
+        w = (y - y0) / (y1 - y0)
+        z00 = z[i, j]
+        z10 = z[i + 1, j]
+        z01 = z[i, j + 1]
+        z11 = z[i + 1, j + 1]
+        a = z00 + u * (z10 - z00)
+        b = z01 + u * (z11 - z01)
+        out[q] = a + w * (b - a)
+    return out
+
+
+@_jit
+def value_interp(values, b, vb, x, cols, s0, h, n_points):
+    """Cost-to-go look-up of :class:`emsbench.optimal.global_dp.ValueFunction` at flat queries.
+
+    Same operations as its numpy form: ``pos = (x - s0) / h`` (0 where not >= 0),
+    ``j = min(int(pos), n - 2)``, ``f = pos - j``, ``(hi - lo) f + lo`` on the grid, and where that is
+    not below +inf the boundary rule (from the grid point, from the boundary point, or +inf).
+    """
+    n = x.size
+    out = np.empty(n)
+    inf = np.inf
+    for q in range(n):
+        xq = x[q]
+        c = cols[q]
+        pos = (xq - s0) / h
+        if not pos >= 0.0:
+            pos = 0.0
+        j = int(pos)
+        if j > n_points - 2:  # noqa: PLR1730 (the numpy form's order, NaN rules as there)
+            j = n_points - 2
+        f = pos - j
+        lo = values[j, c]
+        hi = values[j + 1, c]
+        o = hi - lo
+        o *= f
+        o += lo
+        if not o < inf:
+            bc = b[c]
+            vbc = vb[c]
+            s_lo = s0 + j * h
+            d = s_lo + h - bc
+            if d < 1e-300:  # noqa: PLR1730 (np.maximum keeps a NaN; max() would not)
+                d = 1e-300
+            g = (xq - bc) / d
+            from_b = vbc + g * (hi - vbc) if g > 0.0 else vbc
+            if math.isfinite(lo) and f <= 0.0:
+                res = lo
+            elif not math.isfinite(lo) and s_lo < bc and xq >= bc - 1e-12:
+                res = from_b
+            else:
+                res = inf
+            o = res if res < inf else inf  # noqa: FURB136 (NaN -> +inf)
+        out[q] = o
+    return out
+
+
+_FLOAT_MAX = float(np.finfo(np.float64).max)
+
+
+@_jit
+def _nan_to_num_flat(x, nan, posinf, neginf):
+    out = np.empty(x.size)
+    for k in range(x.size):
+        v = x[k]
+        if math.isnan(v):
+            v = nan
+        elif v == np.inf:
+            v = posinf
+        elif v == -np.inf:
+            v = neginf
+        out[k] = v
+    return out
+
+
+def nan_to_num(x, nan: float = 0.0, posinf: float | None = None, neginf: float | None = None):
+    """``np.nan_to_num`` of a float array or scalar (a copy), in one pass instead of numpy's several."""
+    a = np.asarray(x, dtype=float)
+    out = _nan_to_num_flat(a.ravel(), float(nan), _FLOAT_MAX if posinf is None else float(posinf),
+                           -_FLOAT_MAX if neginf is None else float(neginf)).reshape(a.shape)
+    return out if a.ndim else out[()]
+
+
+@_jit
+def chemical_power(p_batt_w, feasible, u_v, r_dis_ohm, r_chg_ohm, coulombic_efficiency):
+    """P_ech of split candidates (N, M, K) with the battery's U_oc and resistances per interval (N,), eq. 5.18.
+
+    Same as ``SplitTable.chemical_power_w``'s numpy form: ``p = feasible ? p_batt : 0``, ``r`` by the sign of
+    ``p``, ``i = 2 p / (u + sqrt(u u - 4 r p))`` (NaN beyond the cells), and ``u i_eff`` where feasible and
+    ``i`` finite, else +inf.
+    """
+    n, m, k = p_batt_w.shape
+    out = np.empty((n, m, k))
+    for i in range(n):
+        u = u_v[i]
+        r_d = r_dis_ohm[i]
+        r_c = r_chg_ohm[i]
+        for j in range(m):
+            for c in range(k):
+                ok = feasible[i, j, c]
+                p = p_batt_w[i, j, c] if ok else 0.0
+                r = r_d if p >= 0.0 else r_c
+                disc = u * u - 4.0 * r * p
+                root = math.sqrt(disc) if disc >= 0.0 else np.nan
+                cur = 2.0 * p / (u + root)
+                if ok and math.isfinite(cur):
+                    out[i, j, c] = u * (cur if cur >= 0.0 else coulombic_efficiency * cur)
+                else:
+                    out[i, j, c] = np.inf
+    return out
+
+
+@_jit
+def _charge_flat(p_w, u, r_dis, r_chg, dt, coulombic_efficiency):
+    n = p_w.size
+    out = np.empty(n)
+    for q in range(n):
+        p = p_w[q]
+        uq = u[q]
+        r = r_dis[q] if p >= 0.0 else r_chg[q]
+        disc = uq * uq - 4.0 * r * p
+        root = math.sqrt(disc) if disc >= 0.0 else np.nan
+        cur = 2.0 * p / (uq + root)
+        out[q] = (cur if cur >= 0.0 else coulombic_efficiency * cur) * dt[q]
+    return out
+
+
+def charge_as(p_w, u_v, r_dis_ohm, r_chg_ohm, dt_s, coulombic_efficiency: float):
+    """Charge drawn [A s] at terminal power ``p_w`` over ``dt_s`` (eq. 4.30 with the coulombic efficiency).
+
+    The numpy form, every argument broadcast: ``r = r_dis if p >= 0 else r_chg``,
+    ``i = 2 p / (u + sqrt(u u - 4 r p))`` (NaN beyond the cells), ``(i if i >= 0 else eta_c i) dt``.
+    """
+    args = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (p_w, u_v, r_dis_ohm, r_chg_ohm, dt_s)))
+    out = _charge_flat(*(a.ravel() for a in args), float(coulombic_efficiency)).reshape(args[0].shape)
+    return out if out.ndim else out[()]
