@@ -468,6 +468,10 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
     print(f"{PROJECT_NAME}: warning: {message}", file=sys.stderr if file is None else file)
 
 
+#: seconds the interpreter's shutdown may take after Ctrl-C before the process ends regardless
+SHUTDOWN_GRACE_S = 3.0
+
+
 def entry() -> None:
     """The ``emsbench`` program (console script and ``python -m emsbench``): :func:`main`, then exit.
 
@@ -484,6 +488,27 @@ def entry() -> None:
             ctypes.pythonapi.PyRun_SimpleString(b"pass")
         except (ImportError, AttributeError, OSError):
             pass
+        # a worker stopped while it was writing its result leaves half a message in the pool's pipe,
+        # and the interpreter's shutdown, which joins the pool's thread, would wait for the rest forever:
+        # give the shutdown a few seconds, then end (everything a study keeps is written and closed)
+        import threading
+
+        def _end() -> None:
+            try:  # release the pool's semaphores as a normal exit would (else the resource tracker warns)
+                from multiprocessing import util
+                util._run_finalizers(0)
+            except Exception:  # noqa: BLE001 - best effort on the way out
+                pass
+            for stream in (sys.stdout, sys.stderr):
+                try:
+                    stream.flush()
+                except (OSError, ValueError):
+                    pass
+            os._exit(130)
+
+        watchdog = threading.Timer(SHUTDOWN_GRACE_S, _end)
+        watchdog.daemon = True
+        watchdog.start()
     sys.exit(code)
 
 

@@ -9,6 +9,7 @@ import random
 import signal
 import subprocess
 import sys
+import textwrap
 import time
 from pathlib import Path
 
@@ -154,3 +155,17 @@ def test_resume_redoes_a_damaged_run_file(uninterrupted, tmp_path):
     assert proc.returncode == 0, err
     assert "(1 computed, 11 reused)" in outp, outp
     _same(expected, _metrics(out))
+
+
+def test_after_ctrl_c_a_thread_that_would_hang_the_shutdown_does_not_keep_the_process():
+    """The pool's thread can wait forever for a result half written by a stopped worker; the
+    interpreter's shutdown joins it.  After Ctrl-C the program ends anyway, with 130 and nothing more."""
+    code = textwrap.dedent("""
+        import threading
+        from emsbench import cli
+        threading.Thread(target=threading.Event().wait).start()  # joined at shutdown, never ends
+        cli.main = lambda argv=None: 130
+        cli.entry()
+    """)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 130 and proc.stderr == ""
