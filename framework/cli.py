@@ -236,18 +236,12 @@ def cmd_plot(args: argparse.Namespace) -> int:
     """``emsbench plot RESULTS.nc [-o DIR]``: write the PNG figures of a results file."""
     from pathlib import Path
 
-    from emsbench.results import open_results
+    from emsbench.api import open_results
     from emsbench.results.figures import plot_results
 
+    tree = open_results(args.results)  # the file, or the folder that holds results.nc
     path = Path(args.results)
-    if not path.is_file():
-        raise InputError("results file not found", source=str(path))
-    try:
-        tree = open_results(path)
-    except (OSError, ValueError) as exc:
-        raise InputError(f"cannot read results: {exc}", source=str(path)) from None
-    if "fuel_g" not in tree.to_dataset():
-        raise InputError("not an emsbench results file (no fuel_g at the root)", source=str(path))
+    path = path / "results.nc" if path.is_dir() else path
     out = Path(args.output) if args.output else path.parent / "figures"
     report = plot_results(tree, out)
     for p in report.written:
