@@ -222,7 +222,7 @@ def load_cycle_csv(path: str | PathLike, name: str | None = None) -> Cycle:
     """
     p = pathlib.Path(path)
     src = str(path)
-    header, header_line, rows = _csv_rows(_read_text(p, src), src)
+    header, header_line, rows = _csv_rows(read_text(p, src), src)
     cols = _checked_header(header, header_line, src)
     if len(rows) < 2:
         raise InputError(f"a cycle needs at least two samples, got {len(rows)}", source=src)
@@ -253,14 +253,14 @@ def load_cycle_csv(path: str | PathLike, name: str | None = None) -> Cycle:
                  grade_rad=grade, gear=gear, source=src)
 
 
-def _read_text(p: pathlib.Path, src: str) -> str:
-    """The file's text (UTF-8, an optional byte-order mark dropped)."""
+def read_text(p: pathlib.Path, src: str, what: str = "cycle file") -> str:
+    """The text of a cycle or track file (UTF-8, an optional byte-order mark dropped); errors name `what`."""
     try:
         raw = p.read_bytes()
     except FileNotFoundError:
-        raise InputError("cycle file not found", source=src) from None
+        raise InputError(f"{what} not found", source=src) from None
     except OSError as exc:
-        raise InputError(f"cannot read cycle file: {exc.strerror or exc}", source=src) from None
+        raise InputError(f"cannot read {what}: {exc.strerror or exc}", source=src) from None
     try:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:

@@ -60,7 +60,7 @@ import numpy as np
 from scipy.interpolate import Akima1DInterpolator
 from scipy.signal import savgol_filter
 
-from emsbench.cycles.cycle import Cycle
+from emsbench.cycles.cycle import Cycle, read_text
 from emsbench.errors import InputError
 
 # --- filter settings (defaults of GpxFilter) -------------------------------------------------------
@@ -218,16 +218,7 @@ def _point_lines(text: str, n_points: int) -> list[int | None]:
 
 
 def _parse(path: pathlib.Path, src: str) -> tuple[list, list[int | None]]:
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise InputError("GPX file not found", source=src) from None
-    except OSError as exc:
-        raise InputError(f"cannot read GPX file: {exc.strerror or exc}", source=src) from None
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise InputError(f"not UTF-8 text (byte {exc.start})", source=src) from None
+    text = read_text(path, src, "GPX file")
     try:
         gpx = gpxpy.parse(text)
     except gpxpy.gpx.GPXXMLSyntaxException as exc:
