@@ -15,23 +15,84 @@ Arg-min follows numpy: the first minimum, or the first NaN if there is one.
 The kernels are compiled on first use and cached on disk next to this module
 (``__pycache__``) or, where that is not writable, in numba's user-wide cache
 (``NUMBA_CACHE_DIR`` sets another folder); without any writable cache folder
-they are compiled in every process.
+they are compiled in every process.  numba itself is imported only when the
+first kernel is called (:func:`_jit`), so commands that solve nothing
+(``list``, ``validate``, ``--help``) do not pay its import.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 
-import numba
 import numpy as np
 
 
-def _jit(func):
+def _njit(func):
     """``numba.njit`` with an on-disk cache where one can be written (the same machine code either way)."""
+    import numba
+
     try:
         return numba.njit(cache=True, nogil=True)(func)
     except RuntimeError:  # no writable cache location: compile in each process
         return numba.njit(cache=False, nogil=True)(func)
+
+
+class _Kernel:
+    """A kernel whose numba dispatcher is made when the first kernel is called.
+
+    Kernels call each other by their module-global names, and numba resolves
+    those names to dispatchers when it compiles, so on the first call every
+    waiting kernel gets its dispatcher at once and each defining module's
+    globals are rebound from the placeholders to the dispatchers
+    (:func:`_load_all`).  Modules that imported a kernel by name keep this
+    placeholder, which forwards the call.
+    """
+
+    def __init__(self, func) -> None:
+        self.py_func = func
+        self.dispatcher = None
+        functools.update_wrapper(self, func)
+
+    def __call__(self, *args):
+        if self.dispatcher is None:
+            _load_all()
+        return self.dispatcher(*args)
+
+    def __repr__(self) -> str:
+        state = "not loaded" if self.dispatcher is None else "loaded"
+        return f"<kernel {self.__module__}.{self.__qualname__} ({state})>"
+
+
+_WAITING: list[_Kernel] = []
+_LOADED = False
+
+
+def _rebind(namespace: dict) -> None:
+    for name, value in list(namespace.items()):
+        if isinstance(value, _Kernel) and value.dispatcher is not None:
+            namespace[name] = value.dispatcher
+
+
+def _load_all() -> None:
+    """Import numba, give every waiting kernel its dispatcher and rebind the defining modules' names."""
+    global _LOADED
+    for k in _WAITING:
+        k.dispatcher = _njit(k.py_func)
+    for k in _WAITING:
+        _rebind(k.py_func.__globals__)
+    _WAITING.clear()
+    _LOADED = True
+
+
+def _jit(func):
+    """Declare ``func`` a kernel: compiled with numba on first use (``numba.njit``, cached, no GIL)."""
+    if _LOADED:  # a module defining kernels imported after the first call
+        _rebind(func.__globals__)
+        return _njit(func)
+    kernel = _Kernel(func)
+    _WAITING.append(kernel)
+    return kernel
 
 
 @_jit

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -208,3 +210,28 @@ def test_charge_kernel_is_the_numpy_form():
     got = kernels.charge_as(p, u, r_d, r_c, dt, bat.coulombic_efficiency)
     assert got.shape == want.shape and np.array_equal(got, want, equal_nan=True)
     assert np.isnan(want).any()  # the case beyond the cells is covered
+
+
+def test_numba_is_imported_only_when_a_kernel_runs():
+    """Loading every built-in strategy and validating a study does not import numba; the first kernel call
+    does, and kernels defined in other modules and kernels calling kernels work from then on."""
+    import subprocess
+    import sys
+
+    code = """
+import sys
+from emsbench import cli, kernels
+from emsbench.registry import registries
+names = list(registries().strategies)
+assert cli.main(["validate", "studies/quickstart.yaml"]) == 0
+print("numba" in sys.modules, len(names) > 5)
+from pathlib import Path
+
+import numpy as np
+from emsbench.optimal.global_dp import value_interp
+print(kernels.argmin_first(np.array([2.0, 1.0, 1.0])), "numba" in sys.modules, type(kernels.argmin_first).__name__)
+print(value_interp.dispatcher is not None)
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         cwd=Path(__file__).resolve().parents[2]).stdout.splitlines()
+    assert " ".join(out[-3:]).split() == ["False", "True", "1", "True", "CPUDispatcher", "True"]
