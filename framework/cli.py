@@ -404,6 +404,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "set for 1000): runs per second and the time beyond the strategies per run")
     p.add_argument("--study-workers", type=_workers, default=2, metavar="N",
                    help="local workers of --study-overhead (default 2)")
+    p.add_argument("--growth", type=_multiples, nargs="?", const=(1, 2, 4, 8), metavar="K,...",
+                   help="instead: ddp_ecms and global_dp (1001 SoC points) on wltc_class3b*k for each k "
+                        "(default 1,2,4,8), each in a fresh process: time, peak memory, growth per interval")
     p.set_defaults(func=cmd_bench)
     return parser
 
@@ -414,6 +417,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     if args.study_overhead:
         return _bench_study_overhead(args)
+    if args.growth:
+        return _bench_growth(args)
     cases = BENCH_CASES
     if args.case:
         known = {c.label: c for c in BENCH_CASES}
@@ -455,6 +460,28 @@ def _bench_study_overhead(args: argparse.Namespace) -> int:
     print(format_study_overhead(record))
     if args.json:
         print(f"written: {write_json([record], args.json)}")
+    return 0
+
+
+def _multiples(text: str) -> tuple[int, ...]:
+    try:
+        ks = tuple(int(part) for part in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected route multiples such as 1,2,4,8, got {text!r}") from None
+    if any(k < 1 for k in ks):
+        raise argparse.ArgumentTypeError(f"route multiples must be at least 1, got {text!r}")
+    return ks
+
+
+def _bench_growth(args: argparse.Namespace) -> int:
+    """``emsbench bench --growth [K,...]``: see :mod:`emsbench.bench_growth`."""
+    from emsbench.bench import write_json
+    from emsbench.bench_growth import format_growth, run_growth
+
+    records = run_growth(args.growth, progress=lambda msg: print(msg, file=sys.stderr))
+    print(format_growth(records))
+    if args.json:
+        print(f"written: {write_json(records, args.json)}")
     return 0
 
 
