@@ -41,6 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from emsbench import kernels
+from emsbench.optimal import split_kernels
 from emsbench.problem import Problem
 from emsbench.vehicle import components as comp
 
@@ -131,14 +132,19 @@ class _MachineCurves:
         self.values = comp.machine_electrical_power_w(machine, np.asarray(omega_rows)[:, None], grid)
         self.step = np.where(self.hi > self.lo, (self.hi - self.lo) / (n_grid - 1), 1.0)
 
-    def __call__(self, rows, torque):
-        """Electrical power at ``torque`` for the given row indices (broadcast)."""
-        x = (torque - self.lo[rows]) / self.step[rows]
-        j = np.clip(np.floor(x).astype(np.int64), 0, self.n - 2)
-        f = np.clip(x - j, 0.0, 1.0)
-        v0 = self.values[rows, j]
-        v1 = self.values[rows, j + 1]
-        return v0 + f * (v1 - v0)
+    def __call__(self, rows, torque, good=None):
+        """Electrical power at ``torque`` for the given row indices (broadcast); +inf where not ``good``.
+
+        Linear between the grid points: ``x = (t - lo) / step``, the grid cell
+        ``floor(x)`` clipped to the grid, the fraction ``x - j`` clipped to
+        [0, 1] (:func:`~emsbench.optimal.split_kernels.curve_power`).
+        """
+        rows, torque = np.broadcast_arrays(np.asarray(rows, dtype=np.int64), np.asarray(torque, dtype=float))
+        shape = torque.shape
+        ok = np.ones(shape, dtype=bool) if good is None else np.broadcast_to(good, shape)
+        out = split_kernels.curve_power(self.lo, self.step, self.values, np.ascontiguousarray(rows).ravel(),
+                                        *(np.ascontiguousarray(a).reshape(a.size, 1) for a in (torque, ok)))
+        return out.reshape(shape)
 
 
 def isg_lattice(t_drag, t_max, i_lo, i_hi, ratio, n_ice, n_isg):
@@ -167,19 +173,20 @@ def isg_lattice(t_drag, t_max, i_lo, i_hi, ratio, n_ice, n_isg):
     return q, d_isg, k_min, k_max - k_min + 1
 
 
-def _three_actuator_envelope(p, rows, m, t_drag, t_max, i_lo, i_hi, p_req, braking, slip, w_gb, n_ice, n_isg,
-                             front_power, erad_power, tol, p_elec_min_w):
-    # front_power(rows_shape, t_crank): front-wheel power of crank torques (R, ...), inertia included
+def _three_actuator_envelope(p, rows, m, front: _FrontShafts, rear: _RearAxle, p_req, n_ice, n_isg, p_elec_min_w):
     """Least battery power over the ISG torque for every engine torque (scenario 4).
 
-    Returns (t_ice, t_isg, p_elec, t_erad, good), each (R, n_ice + 1); the
-    last column repeats the last engine torque and is marked infeasible
-    (padding to the table's width).
+    The ERAD closes the demand for every crank torque
+    (:func:`~emsbench.optimal.split_kernels.close_demand`, compiled: it runs
+    over (rows, crank-torque lattice)).  Returns (t_ice, t_isg, p_elec,
+    t_erad, good), each (R, n_ice + 1); the last column repeats the last
+    engine torque and is marked infeasible (padding to the table's width).
     """
     veh = p.vehicle
     r = veh.isg_ratio
-    rear = veh.rear
+    gb, red = veh.gearbox, veh.rear
     n_rows = rows.size
+    t_drag, t_max, i_lo, i_hi = front.t_drag, front.t_max, front.i_lo, front.i_hi
     t_ice = _linspace_rows(t_drag, t_max, n_ice)
     if veh.isg is not None:
         q, d_isg, k_min, k_cnt = isg_lattice(t_drag, t_max, i_lo, i_hi, r, n_ice, n_isg)
@@ -191,28 +198,15 @@ def _three_actuator_envelope(p, rows, m, t_drag, t_max, i_lo, i_hi, p_req, braki
         k_cnt = np.ones(n_rows, dtype=np.int64)
     k_w = int(k_cnt.max())
     n_lat = int((n_ice - 1) * q.max() + k_w)  # every j*q + kk fits
-    w_e = p.omega_erad_radps[rows]
-    pj_e = p.p_inertia_erad_w[rows]
-    tau_c = p.tau_inertia_crank_nm[rows, m]
-    e_lo, e_hi = (np.asarray(x, dtype=float) for x in comp.machine_torque_limits_nm(rear.machine, w_e))
+    w_e = rear.w[rows]
+    shafts = (w_e, rear.lo[rows], rear.hi[rows], rear.p_inertia_w[rows], front.tau_c, p_req, p_req < 0, front.slip,
+              front.w_gb, front.pj_gb, float(gb.efficiency), float(gb.spin_loss_nm), float(red.reduction_efficiency),
+              _TOL_W)
 
     def close(t_crank):
-        """ERAD torque, its electrical power and feasibility for crank torques (R, ...)."""
-        shape = (-1,) + (1,) * (t_crank.ndim - 1)
-        w, lo, hi, pje, tc = (a.reshape(shape) for a in (w_e, e_lo, e_hi, pj_e, tau_c))
-        pr, brk, sl = p_req.reshape(shape), braking.reshape(shape), slip.reshape(shape)
-        pfw = front_power(shape, t_crank)
-        p_rear = pr - pfw
-        t_e = comp.erad_torque_for_rear_power_nm(rear, p_rear, w, pje)
-        t_e = np.where(brk, np.maximum(t_e, lo), t_e)
-        good = (t_e <= hi + 1e-9) & (t_e >= lo - 1e-9) & ((w > 0) | (np.abs(p_rear) <= tol))
-        good &= ~sl | (t_crank - tc >= -1e-9)
-        t_e = np.clip(t_e, lo, hi)
-        if braking.any():
-            p_tot = pfw + comp.rear_wheel_power_w(rear, t_e, w, pje)
-            good &= ~brk | ((p_tot >= pr - tol) & (p_tot <= tol))
-        p_el = erad_power(rows.reshape(shape), t_e)
-        return np.where(good, p_el, _INF), t_e
+        """ERAD electrical power (+inf where infeasible) and torque for crank torques (R, C)."""
+        t_e, good = split_kernels.close_demand(np.ascontiguousarray(t_crank), *shafts)
+        return rear.power_where(rows, t_e, good), t_e
 
     # crank-torque lattice: base + l * r * d_isg
     base = t_drag + r * k_min * d_isg
@@ -235,8 +229,8 @@ def _three_actuator_envelope(p, rows, m, t_drag, t_max, i_lo, i_hi, p_req, braki
     # (+inf at padded ISG points; beyond the battery's charge limit: +inf), compared in numpy's promotion
     # of float32 with the limit's type
     lim_w = float(np.asarray(p_elec_min_w, dtype=np.result_type(np.zeros(1, np.float32), p_elec_min_w)))
-    best = kernels.envelope_argmin(np.ascontiguousarray(lat_p), np.ascontiguousarray(p_isg),
-                                   np.ascontiguousarray(lat_best_base), lim_w)
+    best = split_kernels.envelope_argmin(lat_p, np.ascontiguousarray(p_isg), np.ascontiguousarray(lat_best_base),
+                                         k_cnt, lim_w)
     p_best = (np.take_along_axis(lat_p, lat_best_base + best, axis=1)
               + np.take_along_axis(p_isg, best, axis=1))
     t_isg_best = np.take_along_axis(t_isg_grid, best, axis=1)
@@ -314,9 +308,8 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
         elif not md.erad_on or erad_torque_logic:
             t_ice, t_isg, p_elec, t_e, good = _engine_in_gear_candidates(front, md, rear, p_req, n_ice)
         else:  # scenario 4: 2-D grid over (engine, ISG); the ERAD closes the demand
-            t_ice, t_isg, p_elec, t_e, good = _three_actuator_envelope(
-                p, rows, m, front.t_drag, front.t_max, front.i_lo, front.i_hi, p_req, p_req < 0, front.slip,
-                front.w_gb, n_ice, n_isg, front.power, rear.power, _TOL_W, p_batt_min_w - aux)
+            t_ice, t_isg, p_elec, t_e, good = _three_actuator_envelope(p, rows, m, front, rear, p_req, n_ice, n_isg,
+                                                                       p_batt_min_w - aux)
         if t_e is not None:
             te[rows, m] = t_e
         ti[rows, m] = t_ice
@@ -352,6 +345,12 @@ class _RearAxle:
             return comp.machine_electrical_power_w(self.rear.machine, np.broadcast_to(self.w[rows], np.shape(torque)),
                                                    torque)
         return self.curve(rows, torque)
+
+    def power_where(self, rows, torque, good):
+        """:meth:`power` of torques (R, C) in intervals ``rows`` (R,), +inf where not ``good``."""
+        if self.exact:
+            return np.where(good, self.power(rows[:, None], torque), _INF)
+        return self.curve(rows[:, None], torque, good)
 
     def torque_for(self, rows, p_rear_w, braking):
         """ERAD torque delivering ``p_rear_w`` at the rear wheels; while braking, at most its regen limit.

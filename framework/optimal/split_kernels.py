@@ -1,0 +1,189 @@
+"""Compiled kernels of the power-split table (thesis 5.5): the three-actuator envelope and the machine curves.
+
+The envelope of scenario 4 closes the demand with the ERAD for every crank
+torque of a lattice (intervals x about 200 lattice points per mode) and then
+takes, for every engine torque, the ISG torque with the least battery power.
+In numpy that is some thirty passes over (rows, lattice) temporaries; here
+each point is computed once, in a loop.  Every kernel performs the
+floating-point operations of the numpy code it replaced
+(:mod:`emsbench.optimal.split` and :mod:`emsbench.vehicle.components`,
+named in each docstring) in the same order on the same operands (float64,
+float32 where numpy used float32, no fast-math), with numpy's NaN rules for
+``maximum``, ``minimum`` and ``clip``, so the table is bit for bit what the
+numpy code gave.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from emsbench.kernels import _jit
+
+
+@_jit
+def _maximum(a, b):
+    """``np.maximum`` of two floats: a NaN wins; of equal values (0.0 and -0.0) the second, as numpy."""
+    if math.isnan(a):
+        return a
+    if math.isnan(b):
+        return b
+    return a if a > b else b
+
+
+@_jit
+def _minimum(a, b):
+    """``np.minimum`` of two floats: a NaN wins; of equal values the second, as numpy."""
+    if math.isnan(a):
+        return a
+    if math.isnan(b):
+        return b
+    return a if a < b else b
+
+
+@_jit
+def _clip(v, lo, hi):
+    """``np.clip`` of a float with bounds given per element: ``minimum(maximum(v, lo), hi)`` (the bound at a tie)."""
+    return _minimum(_maximum(v, lo), hi)
+
+
+@_jit
+def _clip_fixed(v, lo, hi):
+    """``np.clip`` of a float with bounds fixed along numpy's inner loop (scalar bounds, for one).
+
+    numpy's loop for that case returns ``v`` itself at a tie (0.0 against a
+    bound -0.0 stays 0.0) and NaN if ``v`` or a bound is NaN (numpy 2.4).
+    """
+    if math.isnan(v) or math.isnan(lo) or math.isnan(hi):
+        return math.nan
+    if v < lo:
+        v = lo
+    return hi if v > hi else v
+
+
+@_jit
+def _directional(eff, p, forward):
+    """``components._directional_output_w`` (``forward``) or ``_directional_input_w`` of one power [W]."""
+    if p >= 0.0:
+        return eff * p if forward else p / eff
+    return p / eff if forward else eff * p
+
+
+@_jit
+def close_demand(t_crank, w_e, e_lo, e_hi, pj_e, tau_c, p_req, braking, slip, w_gb, pj_gb, gb_eff, gb_spin_nm,
+                 red_eff, tol_w):
+    """ERAD torque [Nm] closing the demand, and feasibility, for crank torques ``t_crank`` (R, C) [Nm].
+
+    ``split._three_actuator_envelope``'s ``close`` before its power look-up, per row of (R,) inputs:
+    ``pfw = components.front_wheel_power_w`` (``t_clutch = t - tau_c``, ``t_clutch w_gb - pj_gb``, minus the
+    spin loss ``spin w_gb``, the efficiency by direction), ``p_rear = p_req - pfw``, ``t_e =
+    erad_torque_for_rear_power_nm`` (``(input power + pj_e) / w_e``, 0 at standstill), raised to the regen
+    limit while braking; feasible inside the limits (1e-9), moving or without rear power, a slipping element
+    passing no negative torque, and while braking ``pfw + rear_wheel_power_w(clip(t_e))`` between the demand
+    and zero (``tol_w``).  Returns (``clip(t_e, lo, hi)``, feasible), (R, C).
+    """
+    n_rows, n_c = t_crank.shape
+    t_out = np.empty((n_rows, n_c))
+    good_out = np.empty((n_rows, n_c), dtype=np.bool_)
+    # numpy's clip of (R, C) against (R, 1) bounds: with at most two rows (and C > 1) its loop runs along a row
+    # with the bounds fixed, else element by element; the two differ only at a tie of 0.0 with -0.0
+    fixed = n_c > 1 and n_rows <= 2
+    for r in range(n_rows):
+        w, lo, hi, pje, tc = w_e[r], e_lo[r], e_hi[r], pj_e[r], tau_c[r]
+        pr, brk, sl, wg, pjg = p_req[r], braking[r], slip[r], w_gb[r], pj_gb[r]
+        spin = gb_spin_nm * wg
+        safe = w if w > 0 else 1.0
+        for c in range(n_c):
+            t = t_crank[r, c]
+            pfw = _directional(gb_eff, ((t - tc) * wg - pjg) - spin, True)
+            p_rear = pr - pfw
+            t_e = (_directional(red_eff, p_rear, False) + pje) / safe if w > 0 else 0.0
+            if brk:
+                t_e = _maximum(t_e, lo)
+            good = (t_e <= hi + 1e-9) and (t_e >= lo - 1e-9) and ((w > 0) or (abs(p_rear) <= tol_w))
+            if sl and not (t - tc >= -1e-9):
+                good = False
+            t_e = _clip_fixed(t_e, lo, hi) if fixed else _clip(t_e, lo, hi)
+            if brk:
+                p_tot = pfw + _directional(red_eff, t_e * w - pje, True)
+                good = good and (p_tot >= pr - tol_w) and (p_tot <= tol_w)
+            t_out[r, c] = t_e
+            good_out[r, c] = good
+    return t_out, good_out
+
+
+@_jit
+def curve_power(lo, step, values, rows, torque, good):
+    """``split._MachineCurves.__call__`` at ``torque`` (R, C) in intervals ``rows`` (R,); +inf where not ``good``.
+
+    Same as ``x = (t - lo) / step``, ``j = clip(floor(x).astype(int64), 0, n - 2)``, ``f = clip(x - j, 0, 1)``
+    (scalar bounds: numpy's fixed-bound loop), ``v0 + f (v1 - v0)``, then ``where(good, p, inf)``.  A NaN or out-of-range ``floor(x)`` converts to the
+    smallest int64, as numpy's cast does on this platform, and is clipped to 0.
+    """
+    n_rows, n_c = torque.shape
+    n = values.shape[1]
+    out = np.empty((n_rows, n_c))
+    for r in range(n_rows):
+        row = rows[r]
+        lo_r, st_r = lo[row], step[row]
+        for c in range(n_c):
+            if not good[r, c]:
+                out[r, c] = np.inf
+                continue
+            x = (torque[r, c] - lo_r) / st_r
+            fl = math.floor(x) if not math.isnan(x) else 0.0
+            j = int(fl) if -9.2e18 < fl < 9.2e18 else 0
+            if j < 0:
+                j = 0
+            elif j > n - 2:
+                j = n - 2
+            f = _clip_fixed(x - j, 0.0, 1.0)
+            v0 = values[row, j]
+            out[r, c] = v0 + f * (values[row, j + 1] - v0)
+    return out
+
+
+@_jit
+def envelope_argmin(lat_p, p_isg, lat_best_base, k_cnt, p_elec_min_w):
+    """:func:`emsbench.kernels.envelope_argmin` over the first ``k_cnt[r]`` ISG grid points of each row.
+
+    The ISG grid's padding (``kk >= k_cnt[r]``) must hold +inf: a padded
+    sum is then +inf, which never becomes the minimum after a point of the
+    row (``t < bv`` fails), or NaN where the lattice value is -inf or NaN in
+    single precision, the one case in which the padding is searched too.  Each
+    lattice value is converted to single precision once per row instead of
+    once per pair.
+    """
+    n_rows, n_j = lat_best_base.shape
+    k_w = p_isg.shape[1]
+    n_lat = lat_p.shape[1]
+    lim = p_elec_min_w
+    inf32 = np.float32(np.inf)
+    best = np.empty((n_rows, n_j), dtype=np.int64)
+    isg32 = np.empty(k_w, dtype=np.float32)
+    lat32 = np.empty(n_lat, dtype=np.float32)
+    for r in range(n_rows):
+        for kk in range(k_w):
+            isg32[kk] = np.float32(p_isg[r, kk])
+        special = False
+        for c in range(n_lat):
+            lat32[c] = np.float32(lat_p[r, c])
+            special = special or not lat32[c] > -inf32  # -inf or NaN: a padded sum may be NaN
+        k_r = k_w if special else min(max(k_cnt[r], 1), k_w)
+        for j in range(n_j):
+            base = lat_best_base[r, j]
+            b = 0
+            bv = inf32
+            for kk in range(k_r):
+                t = lat32[base + kk] + isg32[kk]
+                if t < lim:
+                    t = inf32
+                if math.isnan(t):
+                    b = kk
+                    break
+                if kk == 0 or t < bv:
+                    b = kk
+                    bv = t
+            best[r, j] = b
+    return best

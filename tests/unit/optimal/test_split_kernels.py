@@ -1,0 +1,107 @@
+"""The split table's compiled kernels against the numpy code they replaced: bit for bit, NaN, inf, -0.0 and ties."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from emsbench import kernels
+from emsbench.optimal import split_kernels
+from emsbench.vehicle import components as comp
+from emsbench.vehicle.params import Gearbox
+
+_special = st.sampled_from([0.0, -0.0, 1.0, 1.0, -2.5, np.inf, -np.inf, np.nan, 1e300])
+_value = st.one_of(st.floats(-1e5, 1e5, allow_nan=False), _special)
+_torque = st.one_of(st.floats(-400.0, 400.0), st.sampled_from([0.0, -0.0, 100.0, -100.0]))
+
+
+def _array(draw, shape, elements=_value):
+    return np.array(draw(st.lists(elements, min_size=int(np.prod(shape)), max_size=int(np.prod(shape))))).reshape(shape)
+
+
+def _same(a, b):
+    """Equal bit for bit (the sign of a zero included; any NaN equals any NaN)."""
+    a, b = np.asarray(a), np.asarray(b)
+    return a.shape == b.shape and np.array_equal(a, b, equal_nan=True) and np.array_equal(np.signbit(a), np.signbit(b))
+
+
+def _close_numpy(gearbox, rear, t_crank, w, lo, hi, pje, tc, pr, brk, sl, w_gb, pj_gb, tol):
+    """split._three_actuator_envelope's close() as numpy wrote it, before its power look-up."""
+    col = lambda a: a[:, None]  # noqa: E731
+    w, lo, hi, pje, tc, pr, brk, sl = (col(a) for a in (w, lo, hi, pje, tc, pr, brk, sl))
+    pfw = comp.front_wheel_power_w(gearbox, t_crank, col(w_gb), tc, col(pj_gb))
+    p_rear = pr - pfw
+    t_e = comp.erad_torque_for_rear_power_nm(rear, p_rear, w, pje)
+    t_e = np.where(brk, np.maximum(t_e, lo), t_e)
+    good = (t_e <= hi + 1e-9) & (t_e >= lo - 1e-9) & ((w > 0) | (np.abs(p_rear) <= tol))
+    good &= ~sl | (t_crank - tc >= -1e-9)
+    t_e = np.clip(t_e, lo, hi)
+    if brk.any():
+        p_tot = pfw + comp.rear_wheel_power_w(rear, t_e, w, pje)
+        good &= ~brk | ((p_tot >= pr - tol) & (p_tot <= tol))
+    return t_e, good
+
+
+@given(st.data())
+@settings(max_examples=150, deadline=None)
+def test_close_demand_is_the_numpy_closing(data):
+    n_rows, n_c = data.draw(st.integers(1, 4)), data.draw(st.integers(1, 5))
+    gearbox = Gearbox((3.0,), 3.5, data.draw(st.sampled_from([0.95, 1.0])), data.draw(st.sampled_from([0.0, 1.5])),
+                      0.1)
+    rear = SimpleNamespace(reduction_efficiency=data.draw(st.sampled_from([0.97, 1.0])))  # all the EGB's physics reads
+    t_crank = _array(data.draw, (n_rows, n_c), _torque)
+    speed = st.sampled_from([0.0, 0.0, 50.0, 300.0, -1.0])
+    w, w_gb = (_array(data.draw, (n_rows,), speed) for _ in range(2))
+    lo = _array(data.draw, (n_rows,), st.sampled_from([-300.0, -0.0, 0.0, -50.0, np.nan]))
+    hi = _array(data.draw, (n_rows,), st.sampled_from([300.0, 0.0, 50.0, -0.0]))
+    pje, tc, pj_gb = (_array(data.draw, (n_rows,), st.sampled_from([0.0, -0.0, 120.0, -80.0, 3.5])) for _ in range(3))
+    pr = _array(data.draw, (n_rows,), st.one_of(st.floats(-60e3, 60e3), st.sampled_from([0.0, -0.0, -1e-4])))
+    brk = pr < 0
+    sl = np.array(data.draw(st.lists(st.booleans(), min_size=n_rows, max_size=n_rows)))
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        want = _close_numpy(gearbox, rear, t_crank, w, lo, hi, pje, tc, pr, brk, sl, w_gb, pj_gb, 1e-3)
+    got = split_kernels.close_demand(t_crank, w, lo, hi, pje, tc, pr, brk, sl, w_gb, pj_gb, gearbox.efficiency,
+                                     gearbox.spin_loss_nm, rear.reduction_efficiency, 1e-3)
+    assert _same(got[0], want[0])
+    assert np.array_equal(got[1], want[1])
+
+
+@given(st.data())
+@settings(max_examples=150, deadline=None)
+def test_curve_power_is_the_numpy_interpolation(data):
+    n_int, n_grid = data.draw(st.integers(1, 3)), data.draw(st.integers(2, 6))
+    lo = _array(data.draw, (n_int,), st.sampled_from([-300.0, -0.0, 0.0, 10.0]))
+    step = _array(data.draw, (n_int,), st.sampled_from([1.0, 2.5, 0.3, 1e-300]))
+    values = _array(data.draw, (n_int, n_grid), st.one_of(st.floats(-1e5, 1e5), st.sampled_from([0.0, -0.0])))
+    n_rows, n_c = data.draw(st.integers(1, 4)), data.draw(st.integers(1, 4))
+    rows = np.array(data.draw(st.lists(st.integers(0, n_int - 1), min_size=n_rows, max_size=n_rows)), dtype=np.int64)
+    torque = _array(data.draw, (n_rows, n_c), st.one_of(_torque, st.sampled_from([np.nan, np.inf, -np.inf, 1e300])))
+    good = np.array(data.draw(st.lists(st.booleans(), min_size=n_rows * n_c, max_size=n_rows * n_c))).reshape(
+        n_rows, n_c)
+    r = rows[:, None]
+    with np.errstate(invalid="ignore", over="ignore"):  # _MachineCurves.__call__ as numpy wrote it
+        x = (torque - lo[r]) / step[r]
+        j = np.clip(np.floor(x).astype(np.int64), 0, n_grid - 2)
+        f = np.clip(x - j, 0.0, 1.0)
+        v0 = values[r, j]
+        want = np.where(good, v0 + f * (values[r, j + 1] - v0), np.inf)
+    assert _same(split_kernels.curve_power(lo, step, values, rows, torque, good), want)
+
+
+@given(st.data())
+@settings(max_examples=150, deadline=None)
+def test_envelope_argmin_is_the_full_argmin(data):
+    """Stopping at each row's ISG grid size selects what the search over the padded grid selected."""
+    n_rows, n_j, k_w, q = (data.draw(st.integers(1, 3)), data.draw(st.integers(1, 4)), data.draw(st.integers(1, 5)),
+                           data.draw(st.integers(0, 2)))
+    n_lat = (n_j - 1) * q + k_w
+    lat_p = _array(data.draw, (n_rows, n_lat))
+    k_cnt = np.array(data.draw(st.lists(st.integers(-1, k_w), min_size=n_rows, max_size=n_rows)), dtype=np.int64)
+    p_isg = np.where(np.arange(k_w)[None, :] < k_cnt[:, None], _array(data.draw, (n_rows, k_w)), np.inf)
+    base = np.broadcast_to(np.arange(n_j, dtype=np.int64)[None, :] * q, (n_rows, n_j)).copy()
+    lim = data.draw(st.sampled_from([-5000.0, 0.1, -1e-7, 123456.789]))
+    want = kernels.envelope_argmin(lat_p, p_isg, base, lim)
+    assert np.array_equal(split_kernels.envelope_argmin(lat_p, p_isg, base, k_cnt, lim), want)
