@@ -44,6 +44,7 @@ from emsbench import kernels
 from emsbench.optimal import split_kernels
 from emsbench.problem import Problem
 from emsbench.vehicle import components as comp
+from emsbench.vehicle.maps import Map2D
 
 _INF = np.inf
 
@@ -112,6 +113,39 @@ def minimise(p_fuel_w: np.ndarray, p_ech_w: np.ndarray, admissible: np.ndarray |
     return Hamiltonian(h_w, best)
 
 
+def _machine_power_rows(machine, omega_rows, torque):
+    """Electrical power [W] of a machine at one speed per row (R,) and torques (R, C): its map, row by row.
+
+    A machine given by a power map (:class:`~emsbench.vehicle.maps.Map2D`)
+    is looked up with the speed's grid cell found once per row
+    (:func:`~emsbench.optimal.split_kernels.map_rows`, the map's own
+    operations); other machine models (an efficiency table, a belt) are
+    called as they are.
+    """
+    table = machine.electrical_power_w
+    w = np.asarray(omega_rows, dtype=float)
+    if isinstance(table, Map2D):
+        t = np.ascontiguousarray(np.broadcast_to(np.asarray(torque, dtype=float), (w.size,) + np.shape(torque)[1:]))
+        return split_kernels.map_rows(table.x, table.y, table.z, w, t.reshape(w.size, -1)).reshape(t.shape)
+    return comp.machine_electrical_power_w(machine, w.reshape((-1,) + (1,) * (np.ndim(torque) - 1)), torque)
+
+
+def _fuel_power_w(engine, omega_rows, t_ice, lhv_jpg):
+    """Fuel power [W] (eq. 5.17) of engine torques (R, K) at one crank speed per row (R,).
+
+    ``components.engine_fuel_rate_gps`` times the heating value; a fuel map
+    is looked up row by row (:func:`~emsbench.optimal.split_kernels.engine_fuel_power`),
+    an engine given by its indicated efficiency through the components' formula.
+    """
+    if engine.indicated_efficiency is None and isinstance(engine.fuel_rate_gps, Map2D):
+        m = engine.fuel_rate_gps
+        w = np.asarray(omega_rows, dtype=float)
+        drag = np.asarray(engine.drag_torque_nm(w), dtype=float)
+        return split_kernels.engine_fuel_power(m.x, m.y, m.z, w, drag, np.ascontiguousarray(t_ice, dtype=float),
+                                               float(lhv_jpg))
+    return comp.engine_fuel_rate_gps(engine, omega_rows[:, None], t_ice) * lhv_jpg
+
+
 def _linspace_rows(lo, hi, k):
     """(R, k) grid from per-row bounds lo..hi."""
     f = np.linspace(0.0, 1.0, k)
@@ -129,7 +163,7 @@ class _MachineCurves:
         self.lo, self.hi = (np.asarray(x, dtype=float) for x in comp.machine_torque_limits_nm(machine, omega_rows))
         self.n = n_grid
         grid = _linspace_rows(self.lo, self.hi, n_grid)
-        self.values = comp.machine_electrical_power_w(machine, np.asarray(omega_rows)[:, None], grid)
+        self.values = _machine_power_rows(machine, omega_rows, grid)
         self.step = np.where(self.hi > self.lo, (self.hi - self.lo) / (n_grid - 1), 1.0)
 
     def __call__(self, rows, torque, good=None):
@@ -219,7 +253,7 @@ def _three_actuator_envelope(p, rows, m, front: _FrontShafts, rear: _RearAxle, p
     t_isg_grid = np.where(valid, np.clip(t_isg_grid, i_lo[:, None], i_hi[:, None]), 0.0)
     if veh.isg is not None:
         w_isg = p.omega_isg_radps[rows, m]
-        p_isg = np.where(valid, comp.machine_electrical_power_w(veh.isg, w_isg[:, None], t_isg_grid), _INF)
+        p_isg = np.where(valid, _machine_power_rows(veh.isg, w_isg, t_isg_grid), _INF)
     else:
         p_isg = np.where(valid, 0.0, _INF)
     j = np.arange(n_ice, dtype=np.int64)
@@ -240,7 +274,7 @@ def _three_actuator_envelope(p, rows, m, front: _FrontShafts, rear: _RearAxle, p
         for t_lim in (i_lo, i_hi):
             tc = t_ice + r * t_lim[:, None]
             pe, t_e = close(tc)
-            pe = pe + comp.machine_electrical_power_w(veh.isg, w_isg[:, None], np.broadcast_to(t_lim[:, None], tc.shape))
+            pe = pe + _machine_power_rows(veh.isg, w_isg, t_lim[:, None])  # the same in every column
             pe = np.where(pe < p_elec_min_w, _INF, pe)
             better = pe < p_best
             p_best = np.where(better, pe, p_best)
@@ -315,8 +349,7 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
         ti[rows, m] = t_ice
         ts[rows, m] = t_isg
         if md.ice_on:
-            fuel = comp.engine_fuel_rate_gps(veh.engine, front.w_c[:, None], t_ice)
-            pf[rows, m] = fuel * lhv_jpg
+            pf[rows, m] = _fuel_power_w(veh.engine, front.w_c, t_ice, lhv_jpg)
         pb[rows, m] = aux + np.where(good, p_elec, 0.0)
         ok[rows, m] = good
 
@@ -410,8 +443,7 @@ class _FrontShafts:
         """ISG electrical power [W] of torques (R, ...) [Nm]; zero without an ISG."""
         if self.vehicle.isg is None:
             return np.zeros(np.shape(torque))
-        ww = np.broadcast_to(self.w_isg.reshape((-1,) + (1,) * (np.ndim(torque) - 1)), np.shape(torque))
-        return comp.machine_electrical_power_w(self.vehicle.isg, ww, torque)
+        return _machine_power_rows(self.vehicle.isg, self.w_isg, torque)
 
 
 def _electric_candidates(p: Problem, md, rows, rear: _RearAxle | None, p_req, k: int):

@@ -29,7 +29,7 @@ def _maximum(a, b):
         return a
     if math.isnan(b):
         return b
-    return a if a > b else b
+    return a if a > b else b  # noqa: FURB136 (numpy's tie rule: max() would keep the first)
 
 
 @_jit
@@ -39,7 +39,7 @@ def _minimum(a, b):
         return a
     if math.isnan(b):
         return b
-    return a if a < b else b
+    return a if a < b else b  # noqa: FURB136 (numpy's tie rule: min() would keep the first)
 
 
 @_jit
@@ -57,9 +57,9 @@ def _clip_fixed(v, lo, hi):
     """
     if math.isnan(v) or math.isnan(lo) or math.isnan(hi):
         return math.nan
-    if v < lo:
+    if v < lo:  # noqa: PLR1730 (the value itself at a tie, as numpy's loop)
         v = lo
-    return hi if v > hi else v
+    return hi if v > hi else v  # noqa: FURB136
 
 
 @_jit
@@ -132,6 +132,11 @@ def curve_power(lo, step, values, rows, torque, good):
                 out[r, c] = np.inf
                 continue
             x = (torque[r, c] - lo_r) / st_r
+            if 0.0 <= x < n - 1:  # inside the grid: floor is the truncation, the fraction in [0, 1), no clip acts
+                j = int(x)
+                v0 = values[row, j]
+                out[r, c] = v0 + (x - j) * (values[row, j + 1] - v0)
+                continue
             fl = math.floor(x) if not math.isnan(x) else 0.0
             j = int(fl) if -9.2e18 < fl < 9.2e18 else 0
             if j < 0:
@@ -187,3 +192,96 @@ def envelope_argmin(lat_p, p_isg, lat_best_base, k_cnt, p_elec_min_w):
                     bv = t
             best[r, j] = b
     return best
+
+
+@_jit
+def _map_clip(v, lo, hi):
+    """The query clip of :func:`emsbench.kernels.bilinear` (``v`` itself inside, NaN stays NaN)."""
+    if v < lo:
+        return lo
+    if v > hi:
+        return hi
+    return v
+
+
+@_jit
+def _map_cell(axis, v):
+    """The grid cell of :func:`emsbench.kernels.bilinear`: ``clip(searchsorted(axis, v, "right") - 1, 0, n - 2)``."""
+    n = axis.size
+    if math.isnan(v):
+        return n - 2
+    lo = 0
+    hi = n
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if axis[mid] <= v:
+            lo = mid + 1
+        else:
+            hi = mid
+    return min(max(lo - 1, 0), n - 2)
+
+
+@_jit
+def _map_at(ax_y, z, i, u, yq):
+    """:func:`emsbench.kernels.bilinear` at ``yq`` in the first-axis cell ``i`` at fraction ``u`` (same operations)."""
+    y = _map_clip(yq, ax_y[0], ax_y[ax_y.size - 1])
+    j = _map_cell(ax_y, y)
+    y0 = ax_y[j]
+    w = (y - y0) / (ax_y[j + 1] - y0)
+    z00 = z[i, j]
+    z01 = z[i, j + 1]
+    a = z00 + u * (z[i + 1, j] - z00)
+    b = z01 + u * (z[i + 1, j + 1] - z01)
+    return a + w * (b - a)
+
+
+@_jit
+def _map_row(ax_x, xq):
+    """First-axis cell and fraction of a :func:`emsbench.kernels.bilinear` query ``xq``."""
+    x = _map_clip(xq, ax_x[0], ax_x[ax_x.size - 1])
+    i = _map_cell(ax_x, x)
+    x0 = ax_x[i]
+    return i, (x - x0) / (ax_x[i + 1] - x0)
+
+
+@_jit
+def map_rows(ax_x, ax_y, z, xq, yq):
+    """A :class:`~emsbench.vehicle.maps.Map2D` at ``(xq[r], yq[r, c])``: ``xq`` (R,) one speed per row, ``yq`` (R, C).
+
+    :func:`emsbench.kernels.bilinear`'s operations, bit for bit; the first
+    axis's cell and fraction, the same for the whole row, are found once per row.
+    """
+    n_rows, n_c = yq.shape
+    out = np.empty((n_rows, n_c))
+    for r in range(n_rows):
+        i, u = _map_row(ax_x, xq[r])
+        for c in range(n_c):
+            out[r, c] = _map_at(ax_y, z, i, u, yq[r, c])
+    return out
+
+
+@_jit
+def engine_fuel_power(ax_x, ax_y, z, w, drag, t, lhv_jpg):
+    """Fuel power [W] of engine torques ``t`` (R, C) at speeds ``w`` (R,): ``engine_fuel_rate_gps(w, t) * lhv_jpg``.
+
+    ``components.engine_fuel_rate_gps`` of a fuel map ``(ax_x, ax_y, z)``
+    with the drag torque ``drag`` (R,): the map at ``maximum(t, 0)`` for
+    ``t >= 0``, else the map at zero torque times ``clip((t - drag) / d, 0, 1)``
+    (``d = -drag`` where ``drag < 0``, else 1; numpy's fixed-bound clip),
+    ``maximum(., 0)``; then times ``lhv_jpg`` [J/g].
+    """
+    n_rows, n_c = t.shape
+    out = np.empty((n_rows, n_c))
+    for r in range(n_rows):
+        i, u = _map_row(ax_x, w[r])
+        zero_fuel = _map_at(ax_y, z, i, u, 0.0)
+        dr = drag[r]
+        d = -dr if dr < 0 else 1.0
+        for c in range(n_c):
+            tc = t[r, c]
+            if tc >= 0.0:
+                f = _map_at(ax_y, z, i, u, _maximum(tc, 0.0))
+            else:
+                f = zero_fuel * _clip_fixed((tc - dr) / d, 0.0, 1.0)
+            out[r, c] = _maximum(f, 0.0) * lhv_jpg
+    return out
