@@ -18,6 +18,7 @@ from math import isnan, sqrt
 
 import numpy as np
 
+from emsbench import powertrain_kernels
 from emsbench.problem import Problem
 from emsbench.vehicle import components as comp
 
@@ -245,9 +246,11 @@ def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | No
     the evaluator and by strategies that match the evaluated SoC.
 
     The recursion soc[i+1] = soc[i] - q(soc[i]) is solved as a fixed point
-    over the whole horizon (vectorised), which converges to the sequential
-    solution to round-off in a few sweeps (``soc_guess``, e.g. a planned
-    trajectory, speeds it up); a sequential pass is the fallback.
+    over the whole horizon, which converges to the sequential solution to
+    round-off in a few sweeps (``soc_guess``, e.g. a planned trajectory,
+    speeds it up); a sequential pass is the fallback.  The sweeps are
+    compiled (:func:`emsbench.powertrain_kernels.soc_trajectory`, the numpy
+    sweeps' operations in their order).
     """
     p, veh = problem, problem.vehicle
     bat = veh.battery
@@ -290,52 +293,20 @@ def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | No
                                                   p_lo_s, p_hi_s, dt)
         return ts, pk, dt - ts
 
-    def charge_at(s):
-        """Charge drawn [A s] over each interval from interval-start SoC ``s`` (N,), and cap failures."""
-        t_sync, p_peak, t_rest = sync_at(s)
-        u, r = comp.battery_ocv_r(bat, s, p_base)
-        disc = u * u - 4.0 * r * p_base
-        fail = disc < 0
-        if fail.any():
-            _, p_hi = comp.battery_power_limits_w(bat, s)
-            pb = np.where(fail, np.minimum(p_base, p_hi), p_base)
-            disc = np.maximum(u * u - 4.0 * r * pb, 0.0)
-        else:
-            pb = p_base
-        i1 = 2.0 * pb / (u + np.sqrt(disc))
-        q = np.where(i1 >= 0.0, i1, bat.coulombic_efficiency * i1) * t_rest
-        if sync_idx.size:
-            ss = s[sync_idx]
-            pk = p_peak[sync_idx]
-            i2 = comp.battery_current_a(bat, pk, ss)
-            bad = ~np.isfinite(i2)
-            if bad.any():
-                fail = fail.copy()
-                fail[sync_idx[bad]] = True
-                _, p_hi2 = comp.battery_power_limits_w(bat, ss)
-                i2 = np.where(bad, comp.battery_current_a(bat, np.minimum(pk, p_hi2), ss), i2)
-            q[sync_idx] += comp.battery_effective_current_a(bat, i2) * t_sync[sync_idx]
-        return q, fail
-
-    soc = np.full(n + 1, s0) if soc_guess is None else np.asarray(soc_guess, dtype=float).copy()
-    soc[0] = s0
-    converged = False
-    for _ in range(80):
-        charge, _fail = charge_at(soc[:-1])
-        new = np.empty(n + 1)
-        new[0] = s0
-        new[1:] = s0 - np.cumsum(charge) / q_as
-        delta = np.max(np.abs(new - soc))
-        soc = new
-        if delta <= 1e-14:
-            converged = True
-            break
-    if not converged:  # pragma: no cover - sequential fallback
-        for i in range(n):
-            c, _fail = charge_at(np.full(n, soc[i]))
-            soc[i + 1] = soc[i] - c[i] / q_as
-    charge, fail = charge_at(soc[:-1])
-    soc[1:] = s0 - np.cumsum(charge) / q_as
+    # the fixed point over the whole horizon, its sequential fallback and the last sweep, compiled: each
+    # sweep evaluates the battery (charge, current, sync stretch) on every interval at its start SoC
+    soc = np.full(n + 1, s0) if soc_guess is None else np.array(soc_guess, dtype=float)
+    curves = (bat.ocv_v, bat.r_discharge_ohm, bat.r_charge_ohm)
+    lens = np.array([c.x.size for c in curves], dtype=np.int64)
+    xs, ys = (np.zeros((3, int(lens.max()))) for _ in range(2))
+    for k, c in enumerate(curves):
+        xs[k, :c.x.size], ys[k, :c.x.size] = c.x, c.y
+    limits = np.array([bat.discharge_current_max_a, bat.voltage_min_v, bat.charge_current_max_a, bat.voltage_max_v,
+                       bat.discharge_power_max_w, bat.charge_power_max_w], dtype=float)
+    soc, charge, fail = powertrain_kernels.soc_trajectory(
+        np.ascontiguousarray(p_base, dtype=float), has_sync, np.ascontiguousarray(t_sync, dtype=float),
+        np.ascontiguousarray(e_sync, dtype=float), float(dt), float(s0), soc, float(q_as),
+        float(bat.coulombic_efficiency), xs, ys, lens, limits)
     t_sync, p_peak, _ = sync_at(soc[:-1])
     p_sync = np.where(has_sync, p_peak - p_base, 0.0)
     chem = bat.ocv_v(soc[:-1]) * charge
