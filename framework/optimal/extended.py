@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from emsbench.errors import InfeasibleError
+from emsbench.optimal import split_kernels
 from emsbench.optimal.ddp import transition_costs
 from emsbench.optimal.planner import Plan, battery_bounds, planned_fuel_g
 from emsbench.optimal.split import SplitTable
@@ -178,43 +179,17 @@ class _EcmsStep:
         self.start_w = problem.vehicle.transitions.ice_start_energy_j / problem.dt_s
         self.soc_min, self.soc_max = problem.soc_min, problem.soc_max
 
-    def _effective_current(self, p_w, u, r_d, r_c):
-        """Effective current [A] at terminal power ``p_w`` (+inf beyond the cells) and where it exists.
-
-        The current is finite or NaN (U_oc > 0), so replacing NaN by +inf is
-        what ``np.nan_to_num(cur, nan=np.inf)`` does in :func:`_interval_chem`.
-        """
-        cur = comp.battery_current_from_ocv_a(p_w, u, np.where(p_w >= 0.0, r_d, r_c))
-        ok = np.isfinite(cur)
-        return np.where(ok, np.where(cur >= 0.0, cur, self.ce * cur), np.inf), ok
-
     def __call__(self, i, prev, modes_try, with_transition_fuel, lam, soc, u, r_d, r_c, lo, hi):
-        """(H dt [J], mode, candidate index, charge [A s]) of the best candidate; H is +inf if none is admissible."""
-        table, dt = self.table, self.dt
-        kd = self.kind[prev, modes_try]
-        extra = np.where(kd & 1, self.start_w, 0.0)[:, None]
-        pb = table.p_batt_w[i, modes_try]
-        adm = table.feasible[i, modes_try] & (pb >= lo) & (pb <= hi)
-        base = np.where(adm, pb, 0.0) + extra
-        i1, ok = self._effective_current(base, u, r_d, r_c)
-        e_sync = np.where(kd & 2, self.e_start_i[i], np.where(kd & 4, self.e_stop_i[i], 0.0))
-        tsy = np.where(((kd & 6) > 0) & (e_sync != 0.0), self.t_sync_i[i], 0.0)[:, None]
-        if np.any(tsy > 0):
-            i2, ok2 = self._effective_current(base + _sync_power_w(e_sync[:, None], tsy), u, r_d, r_c)
-            charge = i1 * (dt - tsy) + np.where(tsy > 0, i2, 0.0) * tsy
-            ok = ok & (ok2 | (tsy <= 0))
-        else:
-            charge = i1 * dt
-        chem = u * charge / dt
-        # SoC guard: never leave the window (a forward controller knows its SoC)
-        soc_next = soc - charge / self.q_as
-        ok = ok & (soc_next >= self.soc_min) & (soc_next <= self.soc_max)
-        h = np.where(adm & ok, table.p_fuel_w[i, modes_try] + lam * chem, _INF) * dt
-        if with_transition_fuel:
-            h = h + self.fuel_tr_j[i, prev, modes_try][:, None]
-        flat = int(np.argmin(h))
-        r, k = divmod(flat, h.shape[1])
-        return h[r, k], modes_try[r], k, charge[r, k]
+        """(H dt [J], mode, candidate index, charge [A s]) of the best candidate; H is +inf if none is admissible.
+
+        Compiled (:func:`~emsbench.optimal.split_kernels.ecms_step`): the
+        numpy form's operations per candidate, over (modes tried, candidates).
+        """
+        table = self.table
+        return split_kernels.ecms_step(
+            table.p_batt_w[i], table.feasible[i], table.p_fuel_w[i], modes_try, self.kind[prev], self.fuel_tr_j[i, prev],
+            with_transition_fuel, lam, soc, u, r_d, r_c, lo, hi, self.start_w, self.e_start_i[i], self.e_stop_i[i],
+            self.t_sync_i[i], self.dt, self.q_as, self.ce, self.soc_min, self.soc_max)
 
 
 def forward_ecms(problem: Problem, table: SplitTable, costate, modes: np.ndarray | None = None) -> Decisions:

@@ -285,3 +285,73 @@ def engine_fuel_power(ax_x, ax_y, z, w, drag, t, lhv_jpg):
                 f = zero_fuel * _clip_fixed((tc - dr) / d, 0.0, 1.0)
             out[r, c] = _maximum(f, 0.0) * lhv_jpg
     return out
+
+
+@_jit
+def _effective_current(p, u, r_d, r_c, ce):
+    """``extended._EcmsStep._effective_current`` of one power [W]: (effective current [A], +inf beyond the cells;
+    whether the current exists)."""
+    r = r_d if p >= 0.0 else r_c
+    disc = u * u - 4.0 * r * p
+    root = math.sqrt(disc) if disc >= 0.0 else math.nan
+    cur = 2.0 * p / (u + root)
+    if not math.isfinite(cur):
+        return np.inf, False
+    return (cur if cur >= 0.0 else ce * cur), True
+
+
+@_jit
+def ecms_step(p_batt_w, feasible, p_fuel_w, modes_try, kind_prev, fuel_tr_prev_j, with_transition_fuel, lam, soc,
+              u, r_d, r_c, lo_w, hi_w, start_w, e_start_j, e_stop_j, t_sync_s, dt, q_as, ce, soc_min, soc_max):
+    """One interval of the forward ECMS (``extended._EcmsStep.__call__``): the candidate with the lowest H dt.
+
+    ``p_batt_w``, ``feasible``, ``p_fuel_w`` are the interval's (M, K) candidates, ``kind_prev`` (M,) the
+    transition kinds and ``fuel_tr_prev_j`` (M,) the transition fuel from the previous mode.  Per candidate
+    of the modes tried, as the numpy code: admissible inside [lo, hi], base power plus the engine start, the
+    effective current (with the synchronisation's sub-interval where any mode tried synchronises: ``i1 (dt -
+    ts) + i2 ts``, else ``i1 dt``), ``chem = u charge / dt``, the SoC guard, ``(p_fuel + lam chem) dt``
+    (+inf where inadmissible) plus the transition fuel; the first minimum (or first NaN) in the order of
+    ``modes_try`` and candidates.  Returns (H dt [J], mode, candidate index, charge [A s]).
+    """
+    n_try = modes_try.size
+    k_n = p_batt_w.shape[1]
+    any_sync = False
+    for a in range(n_try):
+        kd = kind_prev[modes_try[a]]
+        e = e_start_j if kd & 2 else (e_stop_j if kd & 4 else 0.0)
+        any_sync = any_sync or ((kd & 6) > 0 and e != 0.0 and t_sync_s > 0)
+    best_h = np.inf
+    best_a = 0
+    best_k = 0
+    best_q = 0.0
+    first = True
+    for a in range(n_try):
+        m = modes_try[a]
+        kd = kind_prev[m]
+        extra = start_w if kd & 1 else 0.0
+        e = e_start_j if kd & 2 else (e_stop_j if kd & 4 else 0.0)
+        tsy = t_sync_s if ((kd & 6) > 0 and e != 0.0) else 0.0
+        p_sync = e / tsy if tsy > 0 else 0.0
+        for k in range(k_n):
+            pb = p_batt_w[m, k]
+            adm = feasible[m, k] and pb >= lo_w and pb <= hi_w
+            base = (pb if adm else 0.0) + extra
+            i1, ok = _effective_current(base, u, r_d, r_c, ce)
+            if any_sync:
+                i2, ok2 = _effective_current(base + p_sync, u, r_d, r_c, ce)
+                charge = i1 * (dt - tsy) + (i2 if tsy > 0 else 0.0) * tsy
+                ok = ok and (ok2 or tsy <= 0)
+            else:
+                charge = i1 * dt
+            chem = u * charge / dt
+            soc_next = soc - charge / q_as
+            ok = ok and soc_next >= soc_min and soc_next <= soc_max
+            h = ((p_fuel_w[m, k] + lam * chem) if (adm and ok) else np.inf) * dt
+            if with_transition_fuel:
+                h = h + fuel_tr_prev_j[m]
+            if math.isnan(h):
+                return h, m, k, charge
+            if first or h < best_h:
+                best_h, best_a, best_k, best_q = h, a, k, charge
+                first = False
+    return best_h, modes_try[best_a], best_k, best_q

@@ -5,6 +5,7 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -105,3 +106,73 @@ def test_envelope_argmin_is_the_full_argmin(data):
     lim = data.draw(st.sampled_from([-5000.0, 0.1, -1e-7, 123456.789]))
     want = kernels.envelope_argmin(lat_p, p_isg, base, lim)
     assert np.array_equal(split_kernels.envelope_argmin(lat_p, p_isg, base, k_cnt, lim), want)
+
+
+def _ecms_step_numpy(step, i, prev, modes_try, with_transition_fuel, lam, soc, u, r_d, r_c, lo, hi):
+    """extended._EcmsStep.__call__ as numpy wrote it before the kernel."""
+    table, dt, ce = step.table, step.dt, step.ce
+
+    def effective_current(p_w):
+        cur = comp.battery_current_from_ocv_a(p_w, u, np.where(p_w >= 0.0, r_d, r_c))
+        ok = np.isfinite(cur)
+        return np.where(ok, np.where(cur >= 0.0, cur, ce * cur), np.inf), ok
+
+    kd = step.kind[prev, modes_try]
+    extra = np.where(kd & 1, step.start_w, 0.0)[:, None]
+    pb = table.p_batt_w[i, modes_try]
+    adm = table.feasible[i, modes_try] & (pb >= lo) & (pb <= hi)
+    base = np.where(adm, pb, 0.0) + extra
+    i1, ok = effective_current(base)
+    e_sync = np.where(kd & 2, step.e_start_i[i], np.where(kd & 4, step.e_stop_i[i], 0.0))
+    tsy = np.where(((kd & 6) > 0) & (e_sync != 0.0), step.t_sync_i[i], 0.0)[:, None]
+    if np.any(tsy > 0):
+        sync_w = np.where(tsy > 0, e_sync[:, None] / np.where(tsy > 0, tsy, 1.0), 0.0)
+        i2, ok2 = effective_current(base + sync_w)
+        charge = i1 * (dt - tsy) + np.where(tsy > 0, i2, 0.0) * tsy
+        ok = ok & (ok2 | (tsy <= 0))
+    else:
+        charge = i1 * dt
+    chem = u * charge / dt
+    soc_next = soc - charge / step.q_as
+    ok = ok & (soc_next >= step.soc_min) & (soc_next <= step.soc_max)
+    h = np.where(adm & ok, table.p_fuel_w[i, modes_try] + lam * chem, np.inf) * dt
+    if with_transition_fuel:
+        h = h + step.fuel_tr_j[i, prev, modes_try][:, None]
+    r, k = divmod(int(np.argmin(h)), h.shape[1])
+    return h[r, k], modes_try[r], k, charge[r, k]
+
+
+@given(st.data())
+@settings(max_examples=120, deadline=None)
+def test_ecms_step_is_the_numpy_step(ecms_case, data):
+    from emsbench.powertrain import ScalarBattery
+    p, step = ecms_case
+    i = data.draw(st.integers(0, p.n_intervals - 1))
+    prev = data.draw(st.integers(0, p.n_modes - 1))
+    allowed = np.flatnonzero(p.allowed[i])
+    modes_try = allowed if data.draw(st.booleans()) else np.array([data.draw(st.sampled_from(list(allowed)))])
+    soc = data.draw(st.sampled_from([0.5, 0.2, 0.9, 0.1501, 0.9499]))
+    u, r_d, r_c = ScalarBattery(p.vehicle.battery).state(soc)
+    lo, hi = data.draw(st.sampled_from([(-60e3, 60e3), (-5e3, 8e3), (0.0, 0.0), (-np.inf, np.inf)]))
+    lam = data.draw(st.sampled_from([2.5, 0.0, -1.0, 7.3]))
+    with_fuel = data.draw(st.booleans())
+    with np.errstate(invalid="ignore", over="ignore"):
+        want = _ecms_step_numpy(step, i, prev, modes_try, with_fuel, lam, soc, u, r_d, r_c, lo, hi)
+    got = step(i, prev, modes_try, with_fuel, lam, soc, u, r_d, r_c, lo, hi)
+    assert _same(got[0], want[0]) and got[1] == want[1] and got[2] == want[2] and _same(got[3], want[3])
+
+
+@pytest.fixture(scope="module")
+def ecms_case(spa_t8):
+    """An interval step of the forward ECMS on NEDC (ERAD starts and stops among its transitions)."""
+    from helpers import make_problem
+
+    from emsbench.optimal.extended import _EcmsStep, _transition_kinds
+    from emsbench.optimal.split import build_split_table
+    p = make_problem(spa_t8, "nedc", soc_min=0.15, soc_max=0.95)
+    dt = p.dt_s
+    fuel_tr_j = p.transition_fuel_g * (p.vehicle.engine.fuel_lhv_jpkg / 1000.0)
+    t_sync_i = [min(ts, dt) if ts > 0 else 0.0 for ts in p.erad_sync_time_s.tolist()]
+    step = _EcmsStep(p, build_split_table(p), _transition_kinds(p), fuel_tr_j, t_sync_i, p.erad_start_energy_j.tolist(),
+                     p.erad_stop_energy_j.tolist())
+    return p, step
