@@ -158,7 +158,12 @@ def envelope_argmin(lat_p, p_isg, lat_best_base, k_cnt, p_elec_min_w):
     row (``t < bv`` fails), or NaN where the lattice value is -inf or NaN in
     single precision, the one case in which the padding is searched too.  Each
     lattice value is converted to single precision once per row instead of
-    once per pair.
+    once per pair.  Where no sum of a row can be NaN, only the lattice points
+    between the row's first and last value below +inf are searched (a +inf
+    sum never becomes the minimum; where every sum is +inf the first point is
+    kept, as numpy's arg-min does): the closing of the demand is feasible on
+    a third to all of the lattice.  The charge limit is tested only in rows
+    where the sum of the smallest lattice and ISG values falls below it.
     """
     n_rows, n_j = lat_best_base.shape
     k_w = p_isg.shape[1]
@@ -169,13 +174,33 @@ def envelope_argmin(lat_p, p_isg, lat_best_base, k_cnt, p_elec_min_w):
     isg32 = np.empty(k_w, dtype=np.float32)
     lat32 = np.empty(n_lat, dtype=np.float32)
     for r in range(n_rows):
+        k_r = min(max(k_cnt[r], 1), k_w)
+        clean = True  # no sum of the row can be NaN: the values are finite or +inf
         for kk in range(k_w):
             isg32[kk] = np.float32(p_isg[r, kk])
+            clean = clean and (kk >= k_r or not (math.isnan(isg32[kk]) or isg32[kk] == -inf32))
         special = False
+        first, last = n_lat, -1  # the lattice points whose value is not +inf
         for c in range(n_lat):
-            lat32[c] = np.float32(lat_p[r, c])
-            special = special or not lat32[c] > -inf32  # -inf or NaN: a padded sum may be NaN
-        k_r = k_w if special else min(max(k_cnt[r], 1), k_w)
+            v = np.float32(lat_p[r, c])
+            lat32[c] = v
+            special = special or not v > -inf32  # -inf or NaN: a padded sum may be NaN
+            if v < inf32:
+                first = min(first, c)
+                last = c
+        if special:
+            k_r = k_w
+        # below the charge limit at all? float32 addition is monotonic: no sum is below the sum of the minima
+        low = inf32
+        for c in range(first, last + 1):
+            low = min(low, lat32[c])
+        low_isg = inf32
+        for kk in range(k_r):
+            low_isg = min(low_isg, isg32[kk])
+        check_lim = not (low + low_isg >= lim)
+        if clean and not special:
+            _argmin_row_clean(lat32, isg32, lat_best_base[r], first, last, k_r, lim, check_lim, best[r])
+            continue
         for j in range(n_j):
             base = lat_best_base[r, j]
             b = 0
@@ -192,6 +217,40 @@ def envelope_argmin(lat_p, p_isg, lat_best_base, k_cnt, p_elec_min_w):
                     bv = t
             best[r, j] = b
     return best
+
+
+@_jit
+def _argmin_row_clean(lat32, isg32, base_j, first, last, k_r, lim, check_lim, out):
+    """One row of :func:`envelope_argmin` where no sum can be NaN: the first minimum per engine torque.
+
+    A +inf lattice value gives a +inf sum, which never wins, so only the
+    points ``first..last`` are searched; where every sum is +inf the first
+    point (0) is kept.  The search runs without the charge limit first; only
+    where its least sum is below the limit (some sums would have been +inf)
+    is it repeated with the limit.
+    """
+    inf32 = np.float32(np.inf)
+    for j in range(base_j.size):
+        base = base_j[j]
+        b = 0
+        bv = inf32
+        k0, k1 = max(first - base, 0), min(last - base + 1, k_r)
+        for kk in range(k0, k1):
+            t = lat32[base + kk] + isg32[kk]
+            if t < bv:
+                b = kk
+                bv = t
+        if check_lim and bv < lim:  # the least sum is below the charge limit: search again with the limit
+            b = 0
+            bv = inf32
+            for kk in range(k0, k1):
+                t = lat32[base + kk] + isg32[kk]
+                if t < lim:
+                    t = inf32
+                if t < bv:
+                    b = kk
+                    bv = t
+        out[j] = b
 
 
 @_jit
