@@ -18,7 +18,7 @@ import numpy as np
 
 from emsbench.errors import InfeasibleError
 from emsbench.optimal.ddp import dwell_ok, solve_modes, solve_modes_dwell, transition_costs
-from emsbench.optimal.split import SplitTable, minimise
+from emsbench.optimal.split import AdmissibleCandidates, SplitTable
 from emsbench.powertrain import operating_point
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions
@@ -128,14 +128,13 @@ class DdpPlanner:
         if self.mode_mask is not None:
             adm &= self.mode_mask[:, :, None]
         self.admissible = adm
-        self._fuel_masked = np.where(adm, self.table.p_fuel_w, np.inf)
-        self._ech_masked = np.where(adm, self.p_ech, 0.0)
+        self._candidates = AdmissibleCandidates(self.table.p_fuel_w, self.p_ech, adm)
 
     def __call__(self, lam: float) -> Plan:
         p = self.problem
         veh = p.vehicle
         n, dt = p.n_intervals, p.dt_s
-        ham = minimise(self._fuel_masked, self._ech_masked, None, lam)
+        ham = self._candidates.minimise(lam)
         if self.min_ice_on or self.min_gear:
             path = solve_modes_dwell(ham.h_w, dt, self.fuel_j, self.batt_j, lam, p.initial_mode, p.ice_on, p.gear,
                                      self.min_ice_on, self.min_gear)

@@ -146,6 +146,30 @@ def _fuel_power_w(engine, omega_rows, t_ice, lhv_jpg):
     return comp.engine_fuel_rate_gps(engine, omega_rows[:, None], t_ice) * lhv_jpg
 
 
+class AdmissibleCandidates:
+    """The admissible candidates of a table, cell by cell, for repeated minimisations at many costates.
+
+    :func:`minimise` of ``where(admissible, p_fuel, inf)`` and
+    ``where(admissible, p_ech, 0)`` (the bisection calls it at every
+    costate) reads every candidate; about half are inadmissible, so they are
+    left out once (:func:`~emsbench.optimal.split_kernels.hamiltonian_admissible`).
+    """
+
+    def __init__(self, p_fuel_w: np.ndarray, p_ech_w: np.ndarray, admissible: np.ndarray) -> None:
+        self.shape = admissible.shape
+        self.p_fuel_w = np.ascontiguousarray(p_fuel_w[admissible], dtype=float)
+        self.p_ech_w = np.ascontiguousarray(p_ech_w[admissible], dtype=float)
+        self.k_idx = np.ascontiguousarray(np.nonzero(admissible)[2], dtype=np.int64)
+        counts = admissible.reshape(-1, self.shape[2]).sum(axis=1)
+        self.start = np.concatenate(([0], np.cumsum(counts))).astype(np.int64)
+
+    def minimise(self, lam: float) -> Hamiltonian:
+        """:func:`minimise` of the masked candidates at costate ``lam``, bit for bit."""
+        n, m, k = self.shape
+        return Hamiltonian(*split_kernels.hamiltonian_admissible(self.p_fuel_w, self.p_ech_w, self.k_idx, self.start,
+                                                                 n, m, k, float(lam)))
+
+
 def _linspace_rows(lo, hi, k):
     """(R, k) grid from per-row bounds lo..hi."""
     f = np.linspace(0.0, 1.0, k)

@@ -414,3 +414,45 @@ def ecms_step(p_batt_w, feasible, p_fuel_w, modes_try, kind_prev, fuel_tr_prev_j
                 best_h, best_a, best_k, best_q = h, a, k, charge
                 first = False
     return best_h, modes_try[best_a], best_k, best_q
+
+
+@_jit
+def hamiltonian_admissible(fuel_w, ech_w, k_idx, start, n, m, k_n, lam):
+    """:func:`emsbench.kernels.hamiltonian_min` of masked (N, M, K) arrays, from their admissible entries only.
+
+    The masked arrays hold ``p_fuel = +inf`` and ``p_ech = 0`` at the
+    inadmissible candidates; here only the admissible ones are stored, cell by
+    cell (``start`` (N M + 1,) offsets, ``k_idx`` their candidate index), in
+    candidate order.  An inadmissible candidate's ``0 lam + inf`` is +inf for
+    a finite costate, which never becomes the minimum (where nothing is below
+    +inf the first candidate, 0, is kept, as there); for a costate that makes
+    it NaN, the first inadmissible candidate not preceded by a NaN is the
+    answer, as there.  Returns (h_w (N, M), best (N, M)).
+    """
+    h_w = np.empty((n, m))
+    best = np.empty((n, m), dtype=np.int64)
+    v_gap = 0.0 * lam + np.inf
+    gap_nan = math.isnan(v_gap)
+    for cell in range(n * m):
+        i, j = cell // m, cell % m
+        b = 0
+        bv = np.inf
+        expect = 0  # the next candidate index; one skipped is inadmissible
+        done = False
+        for e in range(start[cell], start[cell + 1]):
+            k = k_idx[e]
+            if gap_nan and k > expect:
+                b, bv, done = expect, v_gap, True
+                break
+            expect = k + 1
+            t = ech_w[e] * lam + fuel_w[e]
+            if math.isnan(t):
+                b, bv, done = k, t, True
+                break
+            if t < bv:
+                b, bv = k, t
+        if not done and gap_nan and expect < k_n:
+            b, bv = expect, v_gap
+        h_w[i, j] = bv
+        best[i, j] = b
+    return h_w, best

@@ -176,3 +176,18 @@ def ecms_case(spa_t8):
     step = _EcmsStep(p, build_split_table(p), _transition_kinds(p), fuel_tr_j, t_sync_i, p.erad_start_energy_j.tolist(),
                      p.erad_stop_energy_j.tolist())
     return p, step
+
+
+@given(st.data())
+@settings(max_examples=150, deadline=None)
+def test_admissible_minimisation_is_the_masked_minimisation(data):
+    from emsbench.optimal.split import AdmissibleCandidates
+    n, m, k = data.draw(st.integers(1, 3)), data.draw(st.integers(1, 3)), data.draw(st.integers(1, 5))
+    fuel, ech = _array(data.draw, (n, m, k)), _array(data.draw, (n, m, k))
+    adm = np.array(data.draw(st.lists(st.booleans(), min_size=n * m * k, max_size=n * m * k))).reshape(n, m, k)
+    lam = data.draw(st.sampled_from([2.5, 0.0, -1.0, 1e300, np.inf, -np.inf, np.nan]))
+    with np.errstate(invalid="ignore", over="ignore"):
+        want = kernels.hamiltonian_min(np.where(adm, fuel, np.inf), np.where(adm, ech, 0.0), np.ones((1, 1, 1), bool),
+                                       False, lam)
+        got = AdmissibleCandidates(fuel, ech, adm).minimise(lam)
+    assert _same(got.h_w, want[0]) and np.array_equal(got.best, want[1])
