@@ -41,8 +41,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from emsbench import kernels
+from emsbench.optimal import split_kernels
 from emsbench.problem import Problem
 from emsbench.vehicle import components as comp
+from emsbench.vehicle.maps import Map2D
 
 _INF = np.inf
 
@@ -111,6 +113,63 @@ def minimise(p_fuel_w: np.ndarray, p_ech_w: np.ndarray, admissible: np.ndarray |
     return Hamiltonian(h_w, best)
 
 
+def _machine_power_rows(machine, omega_rows, torque):
+    """Electrical power [W] of a machine at one speed per row (R,) and torques (R, C): its map, row by row.
+
+    A machine given by a power map (:class:`~emsbench.vehicle.maps.Map2D`)
+    is looked up with the speed's grid cell found once per row
+    (:func:`~emsbench.optimal.split_kernels.map_rows`, the map's own
+    operations); other machine models (an efficiency table, a belt) are
+    called as they are.
+    """
+    table = machine.electrical_power_w
+    w = np.asarray(omega_rows, dtype=float)
+    if isinstance(table, Map2D):
+        t = np.ascontiguousarray(np.broadcast_to(np.asarray(torque, dtype=float), (w.size,) + np.shape(torque)[1:]))
+        return split_kernels.map_rows(table.x, table.y, table.z, w, t.reshape(w.size, -1)).reshape(t.shape)
+    return comp.machine_electrical_power_w(machine, w.reshape((-1,) + (1,) * (np.ndim(torque) - 1)), torque)
+
+
+def _fuel_power_w(engine, omega_rows, t_ice, lhv_jpg):
+    """Fuel power [W] (eq. 5.17) of engine torques (R, K) at one crank speed per row (R,).
+
+    ``components.engine_fuel_rate_gps`` times the heating value; a fuel map
+    is looked up row by row (:func:`~emsbench.optimal.split_kernels.engine_fuel_power`),
+    an engine given by its indicated efficiency through the components' formula.
+    """
+    if engine.indicated_efficiency is None and isinstance(engine.fuel_rate_gps, Map2D):
+        m = engine.fuel_rate_gps
+        w = np.asarray(omega_rows, dtype=float)
+        drag = np.asarray(engine.drag_torque_nm(w), dtype=float)
+        return split_kernels.engine_fuel_power(m.x, m.y, m.z, w, drag, np.ascontiguousarray(t_ice, dtype=float),
+                                               float(lhv_jpg))
+    return comp.engine_fuel_rate_gps(engine, omega_rows[:, None], t_ice) * lhv_jpg
+
+
+class AdmissibleCandidates:
+    """The admissible candidates of a table, cell by cell, for repeated minimisations at many costates.
+
+    :func:`minimise` of ``where(admissible, p_fuel, inf)`` and
+    ``where(admissible, p_ech, 0)`` (the bisection calls it at every
+    costate) reads every candidate; about half are inadmissible, so they are
+    left out once (:func:`~emsbench.optimal.split_kernels.hamiltonian_admissible`).
+    """
+
+    def __init__(self, p_fuel_w: np.ndarray, p_ech_w: np.ndarray, admissible: np.ndarray) -> None:
+        self.shape = admissible.shape
+        self.p_fuel_w = np.ascontiguousarray(p_fuel_w[admissible], dtype=float)
+        self.p_ech_w = np.ascontiguousarray(p_ech_w[admissible], dtype=float)
+        self.k_idx = np.ascontiguousarray(np.nonzero(admissible)[2], dtype=np.int64)
+        counts = admissible.reshape(-1, self.shape[2]).sum(axis=1)
+        self.start = np.concatenate(([0], np.cumsum(counts))).astype(np.int64)
+
+    def minimise(self, lam: float) -> Hamiltonian:
+        """:func:`minimise` of the masked candidates at costate ``lam``, bit for bit."""
+        n, m, k = self.shape
+        return Hamiltonian(*split_kernels.hamiltonian_admissible(self.p_fuel_w, self.p_ech_w, self.k_idx, self.start,
+                                                                 n, m, k, float(lam)))
+
+
 def _linspace_rows(lo, hi, k):
     """(R, k) grid from per-row bounds lo..hi."""
     f = np.linspace(0.0, 1.0, k)
@@ -128,17 +187,22 @@ class _MachineCurves:
         self.lo, self.hi = (np.asarray(x, dtype=float) for x in comp.machine_torque_limits_nm(machine, omega_rows))
         self.n = n_grid
         grid = _linspace_rows(self.lo, self.hi, n_grid)
-        self.values = comp.machine_electrical_power_w(machine, np.asarray(omega_rows)[:, None], grid)
+        self.values = _machine_power_rows(machine, omega_rows, grid)
         self.step = np.where(self.hi > self.lo, (self.hi - self.lo) / (n_grid - 1), 1.0)
 
-    def __call__(self, rows, torque):
-        """Electrical power at ``torque`` for the given row indices (broadcast)."""
-        x = (torque - self.lo[rows]) / self.step[rows]
-        j = np.clip(np.floor(x).astype(np.int64), 0, self.n - 2)
-        f = np.clip(x - j, 0.0, 1.0)
-        v0 = self.values[rows, j]
-        v1 = self.values[rows, j + 1]
-        return v0 + f * (v1 - v0)
+    def __call__(self, rows, torque, good=None):
+        """Electrical power at ``torque`` for the given row indices (broadcast); +inf where not ``good``.
+
+        Linear between the grid points: ``x = (t - lo) / step``, the grid cell
+        ``floor(x)`` clipped to the grid, the fraction ``x - j`` clipped to
+        [0, 1] (:func:`~emsbench.optimal.split_kernels.curve_power`).
+        """
+        rows, torque = np.broadcast_arrays(np.asarray(rows, dtype=np.int64), np.asarray(torque, dtype=float))
+        shape = torque.shape
+        ok = np.ones(shape, dtype=bool) if good is None else np.broadcast_to(good, shape)
+        out = split_kernels.curve_power(self.lo, self.step, self.values, np.ascontiguousarray(rows).ravel(),
+                                        *(np.ascontiguousarray(a).reshape(a.size, 1) for a in (torque, ok)))
+        return out.reshape(shape)
 
 
 def isg_lattice(t_drag, t_max, i_lo, i_hi, ratio, n_ice, n_isg):
@@ -167,19 +231,20 @@ def isg_lattice(t_drag, t_max, i_lo, i_hi, ratio, n_ice, n_isg):
     return q, d_isg, k_min, k_max - k_min + 1
 
 
-def _three_actuator_envelope(p, rows, m, t_drag, t_max, i_lo, i_hi, p_req, braking, slip, w_gb, n_ice, n_isg,
-                             front_power, erad_power, tol, p_elec_min_w):
-    # front_power(rows_shape, t_crank): front-wheel power of crank torques (R, ...), inertia included
+def _three_actuator_envelope(p, rows, m, front: _FrontShafts, rear: _RearAxle, p_req, n_ice, n_isg, p_elec_min_w):
     """Least battery power over the ISG torque for every engine torque (scenario 4).
 
-    Returns (t_ice, t_isg, p_elec, t_erad, good), each (R, n_ice + 1); the
-    last column repeats the last engine torque and is marked infeasible
-    (padding to the table's width).
+    The ERAD closes the demand for every crank torque
+    (:func:`~emsbench.optimal.split_kernels.close_demand`, compiled: it runs
+    over (rows, crank-torque lattice)).  Returns (t_ice, t_isg, p_elec,
+    t_erad, good), each (R, n_ice + 1); the last column repeats the last
+    engine torque and is marked infeasible (padding to the table's width).
     """
     veh = p.vehicle
     r = veh.isg_ratio
-    rear = veh.rear
+    gb, red = veh.gearbox, veh.rear
     n_rows = rows.size
+    t_drag, t_max, i_lo, i_hi = front.t_drag, front.t_max, front.i_lo, front.i_hi
     t_ice = _linspace_rows(t_drag, t_max, n_ice)
     if veh.isg is not None:
         q, d_isg, k_min, k_cnt = isg_lattice(t_drag, t_max, i_lo, i_hi, r, n_ice, n_isg)
@@ -191,28 +256,15 @@ def _three_actuator_envelope(p, rows, m, t_drag, t_max, i_lo, i_hi, p_req, braki
         k_cnt = np.ones(n_rows, dtype=np.int64)
     k_w = int(k_cnt.max())
     n_lat = int((n_ice - 1) * q.max() + k_w)  # every j*q + kk fits
-    w_e = p.omega_erad_radps[rows]
-    pj_e = p.p_inertia_erad_w[rows]
-    tau_c = p.tau_inertia_crank_nm[rows, m]
-    e_lo, e_hi = (np.asarray(x, dtype=float) for x in comp.machine_torque_limits_nm(rear.machine, w_e))
+    w_e = rear.w[rows]
+    shafts = (w_e, rear.lo[rows], rear.hi[rows], rear.p_inertia_w[rows], front.tau_c, p_req, p_req < 0, front.slip,
+              front.w_gb, front.pj_gb, float(gb.efficiency), float(gb.spin_loss_nm), float(red.reduction_efficiency),
+              _TOL_W)
 
     def close(t_crank):
-        """ERAD torque, its electrical power and feasibility for crank torques (R, ...)."""
-        shape = (-1,) + (1,) * (t_crank.ndim - 1)
-        w, lo, hi, pje, tc = (a.reshape(shape) for a in (w_e, e_lo, e_hi, pj_e, tau_c))
-        pr, brk, sl = p_req.reshape(shape), braking.reshape(shape), slip.reshape(shape)
-        pfw = front_power(shape, t_crank)
-        p_rear = pr - pfw
-        t_e = comp.erad_torque_for_rear_power_nm(rear, p_rear, w, pje)
-        t_e = np.where(brk, np.maximum(t_e, lo), t_e)
-        good = (t_e <= hi + 1e-9) & (t_e >= lo - 1e-9) & ((w > 0) | (np.abs(p_rear) <= tol))
-        good &= ~sl | (t_crank - tc >= -1e-9)
-        t_e = np.clip(t_e, lo, hi)
-        if braking.any():
-            p_tot = pfw + comp.rear_wheel_power_w(rear, t_e, w, pje)
-            good &= ~brk | ((p_tot >= pr - tol) & (p_tot <= tol))
-        p_el = erad_power(rows.reshape(shape), t_e)
-        return np.where(good, p_el, _INF), t_e
+        """ERAD electrical power (+inf where infeasible) and torque for crank torques (R, C)."""
+        t_e, good = split_kernels.close_demand(np.ascontiguousarray(t_crank), *shafts)
+        return rear.power_where(rows, t_e, good), t_e
 
     # crank-torque lattice: base + l * r * d_isg
     base = t_drag + r * k_min * d_isg
@@ -225,7 +277,7 @@ def _three_actuator_envelope(p, rows, m, t_drag, t_max, i_lo, i_hi, p_req, braki
     t_isg_grid = np.where(valid, np.clip(t_isg_grid, i_lo[:, None], i_hi[:, None]), 0.0)
     if veh.isg is not None:
         w_isg = p.omega_isg_radps[rows, m]
-        p_isg = np.where(valid, comp.machine_electrical_power_w(veh.isg, w_isg[:, None], t_isg_grid), _INF)
+        p_isg = np.where(valid, _machine_power_rows(veh.isg, w_isg, t_isg_grid), _INF)
     else:
         p_isg = np.where(valid, 0.0, _INF)
     j = np.arange(n_ice, dtype=np.int64)
@@ -235,8 +287,8 @@ def _three_actuator_envelope(p, rows, m, t_drag, t_max, i_lo, i_hi, p_req, braki
     # (+inf at padded ISG points; beyond the battery's charge limit: +inf), compared in numpy's promotion
     # of float32 with the limit's type
     lim_w = float(np.asarray(p_elec_min_w, dtype=np.result_type(np.zeros(1, np.float32), p_elec_min_w)))
-    best = kernels.envelope_argmin(np.ascontiguousarray(lat_p), np.ascontiguousarray(p_isg),
-                                   np.ascontiguousarray(lat_best_base), lim_w)
+    best = split_kernels.envelope_argmin(lat_p, np.ascontiguousarray(p_isg), np.ascontiguousarray(lat_best_base),
+                                         k_cnt, lim_w)
     p_best = (np.take_along_axis(lat_p, lat_best_base + best, axis=1)
               + np.take_along_axis(p_isg, best, axis=1))
     t_isg_best = np.take_along_axis(t_isg_grid, best, axis=1)
@@ -246,7 +298,7 @@ def _three_actuator_envelope(p, rows, m, t_drag, t_max, i_lo, i_hi, p_req, braki
         for t_lim in (i_lo, i_hi):
             tc = t_ice + r * t_lim[:, None]
             pe, t_e = close(tc)
-            pe = pe + comp.machine_electrical_power_w(veh.isg, w_isg[:, None], np.broadcast_to(t_lim[:, None], tc.shape))
+            pe = pe + _machine_power_rows(veh.isg, w_isg, t_lim[:, None])  # the same in every column
             pe = np.where(pe < p_elec_min_w, _INF, pe)
             better = pe < p_best
             p_best = np.where(better, pe, p_best)
@@ -314,16 +366,14 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
         elif not md.erad_on or erad_torque_logic:
             t_ice, t_isg, p_elec, t_e, good = _engine_in_gear_candidates(front, md, rear, p_req, n_ice)
         else:  # scenario 4: 2-D grid over (engine, ISG); the ERAD closes the demand
-            t_ice, t_isg, p_elec, t_e, good = _three_actuator_envelope(
-                p, rows, m, front.t_drag, front.t_max, front.i_lo, front.i_hi, p_req, p_req < 0, front.slip,
-                front.w_gb, n_ice, n_isg, front.power, rear.power, _TOL_W, p_batt_min_w - aux)
+            t_ice, t_isg, p_elec, t_e, good = _three_actuator_envelope(p, rows, m, front, rear, p_req, n_ice, n_isg,
+                                                                       p_batt_min_w - aux)
         if t_e is not None:
             te[rows, m] = t_e
         ti[rows, m] = t_ice
         ts[rows, m] = t_isg
         if md.ice_on:
-            fuel = comp.engine_fuel_rate_gps(veh.engine, front.w_c[:, None], t_ice)
-            pf[rows, m] = fuel * lhv_jpg
+            pf[rows, m] = _fuel_power_w(veh.engine, front.w_c, t_ice, lhv_jpg)
         pb[rows, m] = aux + np.where(good, p_elec, 0.0)
         ok[rows, m] = good
 
@@ -352,6 +402,12 @@ class _RearAxle:
             return comp.machine_electrical_power_w(self.rear.machine, np.broadcast_to(self.w[rows], np.shape(torque)),
                                                    torque)
         return self.curve(rows, torque)
+
+    def power_where(self, rows, torque, good):
+        """:meth:`power` of torques (R, C) in intervals ``rows`` (R,), +inf where not ``good``."""
+        if self.exact:
+            return np.where(good, self.power(rows[:, None], torque), _INF)
+        return self.curve(rows[:, None], torque, good)
 
     def torque_for(self, rows, p_rear_w, braking):
         """ERAD torque delivering ``p_rear_w`` at the rear wheels; while braking, at most its regen limit.
@@ -411,8 +467,7 @@ class _FrontShafts:
         """ISG electrical power [W] of torques (R, ...) [Nm]; zero without an ISG."""
         if self.vehicle.isg is None:
             return np.zeros(np.shape(torque))
-        ww = np.broadcast_to(self.w_isg.reshape((-1,) + (1,) * (np.ndim(torque) - 1)), np.shape(torque))
-        return comp.machine_electrical_power_w(self.vehicle.isg, ww, torque)
+        return _machine_power_rows(self.vehicle.isg, self.w_isg, torque)
 
 
 def _electric_candidates(p: Problem, md, rows, rear: _RearAxle | None, p_req, k: int):

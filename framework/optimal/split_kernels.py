@@ -1,0 +1,458 @@
+"""Compiled kernels of the power-split table (thesis 5.5): the three-actuator envelope and the machine curves.
+
+The envelope of scenario 4 closes the demand with the ERAD for every crank
+torque of a lattice (intervals x about 200 lattice points per mode) and then
+takes, for every engine torque, the ISG torque with the least battery power.
+In numpy that is some thirty passes over (rows, lattice) temporaries; here
+each point is computed once, in a loop.  Every kernel performs the
+floating-point operations of the numpy code it replaced
+(:mod:`emsbench.optimal.split` and :mod:`emsbench.vehicle.components`,
+named in each docstring) in the same order on the same operands (float64,
+float32 where numpy used float32, no fast-math), with numpy's NaN rules for
+``maximum``, ``minimum`` and ``clip``, so the table is bit for bit what the
+numpy code gave.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from emsbench.kernels import _jit
+
+
+@_jit
+def _maximum(a, b):
+    """``np.maximum`` of two floats: a NaN wins; of equal values (0.0 and -0.0) the second, as numpy."""
+    if math.isnan(a):
+        return a
+    if math.isnan(b):
+        return b
+    return a if a > b else b  # noqa: FURB136 (numpy's tie rule: max() would keep the first)
+
+
+@_jit
+def _minimum(a, b):
+    """``np.minimum`` of two floats: a NaN wins; of equal values the second, as numpy."""
+    if math.isnan(a):
+        return a
+    if math.isnan(b):
+        return b
+    return a if a < b else b  # noqa: FURB136 (numpy's tie rule: min() would keep the first)
+
+
+@_jit
+def _clip(v, lo, hi):
+    """``np.clip`` of a float with bounds given per element: ``minimum(maximum(v, lo), hi)`` (the bound at a tie)."""
+    return _minimum(_maximum(v, lo), hi)
+
+
+@_jit
+def _clip_fixed(v, lo, hi):
+    """``np.clip`` of a float with bounds fixed along numpy's inner loop (scalar bounds, for one).
+
+    numpy's loop for that case returns ``v`` itself at a tie (0.0 against a
+    bound -0.0 stays 0.0) and NaN if ``v`` or a bound is NaN (numpy 2.4).
+    """
+    if math.isnan(v) or math.isnan(lo) or math.isnan(hi):
+        return math.nan
+    if v < lo:  # noqa: PLR1730 (the value itself at a tie, as numpy's loop)
+        v = lo
+    return hi if v > hi else v  # noqa: FURB136
+
+
+@_jit
+def _directional(eff, p, forward):
+    """``components._directional_output_w`` (``forward``) or ``_directional_input_w`` of one power [W]."""
+    if p >= 0.0:
+        return eff * p if forward else p / eff
+    return p / eff if forward else eff * p
+
+
+@_jit
+def close_demand(t_crank, w_e, e_lo, e_hi, pj_e, tau_c, p_req, braking, slip, w_gb, pj_gb, gb_eff, gb_spin_nm,
+                 red_eff, tol_w):
+    """ERAD torque [Nm] closing the demand, and feasibility, for crank torques ``t_crank`` (R, C) [Nm].
+
+    ``split._three_actuator_envelope``'s ``close`` before its power look-up, per row of (R,) inputs:
+    ``pfw = components.front_wheel_power_w`` (``t_clutch = t - tau_c``, ``t_clutch w_gb - pj_gb``, minus the
+    spin loss ``spin w_gb``, the efficiency by direction), ``p_rear = p_req - pfw``, ``t_e =
+    erad_torque_for_rear_power_nm`` (``(input power + pj_e) / w_e``, 0 at standstill), raised to the regen
+    limit while braking; feasible inside the limits (1e-9), moving or without rear power, a slipping element
+    passing no negative torque, and while braking ``pfw + rear_wheel_power_w(clip(t_e))`` between the demand
+    and zero (``tol_w``).  Returns (``clip(t_e, lo, hi)``, feasible), (R, C).
+    """
+    n_rows, n_c = t_crank.shape
+    t_out = np.empty((n_rows, n_c))
+    good_out = np.empty((n_rows, n_c), dtype=np.bool_)
+    # numpy's clip of (R, C) against (R, 1) bounds: with at most two rows (and C > 1) its loop runs along a row
+    # with the bounds fixed, else element by element; the two differ only at a tie of 0.0 with -0.0
+    fixed = n_c > 1 and n_rows <= 2
+    for r in range(n_rows):
+        w, lo, hi, pje, tc = w_e[r], e_lo[r], e_hi[r], pj_e[r], tau_c[r]
+        pr, brk, sl, wg, pjg = p_req[r], braking[r], slip[r], w_gb[r], pj_gb[r]
+        spin = gb_spin_nm * wg
+        safe = w if w > 0 else 1.0
+        for c in range(n_c):
+            t = t_crank[r, c]
+            pfw = _directional(gb_eff, ((t - tc) * wg - pjg) - spin, True)
+            p_rear = pr - pfw
+            t_e = (_directional(red_eff, p_rear, False) + pje) / safe if w > 0 else 0.0
+            if brk:
+                t_e = _maximum(t_e, lo)
+            good = (t_e <= hi + 1e-9) and (t_e >= lo - 1e-9) and ((w > 0) or (abs(p_rear) <= tol_w))
+            if sl and not (t - tc >= -1e-9):
+                good = False
+            t_e = _clip_fixed(t_e, lo, hi) if fixed else _clip(t_e, lo, hi)
+            if brk:
+                p_tot = pfw + _directional(red_eff, t_e * w - pje, True)
+                good = good and (p_tot >= pr - tol_w) and (p_tot <= tol_w)
+            t_out[r, c] = t_e
+            good_out[r, c] = good
+    return t_out, good_out
+
+
+@_jit
+def curve_power(lo, step, values, rows, torque, good):
+    """``split._MachineCurves.__call__`` at ``torque`` (R, C) in intervals ``rows`` (R,); +inf where not ``good``.
+
+    Same as ``x = (t - lo) / step``, ``j = clip(floor(x).astype(int64), 0, n - 2)``, ``f = clip(x - j, 0, 1)``
+    (scalar bounds: numpy's fixed-bound loop), ``v0 + f (v1 - v0)``, then ``where(good, p, inf)``.  A NaN or out-of-range ``floor(x)`` converts to the
+    smallest int64, as numpy's cast does on this platform, and is clipped to 0.
+    """
+    n_rows, n_c = torque.shape
+    n = values.shape[1]
+    out = np.empty((n_rows, n_c))
+    for r in range(n_rows):
+        row = rows[r]
+        lo_r, st_r = lo[row], step[row]
+        for c in range(n_c):
+            if not good[r, c]:
+                out[r, c] = np.inf
+                continue
+            x = (torque[r, c] - lo_r) / st_r
+            if 0.0 <= x < n - 1:  # inside the grid: floor is the truncation, the fraction in [0, 1), no clip acts
+                j = int(x)
+                v0 = values[row, j]
+                out[r, c] = v0 + (x - j) * (values[row, j + 1] - v0)
+                continue
+            fl = math.floor(x) if not math.isnan(x) else 0.0
+            j = int(fl) if -9.2e18 < fl < 9.2e18 else 0
+            if j < 0:
+                j = 0
+            elif j > n - 2:
+                j = n - 2
+            f = _clip_fixed(x - j, 0.0, 1.0)
+            v0 = values[row, j]
+            out[r, c] = v0 + f * (values[row, j + 1] - v0)
+    return out
+
+
+@_jit
+def envelope_argmin(lat_p, p_isg, lat_best_base, k_cnt, p_elec_min_w):
+    """:func:`emsbench.kernels.envelope_argmin` over the first ``k_cnt[r]`` ISG grid points of each row.
+
+    The ISG grid's padding (``kk >= k_cnt[r]``) must hold +inf: a padded
+    sum is then +inf, which never becomes the minimum after a point of the
+    row (``t < bv`` fails), or NaN where the lattice value is -inf or NaN in
+    single precision, the one case in which the padding is searched too.  Each
+    lattice value is converted to single precision once per row instead of
+    once per pair.  Where no sum of a row can be NaN, only the lattice points
+    between the row's first and last value below +inf are searched (a +inf
+    sum never becomes the minimum; where every sum is +inf the first point is
+    kept, as numpy's arg-min does): the closing of the demand is feasible on
+    a third to all of the lattice.  The charge limit is tested only in rows
+    where the sum of the smallest lattice and ISG values falls below it.
+    """
+    n_rows, n_j = lat_best_base.shape
+    k_w = p_isg.shape[1]
+    n_lat = lat_p.shape[1]
+    lim = p_elec_min_w
+    inf32 = np.float32(np.inf)
+    best = np.empty((n_rows, n_j), dtype=np.int64)
+    isg32 = np.empty(k_w, dtype=np.float32)
+    lat32 = np.empty(n_lat, dtype=np.float32)
+    for r in range(n_rows):
+        k_r = min(max(k_cnt[r], 1), k_w)
+        clean = True  # no sum of the row can be NaN: the values are finite or +inf
+        for kk in range(k_w):
+            isg32[kk] = np.float32(p_isg[r, kk])
+            clean = clean and (kk >= k_r or not (math.isnan(isg32[kk]) or isg32[kk] == -inf32))
+        special = False
+        first, last = n_lat, -1  # the lattice points whose value is not +inf
+        for c in range(n_lat):
+            v = np.float32(lat_p[r, c])
+            lat32[c] = v
+            special = special or not v > -inf32  # -inf or NaN: a padded sum may be NaN
+            if v < inf32:
+                first = min(first, c)
+                last = c
+        if special:
+            k_r = k_w
+        # below the charge limit at all? float32 addition is monotonic: no sum is below the sum of the minima
+        low = inf32
+        for c in range(first, last + 1):
+            low = min(low, lat32[c])
+        low_isg = inf32
+        for kk in range(k_r):
+            low_isg = min(low_isg, isg32[kk])
+        check_lim = not (low + low_isg >= lim)
+        if clean and not special:
+            _argmin_row_clean(lat32, isg32, lat_best_base[r], first, last, k_r, lim, check_lim, best[r])
+            continue
+        for j in range(n_j):
+            base = lat_best_base[r, j]
+            b = 0
+            bv = inf32
+            for kk in range(k_r):
+                t = lat32[base + kk] + isg32[kk]
+                if t < lim:
+                    t = inf32
+                if math.isnan(t):
+                    b = kk
+                    break
+                if kk == 0 or t < bv:
+                    b = kk
+                    bv = t
+            best[r, j] = b
+    return best
+
+
+@_jit
+def _argmin_row_clean(lat32, isg32, base_j, first, last, k_r, lim, check_lim, out):
+    """One row of :func:`envelope_argmin` where no sum can be NaN: the first minimum per engine torque.
+
+    A +inf lattice value gives a +inf sum, which never wins, so only the
+    points ``first..last`` are searched; where every sum is +inf the first
+    point (0) is kept.  The search runs without the charge limit first; only
+    where its least sum is below the limit (some sums would have been +inf)
+    is it repeated with the limit.
+    """
+    inf32 = np.float32(np.inf)
+    for j in range(base_j.size):
+        base = base_j[j]
+        b = 0
+        bv = inf32
+        k0, k1 = max(first - base, 0), min(last - base + 1, k_r)
+        for kk in range(k0, k1):
+            t = lat32[base + kk] + isg32[kk]
+            if t < bv:
+                b = kk
+                bv = t
+        if check_lim and bv < lim:  # the least sum is below the charge limit: search again with the limit
+            b = 0
+            bv = inf32
+            for kk in range(k0, k1):
+                t = lat32[base + kk] + isg32[kk]
+                if t < lim:
+                    t = inf32
+                if t < bv:
+                    b = kk
+                    bv = t
+        out[j] = b
+
+
+@_jit
+def _map_clip(v, lo, hi):
+    """The query clip of :func:`emsbench.kernels.bilinear` (``v`` itself inside, NaN stays NaN)."""
+    if v < lo:
+        return lo
+    if v > hi:
+        return hi
+    return v
+
+
+@_jit
+def _map_cell(axis, v):
+    """The grid cell of :func:`emsbench.kernels.bilinear`: ``clip(searchsorted(axis, v, "right") - 1, 0, n - 2)``."""
+    n = axis.size
+    if math.isnan(v):
+        return n - 2
+    lo = 0
+    hi = n
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if axis[mid] <= v:
+            lo = mid + 1
+        else:
+            hi = mid
+    return min(max(lo - 1, 0), n - 2)
+
+
+@_jit
+def _map_at(ax_y, z, i, u, yq):
+    """:func:`emsbench.kernels.bilinear` at ``yq`` in the first-axis cell ``i`` at fraction ``u`` (same operations)."""
+    y = _map_clip(yq, ax_y[0], ax_y[ax_y.size - 1])
+    j = _map_cell(ax_y, y)
+    y0 = ax_y[j]
+    w = (y - y0) / (ax_y[j + 1] - y0)
+    z00 = z[i, j]
+    z01 = z[i, j + 1]
+    a = z00 + u * (z[i + 1, j] - z00)
+    b = z01 + u * (z[i + 1, j + 1] - z01)
+    return a + w * (b - a)
+
+
+@_jit
+def _map_row(ax_x, xq):
+    """First-axis cell and fraction of a :func:`emsbench.kernels.bilinear` query ``xq``."""
+    x = _map_clip(xq, ax_x[0], ax_x[ax_x.size - 1])
+    i = _map_cell(ax_x, x)
+    x0 = ax_x[i]
+    return i, (x - x0) / (ax_x[i + 1] - x0)
+
+
+@_jit
+def map_rows(ax_x, ax_y, z, xq, yq):
+    """A :class:`~emsbench.vehicle.maps.Map2D` at ``(xq[r], yq[r, c])``: ``xq`` (R,) one speed per row, ``yq`` (R, C).
+
+    :func:`emsbench.kernels.bilinear`'s operations, bit for bit; the first
+    axis's cell and fraction, the same for the whole row, are found once per row.
+    """
+    n_rows, n_c = yq.shape
+    out = np.empty((n_rows, n_c))
+    for r in range(n_rows):
+        i, u = _map_row(ax_x, xq[r])
+        for c in range(n_c):
+            out[r, c] = _map_at(ax_y, z, i, u, yq[r, c])
+    return out
+
+
+@_jit
+def engine_fuel_power(ax_x, ax_y, z, w, drag, t, lhv_jpg):
+    """Fuel power [W] of engine torques ``t`` (R, C) at speeds ``w`` (R,): ``engine_fuel_rate_gps(w, t) * lhv_jpg``.
+
+    ``components.engine_fuel_rate_gps`` of a fuel map ``(ax_x, ax_y, z)``
+    with the drag torque ``drag`` (R,): the map at ``maximum(t, 0)`` for
+    ``t >= 0``, else the map at zero torque times ``clip((t - drag) / d, 0, 1)``
+    (``d = -drag`` where ``drag < 0``, else 1; numpy's fixed-bound clip),
+    ``maximum(., 0)``; then times ``lhv_jpg`` [J/g].
+    """
+    n_rows, n_c = t.shape
+    out = np.empty((n_rows, n_c))
+    for r in range(n_rows):
+        i, u = _map_row(ax_x, w[r])
+        zero_fuel = _map_at(ax_y, z, i, u, 0.0)
+        dr = drag[r]
+        d = -dr if dr < 0 else 1.0
+        for c in range(n_c):
+            tc = t[r, c]
+            if tc >= 0.0:
+                f = _map_at(ax_y, z, i, u, _maximum(tc, 0.0))
+            else:
+                f = zero_fuel * _clip_fixed((tc - dr) / d, 0.0, 1.0)
+            out[r, c] = _maximum(f, 0.0) * lhv_jpg
+    return out
+
+
+@_jit
+def _effective_current(p, u, r_d, r_c, ce):
+    """``extended._EcmsStep._effective_current`` of one power [W]: (effective current [A], +inf beyond the cells;
+    whether the current exists)."""
+    r = r_d if p >= 0.0 else r_c
+    disc = u * u - 4.0 * r * p
+    root = math.sqrt(disc) if disc >= 0.0 else math.nan
+    cur = 2.0 * p / (u + root)
+    if not math.isfinite(cur):
+        return np.inf, False
+    return (cur if cur >= 0.0 else ce * cur), True
+
+
+@_jit
+def ecms_step(p_batt_w, feasible, p_fuel_w, modes_try, kind_prev, fuel_tr_prev_j, with_transition_fuel, lam, soc,
+              u, r_d, r_c, lo_w, hi_w, start_w, e_start_j, e_stop_j, t_sync_s, dt, q_as, ce, soc_min, soc_max):
+    """One interval of the forward ECMS (``extended._EcmsStep.__call__``): the candidate with the lowest H dt.
+
+    ``p_batt_w``, ``feasible``, ``p_fuel_w`` are the interval's (M, K) candidates, ``kind_prev`` (M,) the
+    transition kinds and ``fuel_tr_prev_j`` (M,) the transition fuel from the previous mode.  Per candidate
+    of the modes tried, as the numpy code: admissible inside [lo, hi], base power plus the engine start, the
+    effective current (with the synchronisation's sub-interval where any mode tried synchronises: ``i1 (dt -
+    ts) + i2 ts``, else ``i1 dt``), ``chem = u charge / dt``, the SoC guard, ``(p_fuel + lam chem) dt``
+    (+inf where inadmissible) plus the transition fuel; the first minimum (or first NaN) in the order of
+    ``modes_try`` and candidates.  Returns (H dt [J], mode, candidate index, charge [A s]).
+    """
+    n_try = modes_try.size
+    k_n = p_batt_w.shape[1]
+    any_sync = False
+    for a in range(n_try):
+        kd = kind_prev[modes_try[a]]
+        e = e_start_j if kd & 2 else (e_stop_j if kd & 4 else 0.0)
+        any_sync = any_sync or ((kd & 6) > 0 and e != 0.0 and t_sync_s > 0)
+    best_h = np.inf
+    best_a = 0
+    best_k = 0
+    best_q = 0.0
+    first = True
+    for a in range(n_try):
+        m = modes_try[a]
+        kd = kind_prev[m]
+        extra = start_w if kd & 1 else 0.0
+        e = e_start_j if kd & 2 else (e_stop_j if kd & 4 else 0.0)
+        tsy = t_sync_s if ((kd & 6) > 0 and e != 0.0) else 0.0
+        p_sync = e / tsy if tsy > 0 else 0.0
+        for k in range(k_n):
+            pb = p_batt_w[m, k]
+            adm = feasible[m, k] and pb >= lo_w and pb <= hi_w
+            base = (pb if adm else 0.0) + extra
+            i1, ok = _effective_current(base, u, r_d, r_c, ce)
+            if any_sync:
+                i2, ok2 = _effective_current(base + p_sync, u, r_d, r_c, ce)
+                charge = i1 * (dt - tsy) + (i2 if tsy > 0 else 0.0) * tsy
+                ok = ok and (ok2 or tsy <= 0)
+            else:
+                charge = i1 * dt
+            chem = u * charge / dt
+            soc_next = soc - charge / q_as
+            ok = ok and soc_next >= soc_min and soc_next <= soc_max
+            h = ((p_fuel_w[m, k] + lam * chem) if (adm and ok) else np.inf) * dt
+            if with_transition_fuel:
+                h = h + fuel_tr_prev_j[m]
+            if math.isnan(h):
+                return h, m, k, charge
+            if first or h < best_h:
+                best_h, best_a, best_k, best_q = h, a, k, charge
+                first = False
+    return best_h, modes_try[best_a], best_k, best_q
+
+
+@_jit
+def hamiltonian_admissible(fuel_w, ech_w, k_idx, start, n, m, k_n, lam):
+    """:func:`emsbench.kernels.hamiltonian_min` of masked (N, M, K) arrays, from their admissible entries only.
+
+    The masked arrays hold ``p_fuel = +inf`` and ``p_ech = 0`` at the
+    inadmissible candidates; here only the admissible ones are stored, cell by
+    cell (``start`` (N M + 1,) offsets, ``k_idx`` their candidate index), in
+    candidate order.  An inadmissible candidate's ``0 lam + inf`` is +inf for
+    a finite costate, which never becomes the minimum (where nothing is below
+    +inf the first candidate, 0, is kept, as there); for a costate that makes
+    it NaN, the first inadmissible candidate not preceded by a NaN is the
+    answer, as there.  Returns (h_w (N, M), best (N, M)).
+    """
+    h_w = np.empty((n, m))
+    best = np.empty((n, m), dtype=np.int64)
+    v_gap = 0.0 * lam + np.inf
+    gap_nan = math.isnan(v_gap)
+    for cell in range(n * m):
+        i, j = cell // m, cell % m
+        b = 0
+        bv = np.inf
+        expect = 0  # the next candidate index; one skipped is inadmissible
+        done = False
+        for e in range(start[cell], start[cell + 1]):
+            k = k_idx[e]
+            if gap_nan and k > expect:
+                b, bv, done = expect, v_gap, True
+                break
+            expect = k + 1
+            t = ech_w[e] * lam + fuel_w[e]
+            if math.isnan(t):
+                b, bv, done = k, t, True
+                break
+            if t < bv:
+                b, bv = k, t
+        if not done and gap_nan and expect < k_n:
+            b, bv = expect, v_gap
+        h_w[i, j] = bv
+        best[i, j] = b
+    return h_w, best
