@@ -60,6 +60,7 @@ import numpy as np
 from emsbench.errors import InfeasibleError, InputError
 from emsbench.kernels import charge_as, nan_to_num, value_interp
 from emsbench.limits import memory_limit_bytes
+from emsbench.optimal import global_dp_kernels as kern
 from emsbench.optimal.extended import _transition_kinds, transition_battery
 from emsbench.optimal.split import SplitTable
 from emsbench.powertrain import operating_point, sync_stretch
@@ -247,8 +248,8 @@ class _GlobalDP:
     _EPS = 1e-12
 
     def __init__(self, problem: Problem, table: SplitTable, soc_points: int, transition_neighbours: int | None):
-        self.offsets = () if transition_neighbours is None else tuple(
-            d for k in range(1, transition_neighbours + 1) for d in (-k, k))
+        self.offsets = np.array([] if transition_neighbours is None else [
+            d for k in range(1, transition_neighbours + 1) for d in (-k, k)], dtype=np.int64)
         self.exhaustive = transition_neighbours is None
         p = self.p = problem
         self.table = table
@@ -273,48 +274,28 @@ class _GlobalDP:
         self.keep = pareto_mask(self.p_batt_all, fuel_gps, self.feasible, np.full(self.n, float(np.max(lo_w))))
         self.fuel_g_all = fuel_gps * self.dt
         self.rows = np.arange(self.m)
-
-    # ------------------------------------------------------------ battery step helpers
-    def _invert(self, s_end, p_w, extra, sync, tsy):
-        """Start SoC whose interval (candidate power ``p_w`` plus transition) ends at ``s_end``."""
-        s_st = np.asarray(s_end, dtype=float).copy()
-        for _ in range(3):  # the charge hardly depends on the SoC: each pass gains ~3 digits
-            charge, _ = interval_charge_as(self.bat, p_w, extra, sync, tsy, self.dt,
-                                           np.clip(nan_to_num(s_st, nan=1.0, posinf=1.0), 0.0, 1.0))
-            s_st = s_end + charge / self.q_as
-        return nan_to_num(s_st, nan=_INF)
-
-    def _admissible_at(self, s_st, p_w, extra):
-        """Battery limits at the start SoC (the engine-start room kept as everywhere) and the window."""
-        lo, hi = comp.battery_power_limits_w(self.bat, np.clip(nan_to_num(s_st, posinf=1.0), 0.0, 1.0))
-        return (np.isfinite(s_st) & (p_w >= lo) & (p_w <= hi - self.e_ice_j / self.dt)
-                & (s_st <= self.soc_max + self._EPS))
+        # the battery for the compiled inversions at any SoC: its curves and limits
+        self.curves = tuple(np.ascontiguousarray(a, dtype=float) for c in (bat.ocv_v, bat.r_discharge_ohm,
+                                                                          bat.r_charge_ohm) for a in (c.x, c.y))
+        self.limits = tuple(float(v) for v in (bat.discharge_current_max_a, bat.voltage_min_v,
+                                               bat.charge_current_max_a, bat.voltage_max_v,
+                                               bat.discharge_power_max_w, bat.charge_power_max_w))
+        self.e_ice_dt = float(self.e_ice_j / self.dt)
 
     # ------------------------------------------------------------ backward pass
     def backward(self, progress):
         """Cost-to-go (N+1, S, M), boundary SoC (N+1, M) and boundary value (N+1, M)."""
-        n, m, rows = self.n, self.m, self.rows
+        n, m = self.n, self.m
         values = np.empty((n + 1, self.soc_points, m))
         bnd = np.empty((n + 1, m))
         bnd_v = np.empty((n + 1, m))
         values[n] = np.where(self.grid >= self.target - 1e-12, 0.0, _INF)[:, None]
         bnd[n], bnd_v[n] = self.target, 0.0
-        kind = self.kind
         for i in range(n - 1, -1, -1):
             st = self._stage(i, values[i + 1], bnd[i + 1], bnd_v[i + 1])
-            # V[s, prev] = min over mode of transition fuel + G_kind(prev, mode)[s, mode]
-            sel = st.g_kind[kind, :, rows[None, :]]  # (M_prev, M, S)
-            tot = sel + self.fuel_tr_g[i][:, :, None]
-            values[i] = np.min(tot, axis=1).T
-            bb = st.kind_b[kind, rows[None, :]]  # (M_prev, M)
-            bv = st.kind_vb[kind, rows[None, :]] + self.fuel_tr_g[i]
-            bv = np.where(np.isfinite(bb), bv, _INF)
-            order = np.lexsort((bv, bb), axis=1)[:, 0]
-            b_i = bb[rows, order]
-            vb_i = bv[rows, order]
-            low = b_i < self.soc_min + self._EPS
-            bnd[i] = np.where(low, self.soc_min, b_i)
-            bnd_v[i] = np.where(low, values[i, 0], vb_i)
+            # V[s, prev] = min over mode of transition fuel + G_kind(prev, mode)[s, mode], and the boundary
+            kern.combine_modes(st.g_kind, st.kind_b, st.kind_vb, self.kind, self.fuel_tr_g[i], float(self.soc_min),
+                               self._EPS, values[i], bnd[i], bnd_v[i])
             if progress is not None:
                 progress(n - i, n)
         return values, bnd, bnd_v
@@ -361,52 +342,19 @@ class _GlobalDP:
         seg_end = np.zeros(m, dtype=np.int64)
         if not mi.size:
             return g0, b0, vb0, kstar, cb, seg_start, seg_end
-        # eq. 4.30 at every grid SoC: dSoC = 2 P f_c dt / (Q (U + sqrt(U^2 - 4 R P))), written with the
-        # sign of each column's power known (the hot loop: 20 % faster than the general
-        # comp.battery_current_from_ocv_a, which the exact transition options and the read-out use)
-        dis = pb >= 0.0
-        r4p = np.where(dis, 4.0 * pb, 0.0)[None, :] * r_d[:, None]
-        r4p += np.where(dis, 0.0, 4.0 * pb)[None, :] * r_c[:, None]
-        with np.errstate(invalid="ignore"):
-            den = np.sqrt(np.subtract(u[:, None] ** 2, r4p, out=r4p), out=r4p)
-        den += u[:, None]
-        s_next = (2.0 * dt / q_as) * np.where(dis, 1.0, bat.coulombic_efficiency) * pb / den
-        np.subtract(grid[:, None], s_next, out=s_next)
-        val = self.vf(v_next, b_next, vb_next, s_next, mi[None, :])
-        val += fuel[None, :]
-        val[np.isnan(s_next)] = _INF  # beyond what the cells can deliver
-        # the window: only rows within reach of an edge can leave it
-        reach = 1.5 * float(np.nanmax(np.abs(s_next[[0, -1]] - grid[[0, -1], None]), initial=0.0)) + step
-        edge = np.flatnonzero((grid < self.soc_min + reach) | (grid > self.soc_max - reach))
-        if edge.size:
-            sn = s_next[edge]
-            val[edge] = np.where((sn >= self.soc_min - eps) & (sn <= self.soc_max + eps), val[edge], _INF)
-        # battery limits at the grid SoC: only candidates near a limit somewhere on the grid
-        near = np.flatnonzero((pb < self.lo_max) | (pb > self.hi_start_min))
-        if near.size:
-            pn = pb[near][None, :]
-            val[:, near] = np.where((pn >= lo_w[:, None]) & (pn <= self.hi_start_w[:, None]), val[:, near], _INF)
+        # eq. 4.30 at every grid SoC and candidate, the window and the battery limits: one compiled loop
+        # that keeps the minimum per mode and its first candidate
+        kern.no_transition_values(grid, u, r_d, r_c, lo_w, self.hi_start_w, self.lo_max, self.hi_start_min, mi,
+                                  pb, fuel, v_next, b_next, vb_next, float(self.soc_min), float(step), soc_points,
+                                  float(self.soc_min), float(self.soc_max), eps, float(dt), float(q_as),
+                                  float(bat.coulombic_efficiency), g0, kstar)
         starts = np.flatnonzero(np.r_[True, mi[1:] != mi[:-1]])
         seg_start[mi[starts]] = starts
         seg_end[mi[starts]] = np.r_[starts[1:], mi.size]
-        gmin = np.minimum.reduceat(val, starts, axis=1)
-        g0[:, mi[starts]] = gmin
-        n_c = mi.size
-        seg = np.repeat(np.arange(starts.size), np.diff(np.r_[starts, n_c]))
-        score = np.where((val == gmin[:, seg]) & (val < _INF), n_c - np.arange(n_c), 0)
-        first_min = n_c - np.maximum.reduceat(score, starts, axis=1)
-        kstar[:, mi[starts]] = np.where(first_min < n_c, first_min, -1)
-        # boundary: the start SoC from which each candidate lands on the next boundary
-        bt = b_next[mi]
-        s_st = self._invert(bt, pb, 0.0, 0.0, 0.0)
-        cb_ok = self._admissible_at(s_st, pb, np.zeros_like(pb)) & np.isfinite(bt)
-        s_key = np.where(cb_ok, s_st, _INF)
-        order = np.lexsort((fuel, s_key, mi))
-        first = order[np.flatnonzero(np.r_[True, mi[order][1:] != mi[order][:-1]])]
-        fin = np.isfinite(s_key[first])
-        b0[mi[first]] = s_key[first]
-        vb0[mi[first]] = np.where(fin, fuel[first] + vb_next[mi[first]], _INF)
-        cb[mi[first]] = np.where(fin, first, -1)
+        # boundary: the start SoC from which each candidate lands on the next boundary, by mode the lowest
+        kern.no_transition_boundary(mi, pb, fuel, b_next, vb_next, self.curves, self.limits, self.e_ice_dt,
+                                    float(self.soc_max), eps, float(dt), float(q_as), float(bat.coulombic_efficiency),
+                                    b0, vb0, cb)
         return g0, b0, vb0, kstar, cb, seg_start, seg_end
 
     def _with_transition(self, st: _Stage, i, kd, cols, pb, fuel, kstar, cb, seg_start, seg_end,
@@ -418,49 +366,23 @@ class _GlobalDP:
         or two), with the most-charging candidate at the boundary, so every state above the
         transition's boundary keeps a feasible option.
         """
-        bat, dt, q_as, eps = self.bat, self.dt, self.q_as, self._EPS
-        soc_min, soc_max, grid, step, vf = self.soc_min, self.soc_max, self.grid, self.step, self.vf
-        e_ice_j = self.e_ice_j
-        ex, sy, tsy = transition_battery(self.p, i, np.array(kd))
-
-        def option(cand, soc_, col, at):
-            """Exact value of candidate ``cand`` (index into mi/ki, -1: none) from ``soc_`` in mode ``col``."""
-            valid = cand >= 0
-            cc = np.where(valid, cand, 0)
-            pbc = pb[cc]
-            charge, okc = interval_charge_as(bat, pbc, ex, sy, tsy, dt, soc_, at)
-            s_nx = soc_ - charge / q_as
-            lo_s, hi_s = at[3], at[4]
-            okk = (valid & okc & (pbc >= lo_s) & (pbc <= hi_s - e_ice_j / dt)
-                   & (s_nx >= soc_min - eps) & (s_nx <= soc_max + eps))
-            v = vf(v_next, b_next, vb_next, np.where(okk, s_nx, soc_min), col) + fuel[cc]
-            return np.where(okk, v, _INF)
-
-        ks_c = kstar[:, cols]
-        lo_c, hi_c = seg_start[cols][None, :], seg_end[cols][None, :] - 1
-        gk = option(ks_c, grid[:, None], cols[None, :], self.grid_at)
-        for d in self.offsets:
-            near_c = np.where(ks_c >= 0, np.clip(ks_c + d, lo_c, hi_c), -1)
-            gk = np.minimum(gk, option(near_c, grid[:, None], cols[None, :], self.grid_at))
-        cbc = cb[cols]
-        okb = cbc >= 0
-        cbi = np.where(okb, cbc, 0)
-        b_end = b_next[cols]
-        s_b = self._invert(b_end, pb[cbi], ex, sy, tsy)
-        okb &= self._admissible_at(s_b, pb[cbi], ex) & np.isfinite(b_end)
-        st.kind_b[kd, cols] = np.where(okb, s_b, _INF)
-        st.kind_vb[kd, cols] = np.where(okb, fuel[cbi] + vb_next[cols], _INF)
-        # where none of those reaches a feasible state (next to the boundary, or where only the
-        # transition's own energy makes the mode feasible): every candidate of the mode
-        todo = ~(gk < _INF) if not self.exhaustive else np.ones_like(gk, dtype=bool)
-        rr, cc_ = np.nonzero(todo & (seg_end[cols] > seg_start[cols])[None, :]
-                             & (grid[:, None] >= st.kind_b[kd, cols][None, :] - step))
-        if rr.size:
-            c_sub = cols[cc_][:, None]
-            cand = seg_start[c_sub] + np.arange(int(np.max(seg_end[cols] - seg_start[cols])))[None, :]
-            cand = np.where(cand < seg_end[c_sub], cand, -1)
-            at_r = tuple(q[rr][:, None] for q in self.grid_at_flat)
-            gk[rr, cc_] = np.minimum(gk[rr, cc_], option(cand, grid[rr][:, None], c_sub, at_r).min(axis=1))
+        soc_min, eps = self.soc_min, self._EPS
+        ex, sy, tsy = (float(q) for q in transition_battery(self.p, i, np.array(kd)))
+        # boundary: the most-charging candidate of the next boundary, inverted with the transition
+        kb, kvb = np.empty(cols.size), np.empty(cols.size)
+        kern.transition_boundary(cols, cb, pb, fuel, b_next, vb_next, ex, sy, tsy, self.curves, self.limits,
+                                 self.e_ice_dt, float(self.soc_max), eps, float(self.dt), float(self.q_as),
+                                 float(self.bat.coulombic_efficiency), kb, kvb)
+        st.kind_b[kd, cols], st.kind_vb[kd, cols] = kb, kvb
+        # G0's optimum and its neighbours at every grid SoC; where none of those reaches a feasible state
+        # (next to the boundary, or where only the transition's own energy makes the mode feasible), every
+        # candidate of the mode
+        u, r_d, r_c, lo_w, hi_w = self.grid_at_flat
+        gk = kern.transition_values(self.grid, u, r_d, r_c, lo_w, hi_w, self.hi_start_w, cols, kstar, seg_start,
+                                    seg_end, kb, self.offsets, self.exhaustive, pb, fuel, ex, sy,
+                                    tsy, v_next, b_next, vb_next, float(soc_min), float(self.step),
+                                    self.soc_points, float(soc_min), float(self.soc_max), eps, float(self.dt),
+                                    float(self.q_as), float(self.bat.coulombic_efficiency))
         st.g_kind[kd][:, cols] = gk
         lowk = st.kind_b[kd, cols] < soc_min + eps
         st.kind_b[kd, cols] = np.where(lowk, soc_min, st.kind_b[kd, cols])

@@ -1,0 +1,412 @@
+"""Compiled backward stage of :mod:`emsbench.optimal.global_dp` (numba).
+
+One interval of the backward pass evaluates every kept candidate at every
+grid SoC (the optimum without a transition), a few candidates per grid SoC
+and transition kind (the optimum with one), and the minimum over the mode of
+the interval per previous mode.  In numpy each of those materialised
+(grid points x candidates) temporaries; here they are loops over grid points
+and candidates that keep only the running minimum.
+
+Each kernel performs per element exactly the floating-point operations of
+the numpy code it replaced, in the same order and on the same operands (no
+fast-math, no fused multiply-add); minima propagate NaN as ``np.min`` does
+and arg-minima keep the first minimum, so results are bit-identical.  The
+docstrings name the numpy expression.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from emsbench.kernels import _jit
+
+_INF = np.inf
+
+
+@_jit
+def grid_cell(xq, s0, h, n_points):
+    """The grid cell ``j`` and the fraction ``f`` of the query ``xq`` in :func:`emsbench.kernels.value_interp`:
+    ``pos = (x - s0) / h`` (0 where not >= 0), ``j = min(int(pos), n - 2)``, ``f = pos - j``."""
+    pos = (xq - s0) / h
+    if not pos >= 0.0:
+        pos = 0.0
+    j = int(pos)
+    if j > n_points - 2:  # noqa: PLR1730 (value_interp's order, NaN rules as there)
+        j = n_points - 2
+    return j, pos - j
+
+
+@_jit
+def cell_value(lo, hi, f, j, xq, bc, vbc, s0, h):
+    """The rest of :func:`emsbench.kernels.value_interp` from the cell's values ``lo``, ``hi`` and the column's
+    boundary (``bc``, ``vbc``): ``(hi - lo) f + lo``, and where that is not below +inf the boundary rule (from
+    the grid point, from the boundary point, or +inf).  Scalar arguments only: a call costs nothing."""
+    o = hi - lo
+    o *= f
+    o += lo
+    if o < _INF:
+        return o
+    s_lo = s0 + j * h
+    d = s_lo + h - bc
+    if d < 1e-300:  # noqa: PLR1730 (np.maximum keeps a NaN; max() would not)
+        d = 1e-300
+    g = (xq - bc) / d
+    from_b = vbc + g * (hi - vbc) if g > 0.0 else vbc
+    if math.isfinite(lo) and f <= 0.0:
+        res = lo
+    elif not math.isfinite(lo) and s_lo < bc and xq >= bc - 1e-12:
+        res = from_b
+    else:
+        res = _INF
+    return res if res < _INF else _INF  # noqa: FURB136 (NaN -> +inf)
+
+
+@_jit
+def np_minimum(a, b):
+    """``np.minimum`` of two scalars (a NaN wins)."""
+    if math.isnan(a):
+        return a
+    if math.isnan(b):
+        return b
+    return a if a <= b else b
+
+
+@_jit
+def np_maximum(a, b):
+    """``np.maximum`` of two scalars (a NaN wins)."""
+    if math.isnan(a):
+        return a
+    if math.isnan(b):
+        return b
+    return a if a >= b else b
+
+
+@_jit
+def charge_as(p, u, r_dis, r_chg, dt, coulombic_efficiency):
+    """One element of :func:`emsbench.kernels.charge_as`: ``i = 2 p / (u + sqrt(u u - 4 r p))``, eq. 4.30."""
+    r = r_dis if p >= 0.0 else r_chg
+    disc = u * u - 4.0 * r * p
+    root = math.sqrt(disc) if disc >= 0.0 else np.nan
+    cur = 2.0 * p / (u + root)
+    return (cur if cur >= 0.0 else coulombic_efficiency * cur) * dt
+
+
+@_jit
+def interval_charge_as(p, extra_w, e_sync_j, t_sync_s, dt, u, r_d, r_c, lo_w, hi_w, coulombic_efficiency):
+    """Charge [A s] of one candidate over an interval with its transition (NaN: the cells cannot deliver it).
+
+    ``global_dp.interval_charge_as`` before NaN clean-up, with the synchronisation stretch of
+    :func:`emsbench.powertrain.sync_stretch`: ``base = p + extra``; without synchronisation
+    ``charge(base, dt)``, else ``room = (e > 0 ? hi : lo) - base``, ``need = e / room`` (inf where
+    ``|room| <= 1e-9``), ``ts = min(dt, max(t_sync, need > 0 ? need : dt))``, ``peak = base + e / ts`` and
+    ``charge(base, dt - ts) + charge(peak, ts)``.
+    """
+    base = p + extra_w
+    if not t_sync_s > 0:
+        return charge_as(base, u, r_d, r_c, dt, coulombic_efficiency)
+    room = hi_w - base if e_sync_j > 0 else lo_w - base
+    need = e_sync_j / room if abs(room) > 1e-9 else _INF
+    ts = np_minimum(dt, np_maximum(t_sync_s, need if need > 0 else dt))
+    peak = base + e_sync_j / ts
+    return (charge_as(base, u, r_d, r_c, dt - ts, coulombic_efficiency)
+            + charge_as(peak, u, r_d, r_c, ts, coulombic_efficiency))
+
+
+@_jit
+def interp(x, xp, fp):
+    """``np.interp(x, xp, fp)`` of a scalar ``x`` (numpy's algorithm; ``xp`` strictly increasing, 2 points or more)."""
+    n = xp.size
+    if math.isnan(x):
+        return x
+    if x > xp[n - 1]:
+        return fp[n - 1]
+    if x < xp[0]:
+        return fp[0]
+    lo = 0
+    hi = n
+    while lo < hi:  # the last j with xp[j] <= x
+        mid = (lo + hi) >> 1
+        if x >= xp[mid]:
+            lo = mid + 1
+        else:
+            hi = mid
+    j = lo - 1
+    if j == n - 1 or xp[j] == x:
+        return fp[j]
+    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+    res = slope * (x - xp[j]) + fp[j]
+    if math.isnan(res):  # numpy: if we get NaN in one direction, try the other
+        res = slope * (x - xp[j + 1]) + fp[j + 1]
+        if math.isnan(res) and fp[j] == fp[j + 1]:
+            res = fp[j]
+    return res
+
+
+@_jit
+def battery_at(x, curves, limits):
+    """OCV [V], resistances [Ohm] and power limits [W] at SoC ``x``: ``global_dp._battery_at``.
+
+    ``curves``: (SoC, value) of the OCV, the discharge and the charge resistance; ``limits``: the discharge
+    current, minimum voltage, charge current, maximum voltage, discharge and charge power limits.  The
+    limits as :func:`emsbench.vehicle.components.battery_power_limits_w`: ``i_max = min(I_dis, (u - V_min) /
+    r_d, u / (2 r_d))``, ``i_min = max(-I_chg, (u - V_max) / r_c)``, ``p_max = min(P_dis, i_max (u - i_max
+    r_d))``, ``p_min = max(-P_chg, i_min (u - i_min r_c))``.
+    """
+    u = interp(x, curves[0], curves[1])
+    r_d = interp(x, curves[2], curves[3])
+    r_c = interp(x, curves[4], curves[5])
+    i_max = np_minimum(np_minimum(limits[0], (u - limits[1]) / r_d), u / (2.0 * r_d))
+    i_min = np_maximum(-limits[2], (u - limits[3]) / r_c)
+    p_max = np_minimum(limits[4], i_max * (u - i_max * r_d))
+    p_min = np_maximum(-limits[5], i_min * (u - i_min * r_c))
+    return u, r_d, r_c, p_min, p_max
+
+
+_FLOAT_MAX = float(np.finfo(np.float64).max)
+
+
+@_jit
+def finite_or(x, nan, posinf, neginf):
+    """``np.nan_to_num`` of a scalar."""
+    if math.isnan(x):
+        return nan
+    if x == _INF:
+        return posinf
+    if x == -_INF:
+        return neginf
+    return x
+
+
+@_jit
+def invert(s_end, p, extra_w, e_sync_j, t_sync_s, curves, limits, dt, q_as, coulombic_efficiency):
+    """Start SoC whose interval ends at ``s_end``: ``_GlobalDP._invert`` before, for one candidate.
+
+    Three fixed-point passes ``s = s_end + charge(s) / q_as`` with the charge of
+    ``global_dp.interval_charge_as`` (NaN -> 0) at ``clip(s, 0, 1)`` (NaN and +inf -> 1), then NaN -> +inf.
+    """
+    s_st = s_end
+    for _ in range(3):
+        x = min(max(finite_or(s_st, 1.0, 1.0, -_FLOAT_MAX), 0.0), 1.0)
+        u, r_d, r_c, lo, hi = battery_at(x, curves, limits)
+        q = interval_charge_as(p, extra_w, e_sync_j, t_sync_s, dt, u, r_d, r_c, lo, hi, coulombic_efficiency)
+        s_st = s_end + finite_or(q, 0.0, _FLOAT_MAX, -_FLOAT_MAX) / q_as
+    return finite_or(s_st, _INF, _FLOAT_MAX, -_FLOAT_MAX)
+
+
+@_jit
+def admissible_at(s_st, p, curves, limits, e_ice_dt, soc_max, eps):
+    """``_GlobalDP._admissible_at`` before: the battery limits at ``clip(s_st, 0, 1)`` (NaN -> 0, +inf -> 1),
+    the engine-start room ``e_ice_dt`` [W] kept, and the window's top."""
+    x = min(max(finite_or(s_st, 0.0, 1.0, -_FLOAT_MAX), 0.0), 1.0)
+    _, _, _, lo, hi = battery_at(x, curves, limits)
+    return math.isfinite(s_st) and p >= lo and p <= hi - e_ice_dt and s_st <= soc_max + eps
+
+
+@_jit
+def no_transition_boundary(mi, pb, fuel, b_next, vb_next, curves, limits, e_ice_dt, soc_max, eps, dt, q_as,
+                           coulombic_efficiency, b0, vb0, cb):
+    """Each mode's most-charging candidate at the next boundary: ``b0``, ``vb0``, ``cb`` (filled per mode).
+
+    The numpy form: ``s = invert(b_next[mode], pb)`` where ``admissible_at(s, pb)`` and ``b_next`` finite,
+    else +inf; per mode the first candidate in ``np.lexsort((fuel, s, mode))``; ``b0 = s``, ``vb0 = fuel +
+    vb_next`` and ``cb`` its index where ``s`` is finite, else +inf and -1.
+    """
+    best_c = -1
+    best_s = _INF
+    for c in range(mi.size + 1):
+        if c == mi.size or (c > 0 and mi[c] != mi[c - 1]):  # the previous mode's candidates are done
+            col = mi[c - 1]
+            fin = math.isfinite(best_s)
+            b0[col] = best_s
+            vb0[col] = fuel[best_c] + vb_next[col] if fin else _INF
+            cb[col] = best_c if fin else -1
+            best_c = -1
+        if c == mi.size:
+            break
+        bt = b_next[mi[c]]
+        s_st = invert(bt, pb[c], 0.0, 0.0, 0.0, curves, limits, dt, q_as, coulombic_efficiency)
+        ok = admissible_at(s_st, pb[c], curves, limits, e_ice_dt, soc_max, eps) and math.isfinite(bt)
+        s_key = s_st if ok else _INF
+        if best_c < 0 or s_key < best_s or (s_key == best_s and fuel[c] < fuel[best_c]):
+            best_c = c
+            best_s = s_key
+
+
+@_jit
+def transition_boundary(cols, cb, pb, fuel, b_next, vb_next, extra_w, e_sync_j, t_sync_s, curves, limits,
+                        e_ice_dt, soc_max, eps, dt, q_as, coulombic_efficiency, kind_b, kind_vb):
+    """One transition kind's boundary SoC and value per mode of ``cols`` (into ``kind_b``, ``kind_vb`` by column).
+
+    The no-transition boundary candidate ``cb`` of the mode inverted with the transition's battery power:
+    ``s = invert(b_next, pb[cb])`` where ``cb >= 0``, ``admissible_at(s)`` and ``b_next`` finite, then
+    ``fuel[cb] + vb_next``; +inf elsewhere.
+    """
+    for j in range(cols.size):
+        col = cols[j]
+        c = cb[col]
+        ci = c if c >= 0 else 0
+        b_end = b_next[col]
+        s_b = invert(b_end, pb[ci], extra_w, e_sync_j, t_sync_s, curves, limits, dt, q_as, coulombic_efficiency)
+        ok = (c >= 0 and admissible_at(s_b, pb[ci], curves, limits, e_ice_dt, soc_max, eps)
+              and math.isfinite(b_end))
+        kind_b[j] = s_b if ok else _INF
+        kind_vb[j] = fuel[ci] + vb_next[col] if ok else _INF
+@_jit
+def no_transition_values(grid, u, r_d, r_c, lo_w, hi_start_w, lo_max, hi_start_min, mi, pb, fuel, v_next, b_next,
+                         vb_next, s0, h, n_points, soc_min, soc_max, eps, dt, q_as, coulombic_efficiency, g0, kstar):
+    """G0[s, mode] (``g0``, filled) and its first arg-min candidate (``kstar``, -1: none) over the kept candidates.
+
+    ``mi``, ``pb``, ``fuel``: each candidate's mode, battery power [W] and fuel [g], sorted by mode.  The
+    numpy form, per grid SoC ``s`` and candidate ``c``: ``r4p = (dis ? 4 pb : 0) r_d + (dis ? 0 : 4 pb) r_c``,
+    ``den = sqrt(u**2 - r4p) + u``, ``s_next = grid - (2 dt / q_as) (dis ? 1 : eta_c) pb / den`` (eq. 4.30),
+    ``val = V(s_next) + fuel``, +inf where ``s_next`` is NaN, outside the window in the rows within
+    ``reach = 1.5 max |s_next - grid| (first and last row) + step`` of an edge, and beyond the battery
+    limits at the grid SoC for candidates beyond ``lo_max`` or ``hi_start_min``; then the minimum per mode
+    and its first candidate among those below +inf.
+    """
+    n_s = grid.size
+    n_c = pb.size
+    k = 2.0 * dt / q_as
+    a4 = np.empty(n_c)
+    b4 = np.empty(n_c)
+    coef = np.empty(n_c)
+    for c in range(n_c):
+        dis = pb[c] >= 0.0
+        a4[c] = 4.0 * pb[c] if dis else 0.0
+        b4[c] = 0.0 if dis else 4.0 * pb[c]
+        coef[c] = k * (1.0 if dis else coulombic_efficiency) * pb[c]
+    reach = 0.0
+    for c in range(n_c):
+        for s in (0, n_s - 1):
+            r4p = a4[c] * r_d[s] + b4[c] * r_c[s]
+            d2 = u[s] * u[s] - r4p
+            den = (math.sqrt(d2) if d2 >= 0.0 else np.nan) + u[s]
+            dist = abs((grid[s] - coef[c] / den) - grid[s])
+            if dist > reach:  # nanmax with initial 0: a NaN never wins
+                reach = dist
+    reach = 1.5 * reach + h  # h: the grid step
+    edge = np.empty(n_s, dtype=np.bool_)
+    for s in range(n_s):
+        edge[s] = grid[s] < soc_min + reach or grid[s] > soc_max - reach
+    g0[:, :] = _INF
+    kstar[:, :] = -1
+    for c in range(n_c):
+        col = mi[c]
+        p = pb[c]
+        near = p < lo_max or p > hi_start_min
+        for s in range(n_s):
+            if near and not (p >= lo_w[s] and p <= hi_start_w[s]):
+                continue
+            r4p = a4[c] * r_d[s] + b4[c] * r_c[s]
+            d2 = u[s] * u[s] - r4p
+            den = (math.sqrt(d2) if d2 >= 0.0 else np.nan) + u[s]
+            sn = grid[s] - coef[c] / den
+            if math.isnan(sn):
+                continue
+            if edge[s] and not (sn >= soc_min - eps and sn <= soc_max + eps):
+                continue
+            jj, ff = grid_cell(sn, s0, h, n_points)
+            val = cell_value(v_next[jj, col], v_next[jj + 1, col], ff, jj, sn, b_next[col], vb_next[col], s0, h) + fuel[c]
+            if val < g0[s, col]:
+                g0[s, col] = val
+                kstar[s, col] = c
+
+
+@_jit
+def next_soc(p, soc, u, r_d, r_c, lo_w, hi_w, hi_start_w, extra_w, e_sync_j, t_sync_s, soc_min, soc_max, eps, dt,
+             q_as, coulombic_efficiency):
+    q = interval_charge_as(p, extra_w, e_sync_j, t_sync_s, dt, u, r_d, r_c, lo_w, hi_w, coulombic_efficiency)
+    if not math.isfinite(q):
+        return np.nan
+    s_nx = soc - q / q_as
+    if not (p >= lo_w and p <= hi_start_w and s_nx >= soc_min - eps and s_nx <= soc_max + eps):
+        return np.nan
+    return s_nx
+
+
+@_jit
+def transition_values(grid, u, r_d, r_c, lo_w, hi_w, hi_start_w, cols, kstar, seg_start, seg_end, kind_b,
+                      offsets, exhaustive, pb, fuel, extra_w, e_sync_j, t_sync_s, v_next, b_next, vb_next, s0, h,
+                      n_points, soc_min, soc_max, eps, dt, q_as, coulombic_efficiency):
+    n_s = grid.size
+    n_off = offsets.size
+    out = np.empty((n_s, cols.size))
+    for j in range(cols.size):
+        col = cols[j]
+        first = seg_start[col]
+        last = seg_end[col] - 1
+        above = kind_b[j] - h
+        for s in range(n_s):
+            soc = grid[s]
+            us = u[s]; rds = r_d[s]; rcs = r_c[s]; los = lo_w[s]; his = hi_w[s]; hss = hi_start_w[s]
+            ks = kstar[s, col]
+            g = _INF
+            for o in range(-1, n_off):
+                if ks < 0:
+                    break
+                c = ks if o < 0 else min(max(ks + offsets[o], first), last)
+                sn = next_soc(pb[c], soc, us, rds, rcs, los, his, hss, extra_w, e_sync_j, t_sync_s, soc_min,
+                              soc_max, eps, dt, q_as, coulombic_efficiency)
+                jj, ff = grid_cell(sn, s0, h, n_points)
+                v = _INF if math.isnan(sn) else cell_value(v_next[jj, col], v_next[jj + 1, col], ff, jj, sn, b_next[col], vb_next[col], s0, h) + fuel[c]
+                g = np_minimum(g, v)
+            if (exhaustive or not g < _INF) and last >= first and soc >= above:
+                for c in range(first, last + 1):
+                    sn = next_soc(pb[c], soc, us, rds, rcs, los, his, hss, extra_w, e_sync_j, t_sync_s, soc_min,
+                                  soc_max, eps, dt, q_as, coulombic_efficiency)
+                    jj, ff = grid_cell(sn, s0, h, n_points)
+                    v = _INF if math.isnan(sn) else cell_value(v_next[jj, col], v_next[jj + 1, col], ff, jj, sn, b_next[col], vb_next[col], s0, h) + fuel[c]
+                    g = np_minimum(g, v)
+            out[s, j] = g
+    return out
+
+
+@_jit
+def better_boundary(b_new, v_new, b_best, v_best):
+    """Whether (``b_new``, ``v_new``) sorts before (``b_best``, ``v_best``) in ``np.lexsort((v, b))`` (NaN last)."""
+    if math.isnan(b_new) != math.isnan(b_best):
+        return math.isnan(b_best)
+    if not math.isnan(b_new) and b_new != b_best:
+        return b_new < b_best
+    if math.isnan(v_new) or math.isnan(v_best):
+        return math.isnan(v_best) and not math.isnan(v_new)
+    return v_new < v_best
+
+
+@_jit
+def combine_modes(g_kind, kind_b, kind_vb, kind, fuel_tr_g, soc_min, eps, values, bnd, bnd_v):
+    """The cost-to-go of one interval per previous mode from its values per transition kind (filled in place).
+
+    The numpy form: ``values[s, prev] = min over mode of g_kind[kind[prev, mode], s, mode] +
+    fuel_tr_g[prev, mode]`` (a NaN wins); the boundary per previous mode is the lexicographic first (SoC,
+    then value, then mode) of ``kind_b[kind, mode]`` with value ``kind_vb[kind, mode] + fuel_tr_g`` (+inf
+    where the SoC is not finite), set to (``soc_min``, ``values[0, prev]``) where below ``soc_min + eps``.
+    """
+    n_s = g_kind.shape[1]
+    m = kind.shape[0]
+    for s in range(n_s):
+        for a in range(m):
+            best = g_kind[kind[a, 0], s, 0] + fuel_tr_g[a, 0]
+            if not math.isnan(best):
+                for b in range(1, m):
+                    t = g_kind[kind[a, b], s, b] + fuel_tr_g[a, b]
+                    if math.isnan(t):
+                        best = t
+                        break
+                    if t < best:
+                        best = t
+            values[s, a] = best
+    for a in range(m):
+        b_i = _INF
+        vb_i = _INF
+        for b in range(m):
+            bb = kind_b[kind[a, b], b]
+            bv = kind_vb[kind[a, b], b] + fuel_tr_g[a, b] if math.isfinite(bb) else _INF
+            if b == 0 or better_boundary(bb, bv, b_i, vb_i):
+                b_i = bb
+                vb_i = bv
+        low = b_i < soc_min + eps
+        bnd[a] = soc_min if low else b_i
+        bnd_v[a] = values[0, a] if low else vb_i
