@@ -26,14 +26,14 @@ _INF = np.inf
 
 
 @_jit
-def grid_cell(xq, s0, h, n_points):
-    """The grid cell ``j`` and the fraction ``f`` of the query ``xq`` in :func:`emsbench.kernels.value_interp`:
-    ``pos = (x - s0) / h`` (0 where not >= 0), ``j = min(int(pos), n - 2)``, ``f = pos - j``."""
-    pos = (xq - s0) / h
+def grid_cell(pos, n_points):
+    """The grid cell ``j`` and the fraction ``f`` of a query at grid position ``pos = (x - s0) / h`` in
+    :func:`emsbench.kernels.value_interp`: ``pos`` 0 where not >= 0, ``j = min(int(pos), n - 2)``,
+    ``f = pos - j``."""
     if not pos >= 0.0:
         pos = 0.0
     j = int(pos)
-    if j > n_points - 2:  # noqa: PLR1730 (value_interp's order, NaN rules as there)
+    if j > n_points - 2:  # noqa: PLR1730 (value_interp's order)
         j = n_points - 2
     return j, pos - j
 
@@ -89,29 +89,36 @@ def charge_as(p, u, r_dis, r_chg, dt, coulombic_efficiency):
     r = r_dis if p >= 0.0 else r_chg
     disc = u * u - 4.0 * r * p
     root = math.sqrt(disc) if disc >= 0.0 else np.nan
-    cur = 2.0 * p / (u + root)
+    cur = np.true_divide(2.0 * p, u + root)
     return (cur if cur >= 0.0 else coulombic_efficiency * cur) * dt
+
+
+@_jit
+def sync_time_s(e_sync_j, t_sync_s, p_base_w, lo_w, hi_w, dt):
+    """Synchronisation time [s] of :func:`emsbench.powertrain.sync_stretch` for one synchronisation:
+    ``room = (e > 0 ? hi : lo) - base``, ``need = e / room`` (inf where ``|room| <= 1e-9``),
+    ``min(dt, max(t_sync, need > 0 ? need : dt))`` with numpy's NaN rules."""
+    room = hi_w - p_base_w if e_sync_j > 0 else lo_w - p_base_w
+    need = np.true_divide(e_sync_j, room) if abs(room) > 1e-9 else _INF
+    a = need if need > 0 else dt
+    ts = t_sync_s if (t_sync_s >= a or t_sync_s != t_sync_s) else a  # np.maximum
+    return dt if (dt <= ts or dt != dt) else ts  # np.minimum
 
 
 @_jit
 def interval_charge_as(p, extra_w, e_sync_j, t_sync_s, dt, u, r_d, r_c, lo_w, hi_w, coulombic_efficiency):
     """Charge [A s] of one candidate over an interval with its transition (NaN: the cells cannot deliver it).
 
-    ``global_dp.interval_charge_as`` before NaN clean-up, with the synchronisation stretch of
-    :func:`emsbench.powertrain.sync_stretch`: ``base = p + extra``; without synchronisation
-    ``charge(base, dt)``, else ``room = (e > 0 ? hi : lo) - base``, ``need = e / room`` (inf where
-    ``|room| <= 1e-9``), ``ts = min(dt, max(t_sync, need > 0 ? need : dt))``, ``peak = base + e / ts`` and
-    ``charge(base, dt - ts) + charge(peak, ts)``.
+    ``global_dp.interval_charge_as`` before NaN clean-up: ``base = p + extra``; without synchronisation
+    ``charge(base, dt)``, else ``charge(base, dt - ts) + charge(base + e / ts, ts)`` with ``ts`` of
+    :func:`sync_time_s`.
     """
     base = p + extra_w
     if not t_sync_s > 0:
         return charge_as(base, u, r_d, r_c, dt, coulombic_efficiency)
-    room = hi_w - base if e_sync_j > 0 else lo_w - base
-    need = e_sync_j / room if abs(room) > 1e-9 else _INF
-    ts = np_minimum(dt, np_maximum(t_sync_s, need if need > 0 else dt))
-    peak = base + e_sync_j / ts
+    ts = sync_time_s(e_sync_j, t_sync_s, base, lo_w, hi_w, dt)
     return (charge_as(base, u, r_d, r_c, dt - ts, coulombic_efficiency)
-            + charge_as(peak, u, r_d, r_c, ts, coulombic_efficiency))
+            + charge_as(base + np.true_divide(e_sync_j, ts), u, r_d, r_c, ts, coulombic_efficiency))
 
 
 @_jit
@@ -253,6 +260,8 @@ def transition_boundary(cols, cb, pb, fuel, b_next, vb_next, extra_w, e_sync_j, 
               and math.isfinite(b_end))
         kind_b[j] = s_b if ok else _INF
         kind_vb[j] = fuel[ci] + vb_next[col] if ok else _INF
+
+
 @_jit
 def no_transition_values(grid, u, r_d, r_c, lo_w, hi_start_w, lo_max, hi_start_min, mi, pb, fuel, v_next, b_next,
                          vb_next, s0, h, n_points, soc_min, soc_max, eps, dt, q_as, coulombic_efficiency, g0, kstar):
@@ -283,7 +292,7 @@ def no_transition_values(grid, u, r_d, r_c, lo_w, hi_start_w, lo_max, hi_start_m
             r4p = a4[c] * r_d[s] + b4[c] * r_c[s]
             d2 = u[s] * u[s] - r4p
             den = (math.sqrt(d2) if d2 >= 0.0 else np.nan) + u[s]
-            dist = abs((grid[s] - coef[c] / den) - grid[s])
+            dist = abs((grid[s] - np.true_divide(coef[c], den)) - grid[s])
             if dist > reach:  # nanmax with initial 0: a NaN never wins
                 reach = dist
     reach = 1.5 * reach + h  # h: the grid step
@@ -292,74 +301,143 @@ def no_transition_values(grid, u, r_d, r_c, lo_w, hi_start_w, lo_max, hi_start_m
         edge[s] = grid[s] < soc_min + reach or grid[s] > soc_max - reach
     g0[:, :] = _INF
     kstar[:, :] = -1
+    sn_s = np.empty(n_s)
+    pos_s = np.empty(n_s)
     for c in range(n_c):
         col = mi[c]
         p = pb[c]
         near = p < lo_max or p > hi_start_min
-        for s in range(n_s):
-            if near and not (p >= lo_w[s] and p <= hi_start_w[s]):
-                continue
-            r4p = a4[c] * r_d[s] + b4[c] * r_c[s]
-            d2 = u[s] * u[s] - r4p
+        a4c, b4c, cc = a4[c], b4[c], coef[c]
+        for s in range(n_s):  # no branch: vectorised (np.true_divide: numpy's division, no ZeroDivisionError)
+            d2 = u[s] * u[s] - (a4c * r_d[s] + b4c * r_c[s])
             den = (math.sqrt(d2) if d2 >= 0.0 else np.nan) + u[s]
-            sn = grid[s] - coef[c] / den
+            sn = grid[s] - np.true_divide(cc, den)
+            sn_s[s] = sn
+            pos_s[s] = np.true_divide(sn - s0, h)
+        fc = fuel[c]
+        bc = b_next[col]
+        vbc = vb_next[col]
+        for s in range(n_s):
+            sn = sn_s[s]
             if math.isnan(sn):
+                continue
+            if near and not (p >= lo_w[s] and p <= hi_start_w[s]):
                 continue
             if edge[s] and not (sn >= soc_min - eps and sn <= soc_max + eps):
                 continue
-            jj, ff = grid_cell(sn, s0, h, n_points)
-            val = cell_value(v_next[jj, col], v_next[jj + 1, col], ff, jj, sn, b_next[col], vb_next[col], s0, h) + fuel[c]
+            jj, f = grid_cell(pos_s[s], n_points)
+            val = cell_value(v_next[jj, col], v_next[jj + 1, col], f, jj, sn, bc, vbc, s0, h) + fc
             if val < g0[s, col]:
                 g0[s, col] = val
                 kstar[s, col] = c
 
 
 @_jit
-def next_soc(p, soc, u, r_d, r_c, lo_w, hi_w, hi_start_w, extra_w, e_sync_j, t_sync_s, soc_min, soc_max, eps, dt,
-             q_as, coulombic_efficiency):
-    q = interval_charge_as(p, extra_w, e_sync_j, t_sync_s, dt, u, r_d, r_c, lo_w, hi_w, coulombic_efficiency)
-    if not math.isfinite(q):
-        return np.nan
-    s_nx = soc - q / q_as
-    if not (p >= lo_w and p <= hi_start_w and s_nx >= soc_min - eps and s_nx <= soc_max + eps):
-        return np.nan
-    return s_nx
+def option_next_soc(n, p, soc, u, r_d, r_c, lo_w, hi_w, hi_start_w, extra_w, e_sync_j, t_sync_s, soc_min, soc_max,
+                    eps, dt, q_as, coulombic_efficiency, s0, h, sn, pos):
+    """Next SoC ``sn[k]`` (NaN: not an option) and its grid position ``pos[k]`` of candidates ``k < n`` with the
+    transition (battery quantities per candidate): ``_with_transition``'s ``option`` before its look-up.
+
+    ``soc - charge / q_as`` with the charge of :func:`interval_charge_as`, NaN unless the charge is finite, the
+    power within the battery limits (engine-start room kept) and the next SoC in the window;
+    ``pos = (sn - s0) / h``.  One loop per case of the synchronisation, without branches: vectorised.
+    """
+    if t_sync_s > 0:
+        for k in range(n):
+            base = p[k] + extra_w
+            ts = sync_time_s(e_sync_j, t_sync_s, base, lo_w[k], hi_w[k], dt)
+            q = (charge_as(base, u[k], r_d[k], r_c[k], dt - ts, coulombic_efficiency)
+                 + charge_as(base + np.true_divide(e_sync_j, ts), u[k], r_d[k], r_c[k], ts, coulombic_efficiency))
+            s_nx = soc[k] - np.true_divide(q, q_as)
+            ok = (math.isfinite(q) and p[k] >= lo_w[k] and p[k] <= hi_start_w[k] and s_nx >= soc_min - eps
+                  and s_nx <= soc_max + eps)
+            sn[k] = s_nx if ok else np.nan
+            pos[k] = np.true_divide(s_nx - s0, h)
+    else:
+        for k in range(n):
+            q = charge_as(p[k] + extra_w, u[k], r_d[k], r_c[k], dt, coulombic_efficiency)
+            s_nx = soc[k] - np.true_divide(q, q_as)
+            ok = (math.isfinite(q) and p[k] >= lo_w[k] and p[k] <= hi_start_w[k] and s_nx >= soc_min - eps
+                  and s_nx <= soc_max + eps)
+            sn[k] = s_nx if ok else np.nan
+            pos[k] = np.true_divide(s_nx - s0, h)
 
 
 @_jit
 def transition_values(grid, u, r_d, r_c, lo_w, hi_w, hi_start_w, cols, kstar, seg_start, seg_end, kind_b,
                       offsets, exhaustive, pb, fuel, extra_w, e_sync_j, t_sync_s, v_next, b_next, vb_next, s0, h,
                       n_points, soc_min, soc_max, eps, dt, q_as, coulombic_efficiency):
+    """G_kind[s, j] (S, len(cols)) of one transition kind: the best of G0's candidate and its neighbours.
+
+    At every grid SoC of mode ``cols[j]``: the minimum of the options (:func:`option_next_soc`, then
+    ``V(next SoC) + fuel``) at ``kstar[s, col]`` and at ``clip(kstar + d, first, last)`` of the mode for
+    ``d`` in ``offsets`` (none where ``kstar`` is -1; a candidate already evaluated for the row is not
+    evaluated again); where that is +inf, or everywhere if ``exhaustive``, on the rows at or above
+    ``kind_b[j] - h`` (``kind_b``: the transition's boundary SoC of the column), the minimum over every
+    candidate of the mode.  The options of one offset are evaluated for all rows at once (vectorised).
+    """
     n_s = grid.size
     n_off = offsets.size
     out = np.empty((n_s, cols.size))
+    cand = np.empty((n_off + 1, n_s), dtype=np.int64)
+    k_max = 1
+    for col in cols:
+        k_max = max(k_max, seg_end[col] - seg_start[col])
+    p = np.empty(n_s)
+    sn = np.empty(max(n_s, k_max))
+    pos = np.empty(max(n_s, k_max))
+    row = np.empty((8, k_max))  # the fallback's candidates: power and the row's battery quantities
     for j in range(cols.size):
         col = cols[j]
         first = seg_start[col]
         last = seg_end[col] - 1
+        bc = b_next[col]
+        vbc = vb_next[col]
+        for o in range(n_off + 1):
+            for s in range(n_s):
+                ks = kstar[s, col]
+                c = ks if (o == 0 or ks < 0) else min(max(ks + offsets[o - 1], first), last)
+                for e in range(o):  # an earlier option of the row: the minimum has it
+                    if cand[e, s] == c:
+                        c = -1
+                cand[o, s] = c
+                p[s] = pb[c] if c >= 0 else 0.0
+            option_next_soc(n_s, p, grid, u, r_d, r_c, lo_w, hi_w, hi_start_w, extra_w, e_sync_j, t_sync_s,
+                            soc_min, soc_max, eps, dt, q_as, coulombic_efficiency, s0, h, sn, pos)
+            for s in range(n_s):
+                c = cand[o, s]
+                v = _INF
+                if c >= 0 and not math.isnan(sn[s]):
+                    jj, f = grid_cell(pos[s], n_points)
+                    v = cell_value(v_next[jj, col], v_next[jj + 1, col], f, jj, sn[s], bc, vbc, s0, h) + fuel[c]
+                if o == 0:
+                    out[s, j] = v
+                elif c >= 0:
+                    out[s, j] = np_minimum(out[s, j], v)
+        # every candidate of the mode where none of those is feasible (or everywhere if exhaustive)
         above = kind_b[j] - h
+        n_k = last - first + 1
         for s in range(n_s):
-            soc = grid[s]
-            us = u[s]; rds = r_d[s]; rcs = r_c[s]; los = lo_w[s]; his = hi_w[s]; hss = hi_start_w[s]
-            ks = kstar[s, col]
-            g = _INF
-            for o in range(-1, n_off):
-                if ks < 0:
-                    break
-                c = ks if o < 0 else min(max(ks + offsets[o], first), last)
-                sn = next_soc(pb[c], soc, us, rds, rcs, los, his, hss, extra_w, e_sync_j, t_sync_s, soc_min,
-                              soc_max, eps, dt, q_as, coulombic_efficiency)
-                jj, ff = grid_cell(sn, s0, h, n_points)
-                v = _INF if math.isnan(sn) else cell_value(v_next[jj, col], v_next[jj + 1, col], ff, jj, sn, b_next[col], vb_next[col], s0, h) + fuel[c]
-                g = np_minimum(g, v)
-            if (exhaustive or not g < _INF) and last >= first and soc >= above:
-                for c in range(first, last + 1):
-                    sn = next_soc(pb[c], soc, us, rds, rcs, los, his, hss, extra_w, e_sync_j, t_sync_s, soc_min,
-                                  soc_max, eps, dt, q_as, coulombic_efficiency)
-                    jj, ff = grid_cell(sn, s0, h, n_points)
-                    v = _INF if math.isnan(sn) else cell_value(v_next[jj, col], v_next[jj + 1, col], ff, jj, sn, b_next[col], vb_next[col], s0, h) + fuel[c]
-                    g = np_minimum(g, v)
-            out[s, j] = g
+            g = out[s, j]
+            if (exhaustive or not g < _INF) and n_k > 0 and grid[s] >= above:
+                for k in range(n_k):
+                    row[0, k] = pb[first + k]
+                    row[1, k] = grid[s]
+                    row[2, k] = u[s]
+                    row[3, k] = r_d[s]
+                    row[4, k] = r_c[s]
+                    row[5, k] = lo_w[s]
+                    row[6, k] = hi_w[s]
+                    row[7, k] = hi_start_w[s]
+                option_next_soc(n_k, row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7], extra_w,
+                                e_sync_j, t_sync_s, soc_min, soc_max, eps, dt, q_as, coulombic_efficiency, s0, h,
+                                sn, pos)
+                for k in range(n_k):
+                    if not math.isnan(sn[k]):
+                        jj, f = grid_cell(pos[k], n_points)
+                        g = np_minimum(g, cell_value(v_next[jj, col], v_next[jj + 1, col], f, jj, sn[k], bc, vbc,
+                                                     s0, h) + fuel[first + k])
+                out[s, j] = g
     return out
 
 

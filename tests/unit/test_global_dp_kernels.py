@@ -58,7 +58,7 @@ def test_cost_to_go_is_value_interp():
     want = kernels.value_interp(values, b, vb, x, cols, s0, h, n)
     got = np.empty(x.size)
     for q in range(x.size):
-        j, f = kern.grid_cell(x[q], s0, h, n)
+        j, f = kern.grid_cell((x[q] - s0) / h, n)
         c = cols[q]
         got[q] = kern.cell_value(values[j, c], values[j + 1, c], f, j, x[q], b[c], vb[c], s0, h)
     assert _same(got, want)
