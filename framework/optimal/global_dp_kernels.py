@@ -464,18 +464,20 @@ def combine_modes(g_kind, kind_b, kind_vb, kind, fuel_tr_g, soc_min, eps, values
     """
     n_s = g_kind.shape[1]
     m = kind.shape[0]
-    for s in range(n_s):
-        for a in range(m):
-            best = g_kind[kind[a, 0], s, 0] + fuel_tr_g[a, 0]
-            if not math.isnan(best):
-                for b in range(1, m):
-                    t = g_kind[kind[a, b], s, b] + fuel_tr_g[a, b]
-                    if math.isnan(t):
-                        best = t
-                        break
-                    if t < best:
-                        best = t
-            values[s, a] = best
+    best = np.empty(n_s)
+    for a in range(m):
+        k = kind[a, 0]
+        ft = fuel_tr_g[a, 0]
+        for s in range(n_s):
+            best[s] = g_kind[k, s, 0] + ft
+        for b in range(1, m):
+            k = kind[a, b]
+            ft = fuel_tr_g[a, b]
+            for s in range(n_s):  # np.min: a NaN stays
+                t = g_kind[k, s, b] + ft
+                best[s] = t if (t < best[s] or t != t) else best[s]
+        for s in range(n_s):
+            values[s, a] = best[s]
     for a in range(m):
         b_i = _INF
         vb_i = _INF
