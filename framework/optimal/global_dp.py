@@ -47,6 +47,13 @@ Read-out
     cost-to-go, the stage computed with the evaluator's interval model
     (transition power inside the battery current), over all candidates of
     the table.
+Computation
+    Each backward stage (the value without a transition over every kept
+    candidate and grid SoC, the transition options, the boundary inversions
+    and the minimum over the mode per previous mode) is a compiled loop of
+    :mod:`emsbench.optimal.global_dp_kernels` that keeps only running minima;
+    its floating-point operations are those of the numpy form it replaced,
+    in the same order, so the results are bit-identical.
 """
 
 from __future__ import annotations
@@ -217,8 +224,13 @@ def solve_global(problem: Problem, table: SplitTable, soc_points: int,
 
 
 def memory_estimate_bytes(n_intervals: int, n_modes: int, soc_points: int) -> int:
-    """Memory [B] of the backward pass: the cost-to-go (N+1, S, M) and one stage's working arrays."""
-    return 8 * ((n_intervals + 1) * soc_points * n_modes + 12 * soc_points * n_modes * 8)
+    """Memory [B] of the backward pass: the cost-to-go (N+1, S, M) and one stage's working arrays.
+
+    Per stage: the value per transition kind (8, S, M), G0 and its arg-min (S, M) each, one kind's values
+    (S, at most M), and the kernels' buffers along the grid (under 16 S); 8 bytes each (the arrays per
+    candidate, a few kB, aside).
+    """
+    return 8 * ((n_intervals + 1) * soc_points * n_modes + 11 * soc_points * n_modes + 16 * soc_points)
 
 
 def check_memory(problem: Problem, soc_points: int) -> None:
@@ -264,7 +276,6 @@ class _GlobalDP:
         self.vf = ValueFunction(self.soc_min, self.step, soc_points)
         self.grid = self.vf.grid
         self.grid_at_flat = _battery_at(bat, self.grid)
-        self.grid_at = tuple(q[:, None] for q in self.grid_at_flat)
         lo_w, hi_w = self.grid_at_flat[3], self.grid_at_flat[4]
         self.lo_max, self.hi_start_min = float(np.max(lo_w)), float(np.min(hi_w - self.e_ice_j / self.dt))
         self.hi_start_w = hi_w - self.e_ice_j / self.dt  # the forward_ecms rule: room for an engine start

@@ -440,5 +440,5 @@ def test_validate_refuses_a_strategy_whose_memory_would_not_fit(tmp_path, monkey
         cycles: [wltc_class3b]
         """))
     err = find(errors, "strategies.dp")
-    assert "needs about 5.7 GiB" in err.message and "1800 intervals x 20 modes" in err.message
+    assert "needs about 5.4 GiB" in err.message and "1800 intervals x 20 modes" in err.message
     assert not any(e.field == "strategies.light" for e in errors)
