@@ -28,7 +28,6 @@ from emsbench.optimal.split import SplitTable
 from emsbench.powertrain import ScalarBattery, operating_point
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions
-from emsbench.vehicle import components as comp
 
 _INF = np.inf
 
@@ -63,23 +62,6 @@ def _sync_power_w(e_sync_j, t_sync_s):
     return np.where(t_sync_s > 0, e_sync_j / np.where(t_sync_s > 0, t_sync_s, 1.0), 0.0)
 
 
-def _interval_chem(bat, p_batt, extra_w, sync_w, t_sync, dt, soc):
-    """Charge [A s] and chemical power [W] of interval powers with the evaluator's sub-interval model."""
-    def eff_current(pw):
-        cur = comp.battery_current_a(bat, pw, soc)
-        return comp.battery_effective_current_a(bat, np.nan_to_num(cur, nan=np.inf)), np.isfinite(cur)
-
-    base = p_batt + extra_w
-    i1, ok1 = eff_current(base)
-    if np.any(t_sync > 0):
-        i2, ok2 = eff_current(base + sync_w)
-        charge = i1 * (dt - t_sync) + np.where(t_sync > 0, i2, 0.0) * t_sync
-        ok = ok1 & (ok2 | (t_sync <= 0))
-    else:
-        charge, ok = i1 * dt, ok1
-    return charge, bat.ocv_v(soc) * charge / dt, ok
-
-
 class ExtendedPlanner:
     """DDP with the extended Hamiltonian (thesis 6.1.5); same interface as :class:`DdpPlanner`."""
 
@@ -112,17 +94,19 @@ class ExtendedPlanner:
         best_k = np.empty((n, 8, m), dtype=np.int64)
         rows = np.arange(m)
         kind = self.kind
+        ce = float(bat.coulombic_efficiency)
+        h_min = np.empty((8, m))  # per transition kind and mode: least H over the candidates ...
+        dsoc = np.empty((8, m))  # ... and its SoC drawn
         for i in range(n - 1, -1, -1):
             s_end = s_value[i + 1]  # (m,) SoC at the end of interval i when mode m is used in it
-            extra_w, e_sync, tsync = (x[:, None, None] for x in transition_battery(p, i, kinds))  # (8, 1, 1)
+            extra_w, e_sync, tsync = transition_battery(p, i, kinds)  # (8,) per transition kind
             sync_w = _sync_power_w(e_sync, tsync)
-            pb = np.where(self.admissible[i], t.p_batt_w[i], 0.0)[None]  # (1, m, K)
-            charge, chem, ok = _interval_chem(bat, pb, extra_w, sync_w, tsync, dt, s_end[None, :, None])
-            h = np.where(self.admissible[i][None] & ok, t.p_fuel_w[i][None] + lam * chem, _INF)  # (8, m, K)
-            k = np.argmin(h, axis=2)
-            best_k[i] = k
-            h_min = np.take_along_axis(h, k[..., None], axis=2)[..., 0]  # (8, m)
-            dsoc = np.take_along_axis(charge, k[..., None], axis=2)[..., 0] / q_as  # (8, m) charge drawn
+            # per kind and mode, the candidate of least p_fuel + lam P_ech (5.16-5.18) with the evaluator's
+            # sub-interval battery model (engine-start power over the interval, the ERAD synchronisation's
+            # sub-interval, eq. 4.27-4.30) at the mode's interval-end SoC
+            split_kernels.extended_stage(self.admissible[i], t.p_batt_w[i], t.p_fuel_w[i], extra_w, sync_w, tsync,
+                                         bool(np.any(tsync > 0)), bat.ocv_v(s_end), bat.r_discharge_ohm(s_end),
+                                         bat.r_charge_ohm(s_end), ce, dt, float(lam), q_as, best_k[i], h_min, dsoc)
             stage = h_min[kind, rows[None, :]] * dt  # (m_prev, m)
             # transition battery energy is inside the stage cost (chem); the fuel part stays apart
             tot = stage + self.fuel_j[i] + w_value[i + 1][None, :]
@@ -166,9 +150,11 @@ def replay_forward(problem: Problem, table: SplitTable, modes: np.ndarray, lam) 
 class _EcmsStep:
     """One interval of :func:`forward_ecms`: the lowest H dt (plus transition fuel) over given modes' candidates.
 
-    The interval battery model of :func:`_interval_chem` with the battery's
-    state (U_oc, R) at the interval's SoC given as floats, in the same
-    floating-point order.
+    The interval battery model of :class:`ExtendedPlanner`
+    (:func:`~emsbench.optimal.split_kernels.extended_stage`: the engine start's
+    power over the interval, the ERAD synchronisation's sub-interval, eq.
+    4.27-4.30) with the battery's state (U_oc, R) at the interval's SoC given
+    as floats, in the same floating-point order.
     """
 
     def __init__(self, problem: Problem, table: SplitTable, kind, fuel_tr_j, t_sync_i, e_start_i, e_stop_i) -> None:
@@ -201,7 +187,7 @@ def forward_ecms(problem: Problem, table: SplitTable, costate, modes: np.ndarray
     prescribed ``modes`` the mode with the lowest H dt plus the transition
     fuel it can see now (from the previous interval's mode) is taken; the
     transitions' battery energy is inside P_ech through the interval battery
-    model (:func:`_interval_chem`, here with the battery's state at the
+    model (:func:`~emsbench.optimal.split_kernels.extended_stage`'s, here with the battery's state at the
     interval's SoC computed once in plain floats).  Candidates that would leave
     the SoC window are never taken.
     """

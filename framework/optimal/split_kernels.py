@@ -456,3 +456,65 @@ def hamiltonian_admissible(fuel_w, ech_w, k_idx, start, n, m, k_n, lam):
         h_w[i, j] = bv
         best[i, j] = b
     return h_w, best
+
+
+@_jit
+def _extended_current(p, u, r_d, r_c, ce):
+    """``extended._interval_chem``'s ``eff_current`` of one power [W]: eq. 4.30 with ``np.nan_to_num(cur,
+    nan=inf)`` (NaN beyond the cells -> +inf, +-inf -> +-max float) and the coulombic efficiency on charge;
+    and whether the current exists."""
+    r = r_d if p >= 0.0 else r_c
+    disc = u * u - 4.0 * r * p
+    root = math.sqrt(disc) if disc >= 0.0 else math.nan
+    cur = 2.0 * p / (u + root)
+    ok = math.isfinite(cur)
+    if math.isnan(cur):
+        cur = np.inf
+    elif cur == np.inf:
+        cur = np.finfo(np.float64).max
+    elif cur == -np.inf:
+        cur = -np.finfo(np.float64).max
+    return (cur if cur >= 0.0 else ce * cur), ok
+
+
+@_jit
+def extended_stage(admissible, p_batt_w, p_fuel_w, extra_w, sync_w, t_sync_s, any_sync, u, r_d, r_c, ce, dt, lam,
+                   q_as, best_k, h_min, dsoc):
+    """One interval of the extended-Hamiltonian DDP (``extended.ExtendedPlanner``, thesis 6.1.5), per transition
+    kind and mode: the candidate with the least ``p_fuel + lam chem`` and its charge drawn.
+
+    ``admissible``, ``p_batt_w``, ``p_fuel_w``: the interval's (M, K) candidates; ``extra_w``, ``sync_w``,
+    ``t_sync_s``: (8,) engine-start power, synchronisation power and time per kind; ``u``, ``r_d``, ``r_c``:
+    (M,) battery values at each mode's interval-end SoC.  Per candidate, as the numpy code: ``pb = adm ? p :
+    0``, ``base = pb + extra``, the effective current (``i1 (dt - ts) + (ts > 0 ? i2 : 0) ts`` where any kind
+    synchronises, else ``i1 dt``), ``chem = u charge / dt``, ``H = adm and ok ? p_fuel + lam chem : inf``; the
+    first minimum over the candidates (or the first NaN).  Fills ``best_k``, ``h_min`` and ``dsoc = charge /
+    q_as`` (8, M).
+    """
+    m_n, k_n = p_batt_w.shape
+    for kd in range(extra_w.size):
+        ts = t_sync_s[kd]
+        for m in range(m_n):
+            best = -1
+            best_h = 0.0
+            best_q = 0.0
+            for k in range(k_n):
+                a = admissible[m, k]
+                base = (p_batt_w[m, k] if a else 0.0) + extra_w[kd]
+                i1, ok = _extended_current(base, u[m], r_d[m], r_c[m], ce)
+                if any_sync:
+                    i2, ok2 = _extended_current(base + sync_w[kd], u[m], r_d[m], r_c[m], ce)
+                    charge = i1 * (dt - ts) + (i2 if ts > 0 else 0.0) * ts
+                    ok = ok and (ok2 or ts <= 0)
+                else:
+                    charge = i1 * dt
+                chem = u[m] * charge / dt
+                h = (p_fuel_w[m, k] + lam * chem) if (a and ok) else np.inf
+                if math.isnan(h):
+                    best, best_h, best_q = k, h, charge
+                    break
+                if best < 0 or h < best_h:
+                    best, best_h, best_q = k, h, charge
+            best_k[kd, m] = best
+            h_min[kd, m] = best_h
+            dsoc[kd, m] = best_q / q_as

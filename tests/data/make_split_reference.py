@@ -84,6 +84,9 @@ CASES = (
         ("p2_phev", "nedc", ()), ("dpm_hev", "jp1015_dpm", (0.55, 0.55, 0.4, 0.7)))]
     + [case("ecms", "spa_t8", "udds"), case("ddp_ecms_extended", "spa_t8", "nedc"),
        case("erad_start_torque_logic", "spa_t8", "udds"), case("ddp_ecms_mpc", "spa_t8", "nedc")]
+    # the extended Hamiltonian's compiled stage: depleting on the P2 car, the DPM car in its window
+    + [case("ddp_ecms_extended", "p2_phev", "nedc", 0.8, 0.4),
+       case("ddp_ecms_extended", "dpm_hev", "jp1015_dpm", 0.55, 0.55, 0.4, 0.7)]
 )
 
 

@@ -191,3 +191,56 @@ def test_admissible_minimisation_is_the_masked_minimisation(data):
                                        False, lam)
         got = AdmissibleCandidates(fuel, ech, adm).minimise(lam)
     assert _same(got.h_w, want[0]) and np.array_equal(got.best, want[1])
+
+
+def _extended_stage_numpy(bat, adm, p_batt, p_fuel, extra_w, sync_w, tsync, s_end, dt, lam, q_as):
+    """One interval of extended.ExtendedPlanner as numpy wrote it (with its ``_interval_chem``), before the kernel."""
+    extra_w, sync_w, tsync = (x[:, None, None] for x in (extra_w, sync_w, tsync))
+    soc = s_end[None, :, None]
+
+    def eff_current(pw):
+        cur = comp.battery_current_a(bat, pw, soc)
+        return comp.battery_effective_current_a(bat, np.nan_to_num(cur, nan=np.inf)), np.isfinite(cur)
+
+    pb = np.where(adm, p_batt, 0.0)[None]
+    base = pb + extra_w
+    i1, ok1 = eff_current(base)
+    if np.any(tsync > 0):
+        i2, ok2 = eff_current(base + sync_w)
+        charge = i1 * (dt - tsync) + np.where(tsync > 0, i2, 0.0) * tsync
+        ok = ok1 & (ok2 | (tsync <= 0))
+    else:
+        charge, ok = i1 * dt, ok1
+    chem = bat.ocv_v(soc) * charge / dt
+    h = np.where(adm[None] & ok, p_fuel[None] + lam * chem, np.inf)
+    k = np.argmin(h, axis=2)
+    h_min = np.take_along_axis(h, k[..., None], axis=2)[..., 0]
+    dsoc = np.take_along_axis(charge, k[..., None], axis=2)[..., 0] / q_as
+    return k, h_min, dsoc
+
+
+_power = st.one_of(st.floats(-1.5e5, 1.5e5), st.sampled_from([0.0, -0.0, 5e5, -5e5, 2e6]))  # 2e6 W: beyond the cells
+
+
+@given(st.data())
+@settings(max_examples=120, deadline=None)
+def test_extended_stage_is_the_numpy_stage(spa_t8, data):
+    bat = spa_t8.battery
+    m, k = data.draw(st.integers(1, 4)), data.draw(st.integers(1, 6))
+    adm = _array(data.draw, (m, k), st.booleans())
+    p_batt = _array(data.draw, (m, k), _power)
+    p_fuel = _array(data.draw, (m, k), st.one_of(st.floats(0.0, 2e5), st.sampled_from([0.0, 1e4, 1e4])))
+    extra_w = _array(data.draw, (8,), st.sampled_from([0.0, 0.0, 3000.0]))
+    tsync = _array(data.draw, (8,), st.sampled_from([0.0, 0.0, 0.3, 1.0]))
+    sync_w = np.where(tsync > 0, _array(data.draw, (8,), st.floats(-2e4, 2e4)), 0.0)
+    s_end = _array(data.draw, (m,), st.floats(0.1, 0.95))
+    lam = data.draw(st.sampled_from([0.0, 1.0, 2.5, 3.7]))
+    dt, q_as = 1.0, bat.capacity_as
+    with np.errstate(invalid="ignore"):  # inf * 0 where a synchronisation time is 0, as in the numpy code
+        want = _extended_stage_numpy(bat, adm, p_batt, p_fuel, extra_w, sync_w, tsync, s_end, dt, lam, q_as)
+    got = (np.empty((8, m), dtype=np.int64), np.empty((8, m)), np.empty((8, m)))
+    split_kernels.extended_stage(adm, p_batt, p_fuel, extra_w, sync_w, tsync, bool(np.any(tsync > 0)),
+                                 bat.ocv_v(s_end), bat.r_discharge_ohm(s_end), bat.r_charge_ohm(s_end),
+                                 float(bat.coulombic_efficiency), dt, lam, q_as, *got)
+    assert np.array_equal(got[0], want[0])
+    assert _same(got[1], want[1]) and _same(got[2], want[2])
