@@ -353,6 +353,41 @@ _FLOAT_MAX = float(np.finfo(np.float64).max)
 
 
 @_jit
+def np_minimum(a, b):
+    """``np.minimum`` of two floats: a NaN wins; of equal values the first."""
+    if math.isnan(a):
+        return a
+    if math.isnan(b):
+        return b
+    return a if a <= b else b  # noqa: FURB136 (min() of a NaN-free pair, spelt as numpy ties)
+
+
+@_jit
+def np_maximum(a, b):
+    """``np.maximum`` of two floats: a NaN wins; of equal values the first."""
+    if math.isnan(a):
+        return a
+    if math.isnan(b):
+        return b
+    return a if a >= b else b  # noqa: FURB136 (max() of a NaN-free pair, spelt as numpy ties)
+
+
+@_jit
+def battery_power_limits(u, r_d, r_c, limits):
+    """(minimum, maximum) terminal power [W] of :func:`emsbench.vehicle.components.battery_power_limits_w` at the
+    battery state (U_oc [V], R_dis, R_chg [Ohm]); ``limits``: the discharge current, minimum voltage, charge
+    current, maximum voltage, discharge and charge power limits.  ``i_max = min(I_dis, (u - V_min) / r_d,
+    u / (2 r_d))``, ``i_min = max(-I_chg, (u - V_max) / r_c)``, ``p_max = min(P_dis, i_max (u - i_max r_d))``,
+    ``p_min = max(-P_chg, i_min (u - i_min r_c))``: the operations of the numpy form, in its order (for valid
+    batteries no tie of signed zeros can arise, so numpy's tie rule does not matter).  The one compiled form
+    of the limits: the battery trajectory's sweeps and global_dp's boundary inversions use it."""
+    i_dis, v_min, i_chg, v_max, p_dis, p_chg = limits
+    i_max = np_minimum(np_minimum(i_dis, (u - v_min) / r_d), u / (2.0 * r_d))
+    i_min = np_maximum(-i_chg, (u - v_max) / r_c)
+    return np_maximum(-p_chg, i_min * (u - i_min * r_c)), np_minimum(p_dis, i_max * (u - i_max * r_d))
+
+
+@_jit
 def _nan_to_num_flat(x, nan, posinf, neginf):
     out = np.empty(x.size)
     for k in range(x.size):

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from emsbench.kernels import _jit
+from emsbench.kernels import _jit, battery_power_limits
 
 
 @_jit
@@ -41,15 +41,6 @@ def _maximum(a, b):
 
 
 @_jit
-def _p_lo_hi(u, r_d, r_c, limits):
-    """``components.battery_power_limits_w`` at the state (U_oc, R_dis, R_chg): (p_min, p_max) [W]."""
-    i_dis, v_min, i_chg, v_max, p_dis, p_chg = limits
-    i_max = _minimum(_minimum(i_dis, (u - v_min) / r_d), u / (2.0 * r_d))
-    i_min = _maximum(-i_chg, (u - v_max) / r_c)
-    return _maximum(-p_chg, i_min * (u - i_min * r_c)), _minimum(p_dis, i_max * (u - i_max * r_d))
-
-
-@_jit
 def _current(p, u, r_d, r_c):
     """``components.battery_current_a``: 2 p / (u + sqrt(u u - 4 r p)), NaN beyond the cells."""
     r = r_d if p >= 0.0 else r_c
@@ -64,7 +55,7 @@ def _charge(u, r_d, r_c, pb, has_sync, ts, e, dt, ce, limits):
     short: ``battery_trajectory``'s ``charge_at`` (with ``sync_at``) for one interval of base power ``pb``
     [W], synchronisation time ``ts`` [s] and energy ``e`` [J]."""
     if has_sync:  # sync_stretch at the battery's limits
-        p_lo, p_hi = _p_lo_hi(u, r_d, r_c, limits)
+        p_lo, p_hi = battery_power_limits(u, r_d, r_c, limits)
         room = p_hi - pb if e > 0 else p_lo - pb
         need = e / room if abs(room) > 1e-9 else np.inf
         ts = _minimum(dt, _maximum(ts, need if need > 0 else dt))
@@ -75,7 +66,7 @@ def _charge(u, r_d, r_c, pb, has_sync, ts, e, dt, ce, limits):
     disc = u * u - 4.0 * r * pb
     fail = disc < 0
     if fail:
-        pb = _minimum(pb, _p_lo_hi(u, r_d, r_c, limits)[1])
+        pb = _minimum(pb, battery_power_limits(u, r_d, r_c, limits)[1])
         disc = _maximum(u * u - 4.0 * r * pb, 0.0)
     i1 = 2.0 * pb / (u + math.sqrt(disc))
     q = (i1 if i1 >= 0.0 else ce * i1) * (dt - ts)
@@ -83,7 +74,7 @@ def _charge(u, r_d, r_c, pb, has_sync, ts, e, dt, ce, limits):
         i2 = _current(pk, u, r_d, r_c)
         if not math.isfinite(i2):
             fail = True
-            i2 = _current(_minimum(pk, _p_lo_hi(u, r_d, r_c, limits)[1]), u, r_d, r_c)
+            i2 = _current(_minimum(pk, battery_power_limits(u, r_d, r_c, limits)[1]), u, r_d, r_c)
         q += (i2 if i2 >= 0.0 else ce * i2) * ts
     return q, fail
 

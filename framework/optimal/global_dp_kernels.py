@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from emsbench.kernels import _jit
+from emsbench.kernels import _jit, battery_power_limits, np_minimum
 
 _INF = np.inf
 
@@ -61,26 +61,6 @@ def cell_value(lo, hi, f, j, xq, bc, vbc, s0, h):
     else:
         res = _INF
     return res if res < _INF else _INF  # noqa: FURB136 (NaN -> +inf)
-
-
-@_jit
-def np_minimum(a, b):
-    """``np.minimum`` of two scalars (a NaN wins)."""
-    if math.isnan(a):
-        return a
-    if math.isnan(b):
-        return b
-    return a if a <= b else b
-
-
-@_jit
-def np_maximum(a, b):
-    """``np.maximum`` of two scalars (a NaN wins)."""
-    if math.isnan(a):
-        return a
-    if math.isnan(b):
-        return b
-    return a if a >= b else b
 
 
 @_jit
@@ -156,18 +136,13 @@ def battery_at(x, curves, limits):
     """OCV [V], resistances [Ohm] and power limits [W] at SoC ``x``: ``global_dp._battery_at``.
 
     ``curves``: (SoC, value) of the OCV, the discharge and the charge resistance; ``limits``: the discharge
-    current, minimum voltage, charge current, maximum voltage, discharge and charge power limits.  The
-    limits as :func:`emsbench.vehicle.components.battery_power_limits_w`: ``i_max = min(I_dis, (u - V_min) /
-    r_d, u / (2 r_d))``, ``i_min = max(-I_chg, (u - V_max) / r_c)``, ``p_max = min(P_dis, i_max (u - i_max
-    r_d))``, ``p_min = max(-P_chg, i_min (u - i_min r_c))``.
+    current, minimum voltage, charge current, maximum voltage, discharge and charge power limits; the
+    power limits by :func:`emsbench.kernels.battery_power_limits`.
     """
     u = interp(x, curves[0], curves[1])
     r_d = interp(x, curves[2], curves[3])
     r_c = interp(x, curves[4], curves[5])
-    i_max = np_minimum(np_minimum(limits[0], (u - limits[1]) / r_d), u / (2.0 * r_d))
-    i_min = np_maximum(-limits[2], (u - limits[3]) / r_c)
-    p_max = np_minimum(limits[4], i_max * (u - i_max * r_d))
-    p_min = np_maximum(-limits[5], i_min * (u - i_min * r_c))
+    p_min, p_max = battery_power_limits(u, r_d, r_c, limits)
     return u, r_d, r_c, p_min, p_max
 
 
