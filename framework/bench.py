@@ -6,7 +6,10 @@ strategy's complete ``solve`` (candidate tables, bisection and split
 included; the problem set-up excluded), repeated ``repeat`` times; the
 median is reported with the strategy's own median time per costate step and
 its number of steps.  Peak memory is measured in one further run with
-tracemalloc (Python and numpy allocations).
+tracemalloc (Python and numpy allocations).  Before the timed runs each case
+is solved once, untimed, on the first :data:`WARM_UP_S` seconds of its
+route, so that numba's compilation of the kernels (seconds, once per change
+of their code; then cached on disk) is never in a figure.
 
 Targets (issue 14): ``ddp_ecms`` on WLTC class 3b, bisection included, within
 0.4 s median, 20 ms per bisection step and 1 GiB, at the default split
@@ -47,6 +50,7 @@ from typing import Any
 import numpy as np
 
 from emsbench import __version__
+from emsbench.errors import EmsbenchError
 from emsbench.evaluator import evaluate
 from emsbench.problem import Scenario
 from emsbench.registry import make_strategy, resolve_cycle, resolve_vehicle
@@ -101,8 +105,24 @@ FASTSIM_VEHICLE = "2016_TOYOTA_Prius_Two.yaml"
 FASTSIM_CYCLES = {"udds": "udds.csv", "hwfet": "hwfet.csv"}
 FASTSIM_REPEAT = 7
 
+#: Seconds of the route solved once, untimed, before a case's timed runs (the kernels' compilation).
+WARM_UP_S = 120.0
+
 #: Grid convergence of global_dp: (cycle, SoC points N, 2N, 4N).
 CONVERGENCE: tuple[str, tuple[int, ...]] = ("nedc", (501, 1001, 2001))
+
+
+def warm_up(case: BenchCase, problem) -> None:
+    """Solve (and evaluate) the case once on the first :data:`WARM_UP_S` of its route, untimed: the kernels
+    are compiled or loaded from their cache here.  A warm-up that fails (a target the short route cannot
+    meet) is ignored; the timed runs report their own status."""
+    stop = max(2, min(problem.n_intervals, round(WARM_UP_S / problem.dt_s)))
+    part = problem.segment(0, stop, problem.scenario.soc_initial, problem.scenario.soc_initial)
+    try:
+        decisions = make_strategy(case.strategy, case.options).solve(part)
+        evaluate(part, decisions)
+    except EmsbenchError:
+        pass
 
 
 def run_case(case: BenchCase, repeat: int = 5) -> dict[str, Any]:
@@ -110,6 +130,7 @@ def run_case(case: BenchCase, repeat: int = 5) -> dict[str, Any]:
     vehicle = resolve_vehicle(case.vehicle)
     problem = build_problem(resolve_cycle(case.cycle), vehicle,
                             Scenario(case.soc, case.soc, case.soc_min, case.soc_max), case.dt_s)
+    warm_up(case, problem)
     times, steps, step_medians = [], [], []
     decisions = None
     repeat = case.repeat or repeat

@@ -75,3 +75,22 @@ def test_without_fastsim_the_comparison_is_skipped_with_a_note(monkeypatch):
     assert rec["ratio_to_fastsim"] is None and "not installed" in rec["fastsim_note"]
     assert "meets_ratio_to_fastsim" not in rec
     assert "skipped" in format_records([rec] + skipped)
+
+
+def test_each_case_is_first_solved_untimed_on_the_start_of_its_route(monkeypatch):
+    """The kernels compile in a warm-up on the first WARM_UP_S of the route, before the timed runs."""
+    import emsbench.bench as bench
+
+    sizes = []
+    real = bench.make_strategy
+
+    def recording(name, options):
+        strategy = real(name, options)
+        solve = strategy.solve
+        strategy.solve = lambda problem: (sizes.append(problem.n_intervals), solve(problem))[1]
+        return strategy
+
+    monkeypatch.setattr(bench, "make_strategy", recording)
+    record = bench.run_case(bench.BenchCase("ddp_ecms", "nedc"), repeat=2)
+    assert sizes[0] == round(bench.WARM_UP_S) < sizes[1] == record["intervals"] == 1180
+    assert len(sizes) == 1 + 2 + 1  # warm-up, the timed runs, the traced run
