@@ -19,7 +19,8 @@ import math
 
 import numpy as np
 
-from emsbench.kernels import _jit
+from emsbench.kernels import _axis_cell, _jit
+from emsbench.kernels import _clip as _clip_query
 
 
 @_jit
@@ -254,37 +255,10 @@ def _argmin_row_clean(lat32, isg32, base_j, first, last, k_r, lim, check_lim, ou
 
 
 @_jit
-def _map_clip(v, lo, hi):
-    """The query clip of :func:`emsbench.kernels.bilinear` (``v`` itself inside, NaN stays NaN)."""
-    if v < lo:
-        return lo
-    if v > hi:
-        return hi
-    return v
-
-
-@_jit
-def _map_cell(axis, v):
-    """The grid cell of :func:`emsbench.kernels.bilinear`: ``clip(searchsorted(axis, v, "right") - 1, 0, n - 2)``."""
-    n = axis.size
-    if math.isnan(v):
-        return n - 2
-    lo = 0
-    hi = n
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if axis[mid] <= v:
-            lo = mid + 1
-        else:
-            hi = mid
-    return min(max(lo - 1, 0), n - 2)
-
-
-@_jit
 def _map_at(ax_y, z, i, u, yq):
     """:func:`emsbench.kernels.bilinear` at ``yq`` in the first-axis cell ``i`` at fraction ``u`` (same operations)."""
-    y = _map_clip(yq, ax_y[0], ax_y[ax_y.size - 1])
-    j = _map_cell(ax_y, y)
+    y = _clip_query(yq, ax_y[0], ax_y[ax_y.size - 1])
+    j = _axis_cell(ax_y, y)
     y0 = ax_y[j]
     w = (y - y0) / (ax_y[j + 1] - y0)
     z00 = z[i, j]
@@ -297,8 +271,8 @@ def _map_at(ax_y, z, i, u, yq):
 @_jit
 def _map_row(ax_x, xq):
     """First-axis cell and fraction of a :func:`emsbench.kernels.bilinear` query ``xq``."""
-    x = _map_clip(xq, ax_x[0], ax_x[ax_x.size - 1])
-    i = _map_cell(ax_x, x)
+    x = _clip_query(xq, ax_x[0], ax_x[ax_x.size - 1])
+    i = _axis_cell(ax_x, x)
     x0 = ax_x[i]
     return i, (x - x0) / (ax_x[i + 1] - x0)
 
