@@ -1,8 +1,8 @@
 """Compiled kernels of the optimisers' loops and of the map look-ups (numba).
 
 The DDP recursion over intervals (thesis eq. 5.5), the minimisation of the
-Hamiltonian over the split candidates (eq. 5.16), the arg-min of the
-three-actuator envelope and the bilinear map look-up are loops whose numpy
+Hamiltonian over the split candidates (eq. 5.16) and the bilinear map
+look-up are loops whose numpy
 form materialises large temporary arrays or calls numpy thousands of times
 per solve.  Each kernel
 here performs exactly the floating-point operations of the numpy expression
@@ -197,49 +197,6 @@ def hamiltonian_min(p_fuel_w, p_ech_w, admissible, use_admissible, lam):
 
 
 @_jit
-def envelope_argmin(lat_p, p_isg, lat_best_base, p_elec_min_w):
-    """Arg-min over the ISG grid of the three-actuator envelope, in single precision (it only selects).
-
-    Same as::
-
-        flat = (lat_best_base + (arange(R) * n_lat)[:, None])[:, :, None] + kk[None, None, :]
-        p_el = lat_p.astype(float32).ravel().take(flat)
-        p_el += p_isg.astype(float32)[:, None, :]
-        p_el[p_el < p_elec_min_w] = inf
-        best = p_el.argmin(axis=2)
-
-    with ``lat_p`` (R, n_lat), ``p_isg`` (R, K), ``lat_best_base`` (R, J); ``p_elec_min_w`` [W] is given as
-    the float64 value of the limit in the type numpy compares it in (float32 for a Python float), so the
-    float32 sums are compared exactly as numpy does.  Returns best (R, J).
-    """
-    n_rows, n_j = lat_best_base.shape
-    k_w = p_isg.shape[1]
-    lim = p_elec_min_w
-    inf32 = np.float32(np.inf)
-    best = np.empty((n_rows, n_j), dtype=np.int64)
-    isg32 = np.empty(k_w, dtype=np.float32)
-    for r in range(n_rows):
-        for kk in range(k_w):
-            isg32[kk] = np.float32(p_isg[r, kk])
-        for j in range(n_j):
-            base = lat_best_base[r, j]
-            b = 0
-            bv = inf32
-            for kk in range(k_w):
-                t = np.float32(lat_p[r, base + kk]) + isg32[kk]
-                if t < lim:
-                    t = inf32
-                if math.isnan(t):
-                    b = kk
-                    break
-                if kk == 0 or t < bv:
-                    b = kk
-                    bv = t
-            best[r, j] = b
-    return best
-
-
-@_jit
 def _axis_cell(axis, v):
     """``clip(searchsorted(axis, v, side="right") - 1, 0, axis.size - 2)`` for a clipped query ``v``."""
     n = axis.size
@@ -354,22 +311,22 @@ _FLOAT_MAX = float(np.finfo(np.float64).max)
 
 @_jit
 def np_minimum(a, b):
-    """``np.minimum`` of two floats: a NaN wins; of equal values the first."""
+    """``np.minimum`` of two floats: a NaN wins; of equal values the second, as numpy (0.0 and -0.0)."""
     if math.isnan(a):
         return a
     if math.isnan(b):
         return b
-    return a if a <= b else b  # noqa: FURB136 (min() of a NaN-free pair, spelt as numpy ties)
+    return a if a < b else b  # noqa: FURB136 (numpy's tie rule: min() would keep the first)
 
 
 @_jit
 def np_maximum(a, b):
-    """``np.maximum`` of two floats: a NaN wins; of equal values the first."""
+    """``np.maximum`` of two floats: a NaN wins; of equal values the second, as numpy (0.0 and -0.0)."""
     if math.isnan(a):
         return a
     if math.isnan(b):
         return b
-    return a if a >= b else b  # noqa: FURB136 (max() of a NaN-free pair, spelt as numpy ties)
+    return a if a > b else b  # noqa: FURB136 (numpy's tie rule: max() would keep the first)
 
 
 @_jit
@@ -378,8 +335,7 @@ def battery_power_limits(u, r_d, r_c, limits):
     battery state (U_oc [V], R_dis, R_chg [Ohm]); ``limits``: the discharge current, minimum voltage, charge
     current, maximum voltage, discharge and charge power limits.  ``i_max = min(I_dis, (u - V_min) / r_d,
     u / (2 r_d))``, ``i_min = max(-I_chg, (u - V_max) / r_c)``, ``p_max = min(P_dis, i_max (u - i_max r_d))``,
-    ``p_min = max(-P_chg, i_min (u - i_min r_c))``: the operations of the numpy form, in its order (for valid
-    batteries no tie of signed zeros can arise, so numpy's tie rule does not matter).  The one compiled form
+    ``p_min = max(-P_chg, i_min (u - i_min r_c))``: the operations of the numpy form, in its order.  The one compiled form
     of the limits: the battery trajectory's sweeps and global_dp's boundary inversions use it."""
     i_dis, v_min, i_chg, v_max, p_dis, p_chg = limits
     i_max = np_minimum(np_minimum(i_dis, (u - v_min) / r_d), u / (2.0 * r_d))

@@ -17,27 +17,7 @@ import math
 
 import numpy as np
 
-from emsbench.kernels import _jit, battery_power_limits
-
-
-@_jit
-def _minimum(a, b):
-    """``np.minimum`` of two floats: a NaN wins; of equal values the second."""
-    if math.isnan(a):
-        return a
-    if math.isnan(b):
-        return b
-    return a if a < b else b  # noqa: FURB136 (numpy's tie rule: min() would keep the first)
-
-
-@_jit
-def _maximum(a, b):
-    """``np.maximum`` of two floats: a NaN wins; of equal values the second."""
-    if math.isnan(a):
-        return a
-    if math.isnan(b):
-        return b
-    return a if a > b else b  # noqa: FURB136 (numpy's tie rule: max() would keep the first)
+from emsbench.kernels import _jit, battery_power_limits, np_maximum, np_minimum
 
 
 @_jit
@@ -58,7 +38,7 @@ def _charge(u, r_d, r_c, pb, has_sync, ts, e, dt, ce, limits):
         p_lo, p_hi = battery_power_limits(u, r_d, r_c, limits)
         room = p_hi - pb if e > 0 else p_lo - pb
         need = e / room if abs(room) > 1e-9 else np.inf
-        ts = _minimum(dt, _maximum(ts, need if need > 0 else dt))
+        ts = np_minimum(dt, np_maximum(ts, need if need > 0 else dt))
         pk = pb + e / ts
     else:
         pk = pb
@@ -66,15 +46,15 @@ def _charge(u, r_d, r_c, pb, has_sync, ts, e, dt, ce, limits):
     disc = u * u - 4.0 * r * pb
     fail = disc < 0
     if fail:
-        pb = _minimum(pb, battery_power_limits(u, r_d, r_c, limits)[1])
-        disc = _maximum(u * u - 4.0 * r * pb, 0.0)
+        pb = np_minimum(pb, battery_power_limits(u, r_d, r_c, limits)[1])
+        disc = np_maximum(u * u - 4.0 * r * pb, 0.0)
     i1 = 2.0 * pb / (u + math.sqrt(disc))
     q = (i1 if i1 >= 0.0 else ce * i1) * (dt - ts)
     if has_sync:
         i2 = _current(pk, u, r_d, r_c)
         if not math.isfinite(i2):
             fail = True
-            i2 = _current(_minimum(pk, battery_power_limits(u, r_d, r_c, limits)[1]), u, r_d, r_c)
+            i2 = _current(np_minimum(pk, battery_power_limits(u, r_d, r_c, limits)[1]), u, r_d, r_c)
         q += (i2 if i2 >= 0.0 else ce * i2) * ts
     return q, fail
 

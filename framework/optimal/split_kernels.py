@@ -19,34 +19,14 @@ import math
 
 import numpy as np
 
-from emsbench.kernels import _axis_cell, _jit
+from emsbench.kernels import _axis_cell, _jit, np_maximum, np_minimum
 from emsbench.kernels import _clip as _clip_query
-
-
-@_jit
-def _maximum(a, b):
-    """``np.maximum`` of two floats: a NaN wins; of equal values (0.0 and -0.0) the second, as numpy."""
-    if math.isnan(a):
-        return a
-    if math.isnan(b):
-        return b
-    return a if a > b else b  # noqa: FURB136 (numpy's tie rule: max() would keep the first)
-
-
-@_jit
-def _minimum(a, b):
-    """``np.minimum`` of two floats: a NaN wins; of equal values the second, as numpy."""
-    if math.isnan(a):
-        return a
-    if math.isnan(b):
-        return b
-    return a if a < b else b  # noqa: FURB136 (numpy's tie rule: min() would keep the first)
 
 
 @_jit
 def _clip(v, lo, hi):
     """``np.clip`` of a float with bounds given per element: ``minimum(maximum(v, lo), hi)`` (the bound at a tie)."""
-    return _minimum(_maximum(v, lo), hi)
+    return np_minimum(np_maximum(v, lo), hi)
 
 
 @_jit
@@ -101,7 +81,7 @@ def close_demand(t_crank, w_e, e_lo, e_hi, pj_e, tau_c, p_req, braking, slip, w_
             p_rear = pr - pfw
             t_e = (_directional(red_eff, p_rear, False) + pje) / safe if w > 0 else 0.0
             if brk:
-                t_e = _maximum(t_e, lo)
+                t_e = np_maximum(t_e, lo)
             good = (t_e <= hi + 1e-9) and (t_e >= lo - 1e-9) and ((w > 0) or (abs(p_rear) <= tol_w))
             if sl and not (t - tc >= -1e-9):
                 good = False
@@ -152,7 +132,20 @@ def curve_power(lo, step, values, rows, torque, good):
 
 @_jit
 def envelope_argmin(lat_p, p_isg, lat_best_base, k_cnt, p_elec_min_w):
-    """:func:`emsbench.kernels.envelope_argmin` over the first ``k_cnt[r]`` ISG grid points of each row.
+    """Arg-min over the ISG grid of the three-actuator envelope, in single precision (it only selects), over
+    the first ``k_cnt[r]`` ISG grid points of each row.
+
+    Same as::
+
+        flat = (lat_best_base + (arange(R) * n_lat)[:, None])[:, :, None] + kk[None, None, :]
+        p_el = lat_p.astype(float32).ravel().take(flat)
+        p_el += p_isg.astype(float32)[:, None, :]
+        p_el[p_el < p_elec_min_w] = inf
+        best = p_el.argmin(axis=2)
+
+    with ``lat_p`` (R, n_lat), ``p_isg`` (R, K), ``lat_best_base`` (R, J); ``p_elec_min_w`` [W] is given as
+    the float64 value of the limit in the type numpy compares it in (float32 for a Python float), so the
+    float32 sums are compared exactly as numpy does.  Returns best (R, J).
 
     The ISG grid's padding (``kk >= k_cnt[r]``) must hold +inf: a padded
     sum is then +inf, which never becomes the minimum after a point of the
@@ -313,10 +306,10 @@ def engine_fuel_power(ax_x, ax_y, z, w, drag, t, lhv_jpg):
         for c in range(n_c):
             tc = t[r, c]
             if tc >= 0.0:
-                f = _map_at(ax_y, z, i, u, _maximum(tc, 0.0))
+                f = _map_at(ax_y, z, i, u, np_maximum(tc, 0.0))
             else:
                 f = zero_fuel * _clip_fixed((tc - dr) / d, 0.0, 1.0)
-            out[r, c] = _maximum(f, 0.0) * lhv_jpg
+            out[r, c] = np_maximum(f, 0.0) * lhv_jpg
     return out
 
 

@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from emsbench import kernels
+from emsbench.optimal import split_kernels
 from emsbench.optimal.global_dp import ValueFunction
 from emsbench.vehicle.maps import Map2D
 
@@ -96,7 +97,8 @@ def test_envelope_kernel_is_the_float32_numpy_argmin(data):
         p_el += p_isg.astype(np.float32)[:, None, :]
     p_el[p_el < limit] = np.inf
     lim = float(np.asarray(limit, dtype=np.result_type(np.zeros(1, np.float32), limit)))
-    assert np.array_equal(kernels.envelope_argmin(lat_p, p_isg, base, lim), p_el.argmin(axis=2))
+    full = np.full(n_rows, k_w, dtype=np.int64)  # every ISG grid point of every row
+    assert np.array_equal(split_kernels.envelope_argmin(lat_p, p_isg, base, full, lim), p_el.argmin(axis=2))
 
 
 def _bilinear_numpy(m: Map2D, x, y):

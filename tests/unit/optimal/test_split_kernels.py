@@ -104,7 +104,14 @@ def test_envelope_argmin_is_the_full_argmin(data):
     p_isg = np.where(np.arange(k_w)[None, :] < k_cnt[:, None], _array(data.draw, (n_rows, k_w)), np.inf)
     base = np.broadcast_to(np.arange(n_j, dtype=np.int64)[None, :] * q, (n_rows, n_j)).copy()
     lim = data.draw(st.sampled_from([-5000.0, 0.1, -1e-7, 123456.789]))
-    want = kernels.envelope_argmin(lat_p, p_isg, base, lim)
+    # the search over the padded grid, as numpy wrote it (the limit compared in float32, as numpy compares it)
+    flat = (base + (np.arange(n_rows) * n_lat)[:, None])[:, :, None] + np.arange(k_w)[None, None, :]
+    with np.errstate(invalid="ignore", over="ignore"):
+        p_el = lat_p.astype(np.float32).ravel().take(flat)
+        p_el += p_isg.astype(np.float32)[:, None, :]
+    p_el[p_el < lim] = np.inf
+    want = p_el.argmin(axis=2)
+    lim = float(np.asarray(lim, dtype=np.result_type(np.zeros(1, np.float32), lim)))
     assert np.array_equal(split_kernels.envelope_argmin(lat_p, p_isg, base, k_cnt, lim), want)
 
 
