@@ -514,6 +514,17 @@ def entry() -> None:
         # give the shutdown a few seconds, then end (everything a study keeps is written and closed)
         import threading
 
+        # the interrupted process pool's exit handler may wake its thread through a pipe the pool already
+        # closed (OSError EBADF, EOFError); the interpreter would print that as "Exception ignored ...
+        # Traceback" although nothing is lost: after Ctrl-C such teardown errors are not shown
+        default_hook = sys.unraisablehook
+
+        def _quiet_teardown(info) -> None:
+            if not isinstance(info.exc_value, (OSError, EOFError)):
+                default_hook(info)
+
+        sys.unraisablehook = _quiet_teardown
+
         def _end() -> None:
             try:  # release the pool's semaphores as a normal exit would (else the resource tracker warns)
                 from multiprocessing import util

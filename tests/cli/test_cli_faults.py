@@ -169,3 +169,22 @@ def test_after_ctrl_c_a_thread_that_would_hang_the_shutdown_does_not_keep_the_pr
     """)
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 130 and proc.stderr == ""
+
+
+def test_after_ctrl_c_the_pools_teardown_on_a_closed_pipe_prints_nothing():
+    """At shutdown the process pool's exit handler wakes its thread through a pipe that the interrupted pool
+    may already have closed (seen in test_ctrl_c_at_random_moments: OSError EBADF, printed as 'Exception
+    ignored ... Traceback').  After Ctrl-C that teardown error is not shown: the program ends with 130 alone."""
+    code = textwrap.dedent("""
+        import threading
+        from emsbench import cli
+
+        def closed_pipe():
+            raise OSError(9, "Bad file descriptor")
+
+        threading._register_atexit(closed_pipe)  # where concurrent.futures registers its exit handler
+        cli.main = lambda argv=None: 130
+        cli.entry()
+    """)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 130 and proc.stderr == "", proc.stderr
