@@ -70,7 +70,8 @@ class Aecms(Strategy):
             err = float(ref[i] - soc)
             lam = lam0 + o.kp * err + o.ki * state["integral"]
             state["integral"] += err * dt
-            return float(np.clip(lam, o.costate_min, o.costate_max))
+            # np.clip's minimum(maximum(...)) in plain floats (a NaN stays NaN; the bounds are positive)
+            return min(max(float(lam), o.costate_min), o.costate_max)
 
         dec = forward_ecms(problem, table, costate)
         dec.info.update({"soc_reference": np.append(ref, sf), "reference": mode, "costate_initial": lam0})
