@@ -364,6 +364,17 @@ class ScalarBattery:
             "discharge_current_max_a", "voltage_min_v", "charge_current_max_a", "voltage_max_v",
             "discharge_power_max_w", "charge_power_max_w"))
 
+    def curve_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool, np.ndarray]:
+        """The curves and limits for a compiled loop (:mod:`emsbench.optimal.forward_kernels`): x, y and
+        slopes (3, L) of U_oc, R_dis and R_chg (``lens`` points each), whether they share one axis, and
+        the six limits of :meth:`power_limits_w`."""
+        curves = (self._ocv, self._r_d, self._r_c)
+        lens = np.array([len(c.x) for c in curves], dtype=np.int64)
+        xs, ys, slopes = (np.zeros((3, int(lens.max()))) for _ in range(3))
+        for k, c in enumerate(curves):
+            xs[k, :lens[k]], ys[k, :lens[k]], slopes[k, :lens[k] - 1] = c.x, c.y, c.slope
+        return xs, ys, slopes, lens, bool(self._shared_axis), np.array(self._limits, dtype=float)
+
     def state(self, soc: float) -> tuple[float, float, float]:
         """Open-circuit voltage [V], discharge and charge resistance [ohm] at ``soc``."""
         ocv = self._ocv

@@ -23,7 +23,7 @@ import numpy as np
 from pydantic import Field
 
 from emsbench import hookimpl
-from emsbench.optimal.extended import forward_ecms
+from emsbench.optimal.extended import SocFeedbackCostate, forward_ecms
 from emsbench.optimal.options import SplitGridOptions, build_table
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions, Strategy
@@ -63,17 +63,8 @@ class Aecms(Strategy):
             total = max(float(np.sum(problem.speed_mps) * problem.dt_s), 1e-9)
             ref = s0 + (sf - s0) * dist / total
         lam0 = o.costate_initial if o.costate_initial is not None else problem.vehicle.equivalence_factor
-        state = {"integral": 0.0}
-        dt = problem.dt_s
-
-        def costate(i: int, soc: float) -> float:
-            err = float(ref[i] - soc)
-            lam = lam0 + o.kp * err + o.ki * state["integral"]
-            state["integral"] += err * dt
-            # np.clip's minimum(maximum(...)) in plain floats (a NaN stays NaN; the bounds are positive)
-            return min(max(float(lam), o.costate_min), o.costate_max)
-
-        dec = forward_ecms(problem, table, costate)
+        dec = forward_ecms(problem, table, SocFeedbackCostate(ref, float(lam0), o.kp, o.ki, o.costate_min,
+                                                              o.costate_max))
         dec.info.update({"soc_reference": np.append(ref, sf), "reference": mode, "costate_initial": lam0})
         return dec
 

@@ -18,10 +18,12 @@ Replay
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from emsbench.errors import InfeasibleError
-from emsbench.optimal import split_kernels
+from emsbench.optimal import forward_kernels, split_kernels
 from emsbench.optimal.ddp import transition_costs
 from emsbench.optimal.planner import Plan, battery_bounds, planned_fuel_g
 from emsbench.optimal.split import SplitTable
@@ -147,107 +149,72 @@ def replay_forward(problem: Problem, table: SplitTable, modes: np.ndarray, lam) 
     return forward_ecms(problem, table, lam, modes=modes)
 
 
-class _EcmsStep:
-    """One interval of :func:`forward_ecms`: the lowest H dt (plus transition fuel) over given modes' candidates.
+@dataclass(frozen=True)
+class SocFeedbackCostate:
+    """An online costate from the SoC error (``aecms``), for :func:`forward_ecms`.
 
-    The interval battery model of :class:`ExtendedPlanner`
-    (:func:`~emsbench.optimal.split_kernels.extended_stage`: the engine start's
-    power over the interval, the ERAD synchronisation's sub-interval, eq.
-    4.27-4.30) with the battery's state (U_oc, R) at the interval's SoC given
-    as floats, in the same floating-point order.
+    In interval i, with the SoC ``soc_i`` reached: ``e_i = soc_ref_i - soc_i``,
+    ``lambda_i = lambda_0 + k_p e_i + k_i sum_{j<i} e_j dt``, kept within
+    [lambda_min, lambda_max].
     """
 
-    def __init__(self, problem: Problem, table: SplitTable, kind, fuel_tr_j, t_sync_i, e_start_i, e_stop_i) -> None:
-        bat = problem.vehicle.battery
-        self.table, self.kind, self.fuel_tr_j = table, kind, fuel_tr_j
-        self.t_sync_i, self.e_start_i, self.e_stop_i = t_sync_i, e_start_i, e_stop_i
-        self.dt, self.q_as, self.ce = problem.dt_s, bat.capacity_as, bat.coulombic_efficiency
-        self.start_w = problem.vehicle.transitions.ice_start_energy_j / problem.dt_s
-        self.soc_min, self.soc_max = problem.soc_min, problem.soc_max
-
-    def __call__(self, i, prev, modes_try, with_transition_fuel, lam, soc, u, r_d, r_c, lo, hi):
-        """(H dt [J], mode, candidate index, charge [A s]) of the best candidate; H is +inf if none is admissible.
-
-        Compiled (:func:`~emsbench.optimal.split_kernels.ecms_step`): the
-        numpy form's operations per candidate, over (modes tried, candidates).
-        """
-        table = self.table
-        return split_kernels.ecms_step(
-            table.p_batt_w[i], table.feasible[i], table.p_fuel_w[i], modes_try, self.kind[prev], self.fuel_tr_j[i, prev],
-            with_transition_fuel, lam, soc, u, r_d, r_c, lo, hi, self.start_w, self.e_start_i[i], self.e_stop_i[i],
-            self.t_sync_i[i], self.dt, self.q_as, self.ce, self.soc_min, self.soc_max)
+    soc_reference: np.ndarray  # (N,) the reference SoC at each interval's start
+    costate_initial: float  # lambda_0
+    kp: float  # [1 per unit SoC]
+    ki: float  # [1 per unit SoC and second]
+    costate_min: float
+    costate_max: float
 
 
 def forward_ecms(problem: Problem, table: SplitTable, costate, modes: np.ndarray | None = None) -> Decisions:
     """Forward simulation choosing the split (and, without ``modes``, the mode) online by ECMS.
 
-    ``costate`` is a float, one value per interval, or a callable
-    ``costate(i, soc) -> float`` called once per interval in time order with
-    the SoC at the interval start (an online costate controller).  Without
-    prescribed ``modes`` the mode with the lowest H dt plus the transition
-    fuel it can see now (from the previous interval's mode) is taken; the
-    transitions' battery energy is inside P_ech through the interval battery
-    model (:func:`~emsbench.optimal.split_kernels.extended_stage`'s, here with the battery's state at the
-    interval's SoC computed once in plain floats).  Candidates that would leave
-    the SoC window are never taken.
+    ``costate`` is a float, one value per interval, or a
+    :class:`SocFeedbackCostate` (set in each interval, in time order, from the
+    SoC at the interval's start).  Without prescribed ``modes`` the mode with
+    the lowest H dt plus the transition fuel it can see now (from the previous
+    interval's mode) is taken; the transitions' battery energy is inside P_ech
+    through the interval battery model
+    (:func:`~emsbench.optimal.split_kernels.ecms_step`, as
+    :func:`~emsbench.optimal.split_kernels.extended_stage`'s, here with the
+    battery's state at the interval's SoC from
+    :class:`~emsbench.powertrain.ScalarBattery`'s plain-float formulas).
+    Candidates that would leave the SoC window are never taken.  The loop is
+    compiled (:func:`~emsbench.optimal.forward_kernels.ecms_forward`).
     """
     p = problem
     veh = p.vehicle
-    bat = ScalarBattery(veh.battery)
     n, dt = p.n_intervals, p.dt_s
-    q_as = veh.battery.capacity_as
-    kind = _transition_kinds(p)
-    e_ice = veh.transitions.ice_start_energy_j
-    start_w = e_ice / dt
-    fuel_tr_j = p.transition_fuel_g * (veh.engine.fuel_lhv_jpkg / 1000.0)
-    # the interval's synchronisation time min(dt_sync, dt) and energies (transition_battery)
-    t_sync_i = [min(ts, dt) if ts > 0 else 0.0 for ts in p.erad_sync_time_s.tolist()]
-    e_start_i, e_stop_i = p.erad_start_energy_j.tolist(), p.erad_stop_energy_j.tolist()
-    if callable(costate):
-        lam_of = costate
+    feedback = isinstance(costate, SocFeedbackCostate)
+    if feedback:
+        lam_given = np.zeros(n)
+        soc_ref = np.ascontiguousarray(costate.soc_reference, dtype=float)
+        gains = np.array([costate.costate_initial, costate.kp, costate.ki, costate.costate_min,
+                          costate.costate_max], dtype=float)
     else:
-        lam_arr = np.broadcast_to(np.asarray(costate, dtype=float), (n,))
-        def lam_of(i, soc):
-            return float(lam_arr[i])
-    lam_used = np.empty(n)
-    soc = p.scenario.soc_initial
-    prev = p.initial_mode
-    out_modes = np.empty(n, dtype=np.int64)
-    ks = np.empty(n, dtype=np.int64)
-    overrides = 0
-    planned = np.empty(n + 1)
-    planned[0] = soc
-    allowed_modes = [np.flatnonzero(row) for row in p.allowed]
-    step = _EcmsStep(p, table, kind, fuel_tr_j, t_sync_i, e_start_i, e_stop_i)
-    for i in range(n):
-        lam = float(lam_of(i, soc))
-        lam_used[i] = lam
-        u, r_d, r_c = bat.state(soc)
-        lo, hi = bat.power_limits_w(u, r_d, r_c)
-        battery = (soc, u, r_d, r_c, lo, hi - start_w)
-
-        def best_in(modes_try, with_transition_fuel, i=i, prev=prev, lam=lam, battery=battery):
-            return step(i, prev, modes_try, with_transition_fuel, lam, *battery)
-
-        allowed = allowed_modes[i]
-        if modes is not None:
-            h, m, k, charge = best_in(modes[i:i + 1], False)
-            if not np.isfinite(h):
-                h, m, k, charge = best_in(allowed, False)
-                overrides += 1
-        else:
-            h, m, k, charge = best_in(allowed, True)
-        if not np.isfinite(h):
-            raise InfeasibleError(f"no feasible control at interval {i} (t = {p.grid.time_s[i]:g} s, "
-                                  f"SoC {soc:.4f})")
-        out_modes[i], ks[i] = m, k
-        soc = soc - charge / q_as
-        planned[i + 1] = soc
-        prev = m
+        lam_given = np.ascontiguousarray(np.broadcast_to(np.asarray(costate, dtype=float), (n,)))
+        soc_ref, gains = np.zeros(n), np.zeros(5)
+    allowed_idx = np.ascontiguousarray(np.nonzero(p.allowed)[1], dtype=np.int64)
+    allowed_start = np.concatenate(([0], np.cumsum(p.allowed.sum(axis=1)))).astype(np.int64)
+    prescribed = (np.ascontiguousarray(modes, dtype=np.int64) if modes is not None else np.zeros(0, dtype=np.int64))
+    # the interval's synchronisation time min(dt_sync, dt) and energies (transition_battery)
+    t_sync = np.array([min(ts, dt) if ts > 0 else 0.0 for ts in p.erad_sync_time_s.tolist()], dtype=float)
+    fuel_tr_j = np.ascontiguousarray(p.transition_fuel_g * (veh.engine.fuel_lhv_jpkg / 1000.0))
+    bat = ScalarBattery(veh.battery)
+    out_modes, ks, lam_used, planned, overrides, failed = forward_kernels.ecms_forward(
+        table.p_batt_w, table.feasible, table.p_fuel_w, allowed_idx, allowed_start, prescribed,
+        np.ascontiguousarray(_transition_kinds(p)), fuel_tr_j, lam_given, feedback, soc_ref, gains,
+        float(p.scenario.soc_initial), int(p.initial_mode), veh.transitions.ice_start_energy_j / dt,
+        np.ascontiguousarray(p.erad_start_energy_j, dtype=float), np.ascontiguousarray(p.erad_stop_energy_j, dtype=float),
+        t_sync, float(dt), float(bat.capacity_as), float(bat.coulombic_efficiency), float(p.soc_min),
+        float(p.soc_max), *bat.curve_arrays())
+    if failed >= 0:
+        raise InfeasibleError(f"no feasible control at interval {failed} (t = {p.grid.time_s[failed]:g} s, "
+                              f"SoC {planned[failed]:.4f})")
     idx = np.arange(n)
-    constant = not callable(costate) and np.ndim(costate) == 0
+    constant = not feedback and np.ndim(costate) == 0
     dec = Decisions(out_modes, table.t_ice_nm[idx, out_modes, ks], table.t_isg_nm[idx, out_modes, ks],
                     table.t_erad_nm[idx, out_modes, ks], costate=float(costate) if constant else lam_used,
                     planned_soc=planned)
-    dec.info["mode_overrides"] = overrides
+    dec.info["mode_overrides"] = int(overrides)
     return dec

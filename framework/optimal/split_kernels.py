@@ -315,7 +315,7 @@ def engine_fuel_power(ax_x, ax_y, z, w, drag, t, lhv_jpg):
 
 @_jit
 def _effective_current(p, u, r_d, r_c, ce):
-    """``extended._EcmsStep._effective_current`` of one power [W]: (effective current [A], +inf beyond the cells;
+    """the forward ECMS step's effective current of one power [W]: (effective current [A], +inf beyond the cells;
     whether the current exists)."""
     r = r_d if p >= 0.0 else r_c
     disc = u * u - 4.0 * r * p
@@ -329,7 +329,7 @@ def _effective_current(p, u, r_d, r_c, ce):
 @_jit
 def ecms_step(p_batt_w, feasible, p_fuel_w, modes_try, kind_prev, fuel_tr_prev_j, with_transition_fuel, lam, soc,
               u, r_d, r_c, lo_w, hi_w, start_w, e_start_j, e_stop_j, t_sync_s, dt, q_as, ce, soc_min, soc_max):
-    """One interval of the forward ECMS (``extended._EcmsStep.__call__``): the candidate with the lowest H dt.
+    """One interval of the forward ECMS (``extended.forward_ecms``, compiled loop in ``forward_kernels``): the candidate with the lowest H dt.
 
     ``p_batt_w``, ``feasible``, ``p_fuel_w`` are the interval's (M, K) candidates, ``kind_prev`` (M,) the
     transition kinds and ``fuel_tr_prev_j`` (M,) the transition fuel from the previous mode.  Per candidate

@@ -116,7 +116,7 @@ def test_envelope_argmin_is_the_full_argmin(data):
 
 
 def _ecms_step_numpy(step, i, prev, modes_try, with_transition_fuel, lam, soc, u, r_d, r_c, lo, hi):
-    """extended._EcmsStep.__call__ as numpy wrote it before the kernel."""
+    """The forward ECMS's interval step as numpy wrote it before the kernel."""
     table, dt, ce = step.table, step.dt, step.ce
 
     def effective_current(p_w):
@@ -169,20 +169,37 @@ def test_ecms_step_is_the_numpy_step(ecms_case, data):
     assert _same(got[0], want[0]) and got[1] == want[1] and got[2] == want[2] and _same(got[3], want[3])
 
 
+class _Step:
+    """One interval of the forward ECMS with the kernel's arguments at hand (forward_ecms's set-up)."""
+
+    def __init__(self, p, table) -> None:
+        from emsbench.optimal.extended import _transition_kinds
+        bat = p.vehicle.battery
+        dt = p.dt_s
+        self.table, self.kind, self.dt = table, _transition_kinds(p), dt
+        self.fuel_tr_j = p.transition_fuel_g * (p.vehicle.engine.fuel_lhv_jpkg / 1000.0)
+        self.t_sync_i = [min(ts, dt) if ts > 0 else 0.0 for ts in p.erad_sync_time_s.tolist()]
+        self.e_start_i, self.e_stop_i = p.erad_start_energy_j.tolist(), p.erad_stop_energy_j.tolist()
+        self.q_as, self.ce = bat.capacity_as, bat.coulombic_efficiency
+        self.start_w = p.vehicle.transitions.ice_start_energy_j / dt
+        self.soc_min, self.soc_max = p.soc_min, p.soc_max
+
+    def __call__(self, i, prev, modes_try, with_transition_fuel, lam, soc, u, r_d, r_c, lo, hi):
+        t = self.table
+        return split_kernels.ecms_step(
+            t.p_batt_w[i], t.feasible[i], t.p_fuel_w[i], modes_try, self.kind[prev], self.fuel_tr_j[i, prev],
+            with_transition_fuel, lam, soc, u, r_d, r_c, lo, hi, self.start_w, self.e_start_i[i], self.e_stop_i[i],
+            self.t_sync_i[i], self.dt, self.q_as, self.ce, self.soc_min, self.soc_max)
+
+
 @pytest.fixture(scope="module")
 def ecms_case(spa_t8):
     """An interval step of the forward ECMS on NEDC (ERAD starts and stops among its transitions)."""
     from helpers import make_problem
 
-    from emsbench.optimal.extended import _EcmsStep, _transition_kinds
     from emsbench.optimal.split import build_split_table
     p = make_problem(spa_t8, "nedc", soc_min=0.15, soc_max=0.95)
-    dt = p.dt_s
-    fuel_tr_j = p.transition_fuel_g * (p.vehicle.engine.fuel_lhv_jpkg / 1000.0)
-    t_sync_i = [min(ts, dt) if ts > 0 else 0.0 for ts in p.erad_sync_time_s.tolist()]
-    step = _EcmsStep(p, build_split_table(p), _transition_kinds(p), fuel_tr_j, t_sync_i, p.erad_start_energy_j.tolist(),
-                     p.erad_stop_energy_j.tolist())
-    return p, step
+    return p, _Step(p, build_split_table(p))
 
 
 @given(st.data())
