@@ -68,3 +68,21 @@ def test_a_maps_value_at_one_point_equals_its_vectorised_call(label, table, fx, 
         x = float(x_axis[0] + fx * (x_axis[-1] - x_axis[0]))
         y = float(y_axis[0] + fy * (y_axis[-1] - y_axis[0]))
     assert _same(table.at(x, y), float(table(np.array([x]), np.array([y]))[0]))
+
+
+@pytest.mark.parametrize("name", VEHICLES)
+@settings(max_examples=100, deadline=None)
+@given(soc=st.one_of(st.floats(-0.2, 1.2, **finite), st.just(float("nan"))), on_axis=st.integers(-1, 40))
+def test_the_forward_loops_battery_is_the_scalar_battery(name, soc, on_axis):
+    """forward_kernels' compiled battery (state and limits) gives ScalarBattery's floats, also on the table
+    points, outside the axis and at NaN."""
+    from emsbench.optimal import forward_kernels as fk
+    sb = ScalarBattery(vehicle(name).battery)
+    xs, ys, slopes, lens, shared, limits = sb.curve_arrays()
+    if 0 <= on_axis < lens[0]:
+        soc = float(xs[0, on_axis])
+    want = sb.state(soc)
+    got = fk._state(xs, ys, slopes, lens, shared, soc)
+    assert all(_same(a, b) for a, b in zip(got, want))
+    if not np.isnan(soc):
+        assert fk._power_limits(*got, limits) == sb.power_limits_w(*want)
