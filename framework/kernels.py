@@ -197,6 +197,41 @@ def hamiltonian_min(p_fuel_w, p_ech_w, admissible, use_admissible, lam):
 
 
 @_jit
+def compress_admissible(p_fuel_w, p_ech_w, admissible):
+    """The admissible candidates of (N, M, K) arrays, cell by cell in C order (``split.AdmissibleCandidates``).
+
+    Same as ``p_fuel_w[admissible]``, ``p_ech_w[admissible]``,
+    ``np.nonzero(admissible)[2]`` and the cells' offsets ``concatenate(([0],
+    cumsum(admissible.reshape(-1, K).sum(axis=1))))``, in two passes (count,
+    then copy) instead of four full-array operations.  Returns (fuel, ech,
+    candidate index, offsets (N M + 1,)).
+    """
+    n, m, k = admissible.shape
+    start = np.empty(n * m + 1, dtype=np.int64)
+    start[0] = 0
+    total = 0
+    for i in range(n):
+        for j in range(m):
+            for c in range(k):
+                if admissible[i, j, c]:
+                    total += 1
+            start[i * m + j + 1] = total
+    fuel = np.empty(total)
+    ech = np.empty(total)
+    k_idx = np.empty(total, dtype=np.int64)
+    at = 0
+    for i in range(n):
+        for j in range(m):
+            for c in range(k):
+                if admissible[i, j, c]:
+                    fuel[at] = p_fuel_w[i, j, c]
+                    ech[at] = p_ech_w[i, j, c]
+                    k_idx[at] = c
+                    at += 1
+    return fuel, ech, k_idx, start
+
+
+@_jit
 def _axis_cell(axis, v):
     """``clip(searchsorted(axis, v, side="right") - 1, 0, axis.size - 2)`` for a clipped query ``v``."""
     n = axis.size

@@ -157,11 +157,9 @@ class AdmissibleCandidates:
 
     def __init__(self, p_fuel_w: np.ndarray, p_ech_w: np.ndarray, admissible: np.ndarray) -> None:
         self.shape = admissible.shape
-        self.p_fuel_w = np.ascontiguousarray(p_fuel_w[admissible], dtype=float)
-        self.p_ech_w = np.ascontiguousarray(p_ech_w[admissible], dtype=float)
-        self.k_idx = np.ascontiguousarray(np.nonzero(admissible)[2], dtype=np.int64)
-        counts = admissible.reshape(-1, self.shape[2]).sum(axis=1)
-        self.start = np.concatenate(([0], np.cumsum(counts))).astype(np.int64)
+        self.p_fuel_w, self.p_ech_w, self.k_idx, self.start = kernels.compress_admissible(
+            *(np.broadcast_to(np.asarray(a, dtype=float), self.shape) for a in (p_fuel_w, p_ech_w)),
+            np.asarray(admissible, dtype=bool))
 
     def minimise(self, lam: float) -> Hamiltonian:
         """:func:`minimise` of the masked candidates at costate ``lam``, bit for bit."""
