@@ -197,6 +197,32 @@ def hamiltonian_min(p_fuel_w, p_ech_w, admissible, use_admissible, lam):
 
 
 @_jit
+def shift_sequence(gears, standing, last):
+    """``Problem.shift_sequence``'s walk over the intervals' gears (N,) from the last engaged gear ``last``.
+
+    A stop (``standing``) right after an interval outside a gear resets the
+    last engaged gear; an interval in gear counts a shift from the last
+    engaged gear and the gears stepped down.  Returns (downshift gears,
+    gear shift), (N,) each.
+    """
+    n = gears.size
+    down = np.zeros(n, dtype=np.int64)
+    shift = np.zeros(n, dtype=np.bool_)
+    prev_gear = last
+    for k in range(n):
+        g = gears[k]
+        if prev_gear == 0 and standing[k]:
+            last = 0
+        if g > 0:
+            if last > 0:
+                down[k] = max(last - g, 0)
+                shift[k] = last != g
+            last = g
+        prev_gear = g
+    return down, shift
+
+
+@_jit
 def compress_admissible(p_fuel_w, p_ech_w, admissible):
     """The admissible candidates of (N, M, K) arrays, cell by cell in C order (``split.AdmissibleCandidates``).
 

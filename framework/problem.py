@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from emsbench import kernels
 from emsbench.cycles import QuasiStaticGrid
 from emsbench.errors import InfeasibleError, InputError
 from emsbench.vehicle import components as comp
@@ -298,22 +299,11 @@ class Problem:
         """
         modes = np.asarray(modes, dtype=np.int64)
         init = self.initial_mode if initial_mode is None else int(initial_mode)
-        gears = self.gear[modes].tolist()
-        standing = (np.asarray(self.grid.speed_start_mps, dtype=float) <= 0.0).tolist()
-        last = int(self.gear[init])
-        prev_gear = last
-        down = np.zeros(modes.size, dtype=np.int64)
-        shift = np.zeros(modes.size, dtype=bool)
-        for k, g in enumerate(gears):
-            if prev_gear == 0 and standing[k]:
-                last = 0
-            if g > 0:
-                if last > 0:
-                    down[k] = max(last - g, 0)
-                    shift[k] = last != g
-                last = g
-            prev_gear = g
-        return down, shift
+        standing = np.asarray(self.grid.speed_start_mps, dtype=float) <= 0.0
+        if modes.size > standing.size:
+            raise IndexError(f"{modes.size} modes for a route of {standing.size} intervals")
+        return kernels.shift_sequence(np.ascontiguousarray(self.gear[modes], dtype=np.int64),
+                                      np.ascontiguousarray(standing[:modes.size]), int(self.gear[init]))
 
     def shaft_energy_change_j(self, boundary, prev, new) -> tuple[np.ndarray, np.ndarray]:
         """Kinetic energy change [J] of the crankshaft and of the gearbox input at a mode change.

@@ -237,3 +237,32 @@ print(value_interp.dispatcher is not None)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          cwd=Path(__file__).resolve().parents[2]).stdout.splitlines()
     assert " ".join(out[-3:]).split() == ["False", "True", "1", "True", "CPUDispatcher", "True"]
+
+
+def _shift_sequence_python(gears, standing, last):
+    """Problem.shift_sequence's loop as Python wrote it before the kernel."""
+    prev_gear = last
+    down = np.zeros(len(gears), dtype=np.int64)
+    shift = np.zeros(len(gears), dtype=bool)
+    for k, g in enumerate(gears):
+        if prev_gear == 0 and standing[k]:
+            last = 0
+        if g > 0:
+            if last > 0:
+                down[k] = max(last - g, 0)
+                shift[k] = last != g
+            last = g
+        prev_gear = g
+    return down, shift
+
+
+@given(st.data())
+@settings(max_examples=200, deadline=None)
+def test_shift_sequence_is_the_python_walk(data):
+    n = data.draw(st.integers(0, 30))
+    gears = np.array(data.draw(st.lists(st.integers(0, 8), min_size=n, max_size=n)), dtype=np.int64)
+    standing = np.array(data.draw(st.lists(st.booleans(), min_size=n, max_size=n)), dtype=bool)
+    last = data.draw(st.integers(0, 8))
+    got = kernels.shift_sequence(gears, standing, last)
+    want = _shift_sequence_python(gears.tolist(), standing.tolist(), last)
+    assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
