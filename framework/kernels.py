@@ -197,6 +197,28 @@ def hamiltonian_min(p_fuel_w, p_ech_w, admissible, use_admissible, lam):
 
 
 @_jit
+def transition_battery_energy(e_ice, erad_start, erad_stop, e_start, e_stop):
+    """``Problem.transition_battery_energy_j`` over intervals: ``e + erad_start e_start[n] + erad_stop e_stop[n]``.
+
+    ``e_ice`` (M, M) [J] is the engine starts' energy, ``erad_start``/``erad_stop``
+    (M, M) the ERAD's transitions as 1.0/0.0 (numpy's cast of the booleans),
+    ``e_start``/``e_stop`` (K,) [J] the synchronisation energies; numpy's
+    operations in its order (``0.0 x`` kept as it is: -0.0 for negative x).
+    Returns (K, M, M).
+    """
+    k_n = e_start.size
+    m = e_ice.shape[0]
+    out = np.empty((k_n, m, m))
+    for k in range(k_n):
+        es = e_start[k]
+        et = e_stop[k]
+        for a in range(m):
+            for b in range(m):
+                out[k, a, b] = (e_ice[a, b] + erad_start[a, b] * es) + erad_stop[a, b] * et
+    return out
+
+
+@_jit
 def shift_sequence(gears, standing, last):
     """``Problem.shift_sequence``'s walk over the intervals' gears (N,) from the last engaged gear ``last``.
 

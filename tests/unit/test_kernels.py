@@ -266,3 +266,19 @@ def test_shift_sequence_is_the_python_walk(data):
     got = kernels.shift_sequence(gears, standing, last)
     want = _shift_sequence_python(gears.tolist(), standing.tolist(), last)
     assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+
+
+@given(st.data())
+@settings(max_examples=100, deadline=None)
+def test_transition_battery_energy_is_the_numpy_sum(data):
+    m, k = data.draw(st.integers(1, 4)), data.draw(st.integers(0, 5))
+    e_ice = _array(data.draw, (m, m))
+    start, stop = (np.array(data.draw(st.lists(st.booleans(), min_size=m * m, max_size=m * m))).reshape(m, m)
+                   for _ in range(2))
+    e_start, e_stop = _array(data.draw, (k,)), _array(data.draw, (k,))
+    with np.errstate(invalid="ignore", over="ignore"):
+        want = e_ice + start * e_start[:, None, None] + stop * e_stop[:, None, None]
+        got = kernels.transition_battery_energy(e_ice, start.astype(float), stop.astype(float), e_start, e_stop)
+    # the same values, NaN where numpy has NaN, and the same sign of every zero (a NaN's sign bit is not a value)
+    num = ~np.isnan(want)
+    assert np.array_equal(got, want, equal_nan=True) and np.array_equal(np.signbit(got[num]), np.signbit(want[num]))
