@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from emsbench import kernels
-from emsbench.optimal import split_kernels
+from emsbench.optimal import envelope_kernels, split_kernels
 from emsbench.problem import Problem
 from emsbench.vehicle import components as comp
 from emsbench.vehicle.maps import Map2D
@@ -231,21 +231,24 @@ def isg_lattice(t_drag, t_max, i_lo, i_hi, ratio, n_ice, n_isg):
     return q, d_isg, k_min, k_max - k_min + 1
 
 
-def _three_actuator_envelope(p, rows, m, front: _FrontShafts, rear: _RearAxle, p_req, n_ice, n_isg, p_elec_min_w):
-    """Least battery power over the ISG torque for every engine torque (scenario 4).
+def _three_actuator_envelope(p, rows, m, front: _FrontShafts, rear: _RearAxle, p_req, n_ice, n_isg, p_elec_min_w,
+                             aux_w, out):
+    """Least battery power over the ISG torque for every engine torque (scenario 4), written into ``out``.
 
-    The ERAD closes the demand for every crank torque
-    (:func:`~emsbench.optimal.split_kernels.close_demand`, compiled: it runs
-    over (rows, crank-torque lattice)).  Returns (t_ice, t_isg, p_elec,
-    t_erad, good), each (R, n_ice + 1); the last column repeats the last
-    engine torque and is marked infeasible (padding to the table's width).
+    The lattice's set-up per row is made here; the rest, row by row, by
+    :func:`~emsbench.optimal.envelope_kernels.envelope`, which writes
+    (p_batt, t_ice, t_isg, t_erad, feasible) of mode ``m`` into the table's
+    arrays ``out``, (n_ice + 1) candidates per interval, the last a copy of
+    the last engine torque marked infeasible (padding to the table's width).
+    With the exact machine losses the ERAD's power on the lattice and at the
+    ISG's limits is computed here (the machine's own model, in numpy) and
+    handed to the kernel.
     """
     veh = p.vehicle
     r = veh.isg_ratio
     gb, red = veh.gearbox, veh.rear
     n_rows = rows.size
     t_drag, t_max, i_lo, i_hi = front.t_drag, front.t_max, front.i_lo, front.i_hi
-    t_ice = _linspace_rows(t_drag, t_max, n_ice)
     if veh.isg is not None:
         q, d_isg, k_min, k_cnt = isg_lattice(t_drag, t_max, i_lo, i_hi, r, n_ice, n_isg)
     else:  # the engine alone on the crank side: the lattice is the engine's grid (step r d_isg = d_ice)
@@ -256,58 +259,64 @@ def _three_actuator_envelope(p, rows, m, front: _FrontShafts, rear: _RearAxle, p
         k_cnt = np.ones(n_rows, dtype=np.int64)
     k_w = int(k_cnt.max())
     n_lat = int((n_ice - 1) * q.max() + k_w)  # every j*q + kk fits
-    w_e = rear.w[rows]
-    shafts = (w_e, rear.lo[rows], rear.hi[rows], rear.p_inertia_w[rows], front.tau_c, p_req, p_req < 0, front.slip,
-              front.w_gb, front.pj_gb, float(gb.efficiency), float(gb.spin_loss_nm), float(red.reduction_efficiency),
-              _TOL_W)
-
-    def close(t_crank):
-        """ERAD electrical power (+inf where infeasible) and torque for crank torques (R, C)."""
-        t_e, good = split_kernels.close_demand(np.ascontiguousarray(t_crank), *shafts)
-        return rear.power_where(rows, t_e, good), t_e
-
     # crank-torque lattice: base + l * r * d_isg
     base = t_drag + r * k_min * d_isg
-    lat = base[:, None] + np.arange(n_lat)[None, :] * (r * d_isg)[:, None]
-    lat_p, lat_t = close(lat)
-    # ISG grid (k_min + kk) * d_isg, padded to k_w columns
-    kk = np.arange(k_w)
-    t_isg_grid = (k_min[:, None] + kk[None, :]) * d_isg[:, None]
-    valid = kk[None, :] < k_cnt[:, None]
-    t_isg_grid = np.where(valid, np.clip(t_isg_grid, i_lo[:, None], i_hi[:, None]), 0.0)
-    if veh.isg is not None:
-        w_isg = p.omega_isg_radps[rows, m]
-        p_isg = np.where(valid, _machine_power_rows(veh.isg, w_isg, t_isg_grid), _INF)
-    else:
-        p_isg = np.where(valid, 0.0, _INF)
-    j = np.arange(n_ice, dtype=np.int64)
-    lat_best_base = j[None, :] * q[:, None]  # (R, n_ice) lattice index of ISG grid point kk = 0
-    # the arg-min over the ISG grid runs in single precision (it only selects);
-    # the selected candidate's power is then taken in double precision
-    # (+inf at padded ISG points; beyond the battery's charge limit: +inf), compared in numpy's promotion
-    # of float32 with the limit's type
+    step = r * d_isg
+    shafts = (rear.w[rows], rear.lo[rows], rear.hi[rows], rear.p_inertia_w[rows], front.tau_c, p_req, p_req < 0,
+              front.slip, front.w_gb, front.pj_gb)
+    # the arg-min over the ISG grid runs in single precision (it only selects); the limit is compared in
+    # numpy's promotion of float32 with the limit's type
     lim_w = float(np.asarray(p_elec_min_w, dtype=np.result_type(np.zeros(1, np.float32), p_elec_min_w)))
-    best = split_kernels.envelope_argmin(lat_p, np.ascontiguousarray(p_isg), np.ascontiguousarray(lat_best_base),
-                                         k_cnt, lim_w)
-    p_best = (np.take_along_axis(lat_p, lat_best_base + best, axis=1)
-              + np.take_along_axis(p_isg, best, axis=1))
-    t_isg_best = np.take_along_axis(t_isg_grid, best, axis=1)
-    t_e_best = np.take_along_axis(lat_t, lat_best_base + best, axis=1)
-    # the ISG limits themselves (off the lattice), evaluated directly
-    if veh.isg is not None:
-        for t_lim in (i_lo, i_hi):
-            tc = t_ice + r * t_lim[:, None]
-            pe, t_e = close(tc)
-            pe = pe + _machine_power_rows(veh.isg, w_isg, t_lim[:, None])  # the same in every column
-            pe = np.where(pe < p_elec_min_w, _INF, pe)
-            better = pe < p_best
-            p_best = np.where(better, pe, p_best)
-            t_isg_best = np.where(better, t_lim[:, None], t_isg_best)
-            t_e_best = np.where(better, t_e, t_e_best)
-    good = np.isfinite(p_best)
-    pad = lambda a, fill: np.concatenate((a, np.full((n_rows, 1), fill) if fill is not None else a[:, -1:]), axis=1)  # noqa: E731
-    return (pad(t_ice, None), pad(t_isg_best, None), pad(np.where(good, p_best, 0.0), 0.0),
-            pad(t_e_best, None), np.concatenate((good, np.zeros((n_rows, 1), dtype=bool)), axis=1))
+    consts = (float(r), float(gb.efficiency), float(gb.spin_loss_nm), float(red.reduction_efficiency), _TOL_W, lim_w,
+              float(p_elec_min_w), n_lat, k_w)
+    f_ice = np.linspace(0.0, 1.0, n_ice)
+    none1, none2, none3 = np.empty(0), np.empty((0, 0)), np.empty((0, 0, 0))
+    isg = _isg_source(veh.isg, front, k_min, d_isg, k_cnt, k_w, none1, none2)
+    if rear.exact:
+        erad = (none1, none1, none2)
+        given = (True, *_exact_erad(rows, front, rear, shafts, consts, base, step, n_lat, t_drag, t_max, f_ice, i_lo,
+                                    i_hi, veh.isg is not None))
+    else:
+        erad = (rear.curve.lo, rear.curve.step, rear.curve.values)
+        given = (False, none2, none2, none3, none3)
+    lattice = (t_drag, t_max, i_lo, i_hi, q, d_isg, k_min, k_cnt, base, step)
+    envelope_kernels.envelope(out, rows, m, float(aux_w), f_ice, lattice, shafts, consts, erad, isg, given)
+
+
+def _isg_source(isg, front: _FrontShafts, k_min, d_isg, k_cnt, k_w, none1, none2):
+    """The ISG's part of :func:`~emsbench.optimal.envelope_kernels.envelope`: its power map, looked up there,
+    or (another machine model) its power on the ISG grid and at its two limits, computed here."""
+    if isg is None:
+        return (False, False, none1, none1, none2, front.w_isg, none2, none2)
+    table = isg.electrical_power_w
+    if isinstance(table, Map2D):
+        return (True, True, table.x, table.y, np.ascontiguousarray(table.z), front.w_isg, none2, none2)
+    grid = envelope_kernels.isg_grid(k_min, d_isg, k_cnt, front.i_lo, front.i_hi, k_w)
+    valid = np.arange(k_w)[None, :] < k_cnt[:, None]
+    p_grid = np.where(valid, _machine_power_rows(isg, front.w_isg, grid), _INF)
+    p_limits = np.concatenate([_machine_power_rows(isg, front.w_isg, t[:, None]) for t in (front.i_lo, front.i_hi)],
+                              axis=1)
+    return (True, False, none1, none1, none2, front.w_isg, p_grid, np.ascontiguousarray(p_limits))
+
+
+def _exact_erad(rows, front, rear: _RearAxle, shafts, consts, base, step, n_lat, t_drag, t_max, f_ice, i_lo, i_hi,
+                has_isg):
+    """The ERAD's torque closing the demand and its exact electrical power (+inf where it cannot close it), on
+    the crank-torque lattice (R, n_lat) and at the ISG's two limits (R, 2, n_ice)."""
+    ratio, gb_eff, spin, red_eff, tol_w = consts[:5]
+
+    def close(t_crank):
+        t_e, good = split_kernels.close_demand(np.ascontiguousarray(t_crank), *shafts, gb_eff, spin, red_eff, tol_w)
+        return rear.power_where(rows, t_e, good), t_e
+
+    lat_p, lat_t = close(base[:, None] + np.arange(n_lat)[None, :] * step[:, None])
+    n_rows, n_ice = rows.size, f_ice.size
+    lim_p, lim_t = np.zeros((n_rows, 2, n_ice)), np.zeros((n_rows, 2, n_ice))
+    if has_isg:
+        t_ice = t_drag[:, None] + (t_max - t_drag)[:, None] * f_ice[None, :]
+        for s, t_lim in enumerate((i_lo, i_hi)):
+            lim_p[:, s], lim_t[:, s] = close(t_ice + ratio * t_lim[:, None])
+    return lat_p, lat_t, lim_p, lim_t
 
 
 def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_regen: int = 41,
@@ -366,8 +375,11 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
         elif not md.erad_on or erad_torque_logic:
             t_ice, t_isg, p_elec, t_e, good = _engine_in_gear_candidates(front, md, rear, p_req, n_ice)
         else:  # scenario 4: 2-D grid over (engine, ISG); the ERAD closes the demand
-            t_ice, t_isg, p_elec, t_e, good = _three_actuator_envelope(p, rows, m, front, rear, p_req, n_ice, n_isg,
-                                                                       p_batt_min_w - aux)
+            _three_actuator_envelope(p, rows, m, front, rear, p_req, n_ice, n_isg, p_batt_min_w - aux, aux,
+                                     (pb, ti, ts, te, ok))
+            if md.ice_on:
+                pf[rows, m] = _fuel_power_w(veh.engine, front.w_c, ti[rows, m], lhv_jpg)
+            continue
         if t_e is not None:
             te[rows, m] = t_e
         ti[rows, m] = t_ice

@@ -71,27 +71,36 @@ def close_demand(t_crank, w_e, e_lo, e_hi, pj_e, tau_c, p_req, braking, slip, w_
     # with the bounds fixed, else element by element; the two differ only at a tie of 0.0 with -0.0
     fixed = n_c > 1 and n_rows <= 2
     for r in range(n_rows):
-        w, lo, hi, pje, tc = w_e[r], e_lo[r], e_hi[r], pj_e[r], tau_c[r]
-        pr, brk, sl, wg, pjg = p_req[r], braking[r], slip[r], w_gb[r], pj_gb[r]
-        spin = gb_spin_nm * wg
-        safe = w if w > 0 else 1.0
-        for c in range(n_c):
-            t = t_crank[r, c]
-            pfw = _directional(gb_eff, ((t - tc) * wg - pjg) - spin, True)
-            p_rear = pr - pfw
-            t_e = (_directional(red_eff, p_rear, False) + pje) / safe if w > 0 else 0.0
-            if brk:
-                t_e = np_maximum(t_e, lo)
-            good = (t_e <= hi + 1e-9) and (t_e >= lo - 1e-9) and ((w > 0) or (abs(p_rear) <= tol_w))
-            if sl and not (t - tc >= -1e-9):
-                good = False
-            t_e = _clip_fixed(t_e, lo, hi) if fixed else _clip(t_e, lo, hi)
-            if brk:
-                p_tot = pfw + _directional(red_eff, t_e * w - pje, True)
-                good = good and (p_tot >= pr - tol_w) and (p_tot <= tol_w)
-            t_out[r, c] = t_e
-            good_out[r, c] = good
+        _close_row(t_crank[r], n_c, w_e[r], e_lo[r], e_hi[r], pj_e[r], tau_c[r], p_req[r], braking[r], slip[r], w_gb[r],
+                   pj_gb[r], gb_eff, gb_spin_nm, red_eff, tol_w, fixed, t_out[r], good_out[r])
     return t_out, good_out
+
+
+@_jit
+def _close_row(t_crank, n, w, lo, hi, pje, tc, pr, brk, sl, wg, pjg, gb_eff, gb_spin_nm, red_eff, tol_w, fixed, t_out,
+               good_out):
+    """:func:`close_demand` of one row's first ``n`` crank torques ``t_crank`` [Nm], into ``t_out``, ``good_out``.
+
+    ``fixed``: numpy's clip with the bounds fixed along its loop (:func:`_clip_fixed`), else element by element.
+    """
+    spin = gb_spin_nm * wg
+    safe = w if w > 0 else 1.0
+    for c in range(n):
+        t = t_crank[c]
+        pfw = _directional(gb_eff, ((t - tc) * wg - pjg) - spin, True)
+        p_rear = pr - pfw
+        t_e = (_directional(red_eff, p_rear, False) + pje) / safe if w > 0 else 0.0
+        if brk:
+            t_e = np_maximum(t_e, lo)
+        good = (t_e <= hi + 1e-9) and (t_e >= lo - 1e-9) and ((w > 0) or (abs(p_rear) <= tol_w))
+        if sl and not (t - tc >= -1e-9):
+            good = False
+        t_e = _clip_fixed(t_e, lo, hi) if fixed else _clip(t_e, lo, hi)
+        if brk:
+            p_tot = pfw + _directional(red_eff, t_e * w - pje, True)
+            good = good and (p_tot >= pr - tol_w) and (p_tot <= tol_w)
+        t_out[c] = t_e
+        good_out[c] = good
 
 
 @_jit
@@ -103,31 +112,39 @@ def curve_power(lo, step, values, rows, torque, good):
     smallest int64, as numpy's cast does on this platform, and is clipped to 0.
     """
     n_rows, n_c = torque.shape
-    n = values.shape[1]
     out = np.empty((n_rows, n_c))
     for r in range(n_rows):
-        row = rows[r]
-        lo_r, st_r = lo[row], step[row]
-        for c in range(n_c):
-            if not good[r, c]:
-                out[r, c] = np.inf
-                continue
-            x = (torque[r, c] - lo_r) / st_r
-            if 0.0 <= x < n - 1:  # inside the grid: floor is the truncation, the fraction in [0, 1), no clip acts
-                j = int(x)
-                v0 = values[row, j]
-                out[r, c] = v0 + (x - j) * (values[row, j + 1] - v0)
-                continue
-            fl = math.floor(x) if not math.isnan(x) else 0.0
-            j = int(fl) if -9.2e18 < fl < 9.2e18 else 0
-            if j < 0:
-                j = 0
-            elif j > n - 2:
-                j = n - 2
-            f = _clip_fixed(x - j, 0.0, 1.0)
-            v0 = values[row, j]
-            out[r, c] = v0 + f * (values[row, j + 1] - v0)
+        _curve_row(lo, step, values, rows[r], torque[r], good[r], n_c, out[r])
     return out
+
+
+@_jit
+def _curve_row(lo, step, values, row, torque, good, n, out):
+    """:func:`curve_power` of one row's first ``n`` torques in interval ``row``, into ``out``."""
+    lo_r, st_r = lo[row], step[row]
+    for c in range(n):
+        out[c] = _curve_point(lo_r, st_r, values, row, torque[c]) if good[c] else np.inf
+
+
+@_jit
+def _curve_point(lo_r, st_r, values, row, t):
+    """:func:`curve_power` at one torque ``t`` [Nm] in interval ``row``, whose curve starts at ``lo_r`` with step
+    ``st_r``."""
+    n = values.shape[1]
+    x = (t - lo_r) / st_r
+    if 0.0 <= x < n - 1:  # inside the grid: floor is the truncation, the fraction in [0, 1), no clip acts
+        j = int(x)
+        v0 = values[row, j]
+        return v0 + (x - j) * (values[row, j + 1] - v0)
+    fl = math.floor(x) if not math.isnan(x) else 0.0
+    j = int(fl) if -9.2e18 < fl < 9.2e18 else 0
+    if j < 0:
+        j = 0
+    elif j > n - 2:
+        j = n - 2
+    f = _clip_fixed(x - j, 0.0, 1.0)
+    v0 = values[row, j]
+    return v0 + f * (values[row, j + 1] - v0)
 
 
 @_jit
@@ -162,55 +179,67 @@ def envelope_argmin(lat_p, p_isg, lat_best_base, k_cnt, p_elec_min_w):
     n_rows, n_j = lat_best_base.shape
     k_w = p_isg.shape[1]
     n_lat = lat_p.shape[1]
-    lim = p_elec_min_w
-    inf32 = np.float32(np.inf)
     best = np.empty((n_rows, n_j), dtype=np.int64)
     isg32 = np.empty(k_w, dtype=np.float32)
     lat32 = np.empty(n_lat, dtype=np.float32)
     for r in range(n_rows):
-        k_r = min(max(k_cnt[r], 1), k_w)
-        clean = True  # no sum of the row can be NaN: the values are finite or +inf
         for kk in range(k_w):
             isg32[kk] = np.float32(p_isg[r, kk])
-            clean = clean and (kk >= k_r or not (math.isnan(isg32[kk]) or isg32[kk] == -inf32))
-        special = False
-        first, last = n_lat, -1  # the lattice points whose value is not +inf
         for c in range(n_lat):
-            v = np.float32(lat_p[r, c])
-            lat32[c] = v
-            special = special or not v > -inf32  # -inf or NaN: a padded sum may be NaN
-            if v < inf32:
-                first = min(first, c)
-                last = c
-        if special:
-            k_r = k_w
-        # below the charge limit at all? float32 addition is monotonic: no sum is below the sum of the minima
-        low = inf32
-        for c in range(first, last + 1):
-            low = min(low, lat32[c])
-        low_isg = inf32
-        for kk in range(k_r):
-            low_isg = min(low_isg, isg32[kk])
-        check_lim = not (low + low_isg >= lim)
-        if clean and not special:
-            _argmin_row_clean(lat32, isg32, lat_best_base[r], first, last, k_r, lim, check_lim, best[r])
-            continue
-        for j in range(n_j):
-            base = lat_best_base[r, j]
-            b = 0
-            bv = inf32
-            for kk in range(k_r):
-                t = lat32[base + kk] + isg32[kk]
-                if t < lim:
-                    t = inf32
-                if math.isnan(t):
-                    b = kk
-                    break
-                if kk == 0 or t < bv:
-                    b = kk
-                    bv = t
-            best[r, j] = b
+            lat32[c] = np.float32(lat_p[r, c])
+        _argmin_row(lat32, n_lat, isg32, k_cnt[r], lat_best_base[r], p_elec_min_w, best[r])
     return best
+
+
+@_jit
+def _argmin_row(lat32, n_pts, isg32, k_cnt_r, base_j, lim, out):
+    """One row of :func:`envelope_argmin`: the lattice's first ``n_pts`` values and the ISG grid's in single
+    precision, ``base_j`` the lattice index of ISG point 0 per engine torque; fills ``out`` (n_j,).
+
+    Every ``base_j + kk`` (kk < len(isg32)) must lie below ``n_pts``.
+    """
+    k_w = isg32.size
+    inf32 = np.float32(np.inf)
+    k_r = min(max(k_cnt_r, 1), k_w)
+    clean = True  # no sum of the row can be NaN: the values are finite or +inf
+    for kk in range(k_r):
+        clean = clean and not (math.isnan(isg32[kk]) or isg32[kk] == -inf32)
+    special = False
+    first, last = n_pts, -1  # the lattice points whose value is not +inf
+    for c in range(n_pts):
+        v = lat32[c]
+        special = special or not v > -inf32  # -inf or NaN: a padded sum may be NaN
+        if v < inf32:
+            first = min(first, c)
+            last = c
+    if special:
+        k_r = k_w
+    # below the charge limit at all? float32 addition is monotonic: no sum is below the sum of the minima
+    low = inf32
+    for c in range(first, last + 1):
+        low = min(low, lat32[c])
+    low_isg = inf32
+    for kk in range(k_r):
+        low_isg = min(low_isg, isg32[kk])
+    check_lim = not (low + low_isg >= lim)
+    if clean and not special:
+        _argmin_row_clean(lat32, isg32, base_j, first, last, k_r, lim, check_lim, out)
+        return
+    for j in range(base_j.size):
+        base = base_j[j]
+        b = 0
+        bv = inf32
+        for kk in range(k_r):
+            t = lat32[base + kk] + isg32[kk]
+            if t < lim:
+                t = inf32
+            if math.isnan(t):
+                b = kk
+                break
+            if kk == 0 or t < bv:
+                b = kk
+                bv = t
+        out[j] = b
 
 
 @_jit

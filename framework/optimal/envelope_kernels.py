@@ -1,0 +1,170 @@
+"""The three-actuator envelope of the split table (thesis 5.5, scenario 4) in one compiled pass per mode.
+
+For every interval of an ERAD-on in-gear mode and every engine torque, the
+ISG torque with the least battery power is chosen (the ERAD closing the
+demand).  The numpy form (``split._three_actuator_envelope`` before this
+module) made some thirty (rows, crank-torque lattice) temporaries per mode;
+here one row is done at a time in small buffers, and the results go straight
+into the table's (N, M, K) arrays.  The per-point arithmetic is that of the
+kernels in :mod:`emsbench.optimal.split_kernels` (the demand closed by
+``_close_row``, the ERAD curve ``_curve_row``, the ISG map
+``_map_row``/``_map_at``, the single-precision arg-min ``_argmin_row``), which
+their property tests hold equal to the numpy expressions; the picks, the ISG
+limit points and the padding follow the numpy code in order and operands.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from emsbench.kernels import _jit
+from emsbench.optimal.split_kernels import _argmin_row, _clip, _clip_fixed, _close_row, _curve_row, _map_at, _map_row
+
+
+@_jit
+def _isg_grid_torque(k, d_isg, lo, hi, fixed):
+    """ISG grid torque ``k d_isg`` [Nm] clipped to the ISG's limits (numpy's clip of (R, K) against (R, 1))."""
+    t = float(k) * d_isg
+    return _clip_fixed(t, lo, hi) if fixed else _clip(t, lo, hi)
+
+
+@_jit
+def isg_grid(k_min, d_isg, k_cnt, i_lo, i_hi, k_w):
+    """The envelope's ISG torque grid (R, k_w) [Nm]: ``where(kk < k_cnt, clip((k_min + kk) d_isg, lo, hi), 0)``.
+
+    For ISG models other than a power map, whose power is then looked up in numpy.
+    """
+    n_rows = k_min.size
+    fixed = k_w > 1 and n_rows <= 2
+    out = np.zeros((n_rows, k_w))
+    for r in range(n_rows):
+        for kk in range(min(max(k_cnt[r], 0), k_w)):
+            out[r, kk] = _isg_grid_torque(k_min[r] + kk, d_isg[r], i_lo[r], i_hi[r], fixed)
+    return out
+
+
+@_jit
+def envelope(out, rows, m, aux_w, f_ice, lattice, shafts, consts, erad, isg, given):
+    """Scenario 4 of every interval ``rows`` (R,) of mode ``m``, written into the table's arrays.
+
+    ``out`` = (p_batt, t_ice, t_isg, t_erad, feasible), each (N, M, n_ice + 1).  Per row, as the numpy code:
+    engine torques ``t_drag + (t_max - t_drag) f_ice``; the crank-torque lattice ``base + l step`` for the
+    ``(n_ice - 1) q + k_w`` points the engine/ISG pairs reach, the ERAD closing the demand at each
+    (:func:`_close_row`) and its electrical power (:func:`_curve_row`, +inf where it cannot close it);
+    the ISG grid ``clip((k_min + kk) d_isg)`` and its power (the map, or +inf beyond ``k_cnt``); the
+    single-precision arg-min over the ISG grid per engine torque (:func:`_argmin_row`, the charge limit
+    ``lim32``), the pick in double precision; then the two ISG limit points (off the lattice), taken where
+    their power is lower and not below ``p_elec_min_w``.  The last column repeats the last engine torque,
+    infeasible; ``p_batt = aux + p`` where feasible, else ``aux + 0``.
+
+    ``lattice`` = (t_drag, t_max, i_lo, i_hi, q, d_isg, k_min, k_cnt, base, step) (R,), and the width
+    ``n_lat`` and ``k_w`` numpy's arrays had (numpy's clip loop depends on them); ``shafts`` the closing's
+    (R,) inputs; ``consts`` = (ratio, gb_eff, spin_nm, red_eff, tol_w, lim32, p_elec_min_w, n_lat, k_w);
+    ``erad`` = the curve (lo, step, values) per interval, ``isg`` = (has_isg, is_map, x, y, z, w_isg,
+    p_grid, p_limits) with ``p_grid`` (R, k_w), ``p_limits`` (R, 2) where the ISG is no map; ``given`` =
+    (use, lat_p, lat_t, lim_p, lim_t): the ERAD's torque and power on the lattice (R, n_lat) and at the limit
+    points (R, 2, n_ice), computed outside (exact machine losses).
+    """
+    pb, ti, ts, te, ok = out
+    t_drag, t_max, i_lo, i_hi, q, d_isg, k_min, k_cnt, base, step = lattice
+    lim32, n_lat, k_w = consts[5], consts[7], consts[8]
+    has_isg, is_map, ix, iy, iz, w_isg, p_grid, p_limits = isg
+    use_given, lat_p_in, lat_t_in = given[0], given[1], given[2]
+    n_rows = rows.size
+    n_ice = f_ice.size
+    fixed_lat, fixed_isg = n_lat > 1 and n_rows <= 2, k_w > 1 and n_rows <= 2
+    lat_tc, lat_p, lat_t = np.empty(n_lat), np.empty(n_lat), np.empty(n_lat)
+    lat_good, lat32 = np.empty(n_lat, dtype=np.bool_), np.empty(n_lat, dtype=np.float32)
+    p_isg, t_isg, isg32 = np.empty(k_w), np.empty(k_w), np.empty(k_w, dtype=np.float32)
+    t_ice, p_best, ts_best, te_best = np.empty(n_ice), np.empty(n_ice), np.empty(n_ice), np.empty(n_ice)
+    base_j, best = np.empty(n_ice, dtype=np.int64), np.empty(n_ice, dtype=np.int64)
+    for r in range(n_rows):
+        row = rows[r]
+        for j in range(n_ice):
+            t_ice[j] = t_drag[r] + (t_max[r] - t_drag[r]) * f_ice[j]
+            base_j[j] = j * q[r]
+        cell, frac = _map_row(ix, w_isg[r]) if is_map else (0, 0.0)
+        for kk in range(k_w):
+            valid = kk < k_cnt[r]
+            t_isg[kk] = _isg_grid_torque(k_min[r] + kk, d_isg[r], i_lo[r], i_hi[r], fixed_isg) if valid else 0.0
+            if not has_isg:
+                p_isg[kk] = 0.0 if valid else np.inf
+            elif is_map:
+                p_isg[kk] = _map_at(iy, iz, cell, frac, t_isg[kk]) if valid else np.inf
+            else:
+                p_isg[kk] = p_grid[r, kk]
+            isg32[kk] = np.float32(p_isg[kk])
+        n_pts = (n_ice - 1) * q[r] + k_w  # the lattice points the engine/ISG pairs reach
+        if use_given:
+            lp, lt = lat_p_in[r], lat_t_in[r]
+        else:
+            lp, lt = lat_p, lat_t
+            for c in range(n_pts):
+                lat_tc[c] = base[r] + float(c) * step[r]
+            _close_erad(r, lat_tc, n_pts, shafts, consts, fixed_lat, erad, row, lat_t, lat_good, lat_p)
+        for c in range(n_pts):
+            lat32[c] = np.float32(lp[c])
+        _argmin_row(lat32, n_pts, isg32, k_cnt[r], base_j, lim32, best)
+        for j in range(n_ice):
+            b = best[j]
+            p_best[j] = lp[base_j[j] + b] + p_isg[b]
+            ts_best[j] = t_isg[b]
+            te_best[j] = lt[base_j[j] + b]
+        if has_isg:
+            p_lims = (_map_at(iy, iz, cell, frac, i_lo[r]) if is_map else p_limits[r, 0],
+                      _map_at(iy, iz, cell, frac, i_hi[r]) if is_map else p_limits[r, 1])
+            _limit_points(r, row, i_lo[r], i_hi[r], p_lims, t_ice, shafts, consts, n_rows <= 2, erad, given, p_best,
+                          ts_best, te_best)
+        for j in range(n_ice + 1):
+            jj = min(j, n_ice - 1)
+            good = j < n_ice and math.isfinite(p_best[j])
+            pb[row, m, j] = aux_w + (p_best[j] if good else 0.0)
+            ti[row, m, j] = t_ice[jj]
+            ts[row, m, j] = ts_best[jj]
+            te[row, m, j] = te_best[jj]
+            ok[row, m, j] = good
+
+
+@_jit
+def _close_erad(r, t_crank, n, shafts, consts, fixed, erad, row, t_e, good, p_e):
+    """The ERAD closing the demand at row ``r``'s first ``n`` crank torques, and its power (+inf where it cannot)."""
+    w_e, e_lo, e_hi, pj_e, tau_c, p_req, braking, slip, w_gb, pj_gb = shafts
+    gb_eff, spin_nm, red_eff, tol_w = consts[1], consts[2], consts[3], consts[4]
+    _close_row(t_crank, n, w_e[r], e_lo[r], e_hi[r], pj_e[r], tau_c[r], p_req[r], braking[r], slip[r], w_gb[r],
+               pj_gb[r], gb_eff, spin_nm, red_eff, tol_w, fixed, t_e, good)
+    _curve_row(erad[0], erad[1], erad[2], row, t_e, good, n, p_e)
+
+
+@_jit
+def _limit_points(r, row, lo, hi, p_lims, t_ice, shafts, consts, few_rows, erad, given, p_best, ts_best, te_best):
+    """The ISG at its limits ``lo``, ``hi`` (power ``p_lims``) for every engine torque, taken where the battery
+    power is lower.
+
+    As numpy: crank torque ``t_ice + ratio t_lim``, the ERAD closing the demand and its power plus the ISG's,
+    +inf below ``p_elec_min_w``; ``p < p_best`` replaces the pick (the lower limit first).
+    """
+    ratio, p_elec_min_w = consts[0], consts[6]
+    use_given, lim_p_in, lim_t_in = given[0], given[3], given[4]
+    n_ice = t_ice.size
+    fixed = n_ice > 1 and few_rows
+    tc, t_e, good, p_e = np.empty(n_ice), np.empty(n_ice), np.empty(n_ice, dtype=np.bool_), np.empty(n_ice)
+    for s in range(2):
+        t_lim = lo if s == 0 else hi
+        if use_given:
+            t_e[:] = lim_t_in[r, s]
+            p_e[:] = lim_p_in[r, s]
+        else:
+            rt = ratio * t_lim
+            for j in range(n_ice):
+                tc[j] = t_ice[j] + rt
+            _close_erad(r, tc, n_ice, shafts, consts, fixed, erad, row, t_e, good, p_e)
+        for j in range(n_ice):
+            pe = p_e[j] + p_lims[s]
+            if pe < p_elec_min_w:
+                pe = np.inf
+            if pe < p_best[j]:
+                p_best[j] = pe
+                ts_best[j] = t_lim
+                te_best[j] = t_e[j]
