@@ -248,32 +248,42 @@ def _argmin_row_clean(lat32, isg32, base_j, first, last, k_r, lim, check_lim, ou
 
     A +inf lattice value gives a +inf sum, which never wins, so only the
     points ``first..last`` are searched; where every sum is +inf the first
-    point (0) is kept.  The search runs without the charge limit first; only
-    where its least sum is below the limit (some sums would have been +inf)
-    is it repeated with the limit.
+    point (0) is kept.  Below the charge limit (where ``check_lim``) a sum is
+    +inf.  Without a NaN the first minimum of ``t < bv`` is the first index
+    whose sum equals the least sum, a zero of either sign equal to both; the
+    sums are written with -0.0 made 0.0 (``t + 0.0``, which changes no other
+    float) and compared as order-preserving integers (:func:`_order_key`),
+    two passes that the compiler vectorises, unlike the scalar ``t < bv``
+    (no fast-math needed).
     """
     inf32 = np.float32(np.inf)
+    zero32 = np.float32(0.0)
+    sums = np.empty(isg32.size, dtype=np.float32)
+    keys = sums.view(np.int32)
+    inf_key = np.int32(0x7F800000)  # +inf's bits: the greatest key below NaN
     for j in range(base_j.size):
         base = base_j[j]
-        b = 0
-        bv = inf32
         k0, k1 = max(first - base, 0), min(last - base + 1, k_r)
-        for kk in range(k0, k1):
-            t = lat32[base + kk] + isg32[kk]
-            if t < bv:
-                b = kk
-                bv = t
-        if check_lim and bv < lim:  # the least sum is below the charge limit: search again with the limit
-            b = 0
-            bv = inf32
-            for kk in range(k0, k1):
-                t = lat32[base + kk] + isg32[kk]
-                if t < lim:
-                    t = inf32
-                if t < bv:
-                    b = kk
-                    bv = t
+        n = k1 - k0
+        for i in range(n):
+            t = lat32[base + k0 + i] + isg32[k0 + i]
+            sums[i] = inf32 if check_lim and t < lim else t + zero32
+        least = inf_key
+        for i in range(n):
+            least = min(least, _order_key(keys[i]))
+        b = 0
+        if least != inf_key:
+            for i in range(n):
+                if _order_key(keys[i]) == least:
+                    b = k0 + i
+                    break
         out[j] = b
+
+
+@_jit
+def _order_key(bits):
+    """An int32 that orders as the float32 whose bits are ``bits`` (no NaN): negative floats' magnitude flipped."""
+    return bits ^ ((bits >> np.int32(31)) & np.int32(0x7FFFFFFF))
 
 
 @_jit

@@ -251,3 +251,40 @@ def test_extended_stage_is_the_numpy_stage(spa_t8, data):
                                  float(bat.coulombic_efficiency), dt, lam, q_as, *got)
     assert np.array_equal(got[0], want[0])
     assert _same(got[1], want[1]) and _same(got[2], want[2])
+
+
+def _full_argmin_numpy(lat_p, p_isg, base, lim):
+    """The envelope's arg-min over the padded ISG grid as numpy wrote it (the limit compared in float32)."""
+    n_rows, n_lat = lat_p.shape
+    flat = (base + (np.arange(n_rows) * n_lat)[:, None])[:, :, None] + np.arange(p_isg.shape[1])[None, None, :]
+    with np.errstate(invalid="ignore", over="ignore"):
+        p_el = lat_p.astype(np.float32).ravel().take(flat)
+        p_el += p_isg.astype(np.float32)[:, None, :]
+    p_el[p_el < lim] = np.inf
+    return p_el.argmin(axis=2)
+
+
+# no NaN and no -inf: the rows the arg-min searches by its integer-key passes; each example draws from one
+# palette: zeros of both signs and +inf alone (ties of 0.0 with -0.0 as the least sum), or with values whose
+# float32 sum overflows to +-inf, denormals and small integers (many ties)
+_palettes = st.sampled_from([[0.0, -0.0, np.inf], [0.0, -0.0, 1.0, np.inf, 3e38, -3e38, 1e300],
+                             [0.0, -0.0, 1.0, -1.0, 2.5, np.inf, 3e38, -3e38, 1e-45, -1e-45, 7.0, -3.0, 2.0, 3.0]])
+
+
+@given(st.data())
+@settings(max_examples=300, deadline=None)
+def test_envelope_argmin_keeps_the_first_minimum_in_rows_without_nan(data):
+    """Where no sum can be NaN the search compares integer keys; it keeps numpy's first minimum (ties, -0.0 against
+    0.0, all +inf, sums at the charge limit)."""
+    n_rows, n_j, k_w, q = (data.draw(st.integers(1, 3)), data.draw(st.integers(1, 4)), data.draw(st.integers(1, 9)),
+                           data.draw(st.integers(0, 3)))
+    n_lat = (n_j - 1) * q + k_w + data.draw(st.integers(0, 2))
+    clean = st.sampled_from(data.draw(_palettes))
+    lat_p = _array(data.draw, (n_rows, n_lat), clean)
+    k_cnt = np.array(data.draw(st.lists(st.integers(0, k_w), min_size=n_rows, max_size=n_rows)), dtype=np.int64)
+    p_isg = np.where(np.arange(k_w)[None, :] < k_cnt[:, None], _array(data.draw, (n_rows, k_w), clean), np.inf)
+    base = np.broadcast_to(np.arange(n_j, dtype=np.int64)[None, :] * q, (n_rows, n_j)).copy()
+    lim = data.draw(st.sampled_from([-np.inf, -5000.0, -1.0, 0.0, -0.0, 1.0, 2.0, 3.5, 1e-45]))
+    want = _full_argmin_numpy(lat_p, p_isg, base, lim)
+    lim = float(np.asarray(lim, dtype=np.result_type(np.zeros(1, np.float32), lim)))
+    assert np.array_equal(split_kernels.envelope_argmin(lat_p, p_isg, base, k_cnt, lim), want)
