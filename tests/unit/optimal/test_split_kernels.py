@@ -288,3 +288,100 @@ def test_envelope_argmin_keeps_the_first_minimum_in_rows_without_nan(data):
     want = _full_argmin_numpy(lat_p, p_isg, base, lim)
     lim = float(np.asarray(lim, dtype=np.result_type(np.zeros(1, np.float32), lim)))
     assert np.array_equal(split_kernels.envelope_argmin(lat_p, p_isg, base, k_cnt, lim), want)
+
+
+def _envelope_numpy(p, rows, m, front, rear, p_req, n_ice, n_isg, p_elec_min_w):
+    """split._three_actuator_envelope as numpy wrote it (before its kernel), with numpy's clip and arg-min."""
+    from emsbench.optimal.split import _TOL_W, _linspace_rows, _machine_power_rows, isg_lattice
+    veh, r, n_rows = p.vehicle, p.vehicle.isg_ratio, rows.size
+    t_drag, t_max, i_lo, i_hi = front.t_drag, front.t_max, front.i_lo, front.i_hi
+    t_ice = _linspace_rows(t_drag, t_max, n_ice)
+    if veh.isg is not None:
+        q, d_isg, k_min, k_cnt = isg_lattice(t_drag, t_max, i_lo, i_hi, r, n_ice, n_isg)
+    else:
+        d_ice = (t_max - t_drag) / (n_ice - 1)
+        q = np.where(d_ice > 0, 1, 0).astype(np.int64)
+        d_isg = np.where(d_ice > 0, d_ice / r, 1.0)
+        k_min, k_cnt = np.zeros(n_rows, dtype=np.int64), np.ones(n_rows, dtype=np.int64)
+    k_w = int(k_cnt.max())
+    n_lat = int((n_ice - 1) * q.max() + k_w)
+
+    def close(t_crank):
+        t_e, good = _close_numpy(veh.gearbox, veh.rear, t_crank, rear.w[rows], rear.lo[rows], rear.hi[rows],
+                                 rear.p_inertia_w[rows], front.tau_c, p_req, p_req < 0, front.slip, front.w_gb,
+                                 front.pj_gb, _TOL_W)
+        return rear.power_where(rows, t_e, good), t_e
+
+    base = t_drag + r * k_min * d_isg
+    lat_p, lat_t = close(base[:, None] + np.arange(n_lat)[None, :] * (r * d_isg)[:, None])
+    kk = np.arange(k_w)
+    valid = kk[None, :] < k_cnt[:, None]
+    t_isg_grid = np.where(valid, np.clip((k_min[:, None] + kk[None, :]) * d_isg[:, None], i_lo[:, None],
+                                         i_hi[:, None]), 0.0)
+    if veh.isg is not None:
+        p_isg = np.where(valid, _machine_power_rows(veh.isg, front.w_isg, t_isg_grid), np.inf)
+    else:
+        p_isg = np.where(valid, 0.0, np.inf)
+    lat_best_base = np.arange(n_ice, dtype=np.int64)[None, :] * q[:, None]
+    best = _full_argmin_numpy(lat_p, p_isg, lat_best_base, p_elec_min_w)
+    p_best = np.take_along_axis(lat_p, lat_best_base + best, axis=1) + np.take_along_axis(p_isg, best, axis=1)
+    t_isg_best = np.take_along_axis(t_isg_grid, best, axis=1)
+    t_e_best = np.take_along_axis(lat_t, lat_best_base + best, axis=1)
+    if veh.isg is not None:
+        for t_lim in (i_lo, i_hi):
+            pe, t_e = close(t_ice + r * t_lim[:, None])
+            pe = pe + _machine_power_rows(veh.isg, front.w_isg, t_lim[:, None])
+            pe = np.where(pe < p_elec_min_w, np.inf, pe)
+            better = pe < p_best
+            p_best = np.where(better, pe, p_best)
+            t_isg_best = np.where(better, t_lim[:, None], t_isg_best)
+            t_e_best = np.where(better, t_e, t_e_best)
+    good = np.isfinite(p_best)
+    pad = lambda a, fill: np.concatenate((a, np.full((n_rows, 1), fill) if fill is not None else a[:, -1:]), axis=1)  # noqa: E731
+    return (pad(t_ice, None), pad(t_isg_best, None), pad(np.where(good, p_best, 0.0), 0.0), pad(t_e_best, None),
+            np.concatenate((good, np.zeros((n_rows, 1), dtype=bool)), axis=1))
+
+
+@pytest.fixture(scope="module")
+def envelope_problems():
+    """NEDC problems of spa_t8 and of its machines as P0 (a belt: no ISG map), P2 with K0 (the machine alone in
+    gear) and without an upstream machine; per problem its ERAD-on in-gear modes and both rear axles."""
+    from helpers import make_problem, topology_vehicle
+
+    from emsbench.optimal.split import _RearAxle
+    from emsbench.vehicle import load_builtin_vehicle
+    out = []
+    for veh in (load_builtin_vehicle("spa_t8"), topology_vehicle("p0", "p4"), topology_vehicle("p2+k0", "p4"),
+                topology_vehicle(None, "p4")):
+        p = make_problem(veh, "nedc")
+        modes = [md.index for md in p.modes if md.gear != 0 and md.erad_on and p.allowed[:, md.index].any()]
+        out.append((p, modes, {exact: _RearAxle(p, exact) for exact in (False, True)}))
+    return out
+
+
+@given(st.data())
+@settings(max_examples=60, deadline=None)
+def test_envelope_kernel_is_the_numpy_envelope(envelope_problems, data):
+    """The compiled envelope writes what the numpy envelope returned, for all or a few (numpy's clip loop differs
+    with at most two rows) intervals of a mode, other grids and charge limits, with the curves or exact losses."""
+    from emsbench.optimal.split import _FrontShafts, _three_actuator_envelope
+    p, modes, rears = data.draw(st.sampled_from(envelope_problems))
+    m = data.draw(st.sampled_from(modes))
+    allowed = np.flatnonzero(p.allowed[:, m])
+    few = data.draw(st.lists(st.sampled_from(list(allowed)), min_size=1, max_size=3, unique=True))
+    rows = allowed if data.draw(st.booleans()) else np.array(sorted(few), dtype=np.int64)
+    n_ice, n_isg = data.draw(st.sampled_from([(41, 41), (5, 9), (21, 61), (2, 3)]))
+    lim = data.draw(st.sampled_from([-60000.0, -20000.0, -3000.0, 0.0, -1e12]))
+    rear = rears[data.draw(st.booleans())]
+    front, p_req = _FrontShafts.of(p, m, rows), p.p_req_w[rows, m]
+    aux = p.vehicle.aux_power_w
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        want = _envelope_numpy(p, rows, m, front, rear, p_req, n_ice, n_isg, lim)
+    shape = (p.n_intervals, p.n_modes, n_ice + 1)
+    out = tuple(np.zeros(shape) for _ in range(4)) + (np.zeros(shape, dtype=bool),)
+    _three_actuator_envelope(p, rows, m, front, rear, p_req, n_ice, n_isg, lim, aux, out)
+    pb, ti, ts, te, ok = (a[rows, m] for a in out)
+    t_ice, t_isg, p_elec, t_e, good = want
+    assert np.array_equal(ok, good)
+    for got, exp in ((pb, aux + np.where(good, p_elec, 0.0)), (ti, t_ice), (ts, t_isg), (te, t_e)):
+        assert _same(got, exp)
