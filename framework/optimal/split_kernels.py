@@ -113,8 +113,11 @@ def curve_power(lo, step, values, rows, torque, good):
     """
     n_rows, n_c = torque.shape
     out = np.empty((n_rows, n_c))
-    for r in range(n_rows):
-        _curve_row(lo, step, values, rows[r], torque[r], good[r], n_c, out[r])
+    for r in range(n_rows):  # per point (_MachineCurves.__call__ passes (R C, 1) torques: no row views)
+        row = rows[r]
+        lo_r, st_r = lo[row], step[row]
+        for c in range(n_c):
+            out[r, c] = _curve_point(lo_r, st_r, values, row, torque[r, c]) if good[r, c] else np.inf
     return out
 
 
