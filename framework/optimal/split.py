@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from emsbench import kernels
-from emsbench.optimal import envelope_kernels, split_kernels
+from emsbench.optimal import split_kernels, table_kernels
 from emsbench.problem import Problem
 from emsbench.vehicle import components as comp
 from emsbench.vehicle.maps import Map2D
@@ -236,7 +236,7 @@ def _three_actuator_envelope(p, rows, m, front: _FrontShafts, rear: _RearAxle, p
     """Least battery power over the ISG torque for every engine torque (scenario 4), written into ``out``.
 
     The lattice's set-up per row is made here; the rest, row by row, by
-    :func:`~emsbench.optimal.envelope_kernels.envelope`, which writes
+    :func:`~emsbench.optimal.table_kernels.envelope`, which writes
     (p_batt, t_ice, t_isg, t_erad, feasible) of mode ``m`` into the table's
     arrays ``out``, (n_ice + 1) candidates per interval, the last a copy of
     the last engine torque marked infeasible (padding to the table's width).
@@ -280,18 +280,18 @@ def _three_actuator_envelope(p, rows, m, front: _FrontShafts, rear: _RearAxle, p
         erad = (rear.curve.lo, rear.curve.step, rear.curve.values)
         given = (False, none2, none2, none3, none3)
     lattice = (t_drag, t_max, i_lo, i_hi, q, d_isg, k_min, k_cnt, base, step)
-    envelope_kernels.envelope(out, rows, m, float(aux_w), f_ice, lattice, shafts, consts, erad, isg, given)
+    table_kernels.envelope(out, rows, m, float(aux_w), f_ice, lattice, shafts, consts, erad, isg, given)
 
 
 def _isg_source(isg, front: _FrontShafts, k_min, d_isg, k_cnt, k_w, none1, none2):
-    """The ISG's part of :func:`~emsbench.optimal.envelope_kernels.envelope`: its power map, looked up there,
+    """The ISG's part of :func:`~emsbench.optimal.table_kernels.envelope`: its power map, looked up there,
     or (another machine model) its power on the ISG grid and at its two limits, computed here."""
     if isg is None:
         return (False, False, none1, none1, none2, front.w_isg, none2, none2)
     table = isg.electrical_power_w
     if isinstance(table, Map2D):
         return (True, True, table.x, table.y, np.ascontiguousarray(table.z), front.w_isg, none2, none2)
-    grid = envelope_kernels.isg_grid(k_min, d_isg, k_cnt, front.i_lo, front.i_hi, k_w)
+    grid = table_kernels.isg_grid(k_min, d_isg, k_cnt, front.i_lo, front.i_hi, k_w)
     valid = np.arange(k_w)[None, :] < k_cnt[:, None]
     p_grid = np.where(valid, _machine_power_rows(isg, front.w_isg, grid), _INF)
     p_limits = np.concatenate([_machine_power_rows(isg, front.w_isg, t[:, None]) for t in (front.i_lo, front.i_hi)],
@@ -372,22 +372,19 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
         front = _FrontShafts.of(p, m, rows)
         if md.gear == 0:
             t_ice, t_isg, p_elec, t_e, good = _idle_charge_candidates(front, md, rear, p_req, k)
+            if t_e is not None:
+                te[rows, m] = t_e
+            ti[rows, m] = t_ice
+            ts[rows, m] = t_isg
+            pb[rows, m] = aux + np.where(good, p_elec, 0.0)
+            ok[rows, m] = good
         elif not md.erad_on or erad_torque_logic:
-            t_ice, t_isg, p_elec, t_e, good = _engine_in_gear_candidates(front, md, rear, p_req, n_ice)
+            _engine_in_gear_candidates(front, md, rear, p_req, n_ice, aux, (pb, ti, ts, te, ok))
         else:  # scenario 4: 2-D grid over (engine, ISG); the ERAD closes the demand
             _three_actuator_envelope(p, rows, m, front, rear, p_req, n_ice, n_isg, p_batt_min_w - aux, aux,
                                      (pb, ti, ts, te, ok))
-            if md.ice_on:
-                pf[rows, m] = _fuel_power_w(veh.engine, front.w_c, ti[rows, m], lhv_jpg)
-            continue
-        if t_e is not None:
-            te[rows, m] = t_e
-        ti[rows, m] = t_ice
-        ts[rows, m] = t_isg
         if md.ice_on:
-            pf[rows, m] = _fuel_power_w(veh.engine, front.w_c, t_ice, lhv_jpg)
-        pb[rows, m] = aux + np.where(good, p_elec, 0.0)
-        ok[rows, m] = good
+            pf[rows, m] = _fuel_power_w(veh.engine, front.w_c, ti[rows, m], lhv_jpg)
 
     return SplitTable(pb, pf, ti, ts, te, ok)
 
@@ -524,12 +521,16 @@ def _idle_charge_candidates(front: _FrontShafts, md, rear: _RearAxle | None, p_r
     return t_ice, t_isg, p_elec, t_e_out, good
 
 
-def _engine_in_gear_candidates(front: _FrontShafts, md, rear: _RearAxle | None, p_req, n_ice: int):
-    """Scenario 2 (ERAD off), or scenario 4 with the ERAD torque set by logic (thesis 6.1.1).
+def _engine_in_gear_candidates(front: _FrontShafts, md, rear: _RearAxle | None, p_req, n_ice: int, aux_w, out):
+    """Scenario 2 (ERAD off), or scenario 4 with the ERAD torque set by logic (thesis 6.1.1), written into ``out``.
 
     A 1-D grid over engine torque plus the ISG-idle candidate; the ISG meets
     the front demand exactly, or regenerates as far as it can while braking.
-    Returns (t_ice, t_isg, machine power, ERAD torque or None, feasible), (R, n_ice + 1).
+    The per-interval quantities are found here, the (R, n_ice + 1)
+    candidates by :func:`~emsbench.optimal.table_kernels.in_gear`, which
+    writes (p_batt, t_ice, t_isg, t_erad, feasible) of the mode into the
+    table's arrays ``out``; an ISG that is not a power map is looked up here
+    at the ISG torques written.
     """
     veh, rows = front.vehicle, front.rows
     r = veh.isg_ratio
@@ -538,6 +539,8 @@ def _engine_in_gear_candidates(front: _FrontShafts, md, rear: _RearAxle | None, 
     t_drag, t_max, i_lo, i_hi = front.t_drag, front.t_max, front.i_lo, front.i_hi
     logic_rear = md.erad_on
     p_front_req = p_req
+    none1 = np.empty(0)
+    rear_e = (False, np.empty(0, dtype=bool), none1, none1)
     if logic_rear:
         # ERAD torque by logic: the front axle gives all it can up to the engine's limit,
         # the ERAD the rest; while braking the ERAD regenerates first
@@ -550,12 +553,12 @@ def _engine_in_gear_candidates(front: _FrontShafts, md, rear: _RearAxle | None, 
         p_rear = np.where(braking, p_rear_brk, p_req - np.minimum(p_req, p_front_cap))
         t_e_fixed, ok_e = rear.torque_for(rows, p_rear, np.zeros_like(braking))
         p_front_req = p_req - np.where(braking, p_rear_brk, p_rear)
+        rear_e = (True, ok_e, np.asarray(rear.power(rows, t_e_fixed), dtype=float), t_e_fixed)
     # gearbox input torque that meets the front demand
     t_crank_req = comp.crank_torque_for_front_power_nm(veh.gearbox, p_front_req, w_gb, tau_c, pj_gb)
     # crank torque that passes no power to the front wheels (its inertia alone)
     t_crank_zero = comp.crank_torque_for_front_power_nm(veh.gearbox, np.zeros_like(p_front_req), w_gb,
                                                         tau_c, pj_gb)
-    t_ice = _linspace_rows(t_drag, t_max, n_ice)
     # a slipping launch element passes no negative torque: where the decelerating gearbox
     # input alone pushes more than the (small, positive) demand to the wheels, the element
     # passes nothing and the brakes take the surplus, as while braking
@@ -564,30 +567,18 @@ def _engine_in_gear_candidates(front: _FrontShafts, md, rear: _RearAxle | None, 
     # extra candidate: ISG idle (engine alone), where the engine can do it
     t_alone = np.clip(np.where(braking, np.maximum(t_crank_req, t_drag), t_crank_req), t_drag, t_max)
     t_alone = np.where(surplus, np.clip(tau_c, t_drag, t_max), t_alone)
-    t_ice = np.concatenate((t_ice, t_alone[:, None]), axis=1)
-    if veh.isg is not None:
-        t_isg_need = (t_crank_req[:, None] - t_ice) / r
-        # braking: regenerate as much as the ISG can, the brakes take the rest
-        t_isg_brk = np.clip(t_isg_need, i_lo[:, None],
-                            np.minimum((t_crank_zero[:, None] - t_ice) / r, i_hi[:, None]))
-        t_isg = np.where(braking[:, None], t_isg_brk, t_isg_need)
-        t_isg = np.where(slip[:, None] & (braking | surplus)[:, None], (tau_c[:, None] - t_ice) / r, t_isg)
-    else:
-        t_isg = np.zeros_like(t_ice)
-    t_crank = t_ice + r * t_isg
-    good = (t_isg >= i_lo[:, None] - 1e-9) & (t_isg <= i_hi[:, None] + 1e-9)
-    good &= np.where(slip[:, None], t_crank - tau_c[:, None] >= -1e-9, True)
-    pfw = front.power((-1, 1), t_crank)
-    pfr = p_front_req[:, None]
-    tol = _TOL_W
-    good &= np.where(braking[:, None], (pfw >= pfr - tol) & (pfw <= tol),
-                     np.where(surplus[:, None],
-                              (pfw >= pfr - tol) & (pfw <= pfr + p_release[:, None] + tol),
-                              np.abs(pfw - pfr) <= tol + 1e-7 * np.abs(pfr)))
-    p_elec = front.isg_power(np.clip(t_isg, i_lo[:, None], i_hi[:, None]))
-    t_e_out = None
-    if logic_rear:
-        good &= ok_e[:, None]
-        p_elec = p_elec + rear.power(rows, t_e_fixed)[:, None]
-        t_e_out = t_e_fixed[:, None]
-    return t_ice, t_isg, p_elec, t_e_out, good
+    table = veh.isg.electrical_power_w if veh.isg is not None else None
+    is_map = isinstance(table, Map2D)
+    isg = ((True, True, table.x, table.y, np.ascontiguousarray(table.z), front.w_isg) if is_map
+           else (veh.isg is not None, False, none1, none1, np.empty((0, 0)), front.w_isg))
+    shafts = (t_drag, t_max, i_lo, i_hi, t_crank_req, t_crank_zero, t_alone, np.asarray(p_front_req, dtype=float),
+              p_release, tau_c, w_gb, pj_gb, braking, slip, surplus)
+    consts = (float(r), float(veh.gearbox.efficiency), float(veh.gearbox.spin_loss_nm), _TOL_W)
+    m = md.index
+    table_kernels.in_gear(out, rows, m, float(aux_w), np.linspace(0.0, 1.0, n_ice), shafts, consts, isg, rear_e)
+    if veh.isg is not None and not is_map:  # another ISG model: its power at the torques written
+        pb, ts, ok = out[0], out[2], out[4]
+        p_elec = front.isg_power(np.clip(ts[rows, m], i_lo[:, None], i_hi[:, None]))
+        if logic_rear:
+            p_elec = p_elec + rear_e[2][:, None]
+        pb[rows, m] = aux_w + np.where(ok[rows, m], p_elec, 0.0)

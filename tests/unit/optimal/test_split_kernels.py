@@ -385,3 +385,130 @@ def test_envelope_kernel_is_the_numpy_envelope(envelope_problems, data):
     assert np.array_equal(ok, good)
     for got, exp in ((pb, aux + np.where(good, p_elec, 0.0)), (ti, t_ice), (ts, t_isg), (te, t_e)):
         assert _same(got, exp)
+
+
+def _in_gear_numpy(front, md, rear, p_req, n_ice):
+    """split._engine_in_gear_candidates as numpy wrote it (before its kernel): (t_ice, t_isg, machine power, ERAD
+    torque or None, feasible), (R, n_ice + 1)."""
+    from emsbench.optimal.split import _TOL_W, _linspace_rows
+    veh, rows = front.vehicle, front.rows
+    r = veh.isg_ratio
+    braking = p_req < 0
+    slip, tau_c, w_gb, pj_gb = front.slip, front.tau_c, front.w_gb, front.pj_gb
+    t_drag, t_max, i_lo, i_hi = front.t_drag, front.t_max, front.i_lo, front.i_hi
+    logic_rear = md.erad_on
+    p_front_req = p_req
+    if logic_rear:
+        # ERAD torque by logic: the front axle gives all it can up to the engine's limit,
+        # the ERAD the rest; while braking the ERAD regenerates first
+        p_front_cap = np.where(w_gb > 0, front.power((-1,), t_max), 0.0)
+        w = rear.w[rows]
+        pje = rear.p_inertia_w[rows]
+        t_brk = np.where(w > 0, np.maximum(comp.erad_torque_for_rear_power_nm(veh.rear, p_req, w, pje),
+                                           rear.lo[rows]), 0.0)
+        p_rear_brk = np.where(w > 0, comp.rear_wheel_power_w(veh.rear, t_brk, w, pje), 0.0)
+        p_rear = np.where(braking, p_rear_brk, p_req - np.minimum(p_req, p_front_cap))
+        t_e_fixed, ok_e = rear.torque_for(rows, p_rear, np.zeros_like(braking))
+        p_front_req = p_req - np.where(braking, p_rear_brk, p_rear)
+    # gearbox input torque that meets the front demand
+    t_crank_req = comp.crank_torque_for_front_power_nm(veh.gearbox, p_front_req, w_gb, tau_c, pj_gb)
+    # crank torque that passes no power to the front wheels (its inertia alone)
+    t_crank_zero = comp.crank_torque_for_front_power_nm(veh.gearbox, np.zeros_like(p_front_req), w_gb,
+                                                        tau_c, pj_gb)
+    t_ice = _linspace_rows(t_drag, t_max, n_ice)
+    # a slipping launch element passes no negative torque: where the decelerating gearbox
+    # input alone pushes more than the (small, positive) demand to the wheels, the element
+    # passes nothing and the brakes take the surplus, as while braking
+    surplus = slip & ~braking & (t_crank_req < tau_c - 1e-9)
+    p_release = np.maximum(-(front.pj_crank + pj_gb), 0.0)
+    # extra candidate: ISG idle (engine alone), where the engine can do it
+    t_alone = np.clip(np.where(braking, np.maximum(t_crank_req, t_drag), t_crank_req), t_drag, t_max)
+    t_alone = np.where(surplus, np.clip(tau_c, t_drag, t_max), t_alone)
+    t_ice = np.concatenate((t_ice, t_alone[:, None]), axis=1)
+    if veh.isg is not None:
+        t_isg_need = (t_crank_req[:, None] - t_ice) / r
+        # braking: regenerate as much as the ISG can, the brakes take the rest
+        t_isg_brk = np.clip(t_isg_need, i_lo[:, None],
+                            np.minimum((t_crank_zero[:, None] - t_ice) / r, i_hi[:, None]))
+        t_isg = np.where(braking[:, None], t_isg_brk, t_isg_need)
+        t_isg = np.where(slip[:, None] & (braking | surplus)[:, None], (tau_c[:, None] - t_ice) / r, t_isg)
+    else:
+        t_isg = np.zeros_like(t_ice)
+    t_crank = t_ice + r * t_isg
+    good = (t_isg >= i_lo[:, None] - 1e-9) & (t_isg <= i_hi[:, None] + 1e-9)
+    good &= np.where(slip[:, None], t_crank - tau_c[:, None] >= -1e-9, True)
+    pfw = front.power((-1, 1), t_crank)
+    pfr = p_front_req[:, None]
+    tol = _TOL_W
+    good &= np.where(braking[:, None], (pfw >= pfr - tol) & (pfw <= tol),
+                     np.where(surplus[:, None],
+                              (pfw >= pfr - tol) & (pfw <= pfr + p_release[:, None] + tol),
+                              np.abs(pfw - pfr) <= tol + 1e-7 * np.abs(pfr)))
+    p_elec = front.isg_power(np.clip(t_isg, i_lo[:, None], i_hi[:, None]))
+    t_e_out = None
+    if logic_rear:
+        good &= ok_e[:, None]
+        p_elec = p_elec + rear.power(rows, t_e_fixed)[:, None]
+        t_e_out = t_e_fixed[:, None]
+    return t_ice, t_isg, p_elec, t_e_out, good
+
+
+@given(st.data())
+@settings(max_examples=60, deadline=None)
+def test_in_gear_kernel_is_the_numpy_candidates(envelope_problems, data):
+    """The compiled engine-in-gear candidates (scenario 2, or 4 with the ERAD set by logic) are what numpy gave,
+    for all or a few intervals of a mode, other grids, with a power-map ISG, a belt-driven one and none."""
+    from emsbench.optimal.split import _FrontShafts, _engine_in_gear_candidates
+    p, _, rears = data.draw(st.sampled_from(envelope_problems))
+    modes = [md for md in p.modes if md.gear != 0 and p.allowed[:, md.index].any()]
+    md = data.draw(st.sampled_from(modes))
+    allowed = np.flatnonzero(p.allowed[:, md.index])
+    few = data.draw(st.lists(st.sampled_from(list(allowed)), min_size=1, max_size=3, unique=True))
+    rows = allowed if data.draw(st.booleans()) else np.array(sorted(few), dtype=np.int64)
+    n_ice = data.draw(st.sampled_from([41, 5, 2, 61]))
+    rear = rears[data.draw(st.booleans())]
+    front, p_req = _FrontShafts.of(p, md.index, rows), p.p_req_w[rows, md.index]
+    aux = p.vehicle.aux_power_w
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        t_ice, t_isg, p_elec, t_e, good = _in_gear_numpy(front, md, rear, p_req, n_ice)
+    shape = (p.n_intervals, p.n_modes, n_ice + 1)
+    out = tuple(np.zeros(shape) for _ in range(4)) + (np.zeros(shape, dtype=bool),)
+    _engine_in_gear_candidates(front, md, rear, p_req, n_ice, aux, out)
+    pb, ti, ts, te, ok = (a[rows, md.index] for a in out)
+    assert np.array_equal(ok, good)
+    t_e = np.zeros_like(ti) if t_e is None else np.broadcast_to(t_e, ti.shape)
+    for got, exp in ((pb, aux + np.where(good, p_elec, 0.0)), (ti, t_ice), (ts, t_isg), (te, t_e)):
+        assert _same(got, exp)
+
+
+@given(st.data())
+@settings(max_examples=200, deadline=None)
+def test_in_gear_kernel_on_drawn_shafts(spa_t8, data):
+    """The same on drawn shaft states of a few intervals: a slipping launch element with a surplus (the
+    decelerating input pushing more than the demand), braking, standstill, signed zeros at the ISG's limits."""
+    from types import SimpleNamespace
+
+    from emsbench.optimal.split import _FrontShafts, _engine_in_gear_candidates
+    n_rows = data.draw(st.integers(1, 4))
+
+    def drawn(values):
+        return _array(data.draw, (n_rows,), st.sampled_from(values))
+
+    rows = np.arange(n_rows)
+    t_drag, t_max = drawn([-30.0, -0.0, 0.0]), drawn([150.0, 0.0, 40.0])
+    front = _FrontShafts(spa_t8, rows, drawn([100.0, 300.0]), drawn([0.0, 50.0, 200.0]), drawn([0.0, 150.0, 400.0]),
+                         np.array(data.draw(st.lists(st.booleans(), min_size=n_rows, max_size=n_rows))),
+                         drawn([-20.0, 0.0, 5.0, 30.0]), drawn([-500.0, 0.0, 300.0, 2000.0]),
+                         drawn([-500.0, 0.0, 300.0, -3000.0]), t_drag, np.maximum(t_max, t_drag),
+                         drawn([-100.0, -0.0, 0.0, -40.0]), drawn([100.0, 0.0, -0.0, 25.0]))
+    p_req = drawn([-5000.0, -0.0, 0.0, 50.0, 3000.0, 1e-4, -1e-4])
+    md = SimpleNamespace(index=0, erad_on=False)
+    n_ice = data.draw(st.sampled_from([41, 5, 2]))
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        t_ice, t_isg, p_elec, _, good = _in_gear_numpy(front, md, None, p_req, n_ice)
+    out = tuple(np.zeros((n_rows, 1, n_ice + 1)) for _ in range(4)) + (np.zeros((n_rows, 1, n_ice + 1), dtype=bool),)
+    _engine_in_gear_candidates(front, md, None, p_req, n_ice, 150.0, out)
+    pb, ti, ts, te, ok = (a[:, 0] for a in out)
+    assert np.array_equal(ok, good)
+    for got, exp in ((pb, 150.0 + np.where(good, p_elec, 0.0)), (ti, t_ice), (ts, t_isg), (te, np.zeros_like(ti))):
+        assert _same(got, exp)

@@ -1,16 +1,19 @@
-"""The three-actuator envelope of the split table (thesis 5.5, scenario 4) in one compiled pass per mode.
+"""Compiled kernels that write whole modes of the split table (thesis 5.5): the three-actuator envelope
+(scenario 4) and the engine in gear with the ISG closing the demand (scenario 2).
 
 For every interval of an ERAD-on in-gear mode and every engine torque, the
-ISG torque with the least battery power is chosen (the ERAD closing the
-demand).  The numpy form (``split._three_actuator_envelope`` before this
-module) made some thirty (rows, crank-torque lattice) temporaries per mode;
-here one row is done at a time in small buffers, and the results go straight
-into the table's (N, M, K) arrays.  The per-point arithmetic is that of the
-kernels in :mod:`emsbench.optimal.split_kernels` (the demand closed by
-``_close_row``, the ERAD curve ``_curve_row``, the ISG map
+envelope chooses the ISG torque with the least battery power (the ERAD
+closing the demand).  The numpy form (``split._three_actuator_envelope``
+before this module) made some thirty (rows, crank-torque lattice)
+temporaries per mode, the in-gear candidates some forty (rows, candidates)
+ones; here one row is done at a time in small buffers, and the results go
+straight into the table's (N, M, K) arrays.  The per-point arithmetic is
+that of the kernels in :mod:`emsbench.optimal.split_kernels` (the demand
+closed by ``_close_row``, the ERAD curve ``_curve_row``, the ISG map
 ``_map_row``/``_map_at``, the single-precision arg-min ``_argmin_row``), which
-their property tests hold equal to the numpy expressions; the picks, the ISG
-limit points and the padding follow the numpy code in order and operands.
+their property tests hold equal to the numpy expressions; the rest follows
+the numpy code in order and operands, with numpy's rules for ``clip``,
+``maximum`` and ``minimum``.
 """
 
 from __future__ import annotations
@@ -19,8 +22,17 @@ import math
 
 import numpy as np
 
-from emsbench.kernels import _jit
-from emsbench.optimal.split_kernels import _argmin_row, _clip, _clip_fixed, _close_row, _curve_row, _map_at, _map_row
+from emsbench.kernels import _jit, np_minimum
+from emsbench.optimal.split_kernels import (
+    _argmin_row,
+    _clip,
+    _clip_fixed,
+    _close_row,
+    _curve_row,
+    _directional,
+    _map_at,
+    _map_row,
+)
 
 
 @_jit
@@ -168,3 +180,67 @@ def _limit_points(r, row, lo, hi, p_lims, t_ice, shafts, consts, few_rows, erad,
                 p_best[j] = pe
                 ts_best[j] = t_lim
                 te_best[j] = t_e[j]
+
+
+@_jit
+def in_gear(out, rows, m, aux_w, f_ice, front, consts, isg, rear_e):
+    """Scenario 2 of every interval ``rows`` (R,) of mode ``m`` (or 4 with the ERAD set by logic), written into
+    the table's arrays ``out`` = (p_batt, t_ice, t_isg, t_erad, feasible), (N, M, n_ice + 1).
+
+    ``split._engine_in_gear_candidates``'s (rows, candidates) part, per candidate as numpy: engine torques
+    ``t_drag + (t_max - t_drag) f_ice`` and the engine alone ``t_alone``; the ISG torque meeting the front
+    demand ``(t_crank_req - t_ice) / ratio``, braking clipped to ``[i_lo, min((t_crank_zero - t_ice) / ratio,
+    i_hi)]``, the slipping element's ``(tau_c - t_ice) / ratio``; feasible inside the ISG's limits (1e-9), the
+    slipping element passing no negative torque, the front-wheel power of ``t_ice + ratio t_isg`` meeting the
+    demand (braking: between it and zero; a surplus: up to the release power; else within ``tol + 1e-7
+    |p|``); the ISG's power at its torque clipped to its limits (numpy's loop with the bounds fixed for at
+    most two rows); where the ERAD is set by logic, its feasibility, power and torque ``rear_e`` = (use, ok,
+    p, t) (R,).  ``p_batt = aux + p`` where feasible, else ``aux + 0``; written only where ``isg`` gives the
+    ISG's map or no ISG (another model's power is looked up afterwards from the torques written).
+
+    ``front`` = (t_drag, t_max, i_lo, i_hi, t_crank_req, t_crank_zero, t_alone, p_front_req, p_release,
+    tau_c, w_gb, pj_gb, braking, slip, surplus) (R,); ``consts`` = (ratio, gb_eff, spin_nm, tol_w);
+    ``isg`` = (has_isg, is_map, x, y, z, w_isg).
+    """
+    pb, ti, ts, te, ok = out
+    t_drag, t_max, i_lo, i_hi, t_req, t_zero, t_alone, pfr, p_rel, tau_c, w_gb, pj_gb, brk, slip, surplus = front
+    ratio, gb_eff, spin_nm, tol_w = consts
+    has_isg, is_map, ix, iy, iz, w_isg = isg
+    use_e, ok_e, p_e, t_e = rear_e
+    n_rows, n_ice = rows.size, f_ice.size
+    fixed = n_ice + 1 > 1 and n_rows <= 2
+    for r in range(n_rows):
+        row = rows[r]
+        lo, hi, tc, wg, pf_r = i_lo[r], i_hi[r], tau_c[r], w_gb[r], pfr[r]
+        spin = spin_nm * wg
+        cell, frac = _map_row(ix, w_isg[r]) if is_map else (0, 0.0)
+        for k in range(n_ice + 1):
+            t_ice = t_drag[r] + (t_max[r] - t_drag[r]) * f_ice[k] if k < n_ice else t_alone[r]
+            t_isg = 0.0
+            if has_isg:
+                t_isg = (t_req[r] - t_ice) / ratio
+                if brk[r]:
+                    t_isg = _clip(t_isg, lo, np_minimum((t_zero[r] - t_ice) / ratio, hi))
+                if slip[r] and (brk[r] or surplus[r]):
+                    t_isg = (tc - t_ice) / ratio
+            t_crank = t_ice + ratio * t_isg
+            good = (t_isg >= lo - 1e-9) and (t_isg <= hi + 1e-9) and (not slip[r] or t_crank - tc >= -1e-9)
+            pfw = _directional(gb_eff, ((t_crank - tc) * wg - pj_gb[r]) - spin, True)
+            if brk[r]:
+                good = good and (pfw >= pf_r - tol_w) and (pfw <= tol_w)
+            elif surplus[r]:
+                good = good and (pfw >= pf_r - tol_w) and (pfw <= pf_r + p_rel[r] + tol_w)
+            else:
+                good = good and abs(pfw - pf_r) <= tol_w + 1e-7 * abs(pf_r)
+            p = 0.0
+            if is_map:
+                p = _map_at(iy, iz, cell, frac, _clip_fixed(t_isg, lo, hi) if fixed else _clip(t_isg, lo, hi))
+            if use_e:
+                good = good and ok_e[r]
+                p = p + p_e[r]
+                te[row, m, k] = t_e[r]
+            if is_map or not has_isg:
+                pb[row, m, k] = aux_w + (p if good else 0.0)
+            ti[row, m, k] = t_ice
+            ts[row, m, k] = t_isg
+            ok[row, m, k] = good
