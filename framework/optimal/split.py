@@ -130,20 +130,21 @@ def _machine_power_rows(machine, omega_rows, torque):
     return comp.machine_electrical_power_w(machine, w.reshape((-1,) + (1,) * (np.ndim(torque) - 1)), torque)
 
 
-def _fuel_power_w(engine, omega_rows, t_ice, lhv_jpg):
-    """Fuel power [W] (eq. 5.17) of engine torques (R, K) at one crank speed per row (R,).
+def _fuel_power_w(engine, omega_rows, rows, m, t_ice, out, lhv_jpg):
+    """Fuel power [W] (eq. 5.17) of the engine torques ``t_ice[rows, m]`` at one crank speed per row (R,),
+    written into ``out[rows, m]`` (the table's (N, M, K) arrays).
 
     ``components.engine_fuel_rate_gps`` times the heating value; a fuel map
     is looked up row by row (:func:`~emsbench.optimal.split_kernels.engine_fuel_power`),
     an engine given by its indicated efficiency through the components' formula.
     """
     if engine.indicated_efficiency is None and isinstance(engine.fuel_rate_gps, Map2D):
-        m = engine.fuel_rate_gps
+        mp = engine.fuel_rate_gps
         w = np.asarray(omega_rows, dtype=float)
         drag = np.asarray(engine.drag_torque_nm(w), dtype=float)
-        return split_kernels.engine_fuel_power(m.x, m.y, m.z, w, drag, np.ascontiguousarray(t_ice, dtype=float),
-                                               float(lhv_jpg))
-    return comp.engine_fuel_rate_gps(engine, omega_rows[:, None], t_ice) * lhv_jpg
+        split_kernels.engine_fuel_power(mp.x, mp.y, mp.z, w, drag, float(lhv_jpg), rows, m, t_ice, out)
+    else:
+        out[rows, m] = comp.engine_fuel_rate_gps(engine, omega_rows[:, None], t_ice[rows, m]) * lhv_jpg
 
 
 class AdmissibleCandidates:
@@ -384,7 +385,7 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
             _three_actuator_envelope(p, rows, m, front, rear, p_req, n_ice, n_isg, p_batt_min_w - aux, aux,
                                      (pb, ti, ts, te, ok))
         if md.ice_on:
-            pf[rows, m] = _fuel_power_w(veh.engine, front.w_c, ti[rows, m], lhv_jpg)
+            _fuel_power_w(veh.engine, front.w_c, rows, m, ti, pf, lhv_jpg)
 
     return SplitTable(pb, pf, ti, ts, te, ok)
 

@@ -329,8 +329,9 @@ def map_rows(ax_x, ax_y, z, xq, yq):
 
 
 @_jit
-def engine_fuel_power(ax_x, ax_y, z, w, drag, t, lhv_jpg):
-    """Fuel power [W] of engine torques ``t`` (R, C) at speeds ``w`` (R,): ``engine_fuel_rate_gps(w, t) * lhv_jpg``.
+def engine_fuel_power(ax_x, ax_y, z, w, drag, lhv_jpg, rows, m, t, out):
+    """Fuel power [W] of the engine torques ``t[rows[r], m, :]`` at speeds ``w`` (R,), into ``out[rows[r], m, :]``:
+    ``engine_fuel_rate_gps(w, t) * lhv_jpg``, with ``t`` and ``out`` the split table's (N, M, K) arrays.
 
     ``components.engine_fuel_rate_gps`` of a fuel map ``(ax_x, ax_y, z)``
     with the drag torque ``drag`` (R,): the map at ``maximum(t, 0)`` for
@@ -338,21 +339,19 @@ def engine_fuel_power(ax_x, ax_y, z, w, drag, t, lhv_jpg):
     (``d = -drag`` where ``drag < 0``, else 1; numpy's fixed-bound clip),
     ``maximum(., 0)``; then times ``lhv_jpg`` [J/g].
     """
-    n_rows, n_c = t.shape
-    out = np.empty((n_rows, n_c))
-    for r in range(n_rows):
+    for r in range(rows.size):
+        row = rows[r]
         i, u = _map_row(ax_x, w[r])
         zero_fuel = _map_at(ax_y, z, i, u, 0.0)
         dr = drag[r]
         d = -dr if dr < 0 else 1.0
-        for c in range(n_c):
-            tc = t[r, c]
+        for c in range(t.shape[2]):
+            tc = t[row, m, c]
             if tc >= 0.0:
                 f = _map_at(ax_y, z, i, u, np_maximum(tc, 0.0))
             else:
                 f = zero_fuel * _clip_fixed((tc - dr) / d, 0.0, 1.0)
-            out[r, c] = np_maximum(f, 0.0) * lhv_jpg
-    return out
+            out[row, m, c] = np_maximum(f, 0.0) * lhv_jpg
 
 
 @_jit

@@ -512,3 +512,21 @@ def test_in_gear_kernel_on_drawn_shafts(spa_t8, data):
     assert np.array_equal(ok, good)
     for got, exp in ((pb, 150.0 + np.where(good, p_elec, 0.0)), (ti, t_ice), (ts, t_isg), (te, np.zeros_like(ti))):
         assert _same(got, exp)
+
+
+@given(st.data())
+@settings(max_examples=100, deadline=None)
+def test_engine_fuel_power_is_the_components_formula(spa_t8, data):
+    """The fuel map looked up row by row into the table's arrays is ``engine_fuel_rate_gps * lhv`` (drag, zero,
+    signed zeros, beyond the map's axes)."""
+    eng = spa_t8.engine
+    n, k = data.draw(st.integers(1, 4)), data.draw(st.integers(1, 5))
+    rows = np.array(sorted(data.draw(st.lists(st.integers(0, n - 1), min_size=1, max_size=n, unique=True))))
+    w = _array(data.draw, (rows.size,), st.sampled_from([0.0, 80.0, 104.7, 250.0, 400.0, 1e4]))
+    t = _array(data.draw, (n, 2, k), st.one_of(st.floats(-80.0, 500.0), st.sampled_from([0.0, -0.0, -1e-12, 1e4])))
+    lhv = eng.fuel_lhv_jpkg / 1000.0
+    out = np.zeros((n, 2, k))
+    from emsbench.optimal.split import _fuel_power_w
+    _fuel_power_w(eng, w, rows, 1, t, out, lhv)
+    assert _same(out[rows, 1], comp.engine_fuel_rate_gps(eng, w[:, None], t[rows, 1]) * lhv)
+    assert not out[:, 0].any()
