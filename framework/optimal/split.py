@@ -275,8 +275,8 @@ def _three_actuator_envelope(p, rows, m, front: _FrontShafts, rear: _RearAxle, p
     isg = _isg_source(veh.isg, front, k_min, d_isg, k_cnt, k_w, none1, none2)
     if rear.exact:
         erad = (none1, none1, none2)
-        given = (True, *_exact_erad(rows, front, rear, shafts, consts, base, step, n_lat, t_drag, t_max, f_ice, i_lo,
-                                    i_hi, veh.isg is not None))
+        given = (True, *_exact_erad(rows, rear, shafts, consts, base, step, n_lat, t_drag, t_max, f_ice, i_lo, i_hi,
+                                    veh.isg is not None))
     else:
         erad = (rear.curve.lo, rear.curve.step, rear.curve.values)
         given = (False, none2, none2, none3, none3)
@@ -300,8 +300,7 @@ def _isg_source(isg, front: _FrontShafts, k_min, d_isg, k_cnt, k_w, none1, none2
     return (True, False, none1, none1, none2, front.w_isg, p_grid, np.ascontiguousarray(p_limits))
 
 
-def _exact_erad(rows, front, rear: _RearAxle, shafts, consts, base, step, n_lat, t_drag, t_max, f_ice, i_lo, i_hi,
-                has_isg):
+def _exact_erad(rows, rear: _RearAxle, shafts, consts, base, step, n_lat, t_drag, t_max, f_ice, i_lo, i_hi, has_isg):
     """The ERAD's torque closing the demand and its exact electrical power (+inf where it cannot close it), on
     the crank-torque lattice (R, n_lat) and at the ISG's two limits (R, 2, n_ice)."""
     ratio, gb_eff, spin, red_eff, tol_w = consts[:5]
