@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from emsbench import kernels
-from emsbench.optimal import split_kernels
+from emsbench.optimal import split_kernels, table_kernels
 from emsbench.problem import Problem
 from emsbench.vehicle import components as comp
 from emsbench.vehicle.maps import Map2D
@@ -130,20 +130,21 @@ def _machine_power_rows(machine, omega_rows, torque):
     return comp.machine_electrical_power_w(machine, w.reshape((-1,) + (1,) * (np.ndim(torque) - 1)), torque)
 
 
-def _fuel_power_w(engine, omega_rows, t_ice, lhv_jpg):
-    """Fuel power [W] (eq. 5.17) of engine torques (R, K) at one crank speed per row (R,).
+def _fuel_power_w(engine, omega_rows, rows, m, t_ice, out, lhv_jpg):
+    """Fuel power [W] (eq. 5.17) of the engine torques ``t_ice[rows, m]`` at one crank speed per row (R,),
+    written into ``out[rows, m]`` (the table's (N, M, K) arrays).
 
     ``components.engine_fuel_rate_gps`` times the heating value; a fuel map
     is looked up row by row (:func:`~emsbench.optimal.split_kernels.engine_fuel_power`),
     an engine given by its indicated efficiency through the components' formula.
     """
     if engine.indicated_efficiency is None and isinstance(engine.fuel_rate_gps, Map2D):
-        m = engine.fuel_rate_gps
+        mp = engine.fuel_rate_gps
         w = np.asarray(omega_rows, dtype=float)
         drag = np.asarray(engine.drag_torque_nm(w), dtype=float)
-        return split_kernels.engine_fuel_power(m.x, m.y, m.z, w, drag, np.ascontiguousarray(t_ice, dtype=float),
-                                               float(lhv_jpg))
-    return comp.engine_fuel_rate_gps(engine, omega_rows[:, None], t_ice) * lhv_jpg
+        split_kernels.engine_fuel_power(mp.x, mp.y, mp.z, w, drag, float(lhv_jpg), rows, m, t_ice, out)
+    else:
+        out[rows, m] = comp.engine_fuel_rate_gps(engine, omega_rows[:, None], t_ice[rows, m]) * lhv_jpg
 
 
 class AdmissibleCandidates:
@@ -229,21 +230,24 @@ def isg_lattice(t_drag, t_max, i_lo, i_hi, ratio, n_ice, n_isg):
     return q, d_isg, k_min, k_max - k_min + 1
 
 
-def _three_actuator_envelope(p, rows, m, front: _FrontShafts, rear: _RearAxle, p_req, n_ice, n_isg, p_elec_min_w):
-    """Least battery power over the ISG torque for every engine torque (scenario 4).
+def _three_actuator_envelope(p, rows, m, front: _FrontShafts, rear: _RearAxle, p_req, n_ice, n_isg, p_elec_min_w,
+                             aux_w, out):
+    """Least battery power over the ISG torque for every engine torque (scenario 4), written into ``out``.
 
-    The ERAD closes the demand for every crank torque
-    (:func:`~emsbench.optimal.split_kernels.close_demand`, compiled: it runs
-    over (rows, crank-torque lattice)).  Returns (t_ice, t_isg, p_elec,
-    t_erad, good), each (R, n_ice + 1); the last column repeats the last
-    engine torque and is marked infeasible (padding to the table's width).
+    The lattice's set-up per row is made here; the rest, row by row, by
+    :func:`~emsbench.optimal.table_kernels.envelope`, which writes
+    (p_batt, t_ice, t_isg, t_erad, feasible) of mode ``m`` into the table's
+    arrays ``out``, (n_ice + 1) candidates per interval, the last a copy of
+    the last engine torque marked infeasible (padding to the table's width).
+    With the exact machine losses the ERAD's power on the lattice and at the
+    ISG's limits is computed here (the machine's own model, in numpy) and
+    handed to the kernel.
     """
     veh = p.vehicle
     r = veh.isg_ratio
     gb, red = veh.gearbox, veh.rear
     n_rows = rows.size
     t_drag, t_max, i_lo, i_hi = front.t_drag, front.t_max, front.i_lo, front.i_hi
-    t_ice = _linspace_rows(t_drag, t_max, n_ice)
     if veh.isg is not None:
         q, d_isg, k_min, k_cnt = isg_lattice(t_drag, t_max, i_lo, i_hi, r, n_ice, n_isg)
     else:  # the engine alone on the crank side: the lattice is the engine's grid (step r d_isg = d_ice)
@@ -254,58 +258,63 @@ def _three_actuator_envelope(p, rows, m, front: _FrontShafts, rear: _RearAxle, p
         k_cnt = np.ones(n_rows, dtype=np.int64)
     k_w = int(k_cnt.max())
     n_lat = int((n_ice - 1) * q.max() + k_w)  # every j*q + kk fits
-    w_e = rear.w[rows]
-    shafts = (w_e, rear.lo[rows], rear.hi[rows], rear.p_inertia_w[rows], front.tau_c, p_req, p_req < 0, front.slip,
-              front.w_gb, front.pj_gb, float(gb.efficiency), float(gb.spin_loss_nm), float(red.reduction_efficiency),
-              _TOL_W)
-
-    def close(t_crank):
-        """ERAD electrical power (+inf where infeasible) and torque for crank torques (R, C)."""
-        t_e, good = split_kernels.close_demand(np.ascontiguousarray(t_crank), *shafts)
-        return rear.power_where(rows, t_e, good), t_e
-
     # crank-torque lattice: base + l * r * d_isg
     base = t_drag + r * k_min * d_isg
-    lat = base[:, None] + np.arange(n_lat)[None, :] * (r * d_isg)[:, None]
-    lat_p, lat_t = close(lat)
-    # ISG grid (k_min + kk) * d_isg, padded to k_w columns
-    kk = np.arange(k_w)
-    t_isg_grid = (k_min[:, None] + kk[None, :]) * d_isg[:, None]
-    valid = kk[None, :] < k_cnt[:, None]
-    t_isg_grid = np.where(valid, np.clip(t_isg_grid, i_lo[:, None], i_hi[:, None]), 0.0)
-    if veh.isg is not None:
-        w_isg = p.omega_isg_radps[rows, m]
-        p_isg = np.where(valid, _machine_power_rows(veh.isg, w_isg, t_isg_grid), _INF)
-    else:
-        p_isg = np.where(valid, 0.0, _INF)
-    j = np.arange(n_ice, dtype=np.int64)
-    lat_best_base = j[None, :] * q[:, None]  # (R, n_ice) lattice index of ISG grid point kk = 0
-    # the arg-min over the ISG grid runs in single precision (it only selects);
-    # the selected candidate's power is then taken in double precision
-    # (+inf at padded ISG points; beyond the battery's charge limit: +inf), compared in numpy's promotion
-    # of float32 with the limit's type
+    step = r * d_isg
+    shafts = (rear.w[rows], rear.lo[rows], rear.hi[rows], rear.p_inertia_w[rows], front.tau_c, p_req, p_req < 0,
+              front.slip, front.w_gb, front.pj_gb)
+    # the arg-min over the ISG grid runs in single precision (it only selects); the limit is compared in
+    # numpy's promotion of float32 with the limit's type
     lim_w = float(np.asarray(p_elec_min_w, dtype=np.result_type(np.zeros(1, np.float32), p_elec_min_w)))
-    best = split_kernels.envelope_argmin(lat_p, np.ascontiguousarray(p_isg), np.ascontiguousarray(lat_best_base),
-                                         k_cnt, lim_w)
-    p_best = (np.take_along_axis(lat_p, lat_best_base + best, axis=1)
-              + np.take_along_axis(p_isg, best, axis=1))
-    t_isg_best = np.take_along_axis(t_isg_grid, best, axis=1)
-    t_e_best = np.take_along_axis(lat_t, lat_best_base + best, axis=1)
-    # the ISG limits themselves (off the lattice), evaluated directly
-    if veh.isg is not None:
-        for t_lim in (i_lo, i_hi):
-            tc = t_ice + r * t_lim[:, None]
-            pe, t_e = close(tc)
-            pe = pe + _machine_power_rows(veh.isg, w_isg, t_lim[:, None])  # the same in every column
-            pe = np.where(pe < p_elec_min_w, _INF, pe)
-            better = pe < p_best
-            p_best = np.where(better, pe, p_best)
-            t_isg_best = np.where(better, t_lim[:, None], t_isg_best)
-            t_e_best = np.where(better, t_e, t_e_best)
-    good = np.isfinite(p_best)
-    pad = lambda a, fill: np.concatenate((a, np.full((n_rows, 1), fill) if fill is not None else a[:, -1:]), axis=1)  # noqa: E731
-    return (pad(t_ice, None), pad(t_isg_best, None), pad(np.where(good, p_best, 0.0), 0.0),
-            pad(t_e_best, None), np.concatenate((good, np.zeros((n_rows, 1), dtype=bool)), axis=1))
+    consts = (float(r), float(gb.efficiency), float(gb.spin_loss_nm), float(red.reduction_efficiency), _TOL_W, lim_w,
+              float(p_elec_min_w), n_lat, k_w)
+    f_ice = np.linspace(0.0, 1.0, n_ice)
+    none1, none2, none3 = np.empty(0), np.empty((0, 0)), np.empty((0, 0, 0))
+    isg = _isg_source(veh.isg, front, k_min, d_isg, k_cnt, k_w, none1, none2)
+    if rear.exact:
+        erad = (none1, none1, none2)
+        given = (True, *_exact_erad(rows, rear, shafts, consts, base, step, n_lat, t_drag, t_max, f_ice, i_lo, i_hi,
+                                    veh.isg is not None))
+    else:
+        erad = (rear.curve.lo, rear.curve.step, rear.curve.values)
+        given = (False, none2, none2, none3, none3)
+    lattice = (t_drag, t_max, i_lo, i_hi, q, d_isg, k_min, k_cnt, base, step)
+    table_kernels.envelope(out, rows, m, float(aux_w), f_ice, lattice, shafts, consts, erad, isg, given)
+
+
+def _isg_source(isg, front: _FrontShafts, k_min, d_isg, k_cnt, k_w, none1, none2):
+    """The ISG's part of :func:`~emsbench.optimal.table_kernels.envelope`: its power map, looked up there,
+    or (another machine model) its power on the ISG grid and at its two limits, computed here."""
+    if isg is None:
+        return (False, False, none1, none1, none2, front.w_isg, none2, none2)
+    table = isg.electrical_power_w
+    if isinstance(table, Map2D):
+        return (True, True, table.x, table.y, np.ascontiguousarray(table.z), front.w_isg, none2, none2)
+    grid = table_kernels.isg_grid(k_min, d_isg, k_cnt, front.i_lo, front.i_hi, k_w)
+    valid = np.arange(k_w)[None, :] < k_cnt[:, None]
+    p_grid = np.where(valid, _machine_power_rows(isg, front.w_isg, grid), _INF)
+    p_limits = np.concatenate([_machine_power_rows(isg, front.w_isg, t[:, None]) for t in (front.i_lo, front.i_hi)],
+                              axis=1)
+    return (True, False, none1, none1, none2, front.w_isg, p_grid, np.ascontiguousarray(p_limits))
+
+
+def _exact_erad(rows, rear: _RearAxle, shafts, consts, base, step, n_lat, t_drag, t_max, f_ice, i_lo, i_hi, has_isg):
+    """The ERAD's torque closing the demand and its exact electrical power (+inf where it cannot close it), on
+    the crank-torque lattice (R, n_lat) and at the ISG's two limits (R, 2, n_ice)."""
+    ratio, gb_eff, spin, red_eff, tol_w = consts[:5]
+
+    def close(t_crank):
+        t_e, good = split_kernels.close_demand(np.ascontiguousarray(t_crank), *shafts, gb_eff, spin, red_eff, tol_w)
+        return rear.power_where(rows, t_e, good), t_e
+
+    lat_p, lat_t = close(base[:, None] + np.arange(n_lat)[None, :] * step[:, None])
+    n_rows, n_ice = rows.size, f_ice.size
+    lim_p, lim_t = np.zeros((n_rows, 2, n_ice)), np.zeros((n_rows, 2, n_ice))
+    if has_isg:
+        t_ice = t_drag[:, None] + (t_max - t_drag)[:, None] * f_ice[None, :]
+        for s, t_lim in enumerate((i_lo, i_hi)):
+            lim_p[:, s], lim_t[:, s] = close(t_ice + ratio * t_lim[:, None])
+    return lat_p, lat_t, lim_p, lim_t
 
 
 def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_regen: int = 41,
@@ -361,19 +370,19 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
         front = _FrontShafts.of(p, m, rows)
         if md.gear == 0:
             t_ice, t_isg, p_elec, t_e, good = _idle_charge_candidates(front, md, rear, p_req, k)
+            if t_e is not None:
+                te[rows, m] = t_e
+            ti[rows, m] = t_ice
+            ts[rows, m] = t_isg
+            pb[rows, m] = aux + np.where(good, p_elec, 0.0)
+            ok[rows, m] = good
         elif not md.erad_on or erad_torque_logic:
-            t_ice, t_isg, p_elec, t_e, good = _engine_in_gear_candidates(front, md, rear, p_req, n_ice)
+            _engine_in_gear_candidates(front, md, rear, p_req, n_ice, aux, (pb, ti, ts, te, ok))
         else:  # scenario 4: 2-D grid over (engine, ISG); the ERAD closes the demand
-            t_ice, t_isg, p_elec, t_e, good = _three_actuator_envelope(p, rows, m, front, rear, p_req, n_ice, n_isg,
-                                                                       p_batt_min_w - aux)
-        if t_e is not None:
-            te[rows, m] = t_e
-        ti[rows, m] = t_ice
-        ts[rows, m] = t_isg
+            _three_actuator_envelope(p, rows, m, front, rear, p_req, n_ice, n_isg, p_batt_min_w - aux, aux,
+                                     (pb, ti, ts, te, ok))
         if md.ice_on:
-            pf[rows, m] = _fuel_power_w(veh.engine, front.w_c, t_ice, lhv_jpg)
-        pb[rows, m] = aux + np.where(good, p_elec, 0.0)
-        ok[rows, m] = good
+            _fuel_power_w(veh.engine, front.w_c, rows, m, ti, pf, lhv_jpg)
 
     return SplitTable(pb, pf, ti, ts, te, ok)
 
@@ -510,12 +519,16 @@ def _idle_charge_candidates(front: _FrontShafts, md, rear: _RearAxle | None, p_r
     return t_ice, t_isg, p_elec, t_e_out, good
 
 
-def _engine_in_gear_candidates(front: _FrontShafts, md, rear: _RearAxle | None, p_req, n_ice: int):
-    """Scenario 2 (ERAD off), or scenario 4 with the ERAD torque set by logic (thesis 6.1.1).
+def _engine_in_gear_candidates(front: _FrontShafts, md, rear: _RearAxle | None, p_req, n_ice: int, aux_w, out):
+    """Scenario 2 (ERAD off), or scenario 4 with the ERAD torque set by logic (thesis 6.1.1), written into ``out``.
 
     A 1-D grid over engine torque plus the ISG-idle candidate; the ISG meets
     the front demand exactly, or regenerates as far as it can while braking.
-    Returns (t_ice, t_isg, machine power, ERAD torque or None, feasible), (R, n_ice + 1).
+    The per-interval quantities are found here, the (R, n_ice + 1)
+    candidates by :func:`~emsbench.optimal.table_kernels.in_gear`, which
+    writes (p_batt, t_ice, t_isg, t_erad, feasible) of the mode into the
+    table's arrays ``out``; an ISG that is not a power map is looked up here
+    at the ISG torques written.
     """
     veh, rows = front.vehicle, front.rows
     r = veh.isg_ratio
@@ -524,6 +537,8 @@ def _engine_in_gear_candidates(front: _FrontShafts, md, rear: _RearAxle | None, 
     t_drag, t_max, i_lo, i_hi = front.t_drag, front.t_max, front.i_lo, front.i_hi
     logic_rear = md.erad_on
     p_front_req = p_req
+    none1 = np.empty(0)
+    rear_e = (False, np.empty(0, dtype=bool), none1, none1)
     if logic_rear:
         # ERAD torque by logic: the front axle gives all it can up to the engine's limit,
         # the ERAD the rest; while braking the ERAD regenerates first
@@ -536,12 +551,12 @@ def _engine_in_gear_candidates(front: _FrontShafts, md, rear: _RearAxle | None, 
         p_rear = np.where(braking, p_rear_brk, p_req - np.minimum(p_req, p_front_cap))
         t_e_fixed, ok_e = rear.torque_for(rows, p_rear, np.zeros_like(braking))
         p_front_req = p_req - np.where(braking, p_rear_brk, p_rear)
+        rear_e = (True, ok_e, np.asarray(rear.power(rows, t_e_fixed), dtype=float), t_e_fixed)
     # gearbox input torque that meets the front demand
     t_crank_req = comp.crank_torque_for_front_power_nm(veh.gearbox, p_front_req, w_gb, tau_c, pj_gb)
     # crank torque that passes no power to the front wheels (its inertia alone)
     t_crank_zero = comp.crank_torque_for_front_power_nm(veh.gearbox, np.zeros_like(p_front_req), w_gb,
                                                         tau_c, pj_gb)
-    t_ice = _linspace_rows(t_drag, t_max, n_ice)
     # a slipping launch element passes no negative torque: where the decelerating gearbox
     # input alone pushes more than the (small, positive) demand to the wheels, the element
     # passes nothing and the brakes take the surplus, as while braking
@@ -550,30 +565,18 @@ def _engine_in_gear_candidates(front: _FrontShafts, md, rear: _RearAxle | None, 
     # extra candidate: ISG idle (engine alone), where the engine can do it
     t_alone = np.clip(np.where(braking, np.maximum(t_crank_req, t_drag), t_crank_req), t_drag, t_max)
     t_alone = np.where(surplus, np.clip(tau_c, t_drag, t_max), t_alone)
-    t_ice = np.concatenate((t_ice, t_alone[:, None]), axis=1)
-    if veh.isg is not None:
-        t_isg_need = (t_crank_req[:, None] - t_ice) / r
-        # braking: regenerate as much as the ISG can, the brakes take the rest
-        t_isg_brk = np.clip(t_isg_need, i_lo[:, None],
-                            np.minimum((t_crank_zero[:, None] - t_ice) / r, i_hi[:, None]))
-        t_isg = np.where(braking[:, None], t_isg_brk, t_isg_need)
-        t_isg = np.where(slip[:, None] & (braking | surplus)[:, None], (tau_c[:, None] - t_ice) / r, t_isg)
-    else:
-        t_isg = np.zeros_like(t_ice)
-    t_crank = t_ice + r * t_isg
-    good = (t_isg >= i_lo[:, None] - 1e-9) & (t_isg <= i_hi[:, None] + 1e-9)
-    good &= np.where(slip[:, None], t_crank - tau_c[:, None] >= -1e-9, True)
-    pfw = front.power((-1, 1), t_crank)
-    pfr = p_front_req[:, None]
-    tol = _TOL_W
-    good &= np.where(braking[:, None], (pfw >= pfr - tol) & (pfw <= tol),
-                     np.where(surplus[:, None],
-                              (pfw >= pfr - tol) & (pfw <= pfr + p_release[:, None] + tol),
-                              np.abs(pfw - pfr) <= tol + 1e-7 * np.abs(pfr)))
-    p_elec = front.isg_power(np.clip(t_isg, i_lo[:, None], i_hi[:, None]))
-    t_e_out = None
-    if logic_rear:
-        good &= ok_e[:, None]
-        p_elec = p_elec + rear.power(rows, t_e_fixed)[:, None]
-        t_e_out = t_e_fixed[:, None]
-    return t_ice, t_isg, p_elec, t_e_out, good
+    table = veh.isg.electrical_power_w if veh.isg is not None else None
+    is_map = isinstance(table, Map2D)
+    isg = ((True, True, table.x, table.y, np.ascontiguousarray(table.z), front.w_isg) if is_map
+           else (veh.isg is not None, False, none1, none1, np.empty((0, 0)), front.w_isg))
+    shafts = (t_drag, t_max, i_lo, i_hi, t_crank_req, t_crank_zero, t_alone, np.asarray(p_front_req, dtype=float),
+              p_release, tau_c, w_gb, pj_gb, braking, slip, surplus)
+    consts = (float(r), float(veh.gearbox.efficiency), float(veh.gearbox.spin_loss_nm), _TOL_W)
+    m = md.index
+    table_kernels.in_gear(out, rows, m, float(aux_w), np.linspace(0.0, 1.0, n_ice), shafts, consts, isg, rear_e)
+    if veh.isg is not None and not is_map:  # another ISG model: its power at the torques written
+        pb, ts, ok = out[0], out[2], out[4]
+        p_elec = front.isg_power(np.clip(ts[rows, m], i_lo[:, None], i_hi[:, None]))
+        if logic_rear:
+            p_elec = p_elec + rear_e[2][:, None]
+        pb[rows, m] = aux_w + np.where(ok[rows, m], p_elec, 0.0)
