@@ -73,12 +73,26 @@ class BenchCase:
     targets: dict = field(default_factory=dict)  # e.g. {"median_s": 1.0, "step_median_s": 0.02, "peak_mib": 1024}
     repeat: int | None = None  # fixed number of timed runs for a long case (default: the command's --repeat)
     evaluate: bool = False  # time solve plus the evaluator's judgement (a forward simulation's full cost)
+    fastsim: bool = False  # report the ratio to FASTSim on the same cycle without a target (an informative case)
 
     @property
     def label(self) -> str:
-        points = self.options.get("soc_points", 1001)
-        return (f"{self.strategy}/{self.cycle}" + ("" if self.vehicle == "spa_t8" else f"/{self.vehicle}")
-                + ("" if points == 1001 else f"@{points}"))
+        return case_label(self.strategy, self.cycle, self.vehicle, self.options.get("soc_points", 1001),
+                          _split_grid(self.options))
+
+
+def _split_grid(options: dict) -> str | None:
+    """``n_ice x n_isg`` where a case sets the power split's grid (else None: the default 41 x 41)."""
+    if "n_ice_torque" not in options and "n_isg_torque" not in options:
+        return None
+    return f"{options.get('n_ice_torque', 41)}x{options.get('n_isg_torque', 41)}"
+
+
+def case_label(strategy: str, cycle: str, vehicle: str = "spa_t8", soc_points: int = 1001,
+               split_grid: str | None = None) -> str:
+    """``strategy/cycle[/vehicle][@points][:split<n>x<m>]``: a case's name in the bench's table and for ``--case``."""
+    return (f"{strategy}/{cycle}" + ("" if vehicle == "spa_t8" else f"/{vehicle}")
+            + ("" if soc_points == 1001 else f"@{soc_points}") + (f":split{split_grid}" if split_grid else ""))
 
 
 #: The fixed set; later strategies append their own cases.
@@ -98,6 +112,9 @@ BENCH_CASES: list[BenchCase] = [
     # forward strategies, solve + evaluate, against FASTSim's forward simulation of the same cycle
     *(BenchCase(s, c, evaluate=True, targets={"ratio_to_fastsim": 1.0})
       for s in ("baseline_cdcs", "aecms", "ddp_ecms_replay") for c in ("udds", "hwfet")),
+    # informative: aecms on a coarser power split (other decisions, so no target): what the ratio costs in fuel
+    *(BenchCase("aecms", c, options={"n_ice_torque": 11, "n_isg_torque": 11}, evaluate=True, fastsim=True)
+      for c in ("udds", "hwfet")),
 ]
 
 #: FASTSim's comparison: its vehicle and, per emsbench cycle, its own file of that cycle.
@@ -162,6 +179,10 @@ def run_case(case: BenchCase, repeat: int = 5) -> dict[str, Any]:
     }
     if "soc_points" in decisions.info:
         record["soc_points"] = int(decisions.info["soc_points"])
+    if _split_grid(case.options):
+        record["split_grid"] = _split_grid(case.options)
+    if case.fastsim:
+        record["compare_fastsim"] = True
     for key, limit in case.targets.items():
         record[f"target_{key}"] = limit
         if key in record:
@@ -202,10 +223,11 @@ def run_fastsim(cycles, repeat: int = FASTSIM_REPEAT) -> list[dict[str, Any]]:
 
 
 def attach_fastsim_ratios(records: list[dict[str, Any]], fastsim_records: list[dict[str, Any]]) -> None:
-    """Set ``ratio_to_fastsim`` (median over FASTSim's median on the same cycle) on the records that target it."""
+    """Set ``ratio_to_fastsim`` (median over FASTSim's median on the same cycle) on the records that target it
+    or ask for it (``compare_fastsim``); ``meets_ratio_to_fastsim`` only where there is a target."""
     ref = {r["cycle"]: r for r in fastsim_records}
     for r in records:
-        if "target_ratio_to_fastsim" not in r:
+        if "target_ratio_to_fastsim" not in r and not r.get("compare_fastsim"):
             continue
         f = ref.get(r["cycle"])
         if f is None or "median_s" not in f:
@@ -215,14 +237,15 @@ def attach_fastsim_ratios(records: list[dict[str, Any]], fastsim_records: list[d
             continue
         r["fastsim_median_s"] = f["median_s"]
         r["ratio_to_fastsim"] = r["median_s"] / f["median_s"]
-        r["meets_ratio_to_fastsim"] = bool(r["ratio_to_fastsim"] <= r["target_ratio_to_fastsim"])
+        if "target_ratio_to_fastsim" in r:
+            r["meets_ratio_to_fastsim"] = bool(r["ratio_to_fastsim"] <= r["target_ratio_to_fastsim"])
 
 
 def run_bench(cases: list[BenchCase] | None = None, repeat: int = 5, progress=None) -> list[dict[str, Any]]:
     """Run every case (default: :data:`BENCH_CASES`); FASTSim's records follow where a case compares with it."""
     records = []
     cases = cases if cases is not None else BENCH_CASES
-    fastsim_cycles = list(dict.fromkeys(c.cycle for c in cases if "ratio_to_fastsim" in c.targets))
+    fastsim_cycles = list(dict.fromkeys(c.cycle for c in cases if "ratio_to_fastsim" in c.targets or c.fastsim))
     fastsim_records = []
     if fastsim_cycles:
         if progress is not None:
@@ -294,13 +317,15 @@ def format_records(records: list[dict[str, Any]]) -> str:
             continue
         met = [k[len("meets_"):] + ("" if v else " MISSED") for k, v in r.items() if k.startswith("meets_")]
         step = r["step_median_s"]
-        case = (f"{r['strategy']}/{r['cycle']}" + ("" if r.get("vehicle", "spa_t8") == "spa_t8" else f"/{r['vehicle']}")
-                + ("" if r.get("soc_points", 1001) == 1001 else f"@{r['soc_points']}"))
+        case = case_label(r["strategy"], r["cycle"], r.get("vehicle", "spa_t8"), r.get("soc_points", 1001),
+                          r.get("split_grid"))
         if r.get("timed") == "solve+evaluate":
             case += " (+eval)"
         targets = ", ".join(f"{m} ok" if "MISSED" not in m else m for m in met)
         if r.get("ratio_to_fastsim") is not None:
             targets = f"{r['ratio_to_fastsim']:.2f} x FASTSim" + (f"; {targets}" if targets else "")
+        if r.get("compare_fastsim"):  # an informative case: its fuel beside the time it buys
+            targets += f"{'; ' if targets else ''}fuel {r['fuel_g']:.1f} g, no target"
         rows.append([case, str(r["intervals"]), f"{r['median_s']:.3f}",
                      "-" if step is None else f"{step * 1e3:.1f}", str(r["steps"]), f"{r['peak_mib']:.1f}",
                      r["status"], targets or "-"])

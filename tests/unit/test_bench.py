@@ -94,3 +94,16 @@ def test_each_case_is_first_solved_untimed_on_the_start_of_its_route(monkeypatch
     record = bench.run_case(bench.BenchCase("ddp_ecms", "nedc"), repeat=2)
     assert sizes[0] == round(bench.WARM_UP_S) < sizes[1] == record["intervals"] == 1180
     assert len(sizes) == 1 + 2 + 1  # warm-up, the timed runs, the traced run
+
+
+def test_an_informative_case_gets_its_fastsim_ratio_and_fuel_but_no_verdict():
+    from emsbench.bench import BENCH_CASES, attach_fastsim_ratios, format_records
+    coarse = [c for c in BENCH_CASES if c.fastsim]
+    assert {c.label for c in coarse} == {"aecms/udds:split11x11", "aecms/hwfet:split11x11"}
+    assert all(c.options == {"n_ice_torque": 11, "n_isg_torque": 11} and not c.targets for c in coarse)
+    rec = {"strategy": "aecms", "cycle": "udds", "median_s": 0.05, "compare_fastsim": True, "split_grid": "11x11",
+           "fuel_g": 523.25, "intervals": 1369, "step_median_s": None, "steps": 0, "peak_mib": 1.0, "status": "ok"}
+    attach_fastsim_ratios([rec], [{"kind": "fastsim", "cycle": "udds", "median_s": 0.04}])
+    assert rec["ratio_to_fastsim"] == 0.05 / 0.04 and "meets_ratio_to_fastsim" not in rec
+    line = next(x for x in format_records([rec]).splitlines() if x.startswith("aecms/udds:split11x11"))
+    assert "1.25 x FASTSim" in line and "fuel 523.2 g, no target" in line and "MISSED" not in line
