@@ -20,47 +20,9 @@ import math
 
 import numpy as np
 
-from emsbench.kernels import _jit, battery_power_limits, np_minimum
+from emsbench.kernels import _jit, battery_power_limits, cell_value, grid_cell, np_minimum
 
 _INF = np.inf
-
-
-@_jit
-def grid_cell(pos, n_points):
-    """The grid cell ``j`` and the fraction ``f`` of a query at grid position ``pos = (x - s0) / h`` in
-    :func:`emsbench.kernels.value_interp`: ``pos`` 0 where not >= 0, ``j = min(int(pos), n - 2)``,
-    ``f = pos - j``."""
-    if not pos >= 0.0:
-        pos = 0.0
-    j = int(pos)
-    if j > n_points - 2:  # noqa: PLR1730 (value_interp's order)
-        j = n_points - 2
-    return j, pos - j
-
-
-@_jit
-def cell_value(lo, hi, f, j, xq, bc, vbc, s0, h):
-    """The rest of :func:`emsbench.kernels.value_interp` from the cell's values ``lo``, ``hi`` and the column's
-    boundary (``bc``, ``vbc``): ``(hi - lo) f + lo``, and where that is not below +inf the boundary rule (from
-    the grid point, from the boundary point, or +inf).  Scalar arguments only: a call costs nothing."""
-    o = hi - lo
-    o *= f
-    o += lo
-    if o < _INF:
-        return o
-    s_lo = s0 + j * h
-    d = s_lo + h - bc
-    if d < 1e-300:  # noqa: PLR1730 (np.maximum keeps a NaN; max() would not)
-        d = 1e-300
-    g = (xq - bc) / d
-    from_b = vbc + g * (hi - vbc) if g > 0.0 else vbc
-    if math.isfinite(lo) and f <= 0.0:
-        res = lo
-    elif not math.isfinite(lo) and s_lo < bc and xq >= bc - 1e-12:
-        res = from_b
-    else:
-        res = _INF
-    return res if res < _INF else _INF  # noqa: FURB136 (NaN -> +inf)
 
 
 @_jit
