@@ -296,13 +296,7 @@ def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | No
     # the fixed point over the whole horizon, its sequential fallback and the last sweep, compiled: each
     # sweep evaluates the battery (charge, current, sync stretch) on every interval at its start SoC
     soc = np.full(n + 1, s0) if soc_guess is None else np.array(soc_guess, dtype=float)
-    curves = (bat.ocv_v, bat.r_discharge_ohm, bat.r_charge_ohm)
-    lens = np.array([c.x.size for c in curves], dtype=np.int64)
-    xs, ys = (np.zeros((3, int(lens.max()))) for _ in range(2))
-    for k, c in enumerate(curves):
-        xs[k, :c.x.size], ys[k, :c.x.size] = c.x, c.y
-    limits = np.array([bat.discharge_current_max_a, bat.voltage_min_v, bat.charge_current_max_a, bat.voltage_max_v,
-                       bat.discharge_power_max_w, bat.charge_power_max_w], dtype=float)
+    xs, ys, lens, limits = battery_arrays(bat)
     soc, charge, fail = powertrain_kernels.soc_trajectory(
         np.ascontiguousarray(p_base, dtype=float), has_sync, np.ascontiguousarray(t_sync, dtype=float),
         np.ascontiguousarray(e_sync, dtype=float), float(dt), float(s0), soc, float(q_as),
@@ -314,6 +308,20 @@ def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | No
     p_mean = p_base + p_sync * t_sync / dt
     return BatteryTrajectory(ice_start, erad_start, erad_stop, gear_shift, trans_fuel_g, e_ice_start, e_sync,
                              t_sync, p_base, soc, charge / dt, p_mean, chem, p_lo, p_hi, fail, prev, shaft_fuel_g)
+
+
+def battery_arrays(bat) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The battery for a compiled loop: x and y (3, L) of U_oc, R_dis and R_chg over SoC (``lens`` points
+    each, zero-padded) and its six limits (discharge current, minimum voltage, charge current, maximum
+    voltage, discharge and charge power), in the order of :func:`emsbench.kernels.battery_power_limits`."""
+    curves = (bat.ocv_v, bat.r_discharge_ohm, bat.r_charge_ohm)
+    lens = np.array([c.x.size for c in curves], dtype=np.int64)
+    xs, ys = (np.zeros((3, int(lens.max()))) for _ in range(2))
+    for k, c in enumerate(curves):
+        xs[k, :c.x.size], ys[k, :c.x.size] = c.x, c.y
+    limits = np.array([bat.discharge_current_max_a, bat.voltage_min_v, bat.charge_current_max_a, bat.voltage_max_v,
+                       bat.discharge_power_max_w, bat.charge_power_max_w], dtype=float)
+    return xs, ys, lens, limits
 
 
 class _Curve:
@@ -368,12 +376,11 @@ class ScalarBattery:
         """The curves and limits for a compiled loop (:mod:`emsbench.optimal.forward_kernels`): x, y and
         slopes (3, L) of U_oc, R_dis and R_chg (``lens`` points each), whether they share one axis, and
         the six limits of :meth:`power_limits_w`."""
-        curves = (self._ocv, self._r_d, self._r_c)
-        lens = np.array([len(c.x) for c in curves], dtype=np.int64)
-        xs, ys, slopes = (np.zeros((3, int(lens.max()))) for _ in range(3))
-        for k, c in enumerate(curves):
-            xs[k, :lens[k]], ys[k, :lens[k]], slopes[k, :lens[k] - 1] = c.x, c.y, c.slope
-        return xs, ys, slopes, lens, bool(self._shared_axis), np.array(self._limits, dtype=float)
+        xs, ys, lens, limits = battery_arrays(self.battery)
+        slopes = np.zeros_like(xs)
+        for k, c in enumerate((self._ocv, self._r_d, self._r_c)):
+            slopes[k, :lens[k] - 1] = c.slope
+        return xs, ys, slopes, lens, bool(self._shared_axis), limits
 
     def state(self, soc: float) -> tuple[float, float, float]:
         """Open-circuit voltage [V], discharge and charge resistance [ohm] at ``soc``."""

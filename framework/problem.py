@@ -412,15 +412,10 @@ class Problem:
         i = np.asarray(interval)
         e = self.ice_start * self.vehicle.transitions.ice_start_energy_j
         flat = kernels.transition_battery_energy(
-            np.ascontiguousarray(e, dtype=float), *(self._as_float(x) for x in (self.erad_start, self.erad_stop)),
+            *(np.ascontiguousarray(x, dtype=float) for x in (e, self.erad_start, self.erad_stop)),  # flags as 1.0/0.0
             *(np.ascontiguousarray(x[i].ravel(), dtype=float) for x in (self.erad_start_energy_j,
                                                                         self.erad_stop_energy_j)))
         return flat.reshape(i.shape + e.shape)
-
-    @staticmethod
-    def _as_float(flags: np.ndarray) -> np.ndarray:
-        """Boolean (M, M) flags as numpy multiplies them: 1.0 and 0.0."""
-        return np.ascontiguousarray(flags, dtype=float)
 
     def max_wheel_power_w(self) -> np.ndarray:
         """Largest wheel power [W] each mode can deliver, (N, M), from torque limits alone.
