@@ -10,20 +10,7 @@ imported on first use, so that ``import emsbench`` (which every plugin does
 for ``hookimpl``) stays light.
 """
 
-from importlib.metadata import PackageNotFoundError
-from importlib.metadata import version as _version
-
-import pluggy
-
 PROJECT_NAME = "emsbench"
-
-try:
-    __version__ = _version(PROJECT_NAME)
-except PackageNotFoundError:  # running from a source tree that is not installed
-    __version__ = "0+unknown"
-
-hookspec = pluggy.HookspecMarker(PROJECT_NAME)
-hookimpl = pluggy.HookimplMarker(PROJECT_NAME)
 
 _API = {"solve": "emsbench.api", "run_study": "emsbench.api", "open_results": "emsbench.api",
         "InputError": "emsbench.errors", "EmsbenchError": "emsbench.errors", "InfeasibleError": "emsbench.errors"}
@@ -32,8 +19,32 @@ __all__ = ["EmsbenchError", "InfeasibleError", "InputError", "PROJECT_NAME", "__
            "open_results", "run_study", "solve"]
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version(PROJECT_NAME)
+    except PackageNotFoundError:  # running from a source tree that is not installed
+        return "0+unknown"
+
+
+def _marker(kind: str):
+    import pluggy
+
+    return getattr(pluggy, kind)(PROJECT_NAME)
+
+
+#: names made when first used, so that ``import emsbench`` imports nothing (the command line is then
+#: ready for Ctrl-C almost at once, see ``emsbench.__main__``)
+_MADE = {"__version__": _version, "hookspec": lambda: _marker("HookspecMarker"),
+         "hookimpl": lambda: _marker("HookimplMarker")}
+
+
 def __getattr__(name: str):
     """The API's names, imported when first used (PEP 562)."""
+    if name in _MADE:
+        value = globals()[name] = _MADE[name]()
+        return value
     if name in _API:
         from importlib import import_module
 
@@ -44,4 +55,4 @@ def __getattr__(name: str):
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_API))
+    return sorted(set(globals()) | set(_API) | set(_MADE))

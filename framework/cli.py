@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
 import textwrap
 import traceback
@@ -496,9 +497,17 @@ SHUTDOWN_GRACE_S = 3.0
 def entry() -> None:
     """The ``emsbench`` program (console script and ``python -m emsbench``): :func:`main`, then exit.
 
-    After Ctrl-C the exit code is 130 however the interrupt landed.
+    After Ctrl-C the exit code is 130 however the interrupt landed; once :func:`main` has returned, the
+    work is over and a Ctrl-C changes nothing (the program ends with main's code).
     """
-    code = main()
+    code = 130
+    try:
+        code = main()
+        # the interpreter's shutdown takes a second or more; a Ctrl-C then would raise in an exit handler
+        # (a traceback) or, late in the shutdown, end the process by SIGINT with no message
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except KeyboardInterrupt:  # landed as main returned: `code` is main's if it had returned
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
     if code == 130:
         # a Ctrl-C that landed inside code an extension ran through the C API (e.g. during an import)
         # leaves CPython's "unhandled KeyboardInterrupt" flag set although it was handled, and the

@@ -188,3 +188,51 @@ def test_after_ctrl_c_the_pools_teardown_on_a_closed_pipe_prints_nothing():
     """)
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 130 and proc.stderr == "", proc.stderr
+
+
+@pytest.mark.parametrize("code", [0, 1, 2, 130])
+def test_a_ctrl_c_during_the_interpreters_exit_changes_nothing(code):
+    """Once the command has returned, the work is over: a Ctrl-C during the interpreter's shutdown (a second
+    or more after a study) neither prints a traceback from an exit handler nor ends the process by SIGINT
+    (seen in test_ctrl_c_at_random_moments: exit -2 with no line after the study had printed its table)."""
+    script = textwrap.dedent(f"""
+        import atexit, os, signal, time
+        from emsbench import cli
+
+        def ctrl_c_at_exit():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.2)  # the signal is delivered while the exit handlers run
+
+        atexit.register(ctrl_c_at_exit)
+        cli.main = lambda argv=None: {code}
+        cli.entry()
+    """)
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == code and proc.stderr == "", proc.stderr
+
+
+def test_a_ctrl_c_while_the_command_line_is_imported_is_one_line_and_130():
+    """The program's first moments: a Ctrl-C while ``emsbench.cli`` and what it imports are loaded ends with
+    130 and the one line, as during a command (the entry point imports the command line itself)."""
+    script = textwrap.dedent("""
+        import sys
+
+        class CtrlC:
+            def find_spec(self, name, path=None, target=None):
+                if name == "emsbench.cli":
+                    raise KeyboardInterrupt
+
+        sys.meta_path.insert(0, CtrlC())
+        from emsbench.__main__ import run
+        run()
+    """)
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 130 and proc.stderr == "emsbench: interrupted\n", proc.stderr
+
+
+def test_the_installed_program_enters_through_the_guarded_entry_point():
+    """The ``emsbench`` script and ``python -m emsbench`` both start with :func:`emsbench.__main__.run`."""
+    from importlib.metadata import entry_points
+
+    (script,) = [e for e in entry_points(group="console_scripts") if e.name == "emsbench"]
+    assert script.value == "emsbench.__main__:run"
