@@ -10,10 +10,14 @@ import sys
 
 def run() -> None:
     """Import the command line and run it (:func:`emsbench.cli.entry`)."""
+    from emsbench import interrupts
+
+    interrupts.install()
     try:
         from emsbench.cli import entry
     except KeyboardInterrupt:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # ending now: a second Ctrl-C changes nothing
+        interrupts.acknowledge()
         print("emsbench: interrupted", file=sys.stderr, flush=True)
         sys.exit(130)
     entry()

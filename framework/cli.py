@@ -500,6 +500,9 @@ def entry() -> None:
     After Ctrl-C the exit code is 130 however the interrupt landed; once :func:`main` has returned, the
     work is over and a Ctrl-C changes nothing (the program ends with main's code).
     """
+    from emsbench import interrupts
+
+    interrupts.install()  # a Ctrl-C is raised again until it is taken (emsbench.interrupts)
     code = 130
     try:
         code = main()
@@ -508,6 +511,7 @@ def entry() -> None:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
     except KeyboardInterrupt:  # landed as main returned: `code` is main's if it had returned
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+    interrupts.acknowledge()
     if code == 130:
         # a Ctrl-C that landed inside code an extension ran through the C API (e.g. during an import)
         # leaves CPython's "unhandled KeyboardInterrupt" flag set although it was handled, and the
@@ -587,6 +591,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"{PROJECT_NAME}: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as exc:  # one line, whatever was running (a study adds what it saved)
+        from emsbench import interrupts
+
+        interrupts.acknowledge()
         detail = " ".join(str(exc).split())
         print(f"{PROJECT_NAME}: interrupted" + (f"; {detail}" if detail else ""), file=sys.stderr, flush=True)
         return 130

@@ -25,6 +25,8 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from multiprocessing import get_context
 from typing import Any, TypeVar
 
+from emsbench import interrupts
+
 T = TypeVar("T")
 
 
@@ -91,10 +93,10 @@ class LocalExecutor:
         pool = ProcessPoolExecutor(max_workers=min(self.workers, len(tasks)),
                                    mp_context=get_context(self.start_method),
                                    initializer=_ignore_sigint, initargs=(os.getpid(),))
-        futures = {pool.submit(fn, t): t for t in tasks}
-        pending = set(futures)
         finished = False
         try:
+            futures = {pool.submit(fn, t): t for t in tasks}  # the first submit starts the workers
+            pending = set(futures)
             while pending:
                 done, pending = wait(pending, return_when=FIRST_COMPLETED)
                 for fut in done:
@@ -105,6 +107,7 @@ class LocalExecutor:
             if finished:
                 pool.shutdown(wait=True)
             else:
+                interrupts.acknowledge()  # a Ctrl-C that stopped the runs is taken: the clean-up is not cut short
                 # stop the workers first and let the pool mark what is left as broken; cancelling the
                 # futures first makes the pool's own thread fail on them (InvalidStateError on stderr)
                 _terminate(pool)
@@ -198,6 +201,7 @@ class DaskExecutor:
                 fut.release()
                 yield task, outcome
         finally:
+            interrupts.acknowledge()
             try:
                 client.cancel(futures)
             except Exception:  # noqa: BLE001 - the client may already be closing

@@ -13,7 +13,7 @@ import sys
 import traceback
 from pathlib import Path
 
-from emsbench import __version__
+from emsbench import __version__, interrupts
 from emsbench.errors import EmsbenchError
 from emsbench.executors import LocalExecutor
 from emsbench.results import RunResult, check_output_dir, write_run
@@ -105,6 +105,7 @@ def run_study(study: Study, out_dir: str | os.PathLike | None = None, *, executo
                     bar.set_postfix_str(f"failed={n_failed}", refresh=False)
                     bar.update(1)
     except KeyboardInterrupt:
+        interrupts.acknowledge()
         if bar is not None:
             bar.close()
             bar = None

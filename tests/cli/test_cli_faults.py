@@ -236,3 +236,30 @@ def test_the_installed_program_enters_through_the_guarded_entry_point():
 
     (script,) = [e for e in entry_points(group="console_scripts") if e.name == "emsbench"]
     assert script.value == "emsbench.__main__:run"
+
+
+def test_a_ctrl_c_that_c_code_swallows_is_raised_again():
+    """Some extension modules clear the error of code they call back (while they are imported, say), and the
+    KeyboardInterrupt raised there is lost: the program went on (a study ran to its end after a Ctrl-C in its
+    first seconds).  The command line raises it again until it is taken: exit 130, one line, within seconds."""
+    script = textwrap.dedent("""
+        import os, signal, sys, time
+        from emsbench import cli
+
+        def swallowing_command(args):
+            try:
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.5)
+            except KeyboardInterrupt:
+                pass  # as C code that clears the error
+            time.sleep(30)  # the command goes on
+            return 0
+
+        cli.cmd_list = swallowing_command
+        sys.argv = ["emsbench", "list"]
+        cli.entry()
+    """)
+    started = time.monotonic()
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 130 and proc.stderr == "emsbench: interrupted\n", proc.stderr
+    assert time.monotonic() - started < 20

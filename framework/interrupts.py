@@ -1,0 +1,59 @@
+"""A Ctrl-C that is never lost: the command line's SIGINT handler raises ``KeyboardInterrupt`` again until
+the program has taken it.
+
+Python raises ``KeyboardInterrupt`` wherever the main thread is when the signal arrives.  Where that is
+inside C code that calls back into Python and then clears the error (some extension modules do this
+while they are imported, or while they look for optional parts), the exception is gone and the program
+goes on as if nothing had been pressed (seen as a study that ran on after a Ctrl-C during its start).
+So after a Ctrl-C the handler that :func:`install` sets (``emsbench.cli.entry`` does) interrupts the main
+thread again every :data:`REPEAT_S` seconds until code that handles the interrupt calls
+:func:`acknowledge`: the study runner, the executors' clean-up, the command line's own handler.
+
+Library use (``emsbench.solve``, ``run_study``) installs nothing: Python's own handler stays, and
+:func:`acknowledge` does nothing.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+
+#: seconds between a Ctrl-C that no code has taken and the next KeyboardInterrupt
+REPEAT_S = 1.0
+
+_lock = threading.RLock()  # re-entrant: the handler runs in the main thread, also inside acknowledge()
+_waiting: threading.Event | None = None  # the Ctrl-C not yet taken; set when it is
+
+
+def install() -> None:
+    """Handle SIGINT in this process's main thread: KeyboardInterrupt, raised again until acknowledged."""
+    if getattr(signal.getsignal(signal.SIGINT), "emsbench_handler", False):
+        return
+    main = threading.main_thread().ident
+
+    def again(taken: threading.Event) -> None:
+        while not taken.wait(REPEAT_S):
+            with _lock:
+                if not taken.is_set():
+                    signal.pthread_kill(main, signal.SIGINT)
+
+    def handler(signum, frame) -> None:
+        global _waiting
+        with _lock:
+            if _waiting is None:
+                _waiting = threading.Event()
+                threading.Thread(target=again, args=(_waiting,), name="emsbench-ctrl-c", daemon=True).start()
+        raise KeyboardInterrupt
+
+    handler.emsbench_handler = True
+    signal.signal(signal.SIGINT, handler)
+
+
+def acknowledge() -> None:
+    """The interrupt has been taken: raise it no more (nothing to do where :func:`install` was not called,
+    or no Ctrl-C is waiting)."""
+    global _waiting
+    with _lock:
+        if _waiting is not None:
+            _waiting.set()
+            _waiting = None
