@@ -2,27 +2,29 @@
 
 Every hook specification states its exact signature in its docstring, and
 the call form of its ``register`` argument matches the registry method
-behind it; the README's plugin section shows every hook.
+behind it; the plugin page of the documentation shows every hook, and the toolkit tutorial's
+code is the example plugin's.
 """
 
 from __future__ import annotations
 
 import inspect
 import json
-import re
 
 import pytest
+from docs_pages import code_blocks, read_page
+from helpers import EXAMPLE_PLUGIN
 
 from emsbench import PROJECT_NAME, hookspecs, registry
-
-from helpers import EXAMPLE_PLUGIN, REPO_ROOT
 
 SPECS = {name: fn for name, fn in vars(hookspecs).items()
          if callable(fn) and hasattr(fn, f"{PROJECT_NAME}_spec")}
 REGISTRY_OF = {"register_strategies": registry.StrategyRegistry,
                "register_cycles": registry.CycleRegistry,
                "register_vehicles": registry.VehicleRegistry}
-README = REPO_ROOT / "README.md"
+#: the pages these tests read (they fail if a page is missing)
+PLUGIN_PAGE = "docs/extending/plugins.md"
+TOOLKIT_PAGE = "docs/extending/toolkit.md"
 
 
 def _call_form(method) -> str:
@@ -61,25 +63,17 @@ def test_hookspec_bodies_are_docstring_only(name):
     assert body.strip() == "", f"{name} must have no code besides its docstring"
 
 
-def test_readme_plugin_section_shows_the_hooks():
-    text = README.read_text("utf-8") if README.is_file() else ""
-    match = re.search(r"^## Writing a plugin\s*$(.*?)(?=^## |\Z)", text, re.M | re.S)
-    if match is None:
-        pytest.skip("README.md has no '## Writing a plugin' section yet")
-    section = match.group(1)
-    missing = [name for name in SPECS if name not in section]
-    assert not missing, f"README's plugin section does not show: {', '.join(missing)}"
+def test_the_plugin_page_shows_the_hooks():
+    code = "\n".join(b.code for b in code_blocks(read_page(PLUGIN_PAGE), "python"))
+    missing = [name for name in SPECS if f"def {name}(register)" not in code]
+    assert not missing, f"{PLUGIN_PAGE}'s example does not implement: {', '.join(missing)}"
 
 
-def test_readme_toolkit_tutorial_is_the_example_plugins_code():
+def test_the_toolkit_tutorial_is_the_example_plugins_code():
     """The tutorial's strategies are the example plugin's, which the contract suite and
-    tests/cli/test_example_plugin.py run: every Python block of the section is in that file."""
-    text = README.read_text("utf-8")
-    match = re.search(r"^## A strategy of one's own: `emsbench.toolkit`\s*$(.*?)(?=^## |\Z)", text,
-                      re.MULTILINE | re.DOTALL)
-    assert match, "README has no section '## A strategy of one's own: `emsbench.toolkit`'"
-    blocks = re.findall(r"^```python\n(.*?)^```", match.group(1), re.MULTILINE | re.DOTALL)
+    tests/cli/test_example_plugin.py run: every Python block of the page is in that file."""
+    blocks = [b.code for b in code_blocks(read_page(TOOLKIT_PAGE), "python")]
     source = (EXAMPLE_PLUGIN / "emsbench_example_plugin.py").read_text("utf-8")
     assert any('name = "thermostat"' in b for b in blocks) and any('name = "feedback_ecms"' in b for b in blocks)
     for block in blocks:
-        assert block in source, f"README block not in the example plugin:\n{block[:300]}"
+        assert block in source, f"{TOOLKIT_PAGE} block not in the example plugin:\n{block[:300]}"

@@ -1,5 +1,5 @@
-"""The Python API (emsbench.solve, run_study, open_results): the README's example, run as written, gives the
-command line's numbers; bad input raises InputError with the command line's message."""
+"""The Python API (emsbench.solve, run_study, open_results): the example of docs/user/python.md, run as written,
+gives the command line's numbers; bad input raises InputError with the command line's message."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import xarray as xr
 import yaml
-from helpers import REPO_ROOT
+from docs_pages import code_blocks, read_page
 
 import emsbench
 from emsbench.results.tables import summary_table
@@ -19,10 +19,14 @@ from emsbench.results.tables import summary_table
 TIMING = {"solve_time_s"}
 
 
-def _readme_example() -> str:
-    text = (REPO_ROOT / "README.md").read_text()
-    section = text.split("\n## From Python\n", 1)[1]
-    return section.split("```python\n", 1)[1].split("```", 1)[0]
+#: the page whose first Python block is the API's example (the test fails if it is missing)
+PAGE = "docs/user/python.md"
+
+
+def _api_example() -> str:
+    blocks = code_blocks(read_page(PAGE), "python")
+    assert blocks and "emsbench.run_study(" in blocks[0].code, f"{PAGE}'s first python block is not the example"
+    return blocks[0].code
 
 
 def _cli(*args, cwd) -> subprocess.CompletedProcess:
@@ -32,13 +36,13 @@ def _cli(*args, cwd) -> subprocess.CompletedProcess:
 
 @pytest.fixture(scope="module")
 def example(tmp_path_factory):
-    """The README's code block, executed in a fresh folder; its variables."""
+    """The page's code block, executed in a fresh folder; its variables."""
     where = tmp_path_factory.mktemp("api")
     cwd = os.getcwd()
     os.chdir(where)
     try:
         namespace: dict = {}
-        exec(compile(_readme_example(), "README.md (From Python)", "exec"), namespace)
+        exec(compile(_api_example(), PAGE, "exec"), namespace)
     finally:
         os.chdir(cwd)
     namespace["where"] = where
@@ -57,7 +61,7 @@ def _same_metrics(a: xr.Dataset, b: xr.Dataset) -> list[str]:
     return bad
 
 
-def test_readme_solve_gives_the_command_lines_numbers(example, tmp_path):
+def test_the_examples_solve_gives_the_command_lines_numbers(example, tmp_path):
     proc = _cli("solve", "--strategy", "ddp_ecms", "--cycle", "nedc", "--vehicle", "spa_t8",
                 "--soc-initial", "0.5", "-o", str(tmp_path), cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
@@ -69,8 +73,8 @@ def test_readme_solve_gives_the_command_lines_numbers(example, tmp_path):
     assert example["soc"].dims == ("time",) and example["soc"].size == tree["timeseries/nedc"].sizes["time"]
 
 
-def test_readme_study_gives_the_command_lines_numbers(example, tmp_path):
-    code = _readme_example()
+def test_the_examples_study_gives_the_command_lines_numbers(example, tmp_path):
+    code = _api_example()
     spec = eval(code.split("emsbench.run_study(", 1)[1].split(", output=", 1)[0])  # the mapping, as written
     study = tmp_path / "api_example.yaml"
     study.write_text(yaml.safe_dump(spec))

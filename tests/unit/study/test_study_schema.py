@@ -12,6 +12,7 @@ import pytest
 from emsbench.errors import InputError
 from emsbench.study import StudyError, load_study
 
+from docs_pages import code_blocks, read_page, section
 from helpers import REPO_ROOT
 
 STUDIES = REPO_ROOT / "studies"
@@ -280,13 +281,15 @@ def test_validate_command(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
-def test_the_readme_example_validates(tmp_path):
-    readme = (REPO_ROOT / "README.md").read_text()
-    section = readme.split("\n## Studies\n", 1)[1]
-    example = section.split("```yaml\n", 1)[1].split("```", 1)[0]
+def test_the_documented_study_file_validates(tmp_path):
+    """The annotated study file of docs/user/studies.md (section "The file"); the test fails if it is missing."""
+    page = "docs/user/studies.md"
+    blocks = code_blocks(section(read_page(page), "The file", page), "yaml")
+    assert blocks, f"{page}, 'The file', has no yaml block"
+    example = blocks[0].code
     (tmp_path / "data").mkdir()
     (tmp_path / "data" / "hill.csv").write_text("time_s,speed_kmh\n0,0\n1,5\n2,10\n3,10\n")
-    study = load_study(write(tmp_path, example, "readme.yaml"))
+    study = load_study(write(tmp_path, example, "documented.yaml"))
     assert [s.label for s in study.strategies] == ["baseline", "eager", "ddp_ecms"]
     assert [c.label for c in study.cycles] == ["nedc", "wltc_class3b*3", "city_highway",
                                                "2*(udds+hwfet)", "hill", "nedc_uphill"]
