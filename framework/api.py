@@ -6,7 +6,7 @@ do what the command line does, with the same validation and the same
 messages: bad input raises :class:`emsbench.InputError` (a ``ValueError``)
 whose text is the line ``emsbench`` prints after ``error:``.
 
-Example (the README runs it in a test)::
+Example (docs/user/python.md has a longer one, run by a test)::
 
     import emsbench
 

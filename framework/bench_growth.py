@@ -32,7 +32,7 @@ from typing import Any
 
 from emsbench.text import format_table
 
-#: Route multiples of the README's table.
+#: Route multiples of the growth table (docs/performance.md).
 DEFAULT_MULTIPLES = (1, 2, 4, 8)
 #: The strategies and their options.
 STRATEGIES: dict[str, dict] = {"ddp_ecms": {}, "global_dp": {"soc_points": 1001, "refine": 0}}

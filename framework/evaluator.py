@@ -6,7 +6,7 @@ scenario's initial SoC with the SoC-dependent battery, checks every
 constraint, charges the transition costs (thesis 5.4) and returns the
 time series, the metrics and an energy ledger that closes.
 
-Conventions per interval i (DESIGN.md, Results):
+Conventions per interval i (docs/developer/design.md, Results):
 ``p_req_w = p_wheel_front_w + p_wheel_rear_w + p_brake_w``;
 ``fuel_g = sum(fuel_rate_gps) * dt`` (transition fuel spread over its
 interval); ``soc[i+1] = soc[i] - i_batt_a[i] * dt / capacity`` where
@@ -27,7 +27,7 @@ from emsbench.problem import Problem
 from emsbench.strategy import USABLE_STATUSES, Decisions, Status
 from emsbench.vehicle.modes import erad_kinetic_energy_j
 
-#: Units and long names of the time-series variables (DESIGN.md, Results).
+#: Units and long names of the time-series variables (docs/developer/design.md, Results).
 TIMESERIES_VARIABLES: dict[str, tuple[str, str]] = {
     "speed_mps": ("m/s", "vehicle speed, interval mean"),
     "p_req_w": ("W", "wheel power demand of the engaged mode"),
@@ -88,7 +88,7 @@ class Evaluation:
 
 
 def equivalent_fuel_g(fuel_g: float, soc_final: float, soc_target: float, vehicle, lam: float) -> float:
-    """Fuel corrected for the final-SoC deviation from the target [g] (DESIGN.md, Results).
+    """Fuel corrected for the final-SoC deviation from the target [g] (docs/developer/design.md, Results).
 
     ``fuel_g + lam (soc_target - soc_final) Q U_oc(mean SoC) / LHV``: the
     battery energy by which the run ends off its target, priced with the
@@ -236,7 +236,7 @@ def energy_ledger(problem: Problem, op: OperatingPoint, bt: BatteryTrajectory, f
 
 def run_metrics(problem: Problem, bt: BatteryTrajectory, ledger: dict[str, float], fuel_g: float, costate,
                 equivalence_factor: float | None = None) -> dict[str, float]:
-    """The run's metrics (DESIGN.md, Results): fuel, equivalent fuel, SoC, counts, distance."""
+    """The run's metrics (docs/developer/design.md, Results): fuel, equivalent fuel, SoC, counts, distance."""
     p, veh = problem, problem.vehicle
     dt, soc = p.dt_s, bt.soc
     distance_km = float(np.sum(p.speed_mps) * dt / 1000.0)

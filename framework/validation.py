@@ -2,7 +2,7 @@
 
 ``python -m emsbench.validation [VEHICLE]`` runs ``baseline_cdcs`` on the
 validation cycles and prints the model's figures next to the published
-targets (DESIGN: the README table "Validation against the real car").
+targets (the table of docs/validation/real-car.md).
 
 * charge-sustaining fuel economy on FTP-75 and HWFET, SoC-corrected with the
   vehicle's default equivalence factor, against the EPA unadjusted

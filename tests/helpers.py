@@ -12,7 +12,7 @@ def make_problem(vehicle, cycle_name="nedc", soc0=0.5, socf=None, dt=1.0, **wind
     return Problem(resample(cyc, dt), vehicle, Scenario(soc0, soc0 if socf is None else socf, **window))
 
 
-#: The repository's root (README.md, studies/) and the example third-party distribution.
+#: The repository's root (README.md, docs/, studies/) and the example third-party distribution.
 REPO_ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE_PLUGIN = Path(__file__).resolve().parent / "example_plugin"
 

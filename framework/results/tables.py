@@ -1,6 +1,6 @@
 """Comparison tables of a results tree, in the layouts of the thesis.
 
-Both are reductions of the root dataset of ``results.nc`` (DESIGN.md,
+Both are reductions of the root dataset of ``results.nc`` (docs/developer/design.md,
 Results), so they can be rebuilt from the file alone:
 
 ``ratios`` (thesis Tables 7.1-7.6)

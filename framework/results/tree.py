@@ -1,6 +1,6 @@
 """The results tree: one xarray DataTree per study (or solve), NetCDF on disk, provenance, metric tables.
 
-Layout (DESIGN.md, Results): the root dataset holds one variable per metric
+Layout (docs/developer/design.md, Results): the root dataset holds one variable per metric
 with dims (strategy, cycle, scenario) plus one dim per swept parameter; the
 group ``/timeseries/<cycle>`` holds the evaluated time series with dims
 (strategy, scenario[, sweeps], time).  Inputs and versions are root
@@ -179,7 +179,7 @@ class _Positions:
 def build_tree(results: Sequence[RunResult], *, reference_strategy: str | None = None,
                attrs: dict[str, Any] | None = None, timeseries: bool = True,
                internals: bool = False, optimum: str | None = None) -> xr.DataTree:
-    """Assemble run results into the DataTree of DESIGN.md.
+    """Assemble run results into the DataTree of docs/developer/design.md, Results.
 
     ``delta_soc0_pct`` is computed against ``reference_strategy`` (default:
     the first strategy) for the same cycle, scenario and sweep point.

@@ -1,4 +1,4 @@
-"""End to end: `emsbench solve` writes results.nc in the schema of DESIGN.md."""
+"""End to end: `emsbench solve` writes results.nc in the schema of docs/developer/design.md (Results)."""
 
 import subprocess
 import sys

@@ -5,7 +5,7 @@ Provides the strategies ``late_sustain``, ``thermostat`` and
 composition through the registry: it asks emsbench for the built-in
 ``baseline_cdcs`` strategy by name instead of importing another plugin's
 module.  ``thermostat`` and ``feedback_ecms`` are strategies of one's own,
-written from scratch with :mod:`emsbench.toolkit` (the README's tutorial
+written from scratch with :mod:`emsbench.toolkit` (the documentation's tutorial
 shows their code).
 """
 

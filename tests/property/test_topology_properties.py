@@ -49,7 +49,7 @@ def test_split_decisions_meet_demand_and_close_the_ledger(topology, start, lam):
     supplied = ev.ledger["fuel_j"] + abs(ev.ledger["battery_chemical_j"])
     assert abs(ev.ledger["residual_j"]) <= 1e-6 * supplied + 1e-3
     # K0 open: the engine stands still (its fuel, torque and speed are zero; a transition's fuel for the
-    # shafts' kinetic energy belongs to the mode change, README "The model in brief")
+    # shafts' kinetic energy belongs to the mode change, docs/theory/model.md)
     d = plan.decisions
     op = operating_point(p, np.arange(p.n_intervals), d.mode, d.t_ice_nm, d.t_isg_nm, d.t_erad_nm)
     ts = ev.timeseries

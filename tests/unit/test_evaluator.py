@@ -1,4 +1,4 @@
-"""The shared evaluator: identities of DESIGN.md, constraint detection, transition costs."""
+"""The shared evaluator: identities of docs/developer/design.md (Results), constraint detection, transition costs."""
 
 from __future__ import annotations
 

@@ -59,6 +59,6 @@ transitions:
   ice_start_fuel_g: 0.0             # DPM: no start cost
   ice_start_energy_j: 0.0           # DPM: no start cost
   downshift_fuel_g_per_gear: 0.0    # DPM: no shift cost
-  shaft_kinetic_energy: ignored     # DPM's convention: shaft kinetic energy at mode changes is free (README, The model in brief)
+  shaft_kinetic_energy: ignored     # DPM's convention: shaft kinetic energy at mode changes is free (docs/theory/model.md)
 strategy_defaults:
   equivalence_factor: 2.5           # ESTIMATE: default costate for the SoC correction of single solves

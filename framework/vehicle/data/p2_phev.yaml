@@ -56,6 +56,6 @@ transitions:
   ice_start_fuel_g: 0.12            # ILLUSTRATIVE
   ice_start_energy_j: 1500          # ILLUSTRATIVE: K0 slips the engine up to idle, driven by the P2 machine
   downshift_fuel_g_per_gear: 0.0    # 0 with shaft_kinetic_energy: charged (as spa_t8)
-  shaft_kinetic_energy: charged     # a mode change that speeds up a shaft pays its kinetic energy (README, The model in brief)
+  shaft_kinetic_energy: charged     # a mode change that speeds up a shaft pays its kinetic energy (docs/theory/model.md)
 strategy_defaults:
   equivalence_factor: 2.8           # ILLUSTRATIVE: as spa_t8

@@ -56,6 +56,6 @@ transitions:
   ice_start_fuel_g: 0.12            # ILLUSTRATIVE
   ice_start_energy_j: 1500          # ILLUSTRATIVE
   downshift_fuel_g_per_gear: 0.0    # DERIVED: 0 with shaft_kinetic_energy: charged, which charges the engine's speed-up from the shaft speeds; the thesis's fixed fuel stood for that energy (0.08 g per gear, PROVENANCE.md): use it with `ignored`
-  shaft_kinetic_energy: charged     # a mode change that speeds up a front shaft pays its kinetic energy (README, The model in brief)
+  shaft_kinetic_energy: charged     # a mode change that speeds up a front shaft pays its kinetic energy (docs/theory/model.md)
 strategy_defaults:
   equivalence_factor: 2.8           # ILLUSTRATIVE: as spa_t8

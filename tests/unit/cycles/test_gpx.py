@@ -12,7 +12,7 @@ from emsbench.cycles.gpx import longest_increasing, path_length_m
 from emsbench.errors import InputError
 from emsbench.registry import resolve_cycle
 
-#: accuracy asked of a track laid from a known cycle (README, "Recorded routes")
+#: accuracy asked of a track laid from a known cycle (docs/user/cycles.md, "Recorded routes (GPX)")
 DISTANCE_TOL = 0.005           # relative
 SPEED_RMS_TOL_MPS = 0.5        # rms speed error (clean tracks: 0.25)
 GRADE_RMS_TOL = 0.002          # rms error of dh/dx where the car moves, clean track (measured 0.08-0.2 %-points)
