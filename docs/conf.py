@@ -46,12 +46,13 @@ autosummary_generate = False  # numpydoc loads autosummary; nothing here asks it
 
 html_theme = "pydata_sphinx_theme"
 html_title = f"emsbench {release}"
-html_static_path: list[str] = []
+html_static_path = ["_static"]
+html_css_files = ["emsbench.css"]
 html_theme_options = {
     "navigation_with_keys": False,
     "show_toc_level": 2,
     "navbar_align": "left",
-    "header_links_before_dropdown": 8,
+    "header_links_before_dropdown": 6,
     "secondary_sidebar_items": ["page-toc"],
     "footer_start": ["copyright"],
     "footer_end": [],

@@ -11,30 +11,44 @@ from __future__ import annotations
 
 from docutils import nodes
 from docutils.parsers.rst import directives
-from docutils.statemachine import StringList
 from sphinx.util.docutils import SphinxDirective
 
 
-def _cell(text: str) -> str:
-    return " ".join(str(text).split()).replace("|", "\\|")
+def _text(text: str) -> str:
+    return " ".join(str(text).split())
 
 
-def _default(field) -> str:
+class Code(str):
+    """A cell shown as inline code."""
+
+
+def _default(field) -> str | Code:
     if field.is_required():
         return "(required)"
     value = field.get_default(call_default_factory=True)
-    return "(none)" if value is None else f"``{value!r}``"
+    return "(none)" if value is None else Code(repr(value))
+
+
+def _entry(cell: str) -> nodes.entry:
+    para = nodes.paragraph()
+    para += nodes.literal(text=cell) if isinstance(cell, Code) else nodes.Text(cell)
+    return nodes.entry("", para)
 
 
 class _TableDirective(SphinxDirective):
-    def _render(self, header: list[str], rows: list[list[str]], widths: str) -> list[nodes.Node]:
-        lines = [".. list-table::", "   :header-rows: 1", f"   :widths: {widths}", ""]
-        for row in [header, *rows]:
-            lines.append(f"   * - {row[0]}")
-            lines.extend(f"     - {cell}" for cell in row[1:])
-        container = nodes.container()
-        self.state.nested_parse(StringList(lines, source="emsbench_docs"), self.content_offset, container)
-        return container.children
+    def _render(self, header: list[str], rows: list[list[str]], widths: list[int]) -> list[nodes.Node]:
+        """A docutils table (built as nodes, so it works in Markdown and reStructuredText pages alike)."""
+        table = nodes.table(classes=["table"])
+        group = nodes.tgroup(cols=len(header))
+        table += group
+        group.extend(nodes.colspec(colwidth=w) for w in widths)
+        head = nodes.thead()
+        head += nodes.row("", *(_entry(h) for h in header))
+        body = nodes.tbody()
+        body.extend(nodes.row("", *(_entry(c) for c in row)) for row in rows)
+        group += head
+        group += body
+        return [table]
 
 
 class StrategyOptions(_TableDirective):
@@ -55,8 +69,8 @@ class StrategyOptions(_TableDirective):
             fields = {k: f for k, f in fields.items() if k not in shared}
         if not fields:
             return [nodes.paragraph(text=f"{cls.name} takes no options beyond these.")]
-        rows = [[f"``{name}``", _default(f), _cell(f.description or "")] for name, f in fields.items()]
-        return self._render(["option", "default", "what it sets"], rows, "20 15 65")
+        rows = [[Code(name), _default(f), _text(f.description or "")] for name, f in fields.items()]
+        return self._render(["option", "default", "what it sets"], rows, [20, 15, 65])
 
 
 class StrategyList(_TableDirective):
@@ -67,9 +81,9 @@ class StrategyList(_TableDirective):
     def run(self) -> list[nodes.Node]:
         from emsbench.registry import registries
 
-        rows = [[f"``{e.name}``", _cell(e.obj.summary), f"``{e.plugin}``"]
+        rows = [[Code(e.name), _text(e.obj.summary), Code(e.plugin)]
                 for e in registries().strategies.entries() if e.distribution == "emsbench"]  # the built-ins only
-        return self._render(["strategy", "what it does", "plugin"], rows, "20 65 15")
+        return self._render(["strategy", "what it does", "plugin"], rows, [20, 65, 15])
 
 
 def setup(app):

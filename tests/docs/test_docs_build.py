@@ -68,6 +68,7 @@ def test_the_strategy_tables_come_from_the_code(site):
 
     html = (site / "theory" / "strategies.html").read_text("utf-8")
     builtin = [e.name for e in registries().strategies.entries() if e.distribution == "emsbench"]
+    assert html.count("<table") >= 8 and "list-table" not in html  # tables, not their source as text
     assert builtin and all(f">{name}<" in html for name in builtin)
     assert "soc_points" in html and "horizon_s" in html  # options of global_dp and ddp_ecms_mpc
 
