@@ -60,34 +60,50 @@ class Problem:
     Attributes
     ----------
     modes : tuple of Mode
-    ice_on, erad_on, gear : (M,) arrays describing each mode
-    omega_wheel_radps : (N,) wheel speed at the interval mean speed (eq. 4.10)
-    omega_wheel_start_radps : (N,) wheel speed at the interval start (for ERAD synchronisation)
-    omega_gbin_radps : (N, M) gearbox input speed (0 in neutral / ICE off)
-    omega_crank_radps : (N, M) crankshaft speed (idle in neutral and while the launch element slips)
-    slip : (N, M) launch element slipping (1st gear below idle)
-    omega_isg_radps : (N, M) ISG speed
-    omega_erad_radps : (N,) ERAD speed when engaged
-    extra_inertia_kgm2 : (N, M) powertrain inertia at the axle beside the wheels' (the rear
-        reduction while coupled)
-    t_req_nm, p_req_w : (N, M) torque and power demand at the wheels (eq. 4.4, 4.9): vehicle,
-        wheels and axle-side inertia, and the road load
-    road_load_w : (N,) power of the road load alone (air, rolling, grade)
-    omega_crank_boundary_radps, omega_gbin_boundary_radps : (N+1, M) shaft speeds at the
-        interval boundaries (see :meth:`_shaft_speeds`)
-    omega_erad_boundary_radps : (N+1,) ERAD speed at the boundaries while coupled
-    p_inertia_crank_w, p_inertia_gbin_w : (N, M) power into the kinetic energy of the
-        crankshaft (engine + ISG) and of the gearbox input within an interval, 1/2 J
-        (w_end^2 - w_start^2) / dt; it acts on its own shaft, upstream of the gear mesh
-        (eq. 4.11-4.15)
-    tau_inertia_crank_nm : (N, M) the crankshaft's inertia torque at its operating speed
-    p_inertia_erad_w : (N,) the same for the ERAD rotor while coupled, upstream of the
-        reduction (eq. 4.18)
-    allowed : (N, M) mode mechanically possible (speeds in range, prescribed gear)
-    initial_mode : index of the all-off mode the vehicle starts in (key off)
-    transition_fuel_g : (N, M, M) fuel of a change (previous mode, new mode) into interval n:
-        the fixed engine-start and downshift fuel (5.4) plus, with
-        ``shaft_kinetic_energy: charged``, the shafts' kinetic energy (:meth:`shaft_energy_charged_j`)
+        The vehicle's operating modes (for the thesis's car, those of its Table 5.1).
+    ice_on, erad_on, gear : (M,) arrays
+        Engine on, ERAD engaged and gear of each mode.
+    omega_wheel_radps : (N,) array
+        Wheel speed at the interval mean speed (eq. 4.10).
+    omega_wheel_start_radps : (N,) array
+        Wheel speed at the interval start (for ERAD synchronisation).
+    omega_gbin_radps : (N, M) array
+        Gearbox input speed (0 in neutral / ICE off).
+    omega_crank_radps : (N, M) array
+        Crankshaft speed (idle in neutral and while the launch element slips).
+    slip : (N, M) array
+        Launch element slipping (1st gear below idle).
+    omega_isg_radps : (N, M) array
+        ISG speed.
+    omega_erad_radps : (N,) array
+        ERAD speed when engaged.
+    extra_inertia_kgm2 : (N, M) array
+        Powertrain inertia at the axle beside the wheels' (the rear reduction while coupled).
+    t_req_nm, p_req_w : (N, M) array
+        Torque and power demand at the wheels (eq. 4.4, 4.9): vehicle, wheels and axle-side inertia,
+        and the road load.
+    road_load_w : (N,) array
+        Power of the road load alone (air, rolling, grade).
+    omega_crank_boundary_radps, omega_gbin_boundary_radps : (N+1, M) array
+        Shaft speeds at the interval boundaries (see :meth:`_shaft_speeds`).
+    omega_erad_boundary_radps : (N+1,) array
+        ERAD speed at the boundaries while coupled.
+    p_inertia_crank_w, p_inertia_gbin_w : (N, M) array
+        Power into the kinetic energy of the crankshaft (engine + ISG) and of the gearbox input within
+        an interval, 1/2 J (w_end^2 - w_start^2) / dt; it acts on its own shaft, upstream of the gear
+        mesh (eq. 4.11-4.15).
+    tau_inertia_crank_nm : (N, M) array
+        The crankshaft's inertia torque at its operating speed.
+    p_inertia_erad_w : (N,) array
+        The same for the ERAD rotor while coupled, upstream of the reduction (eq. 4.18).
+    allowed : (N, M) array
+        Mode mechanically possible (speeds in range, prescribed gear).
+    initial_mode : int
+        Index of the all-off mode the vehicle starts in (key off).
+    transition_fuel_g : (N, M, M) array
+        Fuel of a change (previous mode, new mode) into interval n: the fixed engine-start and
+        downshift fuel (5.4) plus, with ``shaft_kinetic_energy: charged``, the shafts' kinetic energy
+        (:meth:`shaft_energy_charged_j`).
     """
 
     #: arrays indexed by mode (or mode pair) alone, never cut by :meth:`segment`
