@@ -57,5 +57,6 @@ html_theme_options = {
     "footer_start": ["copyright"],
     "footer_end": [],
 }
-html_sidebars = {"**": ["sidebar-nav-bs"]}
+# the top-level pages without sub-pages have no section navigation to show
+html_sidebars = {"**": ["sidebar-nav-bs"], "index": [], "getting-started": [], "performance": [], "changelog": []}
 html_show_sourcelink = False
