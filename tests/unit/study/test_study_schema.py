@@ -8,12 +8,11 @@ import textwrap
 from pathlib import Path
 
 import pytest
+from docs_pages import code_blocks, read_page, section
+from helpers import REPO_ROOT
 
 from emsbench.errors import InputError
 from emsbench.study import StudyError, load_study
-
-from docs_pages import code_blocks, read_page, section
-from helpers import REPO_ROOT
 
 STUDIES = REPO_ROOT / "studies"
 
