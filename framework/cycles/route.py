@@ -9,7 +9,6 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from emsbench.cycles.cycle import Cycle, load_builtin_cycle, load_cycle_csv
-from emsbench.cycles.gpx import load_cycle_gpx
 from emsbench.errors import InputError
 
 #: file suffixes read as cycle files (lower case): a cycle CSV, a recorded GPX track
@@ -72,6 +71,8 @@ def concatenate(cycles: Sequence[Cycle], name: str) -> Cycle:
 def load_cycle_file(path: str, name: str | None = None) -> Cycle:
     """A cycle file: a GPX track (``.gpx``, :func:`emsbench.cycles.gpx.load_cycle_gpx`) or a cycle CSV."""
     if str(path).lower().endswith(".gpx"):
+        from emsbench.cycles.gpx import load_cycle_gpx  # gpxpy and scipy's filters only when a track is read
+
         return load_cycle_gpx(path, name=name)
     return load_cycle_csv(path, name=name)
 

@@ -52,7 +52,6 @@ from os import PathLike
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from emsbench.errors import InputError
 from emsbench.vehicle import schema
@@ -161,6 +160,8 @@ class _Table:
         # CSV line of every data row (header = first non-comment, non-blank line)
         content = [i for i, s in enumerate(re.split(r"\r\n|\r|\n", text), 1) if s.split("#", 1)[0].strip()]
         self.header_line, self.row_lines = (content[0] if content else None), content[1:]
+        import pandas as pd  # here, not at the top: listing or naming vehicles reads no map
+
         try:
             df = pd.read_csv(io.StringIO(text), comment="#", dtype=str, skipinitialspace=True)
         except (ValueError, csv.Error, IndexError, TypeError, OverflowError) as exc:
