@@ -23,7 +23,7 @@ import numpy as np
 from pydantic import Field
 
 from emsbench import hookimpl
-from emsbench.optimal.extended import SocFeedbackCostate, forward_ecms
+# the optimisers are imported in solve, so that loading the plugin (emsbench list) does not import them
 from emsbench.optimal.options import SplitGridOptions, build_table
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions, Strategy
@@ -52,6 +52,8 @@ class Aecms(Strategy):
     Options = AecmsOptions
 
     def solve(self, problem: Problem) -> Decisions:
+        from emsbench.optimal.extended import SocFeedbackCostate, forward_ecms
+
         o = self.options
         table, _ = build_table(problem, o)
         s0, sf = problem.scenario.soc_initial, problem.scenario.soc_final

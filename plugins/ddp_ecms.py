@@ -16,9 +16,8 @@ from __future__ import annotations
 from pydantic import Field
 
 from emsbench import hookimpl
+# the optimisers are imported in solve, so that loading the plugin (emsbench list) does not import them
 from emsbench.optimal.options import CostateSearchOptions, build_table, record_search, search_settings
-from emsbench.optimal.planner import DdpPlanner
-from emsbench.optimal.search import solve_with_costate
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions, Strategy
 
@@ -40,6 +39,9 @@ class DdpEcms(Strategy):
     Options = DdpEcmsOptions
 
     def solve(self, problem: Problem) -> Decisions:
+        from emsbench.optimal.planner import DdpPlanner
+        from emsbench.optimal.search import solve_with_costate
+
         o = self.options
         table, build = build_table(problem, o)
 

@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
@@ -46,15 +46,14 @@ from pydantic import Field, model_validator
 from emsbench import hookimpl
 from emsbench.cycles.preview import preview_grid
 from emsbench.errors import InfeasibleError
-from emsbench.evaluator import check_limits
-from emsbench.optimal.extended import forward_ecms
+# the optimisers and the judge are imported where used: loading the plugin (emsbench list) does not import them
 from emsbench.optimal.options import CostateSearchOptions, build_table, search_settings
-from emsbench.optimal.planner import DdpPlanner
-from emsbench.optimal.search import solve_with_costate
-from emsbench.optimal.split import SplitTable
 from emsbench.powertrain import battery_trajectory, operating_point
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions, Status, Strategy
+
+if TYPE_CHECKING:  # pragma: no cover
+    from emsbench.optimal.split import SplitTable
 
 #: the options that shape an imperfect preview (ignored by, hence refused with, ``preview: exact``)
 PREVIEW_KEYS = ("traffic_factor", "time_shift_s", "speed_noise_kmh", "grade_noise_pct", "noise_smoothing_s",
@@ -134,6 +133,8 @@ class DdpEcmsMpc(Strategy):
     Options = DdpEcmsMpcOptions
 
     def solve(self, problem: Problem) -> Decisions:
+        from emsbench.optimal.planner import DdpPlanner
+
         o = self.options
         n, dt = problem.n_intervals, problem.dt_s
         step = max(1, round(o.replan_s / dt))
@@ -236,6 +237,8 @@ def _plan(sub: Problem, make_planner, settings, lam: float, carry: bool
     ``carry``: a single solve at ``lam`` (terminal ``costate``); otherwise the
     costate search and solution split of ``ddp_ecms``, started at ``lam``.
     """
+    from emsbench.optimal.search import solve_with_costate
+
     n = sub.n_intervals
     try:
         if carry:
@@ -269,6 +272,9 @@ def _apply(real: Problem, table: SplitTable, planned: Decisions | None, lam_h: n
     ``resplit`` (planned modes, split again on the real demand) or ``ecms``
     (no plan: modes and split by ECMS).
     """
+    from emsbench.evaluator import check_limits
+    from emsbench.optimal.extended import forward_ecms
+
     if planned is None:
         return forward_ecms(real, table, lam_h), "ecms"
     modes = planned.mode[:k]

@@ -28,7 +28,7 @@ import numpy as np
 from pydantic import Field
 
 from emsbench import hookimpl
-from emsbench.optimal.global_dp import memory_estimate_bytes, solve_global
+# the optimisers are imported where used, so that loading the plugin (emsbench list) does not import them
 from emsbench.optimal.options import SplitGridOptions, build_table
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions, Strategy
@@ -77,6 +77,8 @@ class GlobalDp(Strategy):
 
     @classmethod
     def memory_estimate_bytes(cls, options, n_intervals: int, n_modes: int) -> int:
+        from emsbench.optimal.global_dp import memory_estimate_bytes
+
         return memory_estimate_bytes(n_intervals, n_modes, options.soc_points)
 
     def solve(self, problem: Problem) -> Decisions:
@@ -87,6 +89,8 @@ class GlobalDp(Strategy):
             return self._solve(p, table, build, progress)
 
     def _solve(self, p: Problem, table, build: float, progress) -> Decisions:
+        from emsbench.optimal.global_dp import solve_global
+
         o = self.options
         sol = solve_global(p, table, o.soc_points, progress=progress)
         passes = [(p.soc_min, p.soc_max, sol.fuel_g, True)]

@@ -21,11 +21,8 @@ import numpy as np
 from pydantic import Field
 
 from emsbench import hookimpl
-from emsbench.optimal.bisection import bisect_costate
-from emsbench.optimal.extended import ExtendedPlanner, replay_forward
+# the optimisers are imported where used, so that loading the plugin (emsbench list) does not import them
 from emsbench.optimal.options import CostateSearchOptions, build_table, record_search, search_settings
-from emsbench.optimal.planner import DdpPlanner
-from emsbench.optimal.search import solve_with_costate
 from emsbench.powertrain import battery_trajectory, operating_point
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions, Strategy
@@ -43,6 +40,9 @@ class DdpEcmsExtended(Strategy):
     Options = ExtendedOptions
 
     def solve(self, problem: Problem) -> Decisions:
+        from emsbench.optimal.extended import ExtendedPlanner
+        from emsbench.optimal.search import solve_with_costate
+
         table, build = build_table(problem, self.options)
         outcome = solve_with_costate(problem, lambda sub, a, b: ExtendedPlanner(sub, table.segment(a, b)),
                                      search_settings(self.options))
@@ -66,6 +66,11 @@ class DdpEcmsReplay(Strategy):
     Options = ReplayOptions
 
     def solve(self, problem: Problem) -> Decisions:
+        from emsbench.optimal.bisection import bisect_costate
+        from emsbench.optimal.extended import replay_forward
+        from emsbench.optimal.planner import DdpPlanner
+        from emsbench.optimal.search import solve_with_costate
+
         o = self.options
         table, build = build_table(problem, o)
         settings = search_settings(o)
@@ -139,6 +144,8 @@ class DdpEcmsReplay(Strategy):
     def _join(problem, table, lookup, res, lam_ref, aim, tol):
         """Where the final SoC jumps between two look-up entries, take the modes of one entry up to
         interval t and of the other after it (the split still online), t found by bisection."""
+        from emsbench.optimal.extended import replay_forward
+
         a, b = res.below.solution, res.above.solution
         ma, mb = lookup[a.info["lookup_index"]], lookup[b.info["lookup_index"]]
         lam = 0.5 * (res.below.lam + res.above.lam) * lam_ref

@@ -26,11 +26,8 @@ from pydantic import Field
 
 from emsbench import hookimpl
 from emsbench.errors import InputError
-from emsbench.optimal.logic import (erad_logic_mask, gear_logic_gears, gear_logic_mask, ice_logic_mask,
-                                    ice_logic_states, solve_with_soc_rules)
+# the optimisers are imported in solve, so that loading the plugin (emsbench list) does not import them
 from emsbench.optimal.options import CostateSearchOptions, build_table, record_search, search_settings
-from emsbench.optimal.planner import DdpPlanner
-from emsbench.optimal.search import solve_with_costate
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions, Strategy
 from emsbench.vehicle import components as comp
@@ -61,6 +58,9 @@ class Ecms(Strategy):
     Options = EcmsOptions
 
     def solve(self, problem: Problem) -> Decisions:
+        from emsbench.optimal.planner import DdpPlanner
+        from emsbench.optimal.search import solve_with_costate
+
         table, build = build_table(problem, self.options)
         outcome = solve_with_costate(
             problem, lambda sub, a, b: DdpPlanner(sub, table.segment(a, b), _soc_ref(sub), with_transitions=False),
@@ -112,6 +112,10 @@ class EradStartLogic(Strategy):
                 f"a {problem.vehicle.rear.position} machine without a clutch (it always turns)"
             raise InputError(f"{self.name} engages the ERAD by logic (thesis 6.1.1), but vehicle "
                              f"'{problem.vehicle.name}' has {what}; use ddp_ecms or another strategy")
+        from emsbench.optimal.logic import erad_logic_mask
+        from emsbench.optimal.planner import DdpPlanner
+        from emsbench.optimal.search import solve_with_costate
+
         o = self.options
         p_thr, v_thr = erad_thresholds(problem, o.erad_power_threshold_kw, o.erad_speed_threshold_kmh)
         mask = erad_logic_mask(problem, p_thr, v_thr)
@@ -186,6 +190,9 @@ class IceStartLogic(Strategy):
     Options = IceLogicOptions
 
     def solve(self, problem: Problem) -> Decisions:
+        from emsbench.optimal.logic import ice_logic_mask, ice_logic_states, solve_with_soc_rules
+        from emsbench.optimal.planner import DdpPlanner
+
         o = self.options
         speeds, socs, power = ice_table_default(problem)
         speeds = o.speed_axis_kmh or speeds
@@ -239,6 +246,9 @@ class GearLogic(Strategy):
         if len(socs) != len(o.shift_min_rpm):
             from emsbench.errors import InputError
             raise InputError("shift_soc_axis and shift_min_rpm need the same length", field="shift_min_rpm")
+        from emsbench.optimal.logic import gear_logic_gears, gear_logic_mask, solve_with_soc_rules
+        from emsbench.optimal.planner import DdpPlanner
+
         table, build = build_table(problem, o)
 
         def mask_for(soc):

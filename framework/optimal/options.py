@@ -3,20 +3,26 @@
 Every strategy that tunes a costate with the bisection of thesis 5.6 (and
 may split its solution, 5.7) takes these options and records its search the
 same way, so their results read alike.
+
+Light at the top (pydantic and :mod:`emsbench.strategy` only): a strategy module declares its options with
+these classes without importing the optimisers, which :func:`search_settings` and :func:`build_table`
+import when a strategy solves.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import time
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from pydantic import Field
 
-from emsbench.optimal.search import SearchSettings
-from emsbench.optimal.split import SplitTable, build_split_table
 from emsbench.strategy import Decisions, StrategyOptions
+
+if TYPE_CHECKING:  # pragma: no cover
+    from emsbench.optimal.search import SearchSettings
+    from emsbench.optimal.split import SplitTable
 
 
 class SplitGridOptions(StrategyOptions):
@@ -50,6 +56,8 @@ class CostateSearchOptions(SplitGridOptions):
 
 def search_settings(options: CostateSearchOptions) -> SearchSettings:
     """The search settings carried by a strategy's options: every option named like a setting."""
+    from emsbench.optimal.search import SearchSettings
+
     names = {f.name for f in dataclasses.fields(SearchSettings)}
     return SearchSettings(**{k: v for k, v in options.model_dump().items() if k in names})
 
@@ -71,6 +79,8 @@ def record_search(dec: Decisions, outcome, build_time_s: float) -> Decisions:
 
 def build_table(problem, options: SplitGridOptions, **kwargs) -> tuple[SplitTable, float]:
     """The power-split candidates at the options' resolution, and the time it took [s]."""
+    from emsbench.optimal.split import build_split_table
+
     t0 = time.perf_counter()
     table = build_split_table(problem, n_ice=options.n_ice_torque, n_isg=options.n_isg_torque,
                               n_regen=options.n_regen_torque, **kwargs)
