@@ -10,6 +10,7 @@ the traceback instead), 130 when interrupted.
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import os
 import signal
@@ -550,6 +551,10 @@ def entry() -> None:
         watchdog = threading.Timer(SHUTDOWN_GRACE_S, _end)
         watchdog.daemon = True
         watchdog.start()
+    # the interpreter's shutdown collects garbage several times over every object the imports made (numba's
+    # and LLVM's, scipy's, xarray's): about 1 s after a solve. Frozen objects are left to the process's end
+    # instead; exit handlers, thread joins, flushes and freeing by reference count happen as before
+    gc.freeze()
     sys.exit(code)
 
 
