@@ -28,6 +28,11 @@ target is a ratio emsbench / FASTSim of at most 1.0 (issue tracker; aim
 0.2).  FASTSim is no dependency: without it the comparison is skipped with a
 note.
 
+Start-up (issue 23, :mod:`emsbench.bench_startup`): ``emsbench list``,
+``emsbench cycles udds`` and ``emsbench solve`` of ``ddp_ecms`` on WLTC
+class 3b, each timed as whole processes (targets 1, 1 and 2.5 s); ``emsbench
+bench --startup`` runs only these.
+
 Grid convergence (:data:`CONVERGENCE`): ``global_dp`` on NEDC, charge
 sustaining, at N, 2N and 4N SoC points over the window (no band
 refinement): the evaluated fuel and the DP's own cost-to-go at each, and the

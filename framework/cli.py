@@ -394,12 +394,16 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="speed and memory figures of the fixed benchmark problems",
                        description="Run the fixed benchmark problems several times and print the "
                                    "median wall time, time per costate step, number of steps and "
-                                   "peak memory of each; then the grid convergence of global_dp "
-                                   "(fuel at N, 2N and 4N SoC points on NEDC).")
+                                   "peak memory of each; then the start-up of the command line (list, "
+                                   "cycles udds, solve of ddp_ecms on wltc_class3b, each a whole process) "
+                                   "and the grid convergence of global_dp (fuel at N, 2N and 4N SoC points "
+                                   "on NEDC).")
     p.add_argument("--json", metavar="FILE", help="also write the records as a JSON list to FILE")
     p.add_argument("--repeat", type=_workers, default=5, metavar="N", help="timed runs per case (default 5)")
     p.add_argument("--case", action="append", metavar="STRATEGY/CYCLE", help="run only this case (repeatable; "
-                   "skips the grid convergence)")
+                   "skips the start-up and the grid convergence)")
+    p.add_argument("--startup", action="store_true", help="instead: only the start-up cases, each command timed "
+                   "as whole processes (--repeat runs after one untimed)")
     p.add_argument("--no-convergence", action="store_true", help="skip the grid convergence of global_dp")
     p.add_argument("--study-overhead", type=_run_count, nargs="?", const=100, metavar="RUNS",
                    help="instead: a study of RUNS variants of baseline_cdcs on UDDS (default 100; the target is "
@@ -421,6 +425,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
         return _bench_study_overhead(args)
     if args.growth:
         return _bench_growth(args)
+    if args.startup:
+        return _bench_startup(args)
     cases = BENCH_CASES
     if args.case:
         known = {c.label: c for c in BENCH_CASES}
@@ -432,6 +438,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
     progress = lambda msg: print(msg, file=sys.stderr)
     records = run_bench(cases, args.repeat, progress=progress)
     print(format_records(records))
+    if not args.case:
+        from emsbench.bench_startup import format_startup, run_startup
+
+        startup = run_startup(repeat=args.repeat, progress=progress)
+        print()
+        print(format_startup(startup))
+        records = records + startup
     if not args.case and not args.no_convergence:
         conv = run_convergence(progress=progress)
         print()
@@ -462,6 +475,18 @@ def _bench_study_overhead(args: argparse.Namespace) -> int:
     print(format_study_overhead(record))
     if args.json:
         print(f"written: {write_json([record], args.json)}")
+    return 0
+
+
+def _bench_startup(args: argparse.Namespace) -> int:
+    """``emsbench bench --startup``: see :mod:`emsbench.bench_startup`."""
+    from emsbench.bench import write_json
+    from emsbench.bench_startup import format_startup, run_startup
+
+    records = run_startup(repeat=args.repeat, progress=lambda msg: print(msg, file=sys.stderr))
+    print(format_startup(records))
+    if args.json:
+        print(f"written: {write_json(records, args.json)}")
     return 0
 
 
