@@ -398,8 +398,14 @@ class Registries:
 
 def _origins(pm: pluggy.PluginManager) -> Callable[[object], PluginInfo]:
     """Map a plugin object to its :class:`PluginInfo` (entry-point name, distribution, version)."""
-    by_plugin = {id(plugin): (dist.project_name, dist.version)
-                 for plugin, dist in pm.list_plugin_distinfo()}
+    read: dict[int, tuple[str, str]] = {}  # a distribution's metadata parsed once, not twice per entry point
+    by_plugin = {}
+    for plugin, dist in pm.list_plugin_distinfo():
+        inner = getattr(dist, "_dist", dist)  # pluggy's facade wraps one importlib.metadata distribution
+        if id(inner) not in read:
+            meta = inner.metadata
+            read[id(inner)] = (meta["name"], meta["version"])  # DistFacade.project_name and .version
+        by_plugin[id(plugin)] = read[id(inner)]
     top_level: dict[str, list[str]] | None = None
 
     def origin(plugin: object) -> PluginInfo:

@@ -17,6 +17,10 @@ import yaml
 
 from emsbench import hookimpl
 
+#: libyaml's parser where PyYAML has it (the same safe constructor and resolver, an eighth of the time: emsbench
+#: list reads every shipped vehicle file for its description)
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
 _PROVENANCE_ROW = re.compile(r"^\|\s*`(?P<file>[^`]+)\.csv`\s*\|(?P<cycle>[^|]*)\|")
 
 
@@ -37,7 +41,7 @@ def _cycle_descriptions() -> dict[str, str]:
 def _vehicle_description(path: Path) -> str:
     """The top-level ``description`` of a vehicle YAML file, or ``""``."""
     try:
-        data = yaml.safe_load(path.read_text("utf-8"))
+        data = yaml.load(path.read_text("utf-8"), Loader=_LOADER)  # noqa: S506 - a safe loader
     except (OSError, yaml.YAMLError):
         return ""  # the error surfaces, with its location, when the vehicle is loaded
     desc = data.get("description", "") if isinstance(data, dict) else ""
