@@ -6,8 +6,10 @@ end: the interpreter's start, the imports, the plugins, the work and the
 interpreter's shutdown.  Each command is run once untimed (numba's kernels
 are compiled there if their code changed since the cache was written, and
 the files are read into the operating system's cache), then ``repeat`` times;
-the record holds the median, min and max wall time, the median processor
-time (user + system) and the largest resident set size of those runs.
+the record holds the median, min and max wall time and the median processor
+time (user + system) of those runs.  (No memory figure: a child's peak
+resident set size as the kernel reports it includes its parent's at the
+fork.)
 
 Targets (issue 23), on a quiet machine: ``emsbench list`` and ``emsbench
 cycles udds`` within 1 s, ``emsbench solve --strategy ddp_ecms --cycle
@@ -54,17 +56,16 @@ STARTUP_CASES: list[StartupCase] = [
 
 
 def run_process(args: tuple[str, ...]) -> dict[str, Any]:
-    """Run ``python -m emsbench *args`` once: wall and processor time [s], peak RSS [MiB], exit code, stderr."""
+    """Run ``python -m emsbench *args`` once: wall and processor time [s], exit code, stderr."""
     t0 = time.perf_counter()
     proc = subprocess.Popen([sys.executable, "-m", "emsbench", *args], stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True)
     err = proc.stderr.read()
-    _, status, usage = os.wait4(proc.pid, 0)  # this child's own processor time and memory
+    _, status, usage = os.wait4(proc.pid, 0)  # this child's own processor time
     wall = time.perf_counter() - t0
     proc.returncode = os.waitstatus_to_exitcode(status)
     proc.stderr.close()
-    return {"wall_s": wall, "cpu_s": usage.ru_utime + usage.ru_stime, "max_rss_mib": usage.ru_maxrss / 1024,
-            "returncode": proc.returncode, "stderr": err}
+    return {"wall_s": wall, "cpu_s": usage.ru_utime + usage.ru_stime, "returncode": proc.returncode, "stderr": err}
 
 
 def run_startup_case(case: StartupCase, repeat: int = 5) -> dict[str, Any]:
@@ -74,8 +75,7 @@ def run_startup_case(case: StartupCase, repeat: int = 5) -> dict[str, Any]:
     record: dict[str, Any] = {
         "kind": "startup", "command": case.label, "repeat": repeat,
         "median_s": statistics.median(walls), "min_s": min(walls), "max_s": max(walls),
-        "cpu_median_s": statistics.median(r["cpu_s"] for r in runs),
-        "max_rss_mib": max(r["max_rss_mib"] for r in runs), "status": "ok",
+        "cpu_median_s": statistics.median(r["cpu_s"] for r in runs), "status": "ok",
         "target_median_s": case.target_s,
     }
     failed = [r for r in runs if r["returncode"] != 0]
@@ -126,17 +126,17 @@ def format_startup(records: list[dict[str, Any]]) -> str:
     """Plain-text table of the start-up records."""
     if not records:
         return ""
-    head = ["start-up (whole process)", "runs", "median [s]", "min [s]", "max [s]", "CPU [s]", "RSS [MiB]",
-            "status", "target"]
+    head = ["start-up (whole process)", "runs", "median [s]", "min [s]", "max [s]", "CPU [s]", "status", "target"]
     rows = []
     for r in records:
         target = f"median <= {r['target_median_s']:g} s " + ("ok" if r["meets_median_s"] else "MISSED")
         rows.append([r["command"], str(r["repeat"]), f"{r['median_s']:.2f}", f"{r['min_s']:.2f}",
-                     f"{r['max_s']:.2f}", f"{r['cpu_median_s']:.2f}", f"{r['max_rss_mib']:.0f}",
-                     r.get("failed", r["status"]), target])
+                     f"{r['max_s']:.2f}", f"{r['cpu_median_s']:.2f}", r.get("failed", r["status"]), target])
     r = records[0]
     load = "unknown" if r["load_average_1min"] is None else f"{r['load_average_1min']:.1f}"
+    missing = r["modules"] - r["bytecode_cached_modules"]
     caches = f"{r['bytecode_cached_modules']} of emsbench's {r['modules']} modules had a bytecode cache" + (
-        "" if r["writes_bytecode"] else " (PYTHONDONTWRITEBYTECODE: the others are compiled in every run)")
+        " (PYTHONDONTWRITEBYTECODE: the others are compiled in every run)" if missing and not r["writes_bytecode"]
+        else "")
     return (format_table(head, rows) + f"\nwall median of {r['repeat']} runs after one untimed; {r['cores']} cores, "
             f"load average {load} at the start (the targets are for a quiet machine); {caches}")

@@ -12,8 +12,7 @@ def _fake_runs(monkeypatch, walls, code=0):
 
     def fake(args):
         calls.append(args)
-        return {"wall_s": walls[(len(calls) - 1) % len(walls)], "cpu_s": 0.25, "max_rss_mib": 40.0,
-                "returncode": code, "stderr": "Traceback ...\nemsbench: error: broken" if code else ""}
+        return {"wall_s": walls[(len(calls) - 1) % len(walls)], "cpu_s": 0.25, "returncode": code, "stderr": "Traceback ...\nemsbench: error: broken" if code else ""}
 
     monkeypatch.setattr(bs, "run_process", fake)
     return calls
@@ -44,9 +43,9 @@ def test_the_cases_are_the_issue_s_commands_and_targets():
         ("emsbench solve --strategy ddp_ecms --cycle wltc_class3b", 2.5)]
 
 
-def test_a_real_process_reports_its_time_memory_and_exit_code():
+def test_a_real_process_reports_its_time_and_exit_code():
     ok = run_process(("--version",))
-    assert ok["returncode"] == 0 and ok["wall_s"] > 0 and ok["cpu_s"] > 0 and ok["max_rss_mib"] > 1
+    assert ok["returncode"] == 0 and ok["wall_s"] > 0 and ok["cpu_s"] > 0
     assert run_process(("nosuch",))["returncode"] == 2
 
 
