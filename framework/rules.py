@@ -276,52 +276,42 @@ def _shaped(out, shape):
     return out if out.ndim else out[()]
 
 
+def _apply(loop, arrays, *constants):
+    """``loop(*flat arrays, *constants, out)`` over the arrays broadcast; ``out`` in their shape."""
+    flat, shape = _flat(*arrays)
+    out = np.empty(flat[0].size)
+    loop(*flat, *constants, out)
+    return _shaped(out, shape)
+
+
 def power_tolerance_array(p_w):
     """:func:`power_tolerance_w` element by element (a float for a scalar)."""
-    (p,), shape = _flat(p_w)
-    out = np.empty(p.size)
-    _tolerance_flat(p, out)
-    return _shaped(out, shape)
+    return _apply(_tolerance_flat, (p_w,))
 
 
 def battery_current_array(p_w, u_v, r_ohm):
     """:func:`battery_current_a` element by element, every argument broadcast (a float for scalars)."""
-    (p, u, r), shape = _flat(p_w, u_v, r_ohm)
-    out = np.empty(p.size)
-    _current_flat(p, u, r, out)
-    return _shaped(out, shape)
+    return _apply(_current_flat, (p_w, u_v, r_ohm))
 
 
 def effective_current_array(i_a, coulombic_efficiency: float):
     """:func:`effective_current_a` element by element (a float for a scalar)."""
-    (i,), shape = _flat(i_a)
-    out = np.empty(i.size)
-    _effective_flat(i, float(coulombic_efficiency), out)
-    return _shaped(out, shape)
+    return _apply(_effective_flat, (i_a,), float(coulombic_efficiency))
 
 
 def chemical_power_array(i_a, u_v, coulombic_efficiency: float):
     """:func:`chemical_power_w` element by element (current and voltage broadcast)."""
-    (i, u), shape = _flat(i_a, u_v)
-    out = np.empty(i.size)
-    _chemical_flat(i, u, float(coulombic_efficiency), out)
-    return _shaped(out, shape)
+    return _apply(_chemical_flat, (i_a, u_v), float(coulombic_efficiency))
 
 
 def terminal_power_array(i_a, u_v, r_ohm):
     """:func:`terminal_power_w` element by element, every argument broadcast."""
-    (i, u, r), shape = _flat(i_a, u_v, r_ohm)
-    out = np.empty(i.size)
-    _terminal_flat(i, u, r, out)
-    return _shaped(out, shape)
+    return _apply(_terminal_flat, (i_a, u_v, r_ohm))
 
 
 def charge_drawn_array(p_w, u_v, r_dis_ohm, r_chg_ohm, dt_s, coulombic_efficiency: float):
     """:func:`charge_drawn_as` element by element, every argument but the efficiency broadcast."""
-    (p, u, r_d, r_c, dt), shape = _flat(p_w, u_v, r_dis_ohm, r_chg_ohm, dt_s)
-    out = np.empty(p.size)
-    _charge_flat(p, u, r_d, r_c, dt, float(coulombic_efficiency), out)
-    return _shaped(out, shape)
+    return _apply(_charge_flat, (p_w, u_v, r_dis_ohm, r_chg_ohm, dt_s), float(coulombic_efficiency))
 
 
 def sync_stretch_array(e_sync_j, t_sync_s, p_base_w, p_lo_w, p_hi_w, dt_s):
@@ -336,10 +326,7 @@ def sync_stretch_array(e_sync_j, t_sync_s, p_base_w, p_lo_w, p_hi_w, dt_s):
 def interval_charge_array(p_base_w, e_sync_j, t_sync_s, dt_s, state, coulombic_efficiency: float):
     """:func:`interval_charge_as` element by element; ``state`` the five arrays (U_oc, R_dis, R_chg, p_lo,
     p_hi); every argument broadcast."""
-    args, shape = _flat(p_base_w, e_sync_j, t_sync_s, dt_s, *state)
-    out = np.empty(args[0].size)
-    _interval_flat(*args, float(coulombic_efficiency), out)
-    return _shaped(out, shape)
+    return _apply(_interval_flat, (p_base_w, e_sync_j, t_sync_s, dt_s, *state), float(coulombic_efficiency))
 
 
 def battery_limits(battery) -> np.ndarray:
