@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import functools
 import math
+import sys
 
 import numpy as np
 
@@ -31,13 +32,15 @@ _INF = np.inf
 
 
 def _njit(func):
-    """``numba.njit`` with an on-disk cache where one can be written (the same machine code either way)."""
+    """``numba.njit`` with an on-disk cache where one can be written (the same machine code either way);
+    a function marked by :func:`_jit_inline` is inlined into its callers (numba's ``inline="always"``)."""
     import numba
 
+    inline = "always" if getattr(func, "_emsbench_inline", False) else "never"
     try:
-        return numba.njit(cache=True, nogil=True)(func)
+        return numba.njit(cache=True, nogil=True, inline=inline)(func)
     except RuntimeError:  # no writable cache location: compile in each process
-        return numba.njit(cache=False, nogil=True)(func)
+        return numba.njit(cache=False, nogil=True, inline=inline)(func)
 
 
 class _Kernel:
@@ -46,9 +49,10 @@ class _Kernel:
     Kernels call each other by their module-global names, and numba resolves
     those names to dispatchers when it compiles, so on the first call every
     waiting kernel gets its dispatcher at once and each defining module's
-    globals are rebound from the placeholders to the dispatchers
-    (:func:`_load_all`).  Modules that imported a kernel by name keep this
-    placeholder, which forwards the call.
+    globals are rebound from the placeholders to the dispatchers, and so are
+    the names of the package's modules that imported a kernel (:func:`_load_all`).
+    Other modules that imported a kernel by name keep this placeholder, which
+    forwards the call.
     """
 
     def __init__(self, func) -> None:
@@ -81,10 +85,24 @@ def _load_all() -> None:
     global _LOADED
     for k in _WAITING:
         k.dispatcher = _njit(k.py_func)
-    for k in _WAITING:
-        _rebind(k.py_func.__globals__)
+    # the defining modules, and the package's modules that imported a kernel by name (a call from Python
+    # then goes to the dispatcher without the placeholder's forwarding)
+    spaces = {id(k.py_func.__globals__): k.py_func.__globals__ for k in _WAITING}
+    for name, module in list(sys.modules.items()):
+        if name.partition(".")[0] == "emsbench" and module is not None:
+            spaces[id(vars(module))] = vars(module)
+    for namespace in spaces.values():
+        _rebind(namespace)
     _WAITING.clear()
     _LOADED = True
+
+
+def _jit_inline(func):
+    """:func:`_jit`, and inlined into the kernels that call it: for the small physics rules that inner
+    loops call once per candidate (a call of a compiled function is not inlined otherwise, and its
+    calling convention costs more than the rule)."""
+    func._emsbench_inline = True
+    return _jit(func)
 
 
 def _jit(func):
@@ -196,28 +214,6 @@ def hamiltonian_min(p_fuel_w, p_ech_w, admissible, use_admissible, lam):
             h_w[i, j] = bv
             best[i, j] = b
     return h_w, best
-
-
-@_jit
-def transition_battery_energy(e_ice, erad_start, erad_stop, e_start, e_stop):
-    """``Problem.transition_battery_energy_j`` over intervals: ``e + erad_start e_start[n] + erad_stop e_stop[n]``.
-
-    ``e_ice`` (M, M) [J] is the engine starts' energy, ``erad_start``/``erad_stop``
-    (M, M) the ERAD's transitions as 1.0/0.0 (numpy's cast of the booleans),
-    ``e_start``/``e_stop`` (K,) [J] the synchronisation energies; numpy's
-    operations in its order (``0.0 x`` kept as it is: -0.0 for negative x).
-    Returns (K, M, M).
-    """
-    k_n = e_start.size
-    m = e_ice.shape[0]
-    out = np.empty((k_n, m, m))
-    for k in range(k_n):
-        es = e_start[k]
-        et = e_stop[k]
-        for a in range(m):
-            for b in range(m):
-                out[k, a, b] = (e_ice[a, b] + erad_start[a, b] * es) + erad_stop[a, b] * et
-    return out
 
 
 @_jit
@@ -426,20 +422,6 @@ def np_maximum(a, b):
 
 
 @_jit
-def battery_power_limits(u, r_d, r_c, limits):
-    """(minimum, maximum) terminal power [W] of :func:`emsbench.vehicle.components.battery_power_limits_w` at the
-    battery state (U_oc [V], R_dis, R_chg [Ohm]); ``limits``: the discharge current, minimum voltage, charge
-    current, maximum voltage, discharge and charge power limits.  ``i_max = min(I_dis, (u - V_min) / r_d,
-    u / (2 r_d))``, ``i_min = max(-I_chg, (u - V_max) / r_c)``, ``p_max = min(P_dis, i_max (u - i_max r_d))``,
-    ``p_min = max(-P_chg, i_min (u - i_min r_c))``: the operations of the numpy form, in its order.  The one compiled form
-    of the limits: the battery trajectory's sweeps and global_dp's boundary inversions use it."""
-    i_dis, v_min, i_chg, v_max, p_dis, p_chg = limits
-    i_max = np_minimum(np_minimum(i_dis, (u - v_min) / r_d), u / (2.0 * r_d))
-    i_min = np_maximum(-i_chg, (u - v_max) / r_c)
-    return np_maximum(-p_chg, i_min * (u - i_min * r_c)), np_minimum(p_dis, i_max * (u - i_max * r_d))
-
-
-@_jit
 def _nan_to_num_flat(x, nan, posinf, neginf):
     out = np.empty(x.size)
     for k in range(x.size):
@@ -460,58 +442,3 @@ def nan_to_num(x, nan: float = 0.0, posinf: float | None = None, neginf: float |
     out = _nan_to_num_flat(a.ravel(), float(nan), _FLOAT_MAX if posinf is None else float(posinf),
                            -_FLOAT_MAX if neginf is None else float(neginf)).reshape(a.shape)
     return out if a.ndim else out[()]
-
-
-@_jit
-def chemical_power(p_batt_w, feasible, u_v, r_dis_ohm, r_chg_ohm, coulombic_efficiency):
-    """P_ech of split candidates (N, M, K) with the battery's U_oc and resistances per interval (N,), eq. 5.18.
-
-    Same as ``SplitTable.chemical_power_w``'s numpy form: ``p = feasible ? p_batt : 0``, ``r`` by the sign of
-    ``p``, ``i = 2 p / (u + sqrt(u u - 4 r p))`` (NaN beyond the cells), and ``u i_eff`` where feasible and
-    ``i`` finite, else +inf.
-    """
-    n, m, k = p_batt_w.shape
-    out = np.empty((n, m, k))
-    for i in range(n):
-        u = u_v[i]
-        r_d = r_dis_ohm[i]
-        r_c = r_chg_ohm[i]
-        for j in range(m):
-            for c in range(k):
-                ok = feasible[i, j, c]
-                p = p_batt_w[i, j, c] if ok else 0.0
-                r = r_d if p >= 0.0 else r_c
-                disc = u * u - 4.0 * r * p
-                root = math.sqrt(disc) if disc >= 0.0 else np.nan
-                cur = 2.0 * p / (u + root)
-                if ok and math.isfinite(cur):
-                    out[i, j, c] = u * (cur if cur >= 0.0 else coulombic_efficiency * cur)
-                else:
-                    out[i, j, c] = np.inf
-    return out
-
-
-@_jit
-def _charge_flat(p_w, u, r_dis, r_chg, dt, coulombic_efficiency):
-    n = p_w.size
-    out = np.empty(n)
-    for q in range(n):
-        p = p_w[q]
-        uq = u[q]
-        r = r_dis[q] if p >= 0.0 else r_chg[q]
-        disc = uq * uq - 4.0 * r * p
-        root = math.sqrt(disc) if disc >= 0.0 else np.nan
-        cur = 2.0 * p / (uq + root)
-        out[q] = (cur if cur >= 0.0 else coulombic_efficiency * cur) * dt[q]
-    return out
-
-
-def charge_as(p_w, u_v, r_dis_ohm, r_chg_ohm, dt_s, coulombic_efficiency: float):
-    """Charge drawn [A s] at terminal power ``p_w`` over ``dt_s`` (eq. 4.30 with the coulombic efficiency).
-
-    The numpy form, every argument broadcast: ``r = r_dis if p >= 0 else r_chg``,
-    ``i = 2 p / (u + sqrt(u u - 4 r p))`` (NaN beyond the cells), ``(i if i >= 0 else eta_c i) dt``.
-    """
-    args = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (p_w, u_v, r_dis_ohm, r_chg_ohm, dt_s)))
-    out = _charge_flat(*(a.ravel() for a in args), float(coulombic_efficiency)).reshape(args[0].shape)
-    return out if out.ndim else out[()]

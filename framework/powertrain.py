@@ -14,18 +14,18 @@ from __future__ import annotations
 
 from bisect import bisect_right
 from dataclasses import dataclass
-from math import isnan, sqrt
+from math import isnan
 
 import numpy as np
 
-from emsbench import powertrain_kernels
+from emsbench import powertrain_kernels, rules
 from emsbench.problem import Problem
 from emsbench.vehicle import components as comp
 
 
 def abs_tolerance_w(p_w):
-    """Tolerance [W] of a power balance: 1 mW plus 1e-7 of the power."""
-    return 1e-3 + 1e-7 * np.abs(p_w)
+    """Tolerance [W] of a power balance: :func:`emsbench.rules.power_tolerance_w` element by element."""
+    return rules.power_tolerance_array(p_w)
 
 
 @dataclass
@@ -211,8 +211,22 @@ class BatteryTrajectory:
     shaft_fuel_g: np.ndarray  # the part of transition_fuel_g that pays for shaft kinetic energy
 
 
+def transition_battery(p: Problem, prev, mode, interval):
+    """Battery side of the mode changes ``prev`` -> ``mode`` at ``interval`` as the evaluator charges them
+    (eq. 5.6-5.9; the arguments broadcast): the engine start's energy [J], spread over the interval; the ERAD
+    synchronisation's energy [J] (> 0 start, < 0 shutdown) and time [s], ``min(t_sync, dt)``, both 0 where
+    there is no speed to synchronise (:attr:`Problem.erad_sync_time_s` 0)."""
+    erad_start, erad_stop = p.erad_start[prev, mode], p.erad_stop[prev, mode]
+    e_ice = np.where(p.ice_start[prev, mode], p.vehicle.transitions.ice_start_energy_j, 0.0)
+    e_sync = np.where(erad_start, p.erad_start_energy_j[interval], 0.0) + np.where(erad_stop,
+                                                                                 p.erad_stop_energy_j[interval], 0.0)
+    t_sync = np.where(erad_start | erad_stop, np.minimum(p.erad_sync_time_s[interval], p.dt_s), 0.0)
+    return e_ice, np.where(t_sync > 0, e_sync, 0.0), t_sync
+
+
 def sync_stretch(e_sync_j, t_sync_s, p_base_w, p_lo_w, p_hi_w, dt_s):
-    """Synchronisation time [s] and battery peak power [W] of ERAD synchronisations (eq. 5.6, 5.9).
+    """Synchronisation time [s] and battery peak power [W] of ERAD synchronisations (eq. 5.6, 5.9):
+    :func:`emsbench.rules.sync_stretch` element by element.
 
     The rotor's energy ``e_sync_j`` (> 0 on a start, < 0 on a shutdown) is
     delivered in the ERAD's own synchronisation time ``t_sync_s`` on top of
@@ -221,11 +235,7 @@ def sync_stretch(e_sync_j, t_sync_s, p_base_w, p_lo_w, p_hi_w, dt_s):
     interval.  Every argument broadcasts; each entry must have a
     synchronisation (``t_sync_s > 0``).
     """
-    room = np.where(e_sync_j > 0, p_hi_w - p_base_w, p_lo_w - p_base_w)  # > 0 on a start, < 0 on a shutdown
-    big = np.abs(room) > 1e-9
-    need = np.where(big, e_sync_j / np.where(big, room, 1.0), np.inf)
-    ts = np.minimum(dt_s, np.maximum(t_sync_s, np.where(need > 0, need, dt_s)))
-    return ts, p_base_w + e_sync_j / ts
+    return rules.sync_stretch_array(e_sync_j, t_sync_s, p_base_w, p_lo_w, p_hi_w, dt_s)
 
 
 def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | None = None,
@@ -265,13 +275,9 @@ def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | No
     shaft_fuel_g = p.shaft_fuel_g[np.arange(n), prev, mode]
     trans_fuel_g = (ice_start * veh.transitions.ice_start_fuel_g
                     + downshift_gears * veh.transitions.downshift_fuel_g_per_gear + shaft_fuel_g)
-    e_ice_start = np.where(ice_start, veh.transitions.ice_start_energy_j, 0.0)
-    e_sync = (np.where(erad_start, p.erad_start_energy_j, 0.0)
-              + np.where(erad_stop, p.erad_stop_energy_j, 0.0))
-    t_sync = np.where(erad_start | erad_stop, np.minimum(p.erad_sync_time_s, dt), 0.0)
+    e_ice_start, e_sync, t_sync = transition_battery(p, prev, mode, np.arange(n))
     has_sync = t_sync > 0
     p_sync = np.where(has_sync, e_sync / np.where(has_sync, t_sync, 1.0), 0.0)
-    e_sync = np.where(has_sync, e_sync, 0.0)  # no speed, no energy
     p_base = veh.aux_power_w + np.asarray(p_elec_w, dtype=float) + e_ice_start / dt
     p_peak = p_base + p_sync
     t_rest = dt - t_sync
@@ -313,15 +319,13 @@ def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | No
 def battery_arrays(bat) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The battery for a compiled loop: x and y (3, L) of U_oc, R_dis and R_chg over SoC (``lens`` points
     each, zero-padded) and its six limits (discharge current, minimum voltage, charge current, maximum
-    voltage, discharge and charge power), in the order of :func:`emsbench.kernels.battery_power_limits`."""
+    voltage, discharge and charge power), in the order of :func:`emsbench.rules.battery_power_limits`."""
     curves = (bat.ocv_v, bat.r_discharge_ohm, bat.r_charge_ohm)
     lens = np.array([c.x.size for c in curves], dtype=np.int64)
     xs, ys = (np.zeros((3, int(lens.max()))) for _ in range(2))
     for k, c in enumerate(curves):
         xs[k, :c.x.size], ys[k, :c.x.size] = c.x, c.y
-    limits = np.array([bat.discharge_current_max_a, bat.voltage_min_v, bat.charge_current_max_a, bat.voltage_max_v,
-                       bat.discharge_power_max_w, bat.charge_power_max_w], dtype=float)
-    return xs, ys, lens, limits
+    return xs, ys, lens, rules.battery_limits(bat)
 
 
 class _Curve:
@@ -354,9 +358,9 @@ class ScalarBattery:
 
     A controller that steps the SoC interval by interval calls the battery
     once per interval on a scalar; numpy's per-call overhead then dominates
-    its run time.  These are the same formulas (eq. 4.27-4.30, the combined
-    power limits) in the same floating-point order, so the results equal the
-    vectorised functions' bit for bit (a test checks it).  Powers in [W],
+    its run time.  The rules (eq. 4.27-4.30, the combined power limits) are
+    the compiled functions of :mod:`emsbench.rules`, called on floats, so the
+    results equal the vectorised functions' bit for bit.  Powers in [W],
     currents in [A].
     """
 
@@ -368,9 +372,7 @@ class ScalarBattery:
         self._shared_axis = self._ocv.x == self._r_d.x == self._r_c.x
         self.capacity_as = float(battery.capacity_as)
         self.coulombic_efficiency = float(battery.coulombic_efficiency)
-        self._limits = tuple(float(getattr(battery, k)) for k in (
-            "discharge_current_max_a", "voltage_min_v", "charge_current_max_a", "voltage_max_v",
-            "discharge_power_max_w", "charge_power_max_w"))
+        self._limits = rules.battery_limits(battery)
 
     def curve_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool, np.ndarray]:
         """The curves and limits for a compiled loop (:mod:`emsbench.optimal.forward_kernels`): x, y and
@@ -394,22 +396,14 @@ class ScalarBattery:
         return ocv(soc), self._r_d(soc), self._r_c(soc)
 
     def power_limits_w(self, u: float, r_d: float, r_c: float) -> tuple[float, float]:
-        """:func:`~emsbench.vehicle.components.battery_power_limits_w` at the state ``(u, r_d, r_c)``."""
-        i_dis, v_min, i_chg, v_max, p_dis, p_chg = self._limits
-        i_max = min(min(i_dis, (u - v_min) / r_d), u / (2.0 * r_d))
-        i_min = max(-i_chg, (u - v_max) / r_c)
-        return max(-p_chg, i_min * (u - i_min * r_c)), min(p_dis, i_max * (u - i_max * r_d))
+        """:func:`emsbench.rules.battery_power_limits` at the state ``(u, r_d, r_c)``."""
+        return rules.battery_power_limits(u, r_d, r_c, self._limits)
 
     @staticmethod
     def current_a(p_batt_w: float, u: float, r_d: float, r_c: float) -> float:
-        """:func:`~emsbench.vehicle.components.battery_current_a` (NaN beyond what the cells deliver)."""
-        r = r_d if p_batt_w >= 0.0 else r_c
-        disc = u * u - 4.0 * r * p_batt_w
-        if not disc >= 0.0:
-            return float("nan")
-        return 2.0 * p_batt_w / (u + sqrt(disc))
+        """:func:`emsbench.rules.battery_current_dir` (NaN beyond what the cells deliver)."""
+        return rules.battery_current_dir(p_batt_w, u, r_d, r_c)
 
     def soc_step(self, current_a: float, dt_s: float) -> float:
         """:func:`~emsbench.vehicle.components.soc_step`: SoC change over ``dt_s``."""
-        eff = current_a if current_a >= 0.0 else self.coulombic_efficiency * current_a
-        return -eff * dt_s / self.capacity_as
+        return -rules.effective_current_a(current_a, self.coulombic_efficiency) * dt_s / self.capacity_as

@@ -17,16 +17,9 @@ import math
 
 import numpy as np
 
-from emsbench.kernels import _jit, battery_power_limits, np_maximum, np_minimum
-
-
-@_jit
-def _current(p, u, r_d, r_c):
-    """``components.battery_current_a``: 2 p / (u + sqrt(u u - 4 r p)), NaN beyond the cells."""
-    r = r_d if p >= 0.0 else r_c
-    disc = u * u - 4.0 * r * p
-    root = math.sqrt(disc) if disc >= 0.0 else math.nan
-    return 2.0 * p / (u + root)
+from emsbench.kernels import _jit, np_maximum, np_minimum
+from emsbench.rules import (battery_current_dir, battery_power_limits, current_at, discriminant,
+                            effective_current_a, sync_stretch)
 
 
 @_jit
@@ -36,26 +29,22 @@ def _charge(u, r_d, r_c, pb, has_sync, ts, e, dt, ce, limits):
     [W], synchronisation time ``ts`` [s] and energy ``e`` [J]."""
     if has_sync:  # sync_stretch at the battery's limits
         p_lo, p_hi = battery_power_limits(u, r_d, r_c, limits)
-        room = p_hi - pb if e > 0 else p_lo - pb
-        need = e / room if abs(room) > 1e-9 else np.inf
-        ts = np_minimum(dt, np_maximum(ts, need if need > 0 else dt))
-        pk = pb + e / ts
+        ts, pk = sync_stretch(e, ts, pb, p_lo, p_hi, dt)
     else:
         pk = pb
     r = r_d if pb >= 0.0 else r_c
-    disc = u * u - 4.0 * r * pb
+    disc = discriminant(pb, u, r)
     fail = disc < 0
-    if fail:
+    if fail:  # at the cells' limit (the discriminant's rounding below zero taken as zero)
         pb = np_minimum(pb, battery_power_limits(u, r_d, r_c, limits)[1])
-        disc = np_maximum(u * u - 4.0 * r * pb, 0.0)
-    i1 = 2.0 * pb / (u + math.sqrt(disc))
-    q = (i1 if i1 >= 0.0 else ce * i1) * (dt - ts)
+        disc = np_maximum(discriminant(pb, u, r), 0.0)
+    q = effective_current_a(current_at(pb, u, disc), ce) * (dt - ts)
     if has_sync:
-        i2 = _current(pk, u, r_d, r_c)
+        i2 = battery_current_dir(pk, u, r_d, r_c)
         if not math.isfinite(i2):
             fail = True
-            i2 = _current(np_minimum(pk, battery_power_limits(u, r_d, r_c, limits)[1]), u, r_d, r_c)
-        q += (i2 if i2 >= 0.0 else ce * i2) * ts
+            i2 = battery_current_dir(np_minimum(pk, battery_power_limits(u, r_d, r_c, limits)[1]), u, r_d, r_c)
+        q += effective_current_a(i2, ce) * ts
     return q, fail
 
 

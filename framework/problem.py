@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from emsbench import kernels
+from emsbench import kernels, rules
 from emsbench.cycles import QuasiStaticGrid
 from emsbench.errors import InfeasibleError, InputError
 from emsbench.vehicle import components as comp
@@ -423,15 +423,16 @@ class Problem:
         """Battery terminal energy [J] of each mode change (prev, new) at ``interval``.
 
         Shape (M, M) for a scalar interval, (K, M, M) for an array of K.
-        ICE start energy plus ERAD synchronisation (eq. 5.6).
+        ICE start energy plus ERAD synchronisation (eq. 5.6):
+        :func:`emsbench.rules.transition_energy_j`.
         """
         i = np.asarray(interval)
-        e = self.ice_start * self.vehicle.transitions.ice_start_energy_j
-        flat = kernels.transition_battery_energy(
-            *(np.ascontiguousarray(x, dtype=float) for x in (e, self.erad_start, self.erad_stop)),  # flags as 1.0/0.0
+        flags = (np.ascontiguousarray(x, dtype=float) for x in (self.ice_start, self.erad_start, self.erad_stop))
+        flat = rules.transition_energy_table(
+            *flags, float(self.vehicle.transitions.ice_start_energy_j),
             *(np.ascontiguousarray(x[i].ravel(), dtype=float) for x in (self.erad_start_energy_j,
                                                                         self.erad_stop_energy_j)))
-        return flat.reshape(i.shape + e.shape)
+        return flat.reshape(i.shape + self.ice_start.shape)
 
     def max_wheel_power_w(self) -> np.ndarray:
         """Largest wheel power [W] each mode can deliver, (N, M), from torque limits alone.

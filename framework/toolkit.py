@@ -38,7 +38,8 @@ import numpy as np
 
 from emsbench.errors import InfeasibleError
 from emsbench.optimal.split import SplitTable, build_split_table, minimise
-from emsbench.powertrain import operating_point, sync_stretch
+from emsbench import rules
+from emsbench.powertrain import operating_point, transition_battery
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions
 from emsbench.vehicle import components as comp
@@ -231,21 +232,14 @@ def modes_where(problem: Problem, *, ice_on: bool | None = None, erad_on: bool |
 def _transition_battery(problem: Problem, i: int, prev_mode, mode):
     """Engine-start energy [J], ERAD synchronisation energy [J] and time [s] of a change into interval ``i``.
 
-    As the evaluator charges them (:func:`emsbench.powertrain.battery_trajectory`): no
+    As the evaluator charges them (:func:`emsbench.powertrain.transition_battery`): no
     synchronisation where the ERAD has no speed to synchronise.
     """
     mode = np.asarray(mode, dtype=np.int64)
     if prev_mode is None:
         zero = np.zeros(mode.shape)
         return zero, zero, zero
-    prev = int(prev_mode)
-    e_ice = np.where(problem.ice_start[prev, mode], problem.vehicle.transitions.ice_start_energy_j, 0.0)
-    start, stop = problem.erad_start[prev, mode], problem.erad_stop[prev, mode]
-    t_sync = np.where(start | stop, min(float(problem.erad_sync_time_s[i]), problem.dt_s), 0.0)
-    e_sync = (np.where(start, problem.erad_start_energy_j[i], 0.0)
-              + np.where(stop, problem.erad_stop_energy_j[i], 0.0))
-    e_sync = np.where(t_sync > 0, e_sync, 0.0)
-    return e_ice, e_sync, t_sync
+    return transition_battery(problem, int(prev_mode), mode, i)
 
 
 def battery_step(problem: Problem, soc: float, p_batt_w, i: int, *, prev_mode: int | None = None,
@@ -290,20 +284,10 @@ def battery_step(problem: Problem, soc: float, p_batt_w, i: int, *, prev_mode: i
 def _step(problem: Problem, soc: float, pb: np.ndarray, e_ice_j, e_sync_j, t_sync_s) -> np.ndarray:
     """:func:`battery_step` with the transition's engine-start energy, synchronisation energy and time given."""
     bat = problem.vehicle.battery
-    dt = problem.dt_s
-    p_base = pb + e_ice_j / dt
-    i_base = comp.battery_effective_current_a(bat, comp.battery_current_a(bat, p_base, soc))
-    has = t_sync_s > 0
-    if not np.any(has):
-        charge = i_base * dt
-    else:
-        p_lo, p_hi = comp.battery_power_limits_w(bat, soc)
-        # entries without a synchronisation get placeholders, then take none
-        ts, p_peak = sync_stretch(np.where(has, e_sync_j, 1.0), np.where(has, t_sync_s, dt), p_base, p_lo, p_hi, dt)
-        ts = np.where(has, ts, 0.0)
-        i_peak = comp.battery_effective_current_a(bat, comp.battery_current_a(bat, np.where(has, p_peak, p_base),
-                                                                              soc))
-        charge = i_base * (dt - ts) + i_peak * ts
+    s = np.asarray(soc, dtype=float)
+    state = (bat.ocv_v(s), bat.r_discharge_ohm(s), bat.r_charge_ohm(s), *comp.battery_power_limits_w(bat, s))
+    charge = rules.interval_charge_array(pb + e_ice_j / problem.dt_s, e_sync_j, t_sync_s, problem.dt_s, state,
+                                         bat.coulombic_efficiency)
     return soc - charge / bat.capacity_as
 
 

@@ -42,6 +42,7 @@ from emsbench import hookimpl
 from emsbench.errors import InfeasibleError
 from emsbench.powertrain import ScalarBattery, operating_point
 from emsbench.problem import Problem
+from emsbench.rules import power_tolerance_w, transition_energy_j
 from emsbench.strategy import Decisions, Strategy, StrategyOptions
 from emsbench.vehicle import components as comp
 
@@ -378,8 +379,8 @@ class BaselineCDCS(Strategy):
             out_mode[i] = m
             out_t[i] = (t_ice, t_isg, t_erad)
             # advance the SoC with the shared battery model (transition energy included)
-            e_tr = ((e_start if start_row[m] else 0.0) + (e_sync_start[i] if erad_starts[prev][m] else 0.0)
-                    + (e_sync_stop[i] if erad_stops[prev][m] else 0.0))  # Problem.transition_battery_energy_j
+            e_tr = transition_energy_j(float(start_row[m]), float(erad_starts[prev][m]), float(erad_stops[prev][m]),
+                                       e_start, e_sync_start[i], e_sync_stop[i])
             p_batt = aux + p_elec + e_tr / dt
             cur = bat.current_a(p_batt, u, r_d, r_c)
             soc = soc + bat.soc_step(cur if isfinite(cur) else 0.0, dt)
@@ -566,7 +567,7 @@ class _Slots:
         else:
             p_front = 0.0
         p_brake = p_req - p_front - p_rear
-        tol = 1e-3 + 1e-7 * abs(p_req)
+        tol = power_tolerance_w(p_req)
         if p_brake > tol or p_brake < (-max(-p_si, 0.0) - tol if p_req >= 0 else p_req - tol):
             return None
         return t_ice, t_isg, self._isg_power(w_isg, t_isg) + p_erad_el

@@ -19,6 +19,7 @@ import numpy as np
 
 from emsbench.kernels import _jit
 from emsbench.optimal.split_kernels import ecms_step
+from emsbench.rules import battery_power_limits
 
 
 @_jit
@@ -78,15 +79,6 @@ def _state(xs, ys, slopes, lens, shared_axis, soc):
 
 
 @_jit
-def _power_limits(u, r_d, r_c, limits):
-    """``ScalarBattery.power_limits_w``: (lowest, highest) terminal power [W] at the state, Python's min/max."""
-    i_dis, v_min, i_chg, v_max, p_dis, p_chg = (limits[0], limits[1], limits[2], limits[3], limits[4], limits[5])
-    i_max = _py_min(_py_min(i_dis, (u - v_min) / r_d), u / (2.0 * r_d))
-    i_min = _py_max(-i_chg, (u - v_max) / r_c)
-    return _py_max(-p_chg, i_min * (u - i_min * r_c)), _py_min(p_dis, i_max * (u - i_max * r_d))
-
-
-@_jit
 def ecms_forward(p_batt_w, feasible, p_fuel_w, allowed_idx, allowed_start, modes, kind, fuel_tr_j, lam_given,
                  feedback, soc_ref, gains, soc0, prev0, start_w, e_start_j, e_stop_j, t_sync_s, dt, q_as, ce,
                  soc_min, soc_max, xs, ys, slopes, lens, shared_axis, limits):
@@ -126,7 +118,7 @@ def ecms_forward(p_batt_w, feasible, p_fuel_w, allowed_idx, allowed_start, modes
             lam = lam_given[i]
         lam_used[i] = lam
         u, r_d, r_c = _state(xs, ys, slopes, lens, shared_axis, soc)
-        lo, hi = _power_limits(u, r_d, r_c, limits)
+        lo, hi = battery_power_limits(u, r_d, r_c, limits)
         hi = hi - start_w
         allowed = allowed_idx[allowed_start[i]:allowed_start[i + 1]]
         args = (lam, soc, u, r_d, r_c, lo, hi, start_w, e_start_j[i], e_stop_j[i], t_sync_s[i], dt, q_as, ce,

@@ -65,13 +65,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from emsbench.errors import InfeasibleError, InputError
-from emsbench.kernels import charge_as, nan_to_num, value_interp
+from emsbench.kernels import nan_to_num, value_interp
 from emsbench.limits import memory_limit_bytes
 from emsbench.optimal import global_dp_kernels as kern
 from emsbench.optimal.extended import _transition_kinds, transition_battery
 from emsbench.optimal.split import SplitTable
-from emsbench.powertrain import operating_point, sync_stretch
+from emsbench.powertrain import operating_point
 from emsbench.problem import Problem
+from emsbench.rules import interval_charge_array
 from emsbench.strategy import Decisions
 from emsbench.vehicle import components as comp
 
@@ -122,11 +123,6 @@ def exact_candidates(problem: Problem, table: SplitTable) -> tuple[np.ndarray, n
     return p_batt, fuel, feasible
 
 
-def _charge_as(bat, p_w, u, r_dis, r_chg, dt):
-    """Charge drawn [A s] at terminal power ``p_w`` over ``dt`` (eq. 4.30, coulombic efficiency), NaN if impossible."""
-    return charge_as(p_w, u, r_dis, r_chg, dt, bat.coulombic_efficiency)
-
-
 def interval_charge_as(bat, p_w, extra_w, e_sync_j, t_sync_s, dt, soc, at=None):
     """Charge drawn [A s] over an interval and whether the cells can deliver it: the evaluator's model.
 
@@ -135,23 +131,14 @@ def interval_charge_as(bat, p_w, extra_w, e_sync_j, t_sync_s, dt, soc, at=None):
     the ERAD synchronisation energy delivered in the first ``t_sync_s``
     (0: none).  Where the battery's power limit cannot take base plus
     synchronisation power, the synchronisation is stretched to the limit, at
-    most the interval (:func:`emsbench.powertrain.battery_trajectory`).
+    most the interval (:func:`emsbench.rules.interval_charge_as`).
     Battery quantities at ``soc``, the interval-start SoC (or ``at``: their
     values there from :func:`_battery_at`); all arguments broadcast.
     """
     s = np.asarray(soc, dtype=float)
     base = np.asarray(p_w, dtype=float) + extra_w
-    u, r_d, r_c, lo, hi = _battery_at(bat, s) if at is None else at
-    t_sync = np.asarray(t_sync_s, dtype=float)
-    has = t_sync > 0
-    if not np.any(has):
-        q = _charge_as(bat, base, u, r_d, r_c, dt)
-        return nan_to_num(q, nan=0.0), np.isfinite(q)
-    ts, peak = sync_stretch(np.where(has, e_sync_j, 0.0), np.where(has, t_sync, dt), base, lo, hi, dt)
-    ts = np.where(has, ts, 0.0)
-    q1 = _charge_as(bat, base, u, r_d, r_c, dt - ts)
-    q2 = np.where(has, _charge_as(bat, peak, u, r_d, r_c, ts), 0.0)
-    q = q1 + q2
+    q = interval_charge_array(base, e_sync_j, t_sync_s, dt, _battery_at(bat, s) if at is None else at,
+                              bat.coulombic_efficiency)
     return nan_to_num(q, nan=0.0), np.isfinite(q)
 
 

@@ -20,47 +20,11 @@ import math
 
 import numpy as np
 
-from emsbench.kernels import _jit, battery_power_limits, cell_value, grid_cell, np_minimum
+from emsbench.kernels import _jit, cell_value, grid_cell, np_minimum
+from emsbench.rules import (battery_power_limits, charge_drawn_as, current_denominator, discriminant,
+                            interval_charge_as)
 
 _INF = np.inf
-
-
-@_jit
-def charge_as(p, u, r_dis, r_chg, dt, coulombic_efficiency):
-    """One element of :func:`emsbench.kernels.charge_as`: ``i = 2 p / (u + sqrt(u u - 4 r p))``, eq. 4.30."""
-    r = r_dis if p >= 0.0 else r_chg
-    disc = u * u - 4.0 * r * p
-    root = math.sqrt(disc) if disc >= 0.0 else np.nan
-    cur = np.true_divide(2.0 * p, u + root)
-    return (cur if cur >= 0.0 else coulombic_efficiency * cur) * dt
-
-
-@_jit
-def sync_time_s(e_sync_j, t_sync_s, p_base_w, lo_w, hi_w, dt):
-    """Synchronisation time [s] of :func:`emsbench.powertrain.sync_stretch` for one synchronisation:
-    ``room = (e > 0 ? hi : lo) - base``, ``need = e / room`` (inf where ``|room| <= 1e-9``),
-    ``min(dt, max(t_sync, need > 0 ? need : dt))`` with numpy's NaN rules."""
-    room = hi_w - p_base_w if e_sync_j > 0 else lo_w - p_base_w
-    need = np.true_divide(e_sync_j, room) if abs(room) > 1e-9 else _INF
-    a = need if need > 0 else dt
-    ts = t_sync_s if (t_sync_s >= a or t_sync_s != t_sync_s) else a  # np.maximum
-    return dt if (dt <= ts or dt != dt) else ts  # np.minimum
-
-
-@_jit
-def interval_charge_as(p, extra_w, e_sync_j, t_sync_s, dt, u, r_d, r_c, lo_w, hi_w, coulombic_efficiency):
-    """Charge [A s] of one candidate over an interval with its transition (NaN: the cells cannot deliver it).
-
-    ``global_dp.interval_charge_as`` before NaN clean-up: ``base = p + extra``; without synchronisation
-    ``charge(base, dt)``, else ``charge(base, dt - ts) + charge(base + e / ts, ts)`` with ``ts`` of
-    :func:`sync_time_s`.
-    """
-    base = p + extra_w
-    if not t_sync_s > 0:
-        return charge_as(base, u, r_d, r_c, dt, coulombic_efficiency)
-    ts = sync_time_s(e_sync_j, t_sync_s, base, lo_w, hi_w, dt)
-    return (charge_as(base, u, r_d, r_c, dt - ts, coulombic_efficiency)
-            + charge_as(base + np.true_divide(e_sync_j, ts), u, r_d, r_c, ts, coulombic_efficiency))
 
 
 @_jit
@@ -99,7 +63,7 @@ def battery_at(x, curves, limits):
 
     ``curves``: (SoC, value) of the OCV, the discharge and the charge resistance; ``limits``: the discharge
     current, minimum voltage, charge current, maximum voltage, discharge and charge power limits; the
-    power limits by :func:`emsbench.kernels.battery_power_limits`.
+    power limits by :func:`emsbench.rules.battery_power_limits`.
     """
     u = interp(x, curves[0], curves[1])
     r_d = interp(x, curves[2], curves[3])
@@ -134,7 +98,7 @@ def invert(s_end, p, extra_w, e_sync_j, t_sync_s, curves, limits, dt, q_as, coul
     for _ in range(3):
         x = min(max(finite_or(s_st, 1.0, 1.0, -_FLOAT_MAX), 0.0), 1.0)
         u, r_d, r_c, lo, hi = battery_at(x, curves, limits)
-        q = interval_charge_as(p, extra_w, e_sync_j, t_sync_s, dt, u, r_d, r_c, lo, hi, coulombic_efficiency)
+        q = interval_charge_as(p + extra_w, e_sync_j, t_sync_s, dt, (u, r_d, r_c, lo, hi), coulombic_efficiency)
         s_st = s_end + finite_or(q, 0.0, _FLOAT_MAX, -_FLOAT_MAX) / q_as
     return finite_or(s_st, _INF, _FLOAT_MAX, -_FLOAT_MAX)
 
@@ -205,8 +169,10 @@ def no_transition_values(grid, u, r_d, r_c, lo_w, hi_start_w, lo_max, hi_start_m
     """G0[s, mode] (``g0``, filled) and its first arg-min candidate (``kstar``, -1: none) over the kept candidates.
 
     ``mi``, ``pb``, ``fuel``: each candidate's mode, battery power [W] and fuel [g], sorted by mode.  The
-    numpy form, per grid SoC ``s`` and candidate ``c``: ``r4p = (dis ? 4 pb : 0) r_d + (dis ? 0 : 4 pb) r_c``,
-    ``den = sqrt(u**2 - r4p) + u``, ``s_next = grid - (2 dt / q_as) (dis ? 1 : eta_c) pb / den`` (eq. 4.30),
+    numpy form, per grid SoC ``s`` and candidate ``c``: ``den`` the denominator of eq. 4.30
+    (:func:`emsbench.rules.current_denominator`, the resistance by the power's direction ``dis``), and the
+    current ``2 pb / den`` with its factor taken out of the grid loop: ``s_next = grid - (2 dt / q_as) (dis ? 1 :
+    eta_c) pb / den``,
     ``val = V(s_next) + fuel``, +inf where ``s_next`` is NaN, outside the window in the rows within
     ``reach = 1.5 max |s_next - grid| (first and last row) + step`` of an edge, and beyond the battery
     limits at the grid SoC for candidates beyond ``lo_max`` or ``hi_start_min``; then the minimum per mode
@@ -215,20 +181,16 @@ def no_transition_values(grid, u, r_d, r_c, lo_w, hi_start_w, lo_max, hi_start_m
     n_s = grid.size
     n_c = pb.size
     k = 2.0 * dt / q_as
-    a4 = np.empty(n_c)
-    b4 = np.empty(n_c)
+    dis = np.empty(n_c, dtype=np.bool_)
     coef = np.empty(n_c)
     for c in range(n_c):
-        dis = pb[c] >= 0.0
-        a4[c] = 4.0 * pb[c] if dis else 0.0
-        b4[c] = 0.0 if dis else 4.0 * pb[c]
-        coef[c] = k * (1.0 if dis else coulombic_efficiency) * pb[c]
+        dis[c] = pb[c] >= 0.0
+        coef[c] = k * (1.0 if dis[c] else coulombic_efficiency) * pb[c]
     reach = 0.0
     for c in range(n_c):
         for s in (0, n_s - 1):
-            r4p = a4[c] * r_d[s] + b4[c] * r_c[s]
-            d2 = u[s] * u[s] - r4p
-            den = (math.sqrt(d2) if d2 >= 0.0 else np.nan) + u[s]
+            rd, rc = r_d[s], r_c[s]  # both loaded, then chosen: the loop stays branch-free
+            den = current_denominator(u[s], discriminant(pb[c], u[s], rd if dis[c] else rc))
             dist = abs((grid[s] - np.true_divide(coef[c], den)) - grid[s])
             if dist > reach:  # nanmax with initial 0: a NaN never wins
                 reach = dist
@@ -244,10 +206,10 @@ def no_transition_values(grid, u, r_d, r_c, lo_w, hi_start_w, lo_max, hi_start_m
         col = mi[c]
         p = pb[c]
         near = p < lo_max or p > hi_start_min
-        a4c, b4c, cc = a4[c], b4[c], coef[c]
+        dis_c, cc = dis[c], coef[c]
         for s in range(n_s):  # no branch: vectorised (np.true_divide: numpy's division, no ZeroDivisionError)
-            d2 = u[s] * u[s] - (a4c * r_d[s] + b4c * r_c[s])
-            den = (math.sqrt(d2) if d2 >= 0.0 else np.nan) + u[s]
+            rd, rc = r_d[s], r_c[s]  # both loaded, then chosen: the loop stays branch-free (vectorised)
+            den = current_denominator(u[s], discriminant(p, u[s], rd if dis_c else rc))
             sn = grid[s] - np.true_divide(cc, den)
             sn_s[s] = sn
             pos_s[s] = np.true_divide(sn - s0, h)
@@ -279,25 +241,23 @@ def option_next_soc(n, p, soc, u, r_d, r_c, lo_w, hi_w, hi_start_w, extra_w, e_s
     power within the battery limits (engine-start room kept) and the next SoC in the window;
     ``pos = (sn - s0) / h``.  One loop per case of the synchronisation, without branches: vectorised.
     """
-    if t_sync_s > 0:
+    if t_sync_s > 0:  # one loop per case of the synchronisation, without branches: vectorised
         for k in range(n):
-            base = p[k] + extra_w
-            ts = sync_time_s(e_sync_j, t_sync_s, base, lo_w[k], hi_w[k], dt)
-            q = (charge_as(base, u[k], r_d[k], r_c[k], dt - ts, coulombic_efficiency)
-                 + charge_as(base + np.true_divide(e_sync_j, ts), u[k], r_d[k], r_c[k], ts, coulombic_efficiency))
-            s_nx = soc[k] - np.true_divide(q, q_as)
-            ok = (math.isfinite(q) and p[k] >= lo_w[k] and p[k] <= hi_start_w[k] and s_nx >= soc_min - eps
-                  and s_nx <= soc_max + eps)
-            sn[k] = s_nx if ok else np.nan
-            pos[k] = np.true_divide(s_nx - s0, h)
+            q = interval_charge_as(p[k] + extra_w, e_sync_j, t_sync_s, dt, (u[k], r_d[k], r_c[k], lo_w[k], hi_w[k]),
+                                   coulombic_efficiency)
+            sn[k], pos[k] = _option(q, soc[k], p[k], lo_w[k], hi_start_w[k], soc_min, soc_max, eps, q_as, s0, h)
     else:
         for k in range(n):
-            q = charge_as(p[k] + extra_w, u[k], r_d[k], r_c[k], dt, coulombic_efficiency)
-            s_nx = soc[k] - np.true_divide(q, q_as)
-            ok = (math.isfinite(q) and p[k] >= lo_w[k] and p[k] <= hi_start_w[k] and s_nx >= soc_min - eps
-                  and s_nx <= soc_max + eps)
-            sn[k] = s_nx if ok else np.nan
-            pos[k] = np.true_divide(s_nx - s0, h)
+            q = charge_drawn_as(p[k] + extra_w, u[k], r_d[k], r_c[k], dt, coulombic_efficiency)
+            sn[k], pos[k] = _option(q, soc[k], p[k], lo_w[k], hi_start_w[k], soc_min, soc_max, eps, q_as, s0, h)
+
+
+@_jit
+def _option(q, soc, p, lo_w, hi_start_w, soc_min, soc_max, eps, q_as, s0, h):
+    """Next SoC (NaN: not an option) and its grid position of one candidate with charge ``q`` [A s]."""
+    s_nx = soc - np.true_divide(q, q_as)
+    ok = math.isfinite(q) and p >= lo_w and p <= hi_start_w and s_nx >= soc_min - eps and s_nx <= soc_max + eps
+    return (s_nx if ok else np.nan), np.true_divide(s_nx - s0, h)
 
 
 @_jit

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from emsbench import kernels
+from emsbench import kernels, rules
 from emsbench.optimal import split_kernels, table_kernels
 from emsbench.problem import Problem
 from emsbench.vehicle import components as comp
@@ -81,8 +81,8 @@ class SplitTable:
         n = self.p_batt_w.shape[0]
         s = np.broadcast_to(np.asarray(soc, dtype=float), (n,))
         u, r_d, r_c = (np.asarray(f(s), dtype=float) for f in (bat.ocv_v, bat.r_discharge_ohm, bat.r_charge_ohm))
-        return kernels.chemical_power(np.ascontiguousarray(self.p_batt_w), np.ascontiguousarray(self.feasible),
-                                      u, r_d, r_c, float(bat.coulombic_efficiency))
+        return rules.chemical_power(np.ascontiguousarray(self.p_batt_w), np.ascontiguousarray(self.feasible),
+                                    u, r_d, r_c, float(bat.coulombic_efficiency))
 
     def admissible(self, p_lo_w, p_hi_w) -> np.ndarray:
         """Candidates feasible with battery power inside [p_lo, p_hi] (per interval (N,))."""
@@ -388,7 +388,7 @@ def build_split_table(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
 
 
 #: power tolerance of the demand balance [W]
-_TOL_W = 1e-3
+_TOL_W = rules.POWER_TOL_ABS_W
 
 
 class _RearAxle:

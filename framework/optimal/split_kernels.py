@@ -21,6 +21,7 @@ import numpy as np
 
 from emsbench.kernels import _axis_cell, _jit, np_maximum, np_minimum
 from emsbench.kernels import _clip as _clip_query
+from emsbench.rules import battery_current_dir, effective_current_a
 
 
 @_jit
@@ -358,13 +359,10 @@ def engine_fuel_power(ax_x, ax_y, z, w, drag, lhv_jpg, rows, m, t, out):
 def _effective_current(p, u, r_d, r_c, ce):
     """the forward ECMS step's effective current of one power [W]: (effective current [A], +inf beyond the cells;
     whether the current exists)."""
-    r = r_d if p >= 0.0 else r_c
-    disc = u * u - 4.0 * r * p
-    root = math.sqrt(disc) if disc >= 0.0 else math.nan
-    cur = 2.0 * p / (u + root)
+    cur = battery_current_dir(p, u, r_d, r_c)
     if not math.isfinite(cur):
         return np.inf, False
-    return (cur if cur >= 0.0 else ce * cur), True
+    return effective_current_a(cur, ce), True
 
 
 @_jit
@@ -471,10 +469,7 @@ def _extended_current(p, u, r_d, r_c, ce):
     """``extended._interval_chem``'s ``eff_current`` of one power [W]: eq. 4.30 with ``np.nan_to_num(cur,
     nan=inf)`` (NaN beyond the cells -> +inf, +-inf -> +-max float) and the coulombic efficiency on charge;
     and whether the current exists."""
-    r = r_d if p >= 0.0 else r_c
-    disc = u * u - 4.0 * r * p
-    root = math.sqrt(disc) if disc >= 0.0 else math.nan
-    cur = 2.0 * p / (u + root)
+    cur = battery_current_dir(p, u, r_d, r_c)
     ok = math.isfinite(cur)
     if math.isnan(cur):
         cur = np.inf
@@ -482,7 +477,7 @@ def _extended_current(p, u, r_d, r_c, ce):
         cur = np.finfo(np.float64).max
     elif cur == -np.inf:
         cur = -np.finfo(np.float64).max
-    return (cur if cur >= 0.0 else ce * cur), ok
+    return effective_current_a(cur, ce), ok
 
 
 @_jit

@@ -23,6 +23,7 @@ import math
 import numpy as np
 
 from emsbench.kernels import _jit, np_minimum
+from emsbench.rules import power_tolerance_w
 from emsbench.optimal.split_kernels import (
     _argmin_row,
     _clip,
@@ -192,11 +193,12 @@ def in_gear(out, rows, m, aux_w, f_ice, front, consts, isg, rear_e):
     demand ``(t_crank_req - t_ice) / ratio``, braking clipped to ``[i_lo, min((t_crank_zero - t_ice) / ratio,
     i_hi)]``, the slipping element's ``(tau_c - t_ice) / ratio``; feasible inside the ISG's limits (1e-9), the
     slipping element passing no negative torque, the front-wheel power of ``t_ice + ratio t_isg`` meeting the
-    demand (braking: between it and zero; a surplus: up to the release power; else within ``tol + 1e-7
-    |p|``); the ISG's power at its torque clipped to its limits (numpy's loop with the bounds fixed for at
-    most two rows); where the ERAD is set by logic, its feasibility, power and torque ``rear_e`` = (use, ok,
-    p, t) (R,).  ``p_batt = aux + p`` where feasible, else ``aux + 0``; written only where ``isg`` gives the
-    ISG's map or no ISG (another model's power is looked up afterwards from the torques written).
+    demand (braking: between it and zero; a surplus: up to the release power; else within
+    :func:`emsbench.rules.power_tolerance_w`); the ISG's power at its torque clipped to its limits (numpy's
+    loop with the bounds fixed for at most two rows); where the ERAD is set by logic, its feasibility, power
+    and torque ``rear_e`` = (use, ok, p, t) (R,).  ``p_batt = aux + p`` where feasible, else ``aux + 0``;
+    written only where ``isg`` gives the ISG's map or no ISG (another model's power is looked up afterwards
+    from the torques written).
 
     ``front`` = (t_drag, t_max, i_lo, i_hi, t_crank_req, t_crank_zero, t_alone, p_front_req, p_release,
     tau_c, w_gb, pj_gb, braking, slip, surplus) (R,); ``consts`` = (ratio, gb_eff, spin_nm, tol_w);
@@ -231,7 +233,7 @@ def in_gear(out, rows, m, aux_w, f_ice, front, consts, isg, rear_e):
             elif surplus[r]:
                 good = good and (pfw >= pf_r - tol_w) and (pfw <= pf_r + p_rel[r] + tol_w)
             else:
-                good = good and abs(pfw - pf_r) <= tol_w + 1e-7 * abs(pf_r)
+                good = good and abs(pfw - pf_r) <= power_tolerance_w(pf_r)
             p = 0.0
             if is_map:
                 p = _map_at(iy, iz, cell, frac, _clip_fixed(t_isg, lo, hi) if fixed else _clip(t_isg, lo, hi))

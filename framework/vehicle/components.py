@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from emsbench import rules
 from emsbench.vehicle.params import Battery, Chassis, ElectricMachine, Engine, Gearbox, RearDrive
 
 # ---------------------------------------------------------------- chassis
@@ -203,65 +204,53 @@ def battery_ocv_r(battery: Battery, soc, p_batt_w):
 
 
 def battery_current_a(battery: Battery, p_batt_w, soc):
-    """Battery current [A] for terminal power ``p_batt_w`` [W], thesis eq. 4.30.
+    """Battery current [A] for terminal power ``p_batt_w`` [W], thesis eq. 4.30
+    (:func:`emsbench.rules.battery_current_a`).
 
     NaN where the power exceeds the maximum the cell chemistry can deliver
     (U_oc^2 < 4 R_i P).
     """
     p = np.asarray(p_batt_w, dtype=float)
     u, r = battery_ocv_r(battery, soc, p)
-    return battery_current_from_ocv_a(p, u, r)
-
-
-def battery_current_from_ocv_a(p_batt_w, u_ocv_v, r_ohm):
-    """Eq. 4.30 with the open-circuit voltage and the resistance already known (NaN beyond the cells)."""
-    p = np.asarray(p_batt_w, dtype=float)
-    disc = u_ocv_v * u_ocv_v - 4.0 * r_ohm * p
-    root = np.sqrt(np.where(disc >= 0.0, disc, np.nan))
-    # numerically stable form of (u - sqrt(u^2 - 4 r p)) / (2 r)
-    return 2.0 * p / (u_ocv_v + root)
+    return rules.battery_current_array(p, u, r)
 
 
 def battery_terminal_power_w(battery: Battery, current_a, soc):
-    """Terminal power [W] for a current [A], thesis eq. 4.29."""
+    """Terminal power [W] for a current [A], thesis eq. 4.29 (:func:`emsbench.rules.terminal_power_w`)."""
     i = np.asarray(current_a, dtype=float)
     s = np.asarray(soc, dtype=float)
     r = np.where(i >= 0.0, battery.r_discharge_ohm(s), battery.r_charge_ohm(s))
-    return i * (battery.ocv_v(s) - i * r)
+    return rules.terminal_power_array(i, battery.ocv_v(s), r)
 
 
 def battery_effective_current_a(battery: Battery, current_a):
-    """Current [A] that changes the stored charge: coulombic efficiency on charge."""
-    i = np.asarray(current_a, dtype=float)
-    return np.where(i >= 0.0, i, battery.coulombic_efficiency * i)
+    """Current [A] that changes the stored charge: coulombic efficiency on charge
+    (:func:`emsbench.rules.effective_current_a`)."""
+    return rules.effective_current_array(current_a, battery.coulombic_efficiency)
 
 
 def battery_chemical_power_w(battery: Battery, current_a, soc):
-    """Electrochemical power P_ech = U_oc I [W], thesis eq. 3.6 and 5.18.
+    """Electrochemical power P_ech = U_oc I [W], thesis eq. 3.6 and 5.18
+    (:func:`emsbench.rules.chemical_power_w`).
 
     With a coulombic efficiency below one the charging current is weighted by
     it, so that P_ech = -dSoC/dt U_oc Q_0 holds in both directions.
     """
-    return battery.ocv_v(np.asarray(soc, dtype=float)) * battery_effective_current_a(battery, current_a)
+    return rules.chemical_power_array(current_a, battery.ocv_v(np.asarray(soc, dtype=float)),
+                                      battery.coulombic_efficiency)
 
 
 def battery_power_limits_w(battery: Battery, soc):
-    """(minimum, maximum) terminal power [W] at ``soc``, all limits combined.
+    """(minimum, maximum) terminal power [W] at ``soc``, all limits combined
+    (:func:`emsbench.rules.battery_power_limits`).
 
     Combines the power limits, the current limits, the terminal-voltage window
     and the maximum-power point U_oc / (2 R_i) beyond which eq. 4.30 has no
     solution.
     """
     s = np.asarray(soc, dtype=float)
-    u = battery.ocv_v(s)
-    r_d = battery.r_discharge_ohm(s)
-    r_c = battery.r_charge_ohm(s)
-    i_max = np.minimum.reduce([np.full_like(u, battery.discharge_current_max_a),
-                               (u - battery.voltage_min_v) / r_d, u / (2.0 * r_d)])
-    i_min = np.maximum(-battery.charge_current_max_a, (u - battery.voltage_max_v) / r_c)
-    p_max = np.minimum(battery.discharge_power_max_w, i_max * (u - i_max * r_d))
-    p_min = np.maximum(-battery.charge_power_max_w, i_min * (u - i_min * r_c))
-    return p_min, p_max
+    return rules.battery_power_limits_array(battery.ocv_v(s), battery.r_discharge_ohm(s), battery.r_charge_ohm(s),
+                                            rules.battery_limits(battery))
 
 
 def soc_step(battery: Battery, current_a, dt_s):

@@ -2,6 +2,7 @@
 
 from functools import cache
 
+import oracles as oracle
 import numpy as np
 import pytest
 from helpers import topology_vehicle
@@ -29,9 +30,9 @@ def test_scalar_battery_equals_the_vectorised_battery(name, soc, p_w):
     sb = ScalarBattery(bat)
     u, r_d, r_c = sb.state(soc)
     assert (u, r_d, r_c) == (bat.ocv_v(soc), bat.r_discharge_ohm(soc), bat.r_charge_ohm(soc))
-    assert sb.power_limits_w(u, r_d, r_c) == tuple(float(x) for x in comp.battery_power_limits_w(bat, soc))
+    assert sb.power_limits_w(u, r_d, r_c) == tuple(float(x) for x in oracle.battery_power_limits_w(bat, soc))
     cur = sb.current_a(p_w, u, r_d, r_c)
-    assert _same(cur, float(comp.battery_current_a(bat, p_w, soc)))
+    assert _same(cur, float(oracle.battery_current_a(bat, p_w, soc)))
     if np.isfinite(cur):
         assert sb.soc_step(cur, 1.0) == float(comp.soc_step(bat, cur, 1.0))
 
@@ -74,15 +75,13 @@ def test_a_maps_value_at_one_point_equals_its_vectorised_call(label, table, fx, 
 @settings(max_examples=100, deadline=None)
 @given(soc=st.one_of(st.floats(-0.2, 1.2, **finite), st.just(float("nan"))), on_axis=st.integers(-1, 40))
 def test_the_forward_loops_battery_is_the_scalar_battery(name, soc, on_axis):
-    """forward_kernels' compiled battery (state and limits) gives ScalarBattery's floats, also on the table
-    points, outside the axis and at NaN."""
+    """forward_kernels' compiled battery state gives ScalarBattery's floats, also on the table points, outside
+    the axis and at NaN (both take the power limits from emsbench.rules)."""
     from emsbench.optimal import forward_kernels as fk
     sb = ScalarBattery(vehicle(name).battery)
-    xs, ys, slopes, lens, shared, limits = sb.curve_arrays()
+    xs, ys, slopes, lens, shared, _ = sb.curve_arrays()
     if 0 <= on_axis < lens[0]:
         soc = float(xs[0, on_axis])
     want = sb.state(soc)
     got = fk._state(xs, ys, slopes, lens, shared, soc)
     assert all(_same(a, b) for a, b in zip(got, want))
-    if not np.isnan(soc):
-        assert fk._power_limits(*got, limits) == sb.power_limits_w(*want)

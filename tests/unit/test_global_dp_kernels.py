@@ -7,10 +7,11 @@ modes are checked on drawn inputs with NaN, infinities and ties, so a difference
 
 from __future__ import annotations
 
+import oracles as oracle
 import numpy as np
 import pytest
 
-from emsbench import kernels
+from emsbench import kernels, rules
 from emsbench.optimal import global_dp as gdp
 from emsbench.optimal import global_dp_kernels as kern
 from emsbench.registry import resolve_vehicle
@@ -64,15 +65,17 @@ def test_cost_to_go_is_value_interp():
     assert _same(got, want)
 
 
-def test_charge_is_the_kernels_charge(battery):
+def test_charge_is_the_numpy_charge(battery):
     rng = np.random.default_rng(11)
     soc = rng.uniform(0.0, 1.0, 500)
     p = np.concatenate((rng.uniform(-1e5, 3e5, 490), [0.0, -0.0, 5e6, -5e6, np.nan, np.inf, -np.inf, 1.0, -1.0, 2e5]))
     u, r_d, r_c = battery.ocv_v(soc), battery.r_discharge_ohm(soc), battery.r_charge_ohm(soc)
     dt = rng.uniform(0.0, 1.0, p.size)
     eta = battery.coulombic_efficiency
-    want = kernels.charge_as(p, u, r_d, r_c, dt, eta)
-    got = [kern.charge_as(p[k], u[k], r_d[k], r_c[k], dt[k], eta) for k in range(p.size)]
+    with np.errstate(invalid="ignore"):
+        want = oracle.charge_as(p, u, r_d, r_c, dt, eta)
+    got = [rules.charge_drawn_as(p[k], u[k], r_d[k], r_c[k], dt[k], eta) for k in range(p.size)]
+    assert _same(rules.charge_drawn_array(p, u, r_d, r_c, dt, eta), want)
     assert _same(got, want)
     assert np.isnan(want).any()  # beyond the cells is covered
 
@@ -87,12 +90,15 @@ def test_interval_charge_is_the_numpy_model(battery):
     dt = 1.0
     for extra, e_sync, t_sync in ((0.0, 0.0, 0.0), (3000.0, 0.0, 0.0), (0.0, 4e3, 0.3), (2500.0, 9e4, 0.2),
                                   (0.0, -5e3, 0.4), (0.0, -2e5, 0.1), (0.0, 1e3, 1.0)):
-        q, ok = gdp.interval_charge_as(battery, p, extra, e_sync, t_sync, dt, soc, at)
-        got = np.array([kern.interval_charge_as(p[k], extra, e_sync, t_sync, dt, at[0][k], at[1][k], at[2][k],
-                                                at[3][k], at[4][k], battery.coulombic_efficiency)
-                        for k in range(soc.size)])
-        assert np.array_equal(np.isfinite(got), ok)
-        assert _same(got[ok], q[ok]), (extra, e_sync, t_sync)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            want = oracle.interval_charge_as(battery, p + extra, e_sync, t_sync, dt, at)
+        ok = np.isfinite(want)
+        q, q_ok = gdp.interval_charge_as(battery, p, extra, e_sync, t_sync, dt, soc, at)
+        got = np.array([rules.interval_charge_as(p[k] + extra, e_sync, t_sync, dt, tuple(a[k] for a in at),
+                                                 battery.coulombic_efficiency) for k in range(soc.size)])
+        assert np.array_equal(np.isfinite(got), ok) and np.array_equal(q_ok, ok)
+        assert _same(got[ok], want[ok]) and _same(q[ok], want[ok]), (extra, e_sync, t_sync)
+        assert np.all(q[~ok] == 0.0)  # NaN beyond the cells is 0 with its flag
 
 
 def test_battery_at_is_the_numpy_battery(battery):

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import oracles as oracle
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from emsbench import kernels
+from emsbench import kernels, rules
 from emsbench.optimal import split_kernels
 from emsbench.optimal.global_dp import ValueFunction
 from emsbench.vehicle.maps import Map2D
@@ -178,7 +179,6 @@ def test_nan_to_num_is_numpy_s():
 
 def test_chemical_power_kernel_is_the_numpy_form():
     from emsbench.registry import resolve_vehicle
-    from emsbench.vehicle import components as comp
     bat = resolve_vehicle("spa_t8").battery
     rng = np.random.default_rng(5)
     pb = rng.uniform(-2e5, 4e5, (30, 4, 7))  # beyond what the cells can deliver at the top
@@ -189,17 +189,16 @@ def test_chemical_power_kernel_is_the_numpy_form():
         s = s[:, None, None] if s.ndim == 1 else s
         p = np.where(feasible, pb, 0.0)
         with np.errstate(invalid="ignore"):
-            cur = comp.battery_current_a(bat, p, s)
-        want = np.where(feasible & np.isfinite(cur), comp.battery_chemical_power_w(bat, np.nan_to_num(cur), s), np.inf)
+            cur = oracle.battery_current_a(bat, p, s)
+        want = np.where(feasible & np.isfinite(cur), oracle.battery_chemical_power_w(bat, np.nan_to_num(cur), s), np.inf)
         sb = np.broadcast_to(np.asarray(soc, dtype=float), (30,))
-        got = kernels.chemical_power(pb, feasible, bat.ocv_v(sb), bat.r_discharge_ohm(sb), bat.r_charge_ohm(sb),
-                                     bat.coulombic_efficiency)
+        got = rules.chemical_power(pb, feasible, bat.ocv_v(sb), bat.r_discharge_ohm(sb), bat.r_charge_ohm(sb),
+                                   bat.coulombic_efficiency)
         assert np.array_equal(got, want)
 
 
 def test_charge_kernel_is_the_numpy_form():
     from emsbench.registry import resolve_vehicle
-    from emsbench.vehicle import components as comp
     bat = resolve_vehicle("spa_t8").battery
     rng = np.random.default_rng(11)
     soc = np.linspace(0.15, 0.95, 40)[:, None]
@@ -207,9 +206,9 @@ def test_charge_kernel_is_the_numpy_form():
     u, r_d, r_c = bat.ocv_v(soc), bat.r_discharge_ohm(soc), bat.r_charge_ohm(soc)
     dt = rng.uniform(0.0, 1.0, p.shape)
     with np.errstate(invalid="ignore"):
-        cur = comp.battery_current_from_ocv_a(p, u, np.where(p >= 0.0, r_d, r_c))
-        want = comp.battery_effective_current_a(bat, cur) * dt
-    got = kernels.charge_as(p, u, r_d, r_c, dt, bat.coulombic_efficiency)
+        cur = oracle.battery_current_from_ocv_a(p, u, np.where(p >= 0.0, r_d, r_c))
+        want = oracle.battery_effective_current_a(bat, cur) * dt
+    got = rules.charge_drawn_array(p, u, r_d, r_c, dt, bat.coulombic_efficiency)
     assert got.shape == want.shape and np.array_equal(got, want, equal_nan=True)
     assert np.isnan(want).any()  # the case beyond the cells is covered
 
@@ -272,13 +271,14 @@ def test_shift_sequence_is_the_python_walk(data):
 @settings(max_examples=100, deadline=None)
 def test_transition_battery_energy_is_the_numpy_sum(data):
     m, k = data.draw(st.integers(1, 4)), data.draw(st.integers(0, 5))
-    e_ice = _array(data.draw, (m, m))
-    start, stop = (np.array(data.draw(st.lists(st.booleans(), min_size=m * m, max_size=m * m))).reshape(m, m)
-                   for _ in range(2))
+    e_ice = data.draw(st.floats(allow_nan=True, allow_infinity=True))  # the engine start's energy
+    ice, start, stop = (np.array(data.draw(st.lists(st.booleans(), min_size=m * m, max_size=m * m))).reshape(m, m)
+                        for _ in range(3))
     e_start, e_stop = _array(data.draw, (k,)), _array(data.draw, (k,))
     with np.errstate(invalid="ignore", over="ignore"):
-        want = e_ice + start * e_start[:, None, None] + stop * e_stop[:, None, None]
-        got = kernels.transition_battery_energy(e_ice, start.astype(float), stop.astype(float), e_start, e_stop)
+        want = ice * e_ice + start * e_start[:, None, None] + stop * e_stop[:, None, None]
+        got = rules.transition_energy_table(ice.astype(float), start.astype(float), stop.astype(float), e_ice,
+                                            e_start, e_stop)
     # the same values, NaN where numpy has NaN, and the same sign of every zero (a NaN's sign bit is not a value)
     num = ~np.isnan(want)
     assert np.array_equal(got, want, equal_nan=True) and np.array_equal(np.signbit(got[num]), np.signbit(want[num]))

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
+import oracles as oracle
 import numpy as np
 import pytest
 from helpers import make_problem
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from emsbench.powertrain import battery_trajectory, sync_stretch
-from emsbench.vehicle import components as comp
+from emsbench.powertrain import battery_trajectory
 
 
 def _soc_numpy(bat, p_base, t_sync, e_sync, p_peak, dt, s0, soc_guess):
@@ -23,19 +23,19 @@ def _soc_numpy(bat, p_base, t_sync, e_sync, p_peak, dt, s0, soc_guess):
     def sync_at(s):
         if not sync_idx.size:
             return t_sync, p_peak, t_rest
-        p_lo_s, p_hi_s = comp.battery_power_limits_w(bat, s[sync_idx])
+        p_lo_s, p_hi_s = oracle.battery_power_limits_w(bat, s[sync_idx])
         ts, pk = t_sync.copy(), p_peak.copy()
-        ts[sync_idx], pk[sync_idx] = sync_stretch(e_sync[sync_idx], t_sync[sync_idx], p_base[sync_idx],
+        ts[sync_idx], pk[sync_idx] = oracle.sync_stretch(e_sync[sync_idx], t_sync[sync_idx], p_base[sync_idx],
                                                   p_lo_s, p_hi_s, dt)
         return ts, pk, dt - ts
 
     def charge_at(s):
         ts, pk, tr = sync_at(s)
-        u, r = comp.battery_ocv_r(bat, s, p_base)
+        u, r = oracle.battery_ocv_r(bat, s, p_base)
         disc = u * u - 4.0 * r * p_base
         fail = disc < 0
         if fail.any():
-            _, p_hi = comp.battery_power_limits_w(bat, s)
+            _, p_hi = oracle.battery_power_limits_w(bat, s)
             pb = np.where(fail, np.minimum(p_base, p_hi), p_base)
             disc = np.maximum(u * u - 4.0 * r * pb, 0.0)
         else:
@@ -44,14 +44,14 @@ def _soc_numpy(bat, p_base, t_sync, e_sync, p_peak, dt, s0, soc_guess):
         q = np.where(i1 >= 0.0, i1, bat.coulombic_efficiency * i1) * tr
         if sync_idx.size:
             ss, pks = s[sync_idx], pk[sync_idx]
-            i2 = comp.battery_current_a(bat, pks, ss)
+            i2 = oracle.battery_current_a(bat, pks, ss)
             bad = ~np.isfinite(i2)
             if bad.any():
                 fail = fail.copy()
                 fail[sync_idx[bad]] = True
-                _, p_hi2 = comp.battery_power_limits_w(bat, ss)
-                i2 = np.where(bad, comp.battery_current_a(bat, np.minimum(pks, p_hi2), ss), i2)
-            q[sync_idx] += comp.battery_effective_current_a(bat, i2) * ts[sync_idx]
+                _, p_hi2 = oracle.battery_power_limits_w(bat, ss)
+                i2 = np.where(bad, oracle.battery_current_a(bat, np.minimum(pks, p_hi2), ss), i2)
+            q[sync_idx] += oracle.battery_effective_current_a(bat, i2) * ts[sync_idx]
         return q, fail
 
     soc = np.full(n + 1, s0) if soc_guess is None else np.asarray(soc_guess, dtype=float).copy()

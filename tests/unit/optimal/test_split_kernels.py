@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
+import oracles as oracle
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -120,7 +121,7 @@ def _ecms_step_numpy(step, i, prev, modes_try, with_transition_fuel, lam, soc, u
     table, dt, ce = step.table, step.dt, step.ce
 
     def effective_current(p_w):
-        cur = comp.battery_current_from_ocv_a(p_w, u, np.where(p_w >= 0.0, r_d, r_c))
+        cur = oracle.battery_current_from_ocv_a(p_w, u, np.where(p_w >= 0.0, r_d, r_c))
         ok = np.isfinite(cur)
         return np.where(ok, np.where(cur >= 0.0, cur, ce * cur), np.inf), ok
 
@@ -223,8 +224,8 @@ def _extended_stage_numpy(bat, adm, p_batt, p_fuel, extra_w, sync_w, tsync, s_en
     soc = s_end[None, :, None]
 
     def eff_current(pw):
-        cur = comp.battery_current_a(bat, pw, soc)
-        return comp.battery_effective_current_a(bat, np.nan_to_num(cur, nan=np.inf)), np.isfinite(cur)
+        cur = oracle.battery_current_a(bat, pw, soc)
+        return oracle.battery_effective_current_a(bat, np.nan_to_num(cur, nan=np.inf)), np.isfinite(cur)
 
     pb = np.where(adm, p_batt, 0.0)[None]
     base = pb + extra_w

@@ -1,0 +1,349 @@
+"""The battery's physics rules, each written once, as compiled scalar functions (numba).
+
+Every loop of the package that needs one of these rules calls the function here: the compiled kernels
+call it directly (numba inlines it), numpy code calls it through the compiled loops at the bottom of this
+module (one element at a time, the same machine code), and the plain-float code of
+:class:`emsbench.powertrain.ScalarBattery` calls the compiled function itself.  A numpy form of a rule may
+exist in the tests, as their oracle, and nowhere else.
+
+Each function performs the floating-point operations of the numpy expression named in its docstring, in
+that order, with numpy's division (no ``ZeroDivisionError``) and numpy's ``minimum``/``maximum`` NaN and
+tie rules (:func:`emsbench.kernels.np_minimum`), so that compiled and numpy callers agree bit for bit.
+
+Rules here (thesis equation numbers):
+
+- :func:`power_tolerance_w`, the tolerance of a power balance in the operating point's checks;
+- :func:`battery_current_a`, eq. 4.30: ``i = 2 p / (u + sqrt(u^2 - 4 r p))``, NaN beyond the cells; its
+  parts :func:`discriminant` and :func:`current_denominator`, and :func:`battery_current_dir` with the
+  resistance chosen by the power's direction;
+- :func:`effective_current_a`, the coulombic efficiency on charge (eq. 4.27);
+- :func:`charge_drawn_as`, the charge drawn at a constant power over a time (4.27, 4.30);
+- :func:`chemical_power_w`, the electrochemical power ``U_oc i_eff`` (3.6, 5.18), and
+  :func:`terminal_power_w`, ``i (u - i r)`` (4.29);
+- :func:`battery_power_limits`, the terminal power limits at a battery state (current, voltage, power and
+  the maximum-power point);
+- :func:`transition_energy_j`, the battery energy of a mode change (5.6-5.9);
+- :func:`sync_stretch`, an ERAD synchronisation's time and peak power at the battery's limits (5.6, 5.9),
+  and :func:`interval_charge_as`, the charge drawn over an interval with it (4.27-4.30).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from emsbench.kernels import _jit, _jit_inline, np_maximum, np_minimum
+
+
+#: a power balance's tolerance: this absolute part [W] ...
+POWER_TOL_ABS_W = 1e-3
+#: ... plus this fraction of the power
+POWER_TOL_REL = 1e-7
+
+
+@_jit_inline
+def power_tolerance_w(p_w):
+    """Tolerance [W] of a power balance (the operating point's feasibility): 1 mW plus 1e-7 of the power."""
+    return POWER_TOL_ABS_W + POWER_TOL_REL * abs(p_w)
+
+
+@_jit_inline
+def discriminant(p_w, u_v, r_ohm):
+    """``u^2 - 4 r p`` of eq. 4.30 for terminal power ``p_w`` [W], open-circuit voltage ``u_v`` [V] and
+    internal resistance ``r_ohm`` [Ohm]; negative beyond what the cells can deliver."""
+    return u_v * u_v - 4.0 * r_ohm * p_w
+
+
+@_jit_inline
+def current_denominator(u_v, disc):
+    """``u + sqrt(disc)`` of eq. 4.30 (NaN where ``disc`` is negative or NaN): the battery current is
+    ``2 p`` over it."""
+    return u_v + (math.sqrt(disc) if disc >= 0.0 else math.nan)
+
+
+@_jit_inline
+def current_at(p_w, u_v, disc):
+    """Battery current [A] of eq. 4.30 with its discriminant ``disc`` known: ``2 p / (u + sqrt(disc))``, the
+    numerically stable form of ``(u - sqrt(u^2 - 4 r p)) / (2 r)``."""
+    return np.true_divide(2.0 * p_w, current_denominator(u_v, disc))
+
+
+@_jit_inline
+def battery_current_a(p_w, u_v, r_ohm):
+    """Battery current [A] for terminal power ``p_w`` [W] (positive: discharge), thesis eq. 4.30; NaN where
+    the power exceeds what the cells can deliver (``u^2 < 4 r p``)."""
+    return current_at(p_w, u_v, discriminant(p_w, u_v, r_ohm))
+
+
+@_jit_inline
+def battery_current_dir(p_w, u_v, r_dis_ohm, r_chg_ohm):
+    """:func:`battery_current_a` with the discharge resistance for ``p_w >= 0``, else the charge
+    resistance."""
+    return battery_current_a(p_w, u_v, r_dis_ohm if p_w >= 0.0 else r_chg_ohm)
+
+
+@_jit_inline
+def effective_current_a(i_a, coulombic_efficiency):
+    """Current [A] that changes the stored charge: ``i`` on discharge, ``eta_c i`` on charge (eq. 4.27)."""
+    return i_a if i_a >= 0.0 else coulombic_efficiency * i_a
+
+
+@_jit_inline
+def charge_drawn_as(p_w, u_v, r_dis_ohm, r_chg_ohm, dt_s, coulombic_efficiency):
+    """Charge [A s] drawn at terminal power ``p_w`` [W] over ``dt_s`` [s]: the effective current of eq. 4.30
+    times the time (NaN beyond the cells)."""
+    return effective_current_a(battery_current_dir(p_w, u_v, r_dis_ohm, r_chg_ohm), coulombic_efficiency) * dt_s
+
+
+@_jit_inline
+def chemical_power_w(i_a, u_v, coulombic_efficiency):
+    """Electrochemical power ``P_ech = U_oc i_eff`` [W] at battery current ``i_a`` [A], eq. 3.6 and 5.18."""
+    return u_v * effective_current_a(i_a, coulombic_efficiency)
+
+
+@_jit_inline
+def terminal_power_w(i_a, u_v, r_ohm):
+    """Terminal power [W] at current ``i_a`` [A]: ``i (u - i r)``, eq. 4.29."""
+    return i_a * (u_v - i_a * r_ohm)
+
+
+@_jit_inline
+def battery_power_limits(u, r_d, r_c, limits):
+    """(minimum, maximum) terminal power [W] at the battery state (U_oc [V], R_dis, R_chg [Ohm]).
+
+    ``limits``: the discharge current [A], minimum voltage [V], charge current [A], maximum voltage [V],
+    discharge and charge power [W] limits.  ``i_max = min(I_dis, (u - V_min) / r_d, u / (2 r_d))`` (the last:
+    the maximum-power point beyond which eq. 4.30 has no solution), ``i_min = max(-I_chg, (u - V_max) / r_c)``,
+    ``p_max = min(P_dis, i_max (u - i_max r_d))``, ``p_min = max(-P_chg, i_min (u - i_min r_c))``, with
+    numpy's minimum and maximum (a NaN state gives NaN limits).
+    """
+    i_dis, v_min, i_chg, v_max, p_dis, p_chg = limits
+    i_max = np_minimum(np_minimum(i_dis, (u - v_min) / r_d), u / (2.0 * r_d))
+    i_min = np_maximum(-i_chg, (u - v_max) / r_c)
+    return np_maximum(-p_chg, terminal_power_w(i_min, u, r_c)), np_minimum(p_dis, terminal_power_w(i_max, u, r_d))
+
+
+@_jit
+def chemical_power(p_batt_w, feasible, u_v, r_dis_ohm, r_chg_ohm, coulombic_efficiency):
+    """P_ech [W] of split candidates (N, M, K) with the battery's U_oc and resistances per interval (N,):
+    :func:`chemical_power_w` at the current of ``feasible ? p_batt : 0`` where feasible and the current finite,
+    else +inf (eq. 5.18)."""
+    n, m, k = p_batt_w.shape
+    out = np.empty((n, m, k))
+    for i in range(n):
+        u = u_v[i]
+        r_d = r_dis_ohm[i]
+        r_c = r_chg_ohm[i]
+        for j in range(m):
+            for c in range(k):
+                ok = feasible[i, j, c]
+                cur = battery_current_dir(p_batt_w[i, j, c] if ok else 0.0, u, r_d, r_c)
+                out[i, j, c] = chemical_power_w(cur, u, coulombic_efficiency) if ok and math.isfinite(cur) else np.inf
+    return out
+
+
+@_jit_inline
+def sync_stretch(e_sync_j, t_sync_s, p_base_w, p_lo_w, p_hi_w, dt_s):
+    """(time [s], battery peak power [W]) of an ERAD synchronisation (eq. 5.6, 5.9).
+
+    The rotor's energy ``e_sync_j`` (> 0 on a start, < 0 on a shutdown) is delivered in the ERAD's own
+    synchronisation time ``t_sync_s`` on top of the base power; where the battery's power limit
+    ``p_lo_w``/``p_hi_w`` cannot take that, the synchronisation takes as long as the limit needs, at most the
+    interval ``dt_s``: ``room = (e > 0 ? hi : lo) - base``, ``need = e / room`` (inf where ``|room| <= 1e-9``),
+    ``ts = min(dt, max(t_sync, need > 0 ? need : dt))``, peak ``base + e / ts``.
+    """
+    room = p_hi_w - p_base_w if e_sync_j > 0 else p_lo_w - p_base_w
+    need = np.true_divide(e_sync_j, room) if abs(room) > 1e-9 else np.inf
+    a = need if need > 0 else dt_s
+    # numpy's maximum and minimum (a NaN wins) as selects, so that loops over it stay branch-free: ties
+    # cannot differ here (the times are positive)
+    ts = t_sync_s if (t_sync_s >= a or t_sync_s != t_sync_s) else a
+    ts = dt_s if (dt_s <= ts or dt_s != dt_s) else ts
+    return ts, p_base_w + np.true_divide(e_sync_j, ts)
+
+
+@_jit_inline
+def interval_charge_as(p_base_w, e_sync_j, t_sync_s, dt_s, state, coulombic_efficiency):
+    """Charge [A s] drawn over an interval at base power ``p_base_w`` [W] (the machines, the auxiliaries and
+    an engine start's energy spread over the interval) with an ERAD synchronisation of ``e_sync_j`` [J] in
+    ``t_sync_s`` [s] (none where ``t_sync_s`` is not positive), eq. 4.27-4.30 and 5.6; NaN where the cells
+    cannot deliver it.
+
+    ``state``: the battery's ``(U_oc, R_dis, R_chg, p_lo, p_hi)`` at the interval-start SoC.  Without a
+    synchronisation ``charge(base, dt)``, else ``charge(base, dt - ts) + charge(peak, ts)`` with
+    :func:`sync_stretch`'s time and peak.
+    """
+    u, r_d, r_c, p_lo, p_hi = state
+    if not t_sync_s > 0:
+        return charge_drawn_as(p_base_w, u, r_d, r_c, dt_s, coulombic_efficiency)
+    ts, peak = sync_stretch(e_sync_j, t_sync_s, p_base_w, p_lo, p_hi, dt_s)
+    return (charge_drawn_as(p_base_w, u, r_d, r_c, dt_s - ts, coulombic_efficiency)
+            + charge_drawn_as(peak, u, r_d, r_c, ts, coulombic_efficiency))
+
+
+@_jit_inline
+def transition_energy_j(ice_start, erad_start, erad_stop, e_ice_start_j, e_erad_start_j, e_erad_stop_j):
+    """Battery terminal energy [J] of a mode change, eq. 5.6-5.9: the engine start's energy and the ERAD's
+    synchronisation energy on a start or a shutdown; the flags ``ice_start``, ``erad_start``, ``erad_stop``
+    as 1.0/0.0: ``(ice e_ice + start e_start) + stop e_stop`` (``0.0 x`` kept: -0.0 for negative x)."""
+    return (ice_start * e_ice_start_j + erad_start * e_erad_start_j) + erad_stop * e_erad_stop_j
+
+
+@_jit
+def transition_energy_table(ice_start, erad_start, erad_stop, e_ice_start_j, e_start_j, e_stop_j):
+    """:func:`transition_energy_j` of every mode change (M, M) at every interval: (K, M, M) [J].
+
+    ``ice_start``, ``erad_start``, ``erad_stop``: (M, M) flags as 1.0/0.0 (numpy's cast of the booleans);
+    ``e_ice_start_j`` [J] the engine start's energy; ``e_start_j``/``e_stop_j`` (K,) [J] the synchronisation
+    energies of the intervals.
+    """
+    k_n = e_start_j.size
+    m = ice_start.shape[0]
+    out = np.empty((k_n, m, m))
+    for k in range(k_n):
+        es = e_start_j[k]
+        et = e_stop_j[k]
+        for a in range(m):
+            for b in range(m):
+                out[k, a, b] = transition_energy_j(ice_start[a, b], erad_start[a, b], erad_stop[a, b],
+                                                   e_ice_start_j, es, et)
+    return out
+
+
+# ---------------------------------------------------------------- the rules over arrays, for numpy code
+
+
+@_jit
+def _tolerance_flat(p_w, out):
+    for k in range(out.size):
+        out[k] = power_tolerance_w(p_w[k])
+
+
+@_jit
+def _current_flat(p_w, u_v, r_ohm, out):
+    for k in range(out.size):
+        out[k] = battery_current_a(p_w[k], u_v[k], r_ohm[k])
+
+
+@_jit
+def _effective_flat(i_a, coulombic_efficiency, out):
+    for k in range(out.size):
+        out[k] = effective_current_a(i_a[k], coulombic_efficiency)
+
+
+@_jit
+def _chemical_flat(i_a, u_v, coulombic_efficiency, out):
+    for k in range(out.size):
+        out[k] = chemical_power_w(i_a[k], u_v[k], coulombic_efficiency)
+
+
+@_jit
+def _terminal_flat(i_a, u_v, r_ohm, out):
+    for k in range(out.size):
+        out[k] = terminal_power_w(i_a[k], u_v[k], r_ohm[k])
+
+
+@_jit
+def _charge_flat(p_w, u_v, r_dis, r_chg, dt_s, coulombic_efficiency, out):
+    for k in range(out.size):
+        out[k] = charge_drawn_as(p_w[k], u_v[k], r_dis[k], r_chg[k], dt_s[k], coulombic_efficiency)
+
+
+@_jit
+def _limits_flat(u_v, r_dis, r_chg, limits, lo, hi):
+    for k in range(lo.size):
+        lo[k], hi[k] = battery_power_limits(u_v[k], r_dis[k], r_chg[k], limits)
+
+
+@_jit
+def _sync_flat(e_sync_j, t_sync_s, p_base_w, p_lo_w, p_hi_w, dt_s, ts, peak):
+    for k in range(ts.size):
+        ts[k], peak[k] = sync_stretch(e_sync_j[k], t_sync_s[k], p_base_w[k], p_lo_w[k], p_hi_w[k], dt_s[k])
+
+
+@_jit
+def _interval_flat(p_base_w, e_sync_j, t_sync_s, dt_s, u, r_d, r_c, p_lo, p_hi, coulombic_efficiency, out):
+    for k in range(out.size):
+        out[k] = interval_charge_as(p_base_w[k], e_sync_j[k], t_sync_s[k], dt_s[k],
+                                    (u[k], r_d[k], r_c[k], p_lo[k], p_hi[k]), coulombic_efficiency)
+
+
+def _flat(*arrays):
+    """The arguments as float arrays broadcast to one shape, raveled (contiguous), and that shape."""
+    args = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in arrays))
+    return [np.ascontiguousarray(a).ravel() for a in args], args[0].shape
+
+
+def _shaped(out, shape):
+    out = out.reshape(shape)
+    return out if out.ndim else out[()]
+
+
+def _apply(loop, arrays, *constants):
+    """``loop(*flat arrays, *constants, out)`` over the arrays broadcast; ``out`` in their shape."""
+    flat, shape = _flat(*arrays)
+    out = np.empty(flat[0].size)
+    loop(*flat, *constants, out)
+    return _shaped(out, shape)
+
+
+def power_tolerance_array(p_w):
+    """:func:`power_tolerance_w` element by element (a float for a scalar)."""
+    return _apply(_tolerance_flat, (p_w,))
+
+
+def battery_current_array(p_w, u_v, r_ohm):
+    """:func:`battery_current_a` element by element, every argument broadcast (a float for scalars)."""
+    return _apply(_current_flat, (p_w, u_v, r_ohm))
+
+
+def effective_current_array(i_a, coulombic_efficiency: float):
+    """:func:`effective_current_a` element by element (a float for a scalar)."""
+    return _apply(_effective_flat, (i_a,), float(coulombic_efficiency))
+
+
+def chemical_power_array(i_a, u_v, coulombic_efficiency: float):
+    """:func:`chemical_power_w` element by element (current and voltage broadcast)."""
+    return _apply(_chemical_flat, (i_a, u_v), float(coulombic_efficiency))
+
+
+def terminal_power_array(i_a, u_v, r_ohm):
+    """:func:`terminal_power_w` element by element, every argument broadcast."""
+    return _apply(_terminal_flat, (i_a, u_v, r_ohm))
+
+
+def charge_drawn_array(p_w, u_v, r_dis_ohm, r_chg_ohm, dt_s, coulombic_efficiency: float):
+    """:func:`charge_drawn_as` element by element, every argument but the efficiency broadcast."""
+    return _apply(_charge_flat, (p_w, u_v, r_dis_ohm, r_chg_ohm, dt_s), float(coulombic_efficiency))
+
+
+def sync_stretch_array(e_sync_j, t_sync_s, p_base_w, p_lo_w, p_hi_w, dt_s):
+    """:func:`sync_stretch` element by element, every argument broadcast: (time [s], peak power [W])."""
+    args, shape = _flat(e_sync_j, t_sync_s, p_base_w, p_lo_w, p_hi_w, dt_s)
+    ts = np.empty(args[0].size)
+    peak = np.empty(args[0].size)
+    _sync_flat(*args, ts, peak)
+    return _shaped(ts, shape), _shaped(peak, shape)
+
+
+def interval_charge_array(p_base_w, e_sync_j, t_sync_s, dt_s, state, coulombic_efficiency: float):
+    """:func:`interval_charge_as` element by element; ``state`` the five arrays (U_oc, R_dis, R_chg, p_lo,
+    p_hi); every argument broadcast."""
+    return _apply(_interval_flat, (p_base_w, e_sync_j, t_sync_s, dt_s, *state), float(coulombic_efficiency))
+
+
+def battery_limits(battery) -> np.ndarray:
+    """A battery's six limits in the order :func:`battery_power_limits` takes them: discharge current [A],
+    minimum voltage [V], charge current [A], maximum voltage [V], discharge and charge power [W]."""
+    return np.array([battery.discharge_current_max_a, battery.voltage_min_v, battery.charge_current_max_a,
+                     battery.voltage_max_v, battery.discharge_power_max_w, battery.charge_power_max_w], dtype=float)
+
+
+def battery_power_limits_array(u_v, r_dis_ohm, r_chg_ohm, limits: np.ndarray):
+    """:func:`battery_power_limits` element by element (the state broadcast): (minimum, maximum) [W]."""
+    (u, r_d, r_c), shape = _flat(u_v, r_dis_ohm, r_chg_ohm)
+    lo = np.empty(u.size)
+    hi = np.empty(u.size)
+    _limits_flat(u, r_d, r_c, limits, lo, hi)
+    return _shaped(lo, shape), _shaped(hi, shape)
