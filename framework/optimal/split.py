@@ -6,7 +6,7 @@ its battery terminal power ``p_batt_w`` (machines plus auxiliaries, eq. 5.19)
 and its fuel power ``p_fuel_w`` (eq. 5.17).  With the battery evaluated at a
 fixed SoC, the electrochemical power P_ech (eq. 5.18) grows monotonically with
 battery power, so the minimum of H = P_f + lambda P_ech (eq. 5.16) over the
-candidates is a cheap look-up per costate (DESIGN.md, Performance shape).
+candidates is a cheap look-up per costate (docs/developer/design.md, Performance shape).
 
 The six calculation scenarios of 5.5:
 
