@@ -419,7 +419,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     """``emsbench bench``: speed and memory figures of the fixed benchmark problems."""
-    from emsbench.bench import BENCH_CASES, format_convergence, format_records, run_bench, run_convergence, write_json
+    from emsbench.bench.run import BENCH_CASES, format_convergence, format_records, run_bench, run_convergence, write_json
 
     if args.study_overhead:
         return _bench_study_overhead(args)
@@ -439,7 +439,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     records = run_bench(cases, args.repeat, progress=progress)
     print(format_records(records))
     if not args.case:
-        from emsbench.bench_startup import format_startup, run_startup
+        from emsbench.bench.startup import format_startup, run_startup
 
         startup = run_startup(repeat=args.repeat, progress=progress)
         print()
@@ -466,9 +466,9 @@ def _run_count(text: str) -> int:
 
 
 def _bench_study_overhead(args: argparse.Namespace) -> int:
-    """``emsbench bench --study-overhead [RUNS]``: see :mod:`emsbench.bench_study`."""
-    from emsbench.bench import write_json
-    from emsbench.bench_study import format_study_overhead, run_study_overhead
+    """``emsbench bench --study-overhead [RUNS]``: see :mod:`emsbench.bench.study`."""
+    from emsbench.bench.run import write_json
+    from emsbench.bench.study import format_study_overhead, run_study_overhead
 
     record = run_study_overhead(args.study_overhead, args.study_workers,
                                 progress=lambda msg: print(msg, file=sys.stderr))
@@ -479,9 +479,9 @@ def _bench_study_overhead(args: argparse.Namespace) -> int:
 
 
 def _bench_startup(args: argparse.Namespace) -> int:
-    """``emsbench bench --startup``: see :mod:`emsbench.bench_startup`."""
-    from emsbench.bench import write_json
-    from emsbench.bench_startup import format_startup, run_startup
+    """``emsbench bench --startup``: see :mod:`emsbench.bench.startup`."""
+    from emsbench.bench.run import write_json
+    from emsbench.bench.startup import format_startup, run_startup
 
     records = run_startup(repeat=args.repeat, progress=lambda msg: print(msg, file=sys.stderr))
     print(format_startup(records))
@@ -501,9 +501,9 @@ def _multiples(text: str) -> tuple[int, ...]:
 
 
 def _bench_growth(args: argparse.Namespace) -> int:
-    """``emsbench bench --growth [K,...]``: see :mod:`emsbench.bench_growth`."""
-    from emsbench.bench import write_json
-    from emsbench.bench_growth import format_growth, run_growth
+    """``emsbench bench --growth [K,...]``: see :mod:`emsbench.bench.growth`."""
+    from emsbench.bench.run import write_json
+    from emsbench.bench.growth import format_growth, run_growth
 
     records = run_growth(args.growth, progress=lambda msg: print(msg, file=sys.stderr))
     print(format_growth(records))

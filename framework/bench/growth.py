@@ -77,7 +77,7 @@ def run_growth(multiples=DEFAULT_MULTIPLES, strategies=tuple(STRATEGIES), progre
         for k in multiples:
             if progress is not None:
                 progress(f"bench: growth, {strategy} on wltc_class3b*{k} ...")
-            code = (f"import json; from emsbench.bench_growth import measure; "
+            code = (f"import json; from emsbench.bench.growth import measure; "
                     f"print(json.dumps(measure({strategy!r}, {int(k)})))")
             done = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True)
             if done.returncode != 0:

@@ -1,6 +1,6 @@
 """`emsbench bench --study-overhead`: the study it runs (its timing is reported, never asserted)."""
 
-from emsbench.bench_study import overhead_study_text
+from emsbench.bench.study import overhead_study_text
 from emsbench.study import load_study
 
 

@@ -1,6 +1,6 @@
 """Validation of a vehicle model against published figures of the real car.
 
-``python -m emsbench.validation [VEHICLE]`` runs ``baseline_cdcs`` on the
+``python -m emsbench.bench.real_car [VEHICLE]`` runs ``baseline_cdcs`` on the
 validation cycles and prints the model's figures next to the published
 targets (the table of docs/validation/real-car.md).
 

@@ -5,12 +5,12 @@ import re
 
 import pytest
 
-from emsbench.bench_growth import format_growth, run_growth
+from emsbench.bench.growth import format_growth, run_growth
 from emsbench.cli import _multiples
 
 
 def test_growth_is_per_interval_time_relative_to_the_smallest_route_and_a_failed_process_is_recorded(monkeypatch):
-    import emsbench.bench_growth as bg
+    import emsbench.bench.growth as bg
 
     def fake_run(cmd, check, capture_output, text):  # the measuring process: solve time grows with k squared
         k = int(re.search(r"measure\('\w+', (\d+)\)", cmd[-1]).group(1))

@@ -26,7 +26,7 @@ def test_bench_unknown_case_is_bad_input(capsys):
 
 
 def test_grid_convergence_records_and_the_dp_cost_falls_as_the_grid_is_refined():
-    from emsbench.bench import format_convergence, run_convergence
+    from emsbench.bench.run import format_convergence, run_convergence
     records = run_convergence("jp1015_dpm", (51, 101, 201))
     assert [r["soc_points"] for r in records] == [51, 101, 201]
     assert all(r["status"] == "ok" for r in records)
@@ -40,14 +40,14 @@ def test_grid_convergence_records_and_the_dp_cost_falls_as_the_grid_is_refined()
 
 
 def _forward_case():
-    from emsbench.bench import BenchCase
+    from emsbench.bench.run import BenchCase
     return BenchCase("baseline_cdcs", "hwfet", evaluate=True, targets={"ratio_to_fastsim": 1.0})
 
 
 def test_a_forward_case_times_solve_plus_evaluate_against_fastsim_when_it_is_installed():
     import importlib.util
 
-    from emsbench.bench import format_records, run_bench
+    from emsbench.bench.run import format_records, run_bench
     records = run_bench([_forward_case()], repeat=1)
     case = next(r for r in records if r.get("kind") is None)
     fastsim = [r for r in records if r.get("kind") == "fastsim"]
@@ -64,7 +64,7 @@ def test_a_forward_case_times_solve_plus_evaluate_against_fastsim_when_it_is_ins
 def test_without_fastsim_the_comparison_is_skipped_with_a_note(monkeypatch):
     import sys
 
-    from emsbench.bench import attach_fastsim_ratios, format_records, run_fastsim
+    from emsbench.bench.run import attach_fastsim_ratios, format_records, run_fastsim
     monkeypatch.setitem(sys.modules, "fastsim", None)  # import fails as if it were not installed
     skipped = run_fastsim(["udds", "hwfet", "nedc"])
     assert [r["cycle"] for r in skipped] == ["udds", "hwfet"]  # FASTSim has no file of NEDC
@@ -79,7 +79,7 @@ def test_without_fastsim_the_comparison_is_skipped_with_a_note(monkeypatch):
 
 def test_each_case_is_first_solved_untimed_on_the_start_of_its_route(monkeypatch):
     """The kernels compile in a warm-up on the first WARM_UP_S of the route, before the timed runs."""
-    import emsbench.bench as bench
+    import emsbench.bench.run as bench
 
     sizes = []
     real = bench.make_strategy
@@ -97,7 +97,7 @@ def test_each_case_is_first_solved_untimed_on_the_start_of_its_route(monkeypatch
 
 
 def test_an_informative_case_gets_its_fastsim_ratio_and_fuel_but_no_verdict():
-    from emsbench.bench import BENCH_CASES, attach_fastsim_ratios, format_records
+    from emsbench.bench.run import BENCH_CASES, attach_fastsim_ratios, format_records
     coarse = [c for c in BENCH_CASES if c.fastsim]
     assert {c.label for c in coarse} == {"aecms/udds:split11x11", "aecms/hwfet:split11x11"}
     assert all(c.options == {"n_ice_torque": 11, "n_isg_torque": 11} and not c.targets for c in coarse)

@@ -2,8 +2,8 @@
 
 import json
 
-import emsbench.bench_startup as bs
-from emsbench.bench_startup import STARTUP_CASES, StartupCase, format_startup, run_process, run_startup
+import emsbench.bench.startup as bs
+from emsbench.bench.startup import STARTUP_CASES, StartupCase, format_startup, run_process, run_startup
 from emsbench.cli import main
 
 

@@ -28,7 +28,7 @@ target is a ratio emsbench / FASTSim of at most 1.0 (issue tracker; aim
 0.2).  FASTSim is no dependency: without it the comparison is skipped with a
 note.
 
-Start-up (issue 23, :mod:`emsbench.bench_startup`): ``emsbench list``,
+Start-up (issue 23, :mod:`emsbench.bench.startup`): ``emsbench list``,
 ``emsbench cycles udds`` and ``emsbench solve`` of ``ddp_ecms`` on WLTC
 class 3b, each timed as whole processes (targets 1, 1 and 2.5 s); ``emsbench
 bench --startup`` runs only these.

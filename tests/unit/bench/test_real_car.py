@@ -2,7 +2,7 @@
 
 import pytest
 
-from emsbench.validation import TARGETS, validate_vehicle
+from emsbench.bench.real_car import TARGETS, validate_vehicle
 
 
 @pytest.fixture(scope="module")
