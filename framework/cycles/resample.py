@@ -12,8 +12,9 @@ so that the distance is sum_k v_k * dt and the speed change is sum_k a_k * dt.
 
 from __future__ import annotations
 
+
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -70,6 +71,14 @@ class QuasiStaticGrid:
     def distance_m(self) -> float:
         """Distance sum_k v_k dt [m]."""
         return float(np.sum(self.speed_mps) * self.dt_s)
+
+    #: the fields indexed by interval (all the others are the same for every interval)
+    PER_INTERVAL = ("time_s", "speed_start_mps", "speed_end_mps", "speed_mps", "accel_mps2", "grade_rad", "gear")
+
+    def segment(self, start: int, stop: int) -> QuasiStaticGrid:
+        """The grid of intervals ``start:stop`` (same name and time step)."""
+        return replace(self, **{f: getattr(self, f)[start:stop] for f in self.PER_INTERVAL
+                                            if getattr(self, f) is not None})
 
 
 def check_interval_count(duration_s: float, dt_s: float, what: str) -> int:
