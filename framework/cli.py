@@ -419,7 +419,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     """``emsbench bench``: speed and memory figures of the fixed benchmark problems."""
-    from emsbench.bench.run import BENCH_CASES, format_convergence, format_records, run_bench, run_convergence, write_json
+    from emsbench.bench.run import (BENCH_CASES, format_convergence, format_records, run_bench, run_convergence,
+                                    write_json)
 
     if args.study_overhead:
         return _bench_study_overhead(args)

@@ -32,7 +32,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar, Generic, TypeVar
 
 import pluggy
-from pydantic import ValidationError
 
 from emsbench import PROJECT_NAME, hookspecs
 from emsbench.errors import EmsbenchError, InputError
@@ -486,17 +485,6 @@ def get_strategy(name: str) -> type[Strategy]:
     return registries().strategies.get(name)
 
 
-def describe_options(options_cls: type[StrategyOptions]) -> str:
-    """``"a (default 0.5), b (required)"`` for the fields of `options_cls`."""
-    parts = []
-    for field, info in options_cls.model_fields.items():
-        if info.is_required():
-            parts.append(f"{field} (required)")
-        else:
-            parts.append(f"{field} (default {info.get_default(call_default_factory=True)!r})")
-    return ", ".join(parts) or "none"
-
-
 def make_strategy(name: str, options: Mapping[str, Any] | None = None) -> Strategy:
     """Instantiate the strategy registered as `name` with validated `options`.
 
@@ -522,18 +510,11 @@ def make_strategy(name: str, options: Mapping[str, Any] | None = None) -> Strate
     if options is not None and not isinstance(options, Mapping):
         raise InputError(f"options must be a mapping of option name to value, got "
                          f"{type(options).__name__}", source=f"strategy {name}")
-    try:
-        return cls(dict(options or {}))
-    except ValidationError as exc:
-        errors = exc.errors(include_url=False)
-        fields = [".".join(str(p) for p in err["loc"]) or "options" for err in errors]
-        details = []
-        for loc, err in zip(fields, errors):
-            msg = "unknown option" if err["type"] == "extra_forbidden" else err["msg"]
-            got = "" if err["type"] in ("missing", "extra_forbidden") else f" (got {err['input']!r})"
-            details.append(f"{msg}{got}" if len(errors) == 1 else f"{loc}: {msg}{got}")
-        raise InputError(f"{'; '.join(details)}; allowed options: {describe_options(cls.Options)}",
-                         source=f"strategy {name}", field=", ".join(fields)) from None
+    problems = cls.Options.problems(dict(options or {}))
+    if problems:
+        text = "; ".join(msg if len(problems) == 1 else f"{where}: {msg}" for where, msg in problems)
+        raise InputError(f"{text}; allowed options: {cls.Options.describe()}", source=f"strategy {name}", field=", ".join(w or "options" for w, _ in problems))
+    return cls(dict(options or {}))
 
 
 def resolve_cycle(spec: str | PathLike) -> Cycle:

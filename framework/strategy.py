@@ -14,7 +14,7 @@ from enum import StrEnum
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, ValidationError
 
 if TYPE_CHECKING:  # pragma: no cover
     from emsbench.problem import Problem
@@ -29,6 +29,43 @@ class StrategyOptions(BaseModel):
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+    @classmethod
+    def describe(cls) -> str:
+        """``"a (default 0.5), b (required)"``: every option with its default."""
+        parts = []
+        for name, info in cls.model_fields.items():
+            if info.is_required():
+                parts.append(f"{name} (required)")
+            else:
+                parts.append(f"{name} (default {info.get_default(call_default_factory=True)!r})")
+        return ", ".join(parts) or "none"
+
+    @classmethod
+    def problems(cls, options: Any) -> list[tuple[str, str]]:
+        """Every problem of `options` as ``(option, message)``, or ``[]`` if they are valid.
+
+        The one wording of option errors, for the command line, the Python API and study files alike:
+        ``unknown option``, ``required option is missing`` or the value's problem with the value
+        (``Input should be greater than 0 (got -1)``); each caller ends its message with ``allowed
+        options:`` and :meth:`describe`.  ``option`` is the dotted location (``""`` for the whole mapping).
+        """
+        try:
+            cls.model_validate(options)
+        except ValidationError as exc:
+            out = []
+            for err in exc.errors(include_url=False):
+                where = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in err["loc"]).lstrip(".")
+                if err["type"] == "extra_forbidden":
+                    out.append((where, "unknown option"))
+                elif err["type"] == "missing":
+                    out.append((where, "required option is missing"))
+                else:
+                    shown = repr(err.get("input"))
+                    shown = shown if len(shown) <= 40 else shown[:37] + "..."
+                    out.append((where, f"{str(err['msg']).removeprefix('Value error, ')} (got {shown})"))
+            return out
+        return []
 
 
 class Status(StrEnum):

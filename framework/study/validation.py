@@ -21,7 +21,7 @@ from emsbench.cycles.resample import check_interval_count
 from emsbench.cycles.route import CYCLE_FILE_SUFFIXES, route_item
 from emsbench.errors import EmsbenchError, InputError, InputErrors
 from emsbench.limits import max_runs, memory_limit_bytes
-from emsbench.registry import describe_options, registries, resolve_cycle
+from emsbench.registry import registries, resolve_cycle
 from emsbench.results import netcdf_name_problem
 from emsbench.study.plan import SWEEP_VEHICLES, CycleEntry, ScenarioEntry, StrategyEntry, Study, sha256_file
 from emsbench.study.schema import (
@@ -162,13 +162,13 @@ def _check_strategies(spec: StudySpec, regs, out: ErrorCollector) -> tuple[list[
             continue
         reg = regs.strategies.entry(strategy)
         cls = reg.obj
-        try:
-            resolved = cls.Options.model_validate(s.options).model_dump(mode="json")
-        except ValidationError as exc:
-            hint = f"{describe_options(cls.Options)} (strategy {strategy!r})"
-            pydantic_errors(exc, s.options, out, prefix=f"{key}.options",
-                             allowed=lambda _p, h=hint: [h], what="option")
+        problems = cls.Options.problems(s.options)
+        for where, msg in problems:
+            out.add(f"{key}.options.{where}" if where else f"{key}.options",
+                    f"{msg}; allowed options: {cls.Options.describe()} (strategy {strategy!r})")
+        if problems:
             continue
+        resolved = cls.Options.model_validate(s.options).model_dump(mode="json")
         entries.append(StrategyEntry(label, strategy, dict(s.options), resolved, key,
                                      reg.distribution, reg.version))
     return entries, seen
@@ -295,16 +295,12 @@ def _check_sweeps(spec: StudySpec, entries: list[StrategyEntry], seen: dict[str,
                     continue  # its strategy already has an error
                 st = by_label[label]
                 cls = regs.strategies.get(st.strategy)
-                if option not in cls.Options.model_fields:
-                    out.add(key, f"strategy {st.strategy!r} has no option {option!r}; allowed "
-                                 f"options: {describe_options(cls.Options)}")
-                    continue
                 for j, v in enumerate(norm):
-                    try:
-                        cls.Options.model_validate({**st.options, option: v})
-                    except ValidationError as exc:
-                        errs = exc.errors(include_url=False)
-                        out.add(f"{key}[{j}]", f"{errs[0]['msg']} (got {v!r})")
+                    problems = cls.Options.problems({**st.options, option: v})
+                    if problems:
+                        unknown = option not in cls.Options.model_fields  # named once, not per value
+                        out.add(key if unknown else f"{key}[{j}]", f"{problems[0][1]}; allowed options: "
+                                                                   f"{cls.Options.describe()} (strategy {st.strategy!r})")
                         break
             else:
                 out.add(key, "a swept parameter is 'vehicle.<dotted key>' (e.g. "

@@ -507,3 +507,24 @@ def test_check_strategy_reports_the_evaluator_verdict(short_problem):
         check_strategy(Coast, short_problem)
     with pytest.raises(AssertionError, match="'short': the evaluator rejects its decisions"):
         check_strategy(Short, short_problem)
+
+
+@pytest.mark.parametrize("options, words", [({"max_iterations": "abc"}, "Input should be a valid integer (got 'abc')"),
+                                            ({"turbo": True}, "unknown option")])
+def test_an_option_error_has_one_wording_in_a_solve_and_in_a_study(tmp_path, options, words):
+    """The command line / Python API and the study validation translate an option error with the same words."""
+    from emsbench.registry import get_strategy
+    from emsbench.study import StudyError, load_study
+
+    allowed = f"allowed options: {get_strategy('ddp_ecms').Options.describe()}"
+    registry.registries.cache_clear()
+    with pytest.raises(InputError) as solved:
+        registry.make_strategy("ddp_ecms", options)
+    assert str(solved.value).endswith(f"{words}; {allowed}")
+    study = tmp_path / "s.yaml"
+    (name, value), = options.items()
+    study.write_text(f"strategies:\n  a: {{strategy: ddp_ecms, options: {{{name}: {value!r}}}}}\ncycles: [nedc]\n")
+    with pytest.raises(StudyError) as studied:
+        load_study(study)
+    (err,) = [e for e in studied.value.errors if e.field == f"strategies.a.options.{name}"]
+    assert err.message == f"{words}; {allowed} (strategy 'ddp_ecms')"
