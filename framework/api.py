@@ -45,18 +45,6 @@ def _strategy(strategy: str | Strategy, options: Mapping[str, Any] | None) -> St
     return make_strategy(strategy, options)
 
 
-def _fraction(value: float | None, name: str) -> float | None:
-    if value is None:
-        return None
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"expected a state of charge in [0, 1], got {value!r}", field=name) from None
-    if not 0.0 <= x <= 1.0:
-        raise InputError(f"state of charge must be in [0, 1], got {x:g}", field=name)
-    return x
-
-
 def solve(strategy: str | Strategy, cycle: str | os.PathLike | Cycle, *,
           vehicle: str | os.PathLike | Vehicle = "spa_t8", soc_initial: float = 0.5,
           soc_final: float | None = None, soc_min: float | None = None, soc_max: float | None = None,
@@ -99,35 +87,37 @@ def solve(strategy: str | Strategy, cycle: str | os.PathLike | Cycle, *,
     InfeasibleError
         If no operating mode can drive some interval of the route.
     """
-    from emsbench.registry import resolve_cycle, resolve_vehicle
-    from emsbench.results import check_output_dir, netcdf_name_problem, write_results
-    from emsbench.single import build_problem, run_one, solve_scenario, solve_tree
+    return solve_run(strategy, cycle, vehicle=vehicle, soc_initial=soc_initial, soc_final=soc_final,
+                     soc_min=soc_min, soc_max=soc_max, dt_s=dt_s, options=options, output=output).tree
 
-    soc_initial = _fraction(soc_initial, "soc_initial")
-    soc_final, soc_min, soc_max = (_fraction(v, k) for v, k in ((soc_final, "soc_final"), (soc_min, "soc_min"),
-                                                                 (soc_max, "soc_max")))
-    try:
-        dt = float(dt_s)
-    except (TypeError, ValueError):
-        raise InputError(f"expected a number of seconds, got {dt_s!r}", field="dt_s") from None
-    if not 0.0 < dt < float("inf"):
-        raise InputError(f"must be a finite number > 0, got {dt_s}", field="dt_s")
+
+def solve_run(strategy: str | Strategy, cycle: str | os.PathLike | Cycle, *,
+              vehicle: str | os.PathLike | Vehicle = "spa_t8", soc_initial: float | None = None,
+              soc_final: float | None = None, soc_min: float | None = None, soc_max: float | None = None,
+              dt_s: float = 1.0, options: Mapping[str, Any] | None = None,
+              output: str | os.PathLike | None = None):
+    """:func:`solve`'s work, for it and ``emsbench solve``: the checked inputs, the run, the written file.
+
+    Without SoC arguments the run is charge sustaining at 0.5 (or at the one SoC given).  Returns a
+    :class:`~emsbench.single.SolveOutcome` (the run's result, its tree and the path written).
+    """
+    from emsbench import inputs
+    from emsbench.registry import resolve_cycle, resolve_vehicle
+
+    soc_initial, soc_final, soc_min, soc_max = (inputs.soc_fraction(v, k) for v, k in (
+        (soc_initial, "soc_initial"), (soc_final, "soc_final"), (soc_min, "soc_min"), (soc_max, "soc_max")))
+    dt = inputs.time_step_s(dt_s, "dt_s")
     chosen = _strategy(strategy, options)
     route = cycle if isinstance(cycle, Cycle) else resolve_cycle(cycle)
     car = vehicle if isinstance(vehicle, Vehicle) else resolve_vehicle(vehicle)
+    from emsbench.results import check_output_dir  # after the inputs: bad input first
+    from emsbench.single import run_solve
+
     if output is not None:
         check_output_dir(output)
-        problem = netcdf_name_problem(route.name)
-        if problem is not None:
-            raise InputError(f"the cycle's name {route.name!r} {problem}; it names its group in results.nc",
-                             field="cycle")
-    scenario = solve_scenario(soc_initial, soc_final, soc_min, soc_max)
-    problem_ = build_problem(route, car, scenario, dt)
-    result = run_one(chosen, problem_, cycle_name=route.name)
-    tree = solve_tree(result, chosen, route, car, scenario, problem_.dt_s)
-    if output is not None:
-        write_results(tree, Path(output) / "results.nc")
-    return tree
+        inputs.results_group_name(route.name, "cycle")
+    return run_solve(chosen, route, car, soc_initial=soc_initial, soc_final=soc_final, dt_s=dt, out_dir=output,
+                     soc_min=soc_min, soc_max=soc_max)
 
 
 def run_study(study: str | os.PathLike | Mapping[str, Any], *, output: str | os.PathLike | None = None,
@@ -186,8 +176,10 @@ def run_study(study: str | os.PathLike | Mapping[str, Any], *, output: str | os.
     out = check_output_dir(output if output is not None else loaded.default_output_dir())
     if executor not in ("local", "dask", "serial"):
         raise InputError(f"unknown executor {executor!r}; known: local, dask, serial", field="executor")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise InputError(f"workers must be a whole number of at least 1, got {workers!r}", field="workers")
+    if workers is not None:
+        from emsbench.inputs import count
+
+        count(workers, "workers")
     runner = make_executor(executor, workers=workers, scheduler=scheduler)
     from emsbench.study import run_study as _run
 

@@ -25,6 +25,7 @@ import yaml
 
 from emsbench import PROJECT_NAME, __version__
 from emsbench.errors import EmsbenchError, InputError
+from emsbench.inputs import count, soc_fraction, time_step_s
 from emsbench.text import format_table
 
 KINDS = ("strategies", "cycles", "vehicles")
@@ -142,62 +143,27 @@ def _key_value(text: str) -> tuple[str, Any]:
                                          f"{getattr(exc, 'problem', None) or exc}") from None
 
 
-def _fraction(text: str) -> float:
-    try:
-        x = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a state of charge in [0, 1], got {text!r}") from None
-    if not 0.0 <= x <= 1.0:
-        raise argparse.ArgumentTypeError(f"state of charge must be in [0, 1], got {text}")
-    return x
-
-
-def _positive(text: str) -> float:
-    try:
-        x = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
-    if not x > 0.0 or x == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
-    return x
+def _argument(check, *args):
+    """An argparse type of an :mod:`emsbench.inputs` checker: its message, as argparse prints it."""
+    def parse(text: str):
+        try:
+            return check(text, None, *args)
+        except InputError as exc:
+            raise argparse.ArgumentTypeError(exc.message) from None
+    parse.__name__ = check.__name__
+    return parse
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
     """``emsbench solve``: one strategy on one cycle and vehicle; prints the metrics table."""
-    from emsbench.registry import make_strategy, resolve_cycle, resolve_vehicle
+    from emsbench.api import solve_run
+    from emsbench.inputs import option_values
 
-    options: dict[str, Any] = {}
-    for key, value in args.option or []:
-        if key in options:
-            raise InputError("option given twice", field=key)
-        options[key] = value
-    strategy = make_strategy(args.strategy, options)
-    cycle = resolve_cycle(args.cycle)
-    vehicle = resolve_vehicle(args.vehicle)
-    from emsbench.results import check_output_dir, netcdf_name_problem  # after the inputs: bad input first
-    from emsbench.single import run_solve
-    if args.output:
-        check_output_dir(args.output)
-    problem = netcdf_name_problem(cycle.name) if args.output else None
-    if problem is not None:
-        raise InputError(f"the cycle's name {cycle.name!r} {problem}; it names its group in results.nc "
-                         "(rename the file)", field="--cycle")
-
-    result = run_solve(strategy, cycle, vehicle, soc_initial=args.soc_initial,
-                       soc_final=args.soc_final, dt_s=args.dt, out_dir=args.output,
-                       soc_min=args.soc_min, soc_max=args.soc_max)
+    result = solve_run(args.strategy, args.cycle, vehicle=args.vehicle, soc_initial=args.soc_initial,
+                       soc_final=args.soc_final, soc_min=args.soc_min, soc_max=args.soc_max, dt_s=args.dt,
+                       options=option_values(args.option), output=args.output)
     print(result.table())
     return 0
-
-
-def _workers(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number of worker processes, got {text!r}") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {n}")
-    return n
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -328,15 +294,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="cycle name, CSV or GPX path (a recorded track) or route spec")
     p.add_argument("--vehicle", default=DEFAULT_VEHICLE, metavar="NAME|PATH",
                    help=f"vehicle name or YAML path (default: {DEFAULT_VEHICLE})")
-    p.add_argument("--soc-initial", type=_fraction, metavar="X",
+    p.add_argument("--soc-initial", type=_argument(soc_fraction), metavar="X",
                    help="initial state of charge [-] (default: the scenario default)")
-    p.add_argument("--soc-final", type=_fraction, metavar="Y",
+    p.add_argument("--soc-final", type=_argument(soc_fraction), metavar="Y",
                    help="target final state of charge [-] (default: the scenario default)")
-    p.add_argument("--soc-min", type=_fraction, metavar="X",
+    p.add_argument("--soc-min", type=_argument(soc_fraction), metavar="X",
                    help="lowest SoC of the scenario's window [-] (default: the battery's soc_min)")
-    p.add_argument("--soc-max", type=_fraction, metavar="X",
+    p.add_argument("--soc-max", type=_argument(soc_fraction), metavar="X",
                    help="highest SoC of the scenario's window [-] (default: the battery's soc_max)")
-    p.add_argument("--dt", type=_positive, default=1.0, metavar="S",
+    p.add_argument("--dt", type=_argument(time_step_s), default=1.0, metavar="S",
                    help="time step of the quasistatic grid [s] (default: 1.0)")
     p.add_argument("--option", action="append", type=_key_value, metavar="KEY=VALUE",
                    help="strategy option; VALUE is read as YAML (repeatable)")
@@ -354,7 +320,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output folder (default: runs/<study name> next to the study file)")
     p.add_argument("--executor", choices=("local", "dask"), default="local",
                    help="local worker processes (default) or Dask distributed")
-    p.add_argument("--workers", type=_workers, metavar="N",
+    p.add_argument("--workers", type=_argument(count), metavar="N",
                    help="worker processes (default: one per core)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="Dask scheduler address (with --executor dask; default: a LocalCluster)")
@@ -399,7 +365,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "and the grid convergence of global_dp (fuel at N, 2N and 4N SoC points "
                                    "on NEDC).")
     p.add_argument("--json", metavar="FILE", help="also write the records as a JSON list to FILE")
-    p.add_argument("--repeat", type=_workers, default=5, metavar="N", help="timed runs per case (default 5)")
+    p.add_argument("--repeat", type=_argument(count, "timed runs"), default=5, metavar="N",
+                   help="timed runs per case (default 5)")
     p.add_argument("--case", action="append", metavar="STRATEGY/CYCLE", help="run only this case (repeatable; "
                    "skips the start-up and the grid convergence)")
     p.add_argument("--startup", action="store_true", help="instead: only the start-up cases, each command timed "
@@ -408,7 +375,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--study-overhead", type=_run_count, nargs="?", const=100, metavar="RUNS",
                    help="instead: a study of RUNS variants of baseline_cdcs on UDDS (default 100; the target is "
                         "set for 1000): runs per second and the time beyond the strategies per run")
-    p.add_argument("--study-workers", type=_workers, default=2, metavar="N",
+    p.add_argument("--study-workers", type=_argument(count), default=2, metavar="N",
                    help="local workers of --study-overhead (default 2)")
     p.add_argument("--growth", type=_multiples, nargs="?", const=(1, 2, 4, 8), metavar="K,...",
                    help="instead: ddp_ecms and global_dp (1001 SoC points) on wltc_class3b*k for each k "

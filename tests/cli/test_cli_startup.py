@@ -47,7 +47,7 @@ def test_importing_the_command_line_imports_no_numerics():
     modules = _modules_after("import emsbench.cli")
     assert _loaded(modules, ("numpy", "pydantic", "pluggy", *HEAVY)) == []
     assert [m for m in modules if m.startswith("emsbench.") and m not in ("emsbench.cli", "emsbench.errors",
-                                                                           "emsbench.text")] == []
+                                                                           "emsbench.text", "emsbench.inputs")] == []
 
 
 def test_list_loads_every_plugin_but_no_optimiser_no_judge_and_no_compiled_kernels():

@@ -120,6 +120,19 @@ def test_errors_are_value_errors_with_the_command_lines_message(tmp_path):
         emsbench.open_results(tmp_path / "nothing.nc")
 
 
+@pytest.mark.parametrize("flag, keyword, value", [("--soc-initial", "soc_initial", "1.5"),
+                                                  ("--soc-min", "soc_min", "low"), ("--dt", "dt_s", "0"),
+                                                  ("--dt", "dt_s", "inf")])
+def test_a_bad_argument_reads_the_same_in_a_shell_and_in_python(tmp_path, flag, keyword, value):
+    """One checker per kind of input (emsbench.inputs): the command line prints the words the API raises."""
+    proc = _cli("solve", "--strategy", "ddp_ecms", "--cycle", "nedc", flag, value, cwd=tmp_path)
+    assert proc.returncode == 2
+    with pytest.raises(emsbench.InputError) as info:
+        emsbench.solve("ddp_ecms", "nedc", **{keyword: value})
+    assert info.value.field == keyword
+    assert proc.stderr.strip().endswith(f"argument {flag}: {info.value.message}"), proc.stderr
+
+
 def test_a_study_mapping_is_checked_like_a_file(tmp_path):
     from emsbench.study import StudyError
 
