@@ -102,7 +102,7 @@ def solve_run(strategy: str | Strategy, cycle: str | os.PathLike | Cycle, *,
     :class:`~emsbench.single.SolveOutcome` (the run's result, its tree and the path written).
     """
     from emsbench import inputs
-    from emsbench.registry import resolve_cycle, resolve_vehicle
+    from emsbench.resolve import resolve_cycle, resolve_vehicle
 
     soc_initial, soc_final, soc_min, soc_max = (inputs.soc_fraction(v, k) for v, k in (
         (soc_initial, "soc_initial"), (soc_final, "soc_final"), (soc_min, "soc_min"), (soc_max, "soc_max")))

@@ -75,7 +75,8 @@ def cmd_cycles(args: argparse.Namespace) -> int:
     """``emsbench cycles [NAME ...] [--json]``: duration, distance and speeds of cycles;
     ``emsbench cycles import TRACK.gpx -o CSV``: a recorded track as a cycle CSV."""
     from emsbench.cycles import cycle_stats
-    from emsbench.registry import registries, resolve_cycle
+    from emsbench.registry import registries
+    from emsbench.resolve import resolve_cycle
 
     if args.names[:1] == ["import"]:
         return _cycles_import(args)

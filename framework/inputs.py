@@ -60,11 +60,19 @@ def option_values(pairs: Iterable[tuple[str, Any]] | None) -> dict[str, Any]:
     return options
 
 
-def results_group_name(name: str, field: str) -> None:
-    """A cycle's name that will name its group in results.nc must be a NetCDF name."""
+def results_group_problem(name: str, what: str = "the cycle's name",
+                          fix: str = "rename the file or the cycle") -> str | None:
+    """What is wrong with `name` as the name of a cycle's group in results.nc, or None if nothing is."""
     from emsbench.results import netcdf_name_problem
 
     problem = netcdf_name_problem(name)
+    if problem is None:
+        return None
+    return f"{what} {name!r} {problem}; it names the cycle's group in results.nc ({fix})"
+
+
+def results_group_name(name: str, field: str) -> None:
+    """A cycle's name that will name its group in results.nc must be a NetCDF name."""
+    problem = results_group_problem(name)
     if problem is not None:
-        raise InputError(f"the cycle's name {name!r} {problem}; it names its group in results.nc "
-                         "(rename the file or the cycle)", field=field)
+        raise InputError(problem, field=field)

@@ -513,57 +513,6 @@ def make_strategy(name: str, options: Mapping[str, Any] | None = None) -> Strate
     problems = cls.Options.problems(dict(options or {}))
     if problems:
         text = "; ".join(msg if len(problems) == 1 else f"{where}: {msg}" for where, msg in problems)
-        raise InputError(f"{text}; allowed options: {cls.Options.describe()}", source=f"strategy {name}", field=", ".join(w or "options" for w, _ in problems))
+        raise InputError(f"{text}; allowed options: {cls.Options.describe()}", source=f"strategy {name}",
+                         field=", ".join(w or "options" for w, _ in problems))
     return cls(dict(options or {}))
-
-
-def resolve_cycle(spec: str | PathLike) -> Cycle:
-    """Turn a cycle name, CSV or GPX path or route spec into a :class:`~emsbench.cycles.Cycle`.
-
-    - an existing file: read with :func:`emsbench.cycles.load_cycle_file` (a ``.gpx`` track or a CSV);
-    - a spec containing ``+`` or ``*`` (``"udds+hwfet"``, ``"wltc_class3b*3"``,
-      ``"a.csv+b.gpx"``): a route whose parts are resolved by this function;
-    - a path ending in ``.csv`` or ``.gpx``: a file (reported missing);
-    - anything else: a registered cycle.
-
-    Raises
-    ------
-    InputError
-        For a missing or malformed file (naming it), a bad route, or an
-        unknown name (listing the known cycles).
-    """
-    from emsbench.cycles import CYCLE_FILE_SUFFIXES, load_cycle_file, parse_route
-
-    text = str(spec).strip()
-    if Path(text).is_file():
-        return load_cycle_file(text)
-    if "+" in text or "*" in text:  # a route, also of cycle files ("a.csv+b.gpx")
-        return parse_route(text, resolve_cycle)
-    if text.lower().endswith(CYCLE_FILE_SUFFIXES):
-        return load_cycle_file(text)  # reports the missing file
-    return registries().cycles.load(text)
-
-
-def resolve_vehicle(name_or_path: str | PathLike,
-                    overrides: Mapping[str, Any] | None = None) -> Vehicle:
-    """Turn a vehicle name or YAML path into a :class:`~emsbench.vehicle.Vehicle`.
-
-    An existing file or a name ending in ``.yaml`` / ``.yml`` is read with
-    :func:`emsbench.vehicle.load_vehicle`; anything else is a registered
-    vehicle.  `overrides` are applied in both cases.
-
-    Raises
-    ------
-    InputError
-        For a missing or invalid file (naming it) or an unknown name
-        (listing the known vehicles).
-    """
-    text = str(name_or_path).strip()
-    path = Path(text)
-    if path.is_file() or path.suffix.lower() in (".yaml", ".yml"):
-        if not path.is_file():
-            raise InputError("vehicle file not found", source=text)
-        from emsbench.vehicle import load_vehicle
-
-        return load_vehicle(path, overrides=overrides)
-    return registries().vehicles.load(text, overrides)

@@ -77,15 +77,6 @@ def load_cycle_file(path: str, name: str | None = None) -> Cycle:
     return load_cycle_csv(path, name=name)
 
 
-def _builtin_or_csv(name: str) -> Cycle:
-    """parse_route's default for a route's parts: a path ending in ``.csv`` or ``.gpx`` from file,
-    anything else built in.  The public resolver, which knows the plugins' cycles too, is
-    :func:`emsbench.registry.resolve_cycle`."""
-    if name.lower().endswith(CYCLE_FILE_SUFFIXES):
-        return load_cycle_file(name)
-    return load_builtin_cycle(name)
-
-
 def route_item(item: str) -> tuple[str, int]:
     """One item of a route spec: ``NAME`` or ``NAME*K`` -> (NAME, K), the one grammar of routes.
 
@@ -108,7 +99,7 @@ def route_item(item: str) -> tuple[str, int]:
     raise InputError(f"repeat count in {item!r} must be an integer 1..{MAX_REPEAT}")
 
 
-def parse_route(spec: str, resolve: Callable[[str], Cycle] | None = None) -> Cycle:
+def parse_route(spec: str, resolve: Callable[[str], Cycle]) -> Cycle:
     """Build a route from a spec such as ``"wltc_class3b*3"`` or ``"udds + hwfet*2"``.
 
     Grammar: items separated by ``+``; each item is ``NAME`` or ``NAME*K`` with
@@ -119,9 +110,8 @@ def parse_route(spec: str, resolve: Callable[[str], Cycle] | None = None) -> Cyc
     spec
         The route spec.
     resolve
-        Maps a name (or a path ending in ``.csv``) to a :class:`Cycle`;
-        defaults to built-in names and CSV paths (:func:`emsbench.registry.resolve_cycle`
-        passes itself, so plugins' cycles work too).
+        Maps a part's name (or path) to a :class:`Cycle`: :func:`emsbench.resolve.resolve_cycle`
+        passes itself (files, the plugins' cycles), ``load_builtin_cycle`` takes the shipped ones only.
 
     Returns
     -------
@@ -135,7 +125,6 @@ def parse_route(spec: str, resolve: Callable[[str], Cycle] | None = None) -> Cyc
         For an empty item or a bad repeat count (naming the spec), and
         whatever `resolve` raises for unknown names.
     """
-    resolve = _builtin_or_csv if resolve is None else resolve
     compact = re.sub(r"\s+", "", str(spec))
     if not compact:
         raise InputError("empty route", field=str(spec))
@@ -161,7 +150,7 @@ def shape_route(route: Cycle, name: str, *, repeat: int = 1, grade_pct: float | 
     Parameters
     ----------
     route
-        The resolved route (:func:`emsbench.registry.resolve_cycle`).
+        The resolved route (:func:`emsbench.resolve.resolve_cycle`).
     name
         Name of the result (the entry's label).
     repeat

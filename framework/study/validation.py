@@ -18,11 +18,12 @@ from typing import Any
 from pydantic import ValidationError
 
 from emsbench.cycles.resample import check_interval_count
-from emsbench.cycles.route import CYCLE_FILE_SUFFIXES, route_item
+from emsbench.cycles.route import route_item
 from emsbench.errors import EmsbenchError, InputError, InputErrors
+from emsbench.inputs import results_group_problem
 from emsbench.limits import max_runs, memory_limit_bytes
-from emsbench.registry import registries, resolve_cycle
-from emsbench.results import netcdf_name_problem
+from emsbench.registry import registries
+from emsbench.resolve import cycle_file, resolve_cycle
 from emsbench.study.plan import SWEEP_VEHICLES, CycleEntry, ScenarioEntry, StrategyEntry, Study, sha256_file
 from emsbench.study.schema import (
     DEFAULT_VEHICLE,
@@ -471,8 +472,8 @@ def _check_cycle(c: CycleSpec, key: str, base_dir: Path, regs, out: ErrorCollect
                 out.add(pkey, f"route part {exc.message}" if "malformed" in exc.message else exc.message)
                 continue
             k_txt = str(k) if "*" in text else None
-        candidate = base_dir / name
-        if is_path or name.lower().endswith(CYCLE_FILE_SUFFIXES) or candidate.is_file():
+        candidate = base_dir / name if is_path else cycle_file(name, base_dir)
+        if candidate is not None:
             full = candidate.resolve()
             if not full.is_file():
                 out.add(pkey, f"cycle file not found: {full}")
@@ -498,10 +499,9 @@ def _check_cycle(c: CycleSpec, key: str, base_dir: Path, regs, out: ErrorCollect
             label = f"{c.repeat}*({label})" if ("+" in label or "*" in label) else f"{label}*{c.repeat}"
         if c.grade_pct is not None:
             label += f"@{float(c.grade_pct):g}%"
-    problem = netcdf_name_problem(label)
+    problem = results_group_problem(label, what="cycle label", fix="give the entry a 'name'")
     if problem is not None:
-        out.add(f"{key}.name" if c.name else key, f"cycle label {label!r} {problem}; it names the cycle's "
-                                                   "group in results.nc (give the entry a 'name')")
+        out.add(f"{key}.name" if c.name else key, problem)
         return None
     return CycleEntry(label, tuple(parts), int(c.repeat),
                       None if c.grade_pct is None else float(c.grade_pct), tuple(files))

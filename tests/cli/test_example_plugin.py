@@ -108,7 +108,7 @@ def test_thermostat_switches_the_engine_at_its_band(example, vehicle):
     (0.51), wherever the wanted modes admit a split; the evaluator accepts the run."""
     from emsbench import toolkit
     from emsbench.evaluator import evaluate
-    from emsbench.registry import resolve_vehicle
+    from emsbench.resolve import resolve_vehicle
 
     problem = make_problem(resolve_vehicle(vehicle), "udds").segment(0, 600, 0.52, 0.50)
     strategy = example.Thermostat(band=0.02)
@@ -139,7 +139,8 @@ def test_feedback_ecms_holds_its_reference_at_the_cost_of_an_ecms(example):
     closer to the target than a constant costate does, and the SoC-corrected fuel is that of a good
     ECMS: not below ddp_ecms's (the optimum's neighbour) by more than its grid, at most 10 % above."""
     from emsbench.evaluator import evaluate
-    from emsbench.registry import make_strategy, resolve_vehicle
+    from emsbench.registry import make_strategy
+    from emsbench.resolve import resolve_vehicle
 
     problem = make_problem(resolve_vehicle("spa_t8"), "nedc").segment(580, 1180, 0.5, 0.5)
     fb = evaluate(problem, example.FeedbackEcms().solve(problem))

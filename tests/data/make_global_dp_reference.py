@@ -19,7 +19,7 @@ from emsbench.evaluator import evaluate
 from emsbench.optimal.global_dp import solve_global
 from emsbench.optimal.split import build_split_table
 from emsbench.problem import Scenario
-from emsbench.registry import resolve_cycle, resolve_vehicle
+from emsbench.resolve import resolve_cycle, resolve_vehicle
 from emsbench.single import build_problem
 
 ROUTES = ("nedc", "udds", "jp1015_dpm", "wltc_class3b")

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from emsbench.powertrain import ScalarBattery
-from emsbench.registry import resolve_vehicle
+from emsbench.resolve import resolve_vehicle
 from emsbench.vehicle import components as comp
 
 VEHICLES = ("spa_t8", "parallel_p1", "p2_phev", "dpm_hev")

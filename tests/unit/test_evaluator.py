@@ -149,7 +149,7 @@ def test_upshift_charges_nothing_and_returns_nothing(spa_t8):
 
 def test_shifts_through_neutral_follow_the_last_engaged_gear(spa_t8):
     """6th, neutral, 3rd is a downshift by three gears (the thesis's cost), counted as a shift."""
-    from emsbench.registry import resolve_vehicle
+    from emsbench.resolve import resolve_vehicle
     veh = resolve_vehicle("spa_t8", {"transitions.downshift_fuel_g_per_gear": 0.2})
     p = Problem(resample(_flat_cycle(70.0, 4), 1.0), veh, Scenario(0.5, 0.5))
     g6, n0, g3 = p.mode_index(True, False, 6), p.mode_index(True, False, 0), p.mode_index(True, False, 3)
@@ -177,7 +177,7 @@ def test_shifts_through_neutral_follow_the_last_engaged_gear(spa_t8):
 def test_ignored_convention_lets_a_gear_engagement_create_energy(spa_t8):
     """With ``shaft_kinetic_energy: ignored`` (the thesis's convention) engaging a gear at speed is
     free; the ledger shows the energy it creates as a negative transition loss."""
-    from emsbench.registry import resolve_vehicle
+    from emsbench.resolve import resolve_vehicle
     veh = resolve_vehicle("spa_t8", {"transitions.shaft_kinetic_energy": "ignored"})
     p = Problem(resample(_flat_cycle(30.0, 3), 1.0), veh, Scenario(0.5, 0.5))
     g1 = p.mode_index(True, False, 1)
@@ -228,7 +228,8 @@ def test_slipping_launch_passes_no_negative_torque_and_the_brakes_take_the_surpl
     alone pushes more than the tiny positive demand to the wheels; the launch element passes nothing
     and the brakes take the surplus, so the interval stays drivable (found by the kinetic-energy
     property test)."""
-    from emsbench.registry import make_strategy, resolve_vehicle
+    from emsbench.registry import make_strategy
+    from emsbench.resolve import resolve_vehicle
 
     t = np.arange(12.0)
     v = np.array([0, 0, 0, 0, 0, 0, 0, 0, 1.0, 0.8046875, 0, 0])

@@ -14,7 +14,7 @@ import pytest
 from emsbench import kernels, rules
 from emsbench.optimal import global_dp as gdp
 from emsbench.optimal import global_dp_kernels as kern
-from emsbench.registry import resolve_vehicle
+from emsbench.resolve import resolve_vehicle
 
 _SPECIAL = np.array([np.nan, np.inf, -np.inf, 0.0, -0.0, 1.0, -1.0, 1e300])
 

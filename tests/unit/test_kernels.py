@@ -178,7 +178,7 @@ def test_nan_to_num_is_numpy_s():
 
 
 def test_chemical_power_kernel_is_the_numpy_form():
-    from emsbench.registry import resolve_vehicle
+    from emsbench.resolve import resolve_vehicle
     bat = resolve_vehicle("spa_t8").battery
     rng = np.random.default_rng(5)
     pb = rng.uniform(-2e5, 4e5, (30, 4, 7))  # beyond what the cells can deliver at the top
@@ -198,7 +198,7 @@ def test_chemical_power_kernel_is_the_numpy_form():
 
 
 def test_charge_kernel_is_the_numpy_form():
-    from emsbench.registry import resolve_vehicle
+    from emsbench.resolve import resolve_vehicle
     bat = resolve_vehicle("spa_t8").battery
     rng = np.random.default_rng(11)
     soc = np.linspace(0.15, 0.95, 40)[:, None]

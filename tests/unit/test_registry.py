@@ -19,7 +19,7 @@ import pydantic
 import pytest
 
 import emsbench
-from emsbench import PROJECT_NAME, hookimpl, hookspecs, registry
+from emsbench import PROJECT_NAME, hookimpl, hookspecs, registry, resolve
 from emsbench.cycles import Cycle
 from emsbench.errors import EmsbenchError, InputError
 from emsbench.registry import (ENV_ALLOW, ENV_DISABLE, PluginWarning, RegistrationError,
@@ -390,37 +390,37 @@ def test_unknown_strategy_lists_known_ones(fake_registries):
 
 
 def test_resolve_cycle_by_name_route_and_file(fake_registries, tmp_path):
-    flat = registry.resolve_cycle("flat")
+    flat = resolve.resolve_cycle("flat")
     assert flat.name == "flat" and flat.duration_s == 10.0
-    route = registry.resolve_cycle("flat*2 + hill")
+    route = resolve.resolve_cycle("flat*2 + hill")
     # each part starts one sampling step after the previous one ends
     assert route.duration_s == pytest.approx(10.0 + 1.0 + 10.0 + 1.0 + 4.0)
     assert route.grade_rad is not None and route.grade_rad[-1] == pytest.approx(0.04)
     csv = tmp_path / "trace.csv"
     csv.write_text("time_s,speed_kmh\n0,0\n1,36\n2,36\n")
-    from_file = registry.resolve_cycle(csv)
+    from_file = resolve.resolve_cycle(csv)
     assert from_file.max_speed_mps == pytest.approx(10.0)
     no_suffix = tmp_path / "trace"
     no_suffix.write_text(csv.read_text())
-    assert registry.resolve_cycle(str(no_suffix)).n_samples == 3
+    assert resolve.resolve_cycle(str(no_suffix)).n_samples == 3
 
 
 def test_resolve_cycle_errors_name_the_input(fake_registries):
     with pytest.raises(InputError, match="known cycles: flat, hill"):
-        registry.resolve_cycle("nosuch")
+        resolve.resolve_cycle("nosuch")
     with pytest.raises(InputError, match="known cycles: flat, hill"):
-        registry.resolve_cycle("flat+nosuch")
+        resolve.resolve_cycle("flat+nosuch")
     with pytest.raises(InputError, match="/no/such/file.csv"):
-        registry.resolve_cycle("/no/such/file.csv")
+        resolve.resolve_cycle("/no/such/file.csv")
 
 
 def test_resolve_vehicle_errors_name_the_input(fake_registries):
     with pytest.raises(EmsbenchError, match="'stub'.*returned tuple"):
-        registry.resolve_vehicle("stub")
+        resolve.resolve_vehicle("stub")
     with pytest.raises(InputError, match="known vehicles: stub"):
-        registry.resolve_vehicle("nosuch")
+        resolve.resolve_vehicle("nosuch")
     with pytest.raises(InputError, match="missing.yaml"):
-        registry.resolve_vehicle("some/dir/missing.yaml")
+        resolve.resolve_vehicle("some/dir/missing.yaml")
 
 
 def test_resolve_builtin_vehicle_by_name_path_and_loader():
@@ -428,10 +428,10 @@ def test_resolve_builtin_vehicle_by_name_path_and_loader():
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", PluginWarning)
-        by_name = registry.resolve_vehicle("spa_t8")
+        by_name = resolve.resolve_vehicle("spa_t8")
         path = registry.registries().vehicles.get("spa_t8")
     assert by_name.name == "spa_t8"
-    assert registry.resolve_vehicle(path).name == "spa_t8"
+    assert resolve.resolve_vehicle(path).name == "spa_t8"
     vehicles = registry.VehicleRegistry()
     seen = []
     vehicles.add("wrapped", lambda overrides: seen.append(overrides) or load_vehicle(path, overrides))

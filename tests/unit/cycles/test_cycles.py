@@ -371,11 +371,21 @@ def test_route_sum_of_parts():
     assert r.time_s[1370] == 1370.0
 
 
-def test_route_default_resolver_and_csv_path(tmp_path):
+def test_a_route_of_files_and_names_from_the_one_resolver_and_a_base_folder(tmp_path, monkeypatch):
+    from emsbench.resolve import cycle_file, resolve_cycle
+
     p = write(tmp_path, "time_s,speed_mps\n0,0\n1,2\n2,0\n", "leg.csv")
-    r = parse_route(f"{p}*2+udds")
+    r = resolve_cycle(f"{p}*2+udds")
     assert r.duration_s == 2 + 1 + 2 + 1 + 1369
     assert r.distance_m == pytest.approx(4.0 + load_builtin_cycle("udds").distance_m, rel=1e-13)
+    # relative parts are taken from the base folder, not from the current one
+    monkeypatch.chdir(tmp_path.parent)
+    assert resolve_cycle("leg.csv+udds", base_dir=tmp_path).duration_s == r.duration_s - 3
+    with pytest.raises(InputError, match="leg.csv"):
+        resolve_cycle("leg.csv")
+    (tmp_path / "udds").write_text("time_s,speed_mps\n0,0\n1,1\n")  # a file shadows a name in its folder
+    assert cycle_file("udds", tmp_path) == tmp_path / "udds" and cycle_file("udds") is None
+    assert cycle_file("nosuch.gpx", tmp_path) == tmp_path / "nosuch.gpx"  # a file by its suffix, even missing
 
 
 def test_route_resolves_each_name_once():

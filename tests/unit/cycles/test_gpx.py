@@ -10,7 +10,7 @@ from scipy.integrate import quad
 from emsbench.cycles import GpxFilter, import_gpx, load_builtin_cycle, load_cycle_csv, write_cycle_csv
 from emsbench.cycles.gpx import longest_increasing, path_length_m
 from emsbench.errors import InputError
-from emsbench.registry import resolve_cycle
+from emsbench.resolve import resolve_cycle
 
 #: accuracy asked of a track laid from a known cycle (docs/user/cycles.md, "Recorded routes (GPX)")
 DISTANCE_TOL = 0.005           # relative

@@ -101,7 +101,7 @@ def test_quickstart_results_have_the_documented_layout(quickstart):
 
 
 def test_quickstart_equivalent_fuel_uses_the_vehicle_default_when_the_reference_has_no_costate(quickstart):
-    from emsbench.registry import resolve_vehicle
+    from emsbench.resolve import resolve_vehicle
     out, proc, _ = quickstart
     root = open_results(out / "results.nc").to_dataset()
     assert np.isnan(root["costate"].sel(strategy="baseline").values).all()  # baseline_cdcs has no costate
@@ -327,7 +327,7 @@ def test_failed_and_infeasible_runs_are_recorded_and_resume_redoes_only_those_mi
 
     # the study's equivalence factor is the reference's costate, for every strategy
     vehicle_q = root.attrs["battery_capacity_ah"]
-    from emsbench.registry import resolve_vehicle
+    from emsbench.resolve import resolve_vehicle
     vehicle = resolve_vehicle("spa_t8")
     assert vehicle.battery.capacity_ah == vehicle_q
     for strat in ("ref", "plain"):
