@@ -32,7 +32,7 @@ __all__ = ["open_results", "run_study", "solve"]
 
 
 def _strategy(strategy: str | Strategy, options: Mapping[str, Any] | None) -> Strategy:
-    from emsbench.registry import make_strategy
+    from emsbench.resolve import make_strategy
 
     if isinstance(strategy, Strategy):
         if options:

@@ -1,4 +1,4 @@
-"""Names and paths to cycles and vehicles: the one resolver, relative to a base folder.
+"""Names and paths to strategies, cycles and vehicles: the one resolver, relative to a base folder.
 
 The command line and the Python API resolve from the current folder, a study from its own folder
 (:mod:`emsbench.study.validation` asks :func:`cycle_file` the same question before it loads anything,
@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 from emsbench.cycles.route import CYCLE_FILE_SUFFIXES
 from emsbench.errors import InputError
 from emsbench.registry import registries
+from emsbench.strategy import Strategy
 
 if TYPE_CHECKING:  # pragma: no cover
     from emsbench.cycles import Cycle
@@ -91,3 +92,41 @@ def resolve_vehicle(name_or_path: str | PathLike, overrides: Mapping[str, Any] |
 
         return load_vehicle(path, overrides=overrides)
     return registries().vehicles.load(text, overrides)
+
+
+def get_strategy(name: str) -> type[Strategy]:
+    """The strategy class registered as `name` (InputError listing the known ones if unknown)."""
+    return registries().strategies.get(name)
+
+
+def make_strategy(name: str, options: Mapping[str, Any] | None = None) -> Strategy:
+    """Instantiate the strategy registered as `name` with validated `options`.
+
+    Parameters
+    ----------
+    name
+        Registered strategy name.
+    options
+        Option values by name; missing ones take their defaults.
+
+    Returns
+    -------
+    Strategy
+
+    Raises
+    ------
+    InputError
+        For an unknown strategy (listing the known ones) or invalid options:
+        the message names the strategy and the bad option field(s) and lists
+        the allowed options with their defaults.
+    """
+    cls = get_strategy(name)
+    if options is not None and not isinstance(options, Mapping):
+        raise InputError(f"options must be a mapping of option name to value, got "
+                         f"{type(options).__name__}", source=f"strategy {name}")
+    problems = cls.Options.problems(dict(options or {}))
+    if problems:
+        text = "; ".join(msg if len(problems) == 1 else f"{where}: {msg}" for where, msg in problems)
+        raise InputError(f"{text}; allowed options: {cls.Options.describe()}", source=f"strategy {name}",
+                         field=", ".join(w or "options" for w, _ in problems))
+    return cls(dict(options or {}))

@@ -39,7 +39,7 @@ def nedc_problem(spa_t8):
 
 @pytest.fixture(scope="session")
 def nedc_baseline(nedc_problem):
-    from emsbench.registry import make_strategy
+    from emsbench.resolve import make_strategy
     return make_strategy("baseline_cdcs", {}).solve(nedc_problem)
 
 

@@ -43,7 +43,7 @@ REPEAT = {"ddp_ecms": 3, "global_dp": 1}
 def measure(strategy: str, k: int) -> dict[str, Any]:
     """One (strategy, k) record, measured in this process (see the module docstring)."""
     from emsbench.problem import Scenario
-    from emsbench.registry import make_strategy
+    from emsbench.resolve import make_strategy
     from emsbench.resolve import resolve_cycle, resolve_vehicle
     from emsbench.single import build_problem
 

@@ -22,7 +22,7 @@ import xarray as xr
 
 from emsbench import __version__
 from emsbench.errors import EmsbenchError
-from emsbench.registry import get_strategy
+from emsbench.resolve import get_strategy
 from emsbench.results import (
     build_tree,
     provenance_attrs,

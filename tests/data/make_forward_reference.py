@@ -14,7 +14,7 @@ import numpy as np
 
 from emsbench.evaluator import evaluate
 from emsbench.problem import Scenario
-from emsbench.registry import make_strategy
+from emsbench.resolve import make_strategy
 from emsbench.resolve import resolve_cycle, resolve_vehicle
 from emsbench.single import build_problem
 

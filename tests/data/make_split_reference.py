@@ -32,7 +32,8 @@ from helpers import topology_vehicle  # noqa: E402
 from emsbench.evaluator import evaluate  # noqa: E402
 from emsbench.optimal.split import build_split_table  # noqa: E402
 from emsbench.problem import Scenario  # noqa: E402
-from emsbench.registry import make_strategy, resolve_vehicle  # noqa: E402
+from emsbench.registry import resolve_vehicle  # noqa: E402
+from emsbench.resolve import make_strategy
 from emsbench.resolve import resolve_cycle
 from emsbench.single import build_problem  # noqa: E402
 

@@ -6,7 +6,7 @@ import hashlib, json, sys
 import numpy as np
 from emsbench.cycles import load_builtin_cycle, resample, Cycle
 from emsbench.problem import Problem, Scenario
-from emsbench.registry import make_strategy
+from emsbench.resolve import make_strategy
 from emsbench.resolve import resolve_vehicle
 from emsbench.evaluator import evaluate
 

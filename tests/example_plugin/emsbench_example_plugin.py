@@ -36,7 +36,7 @@ class LateSustain(Strategy):
 
     def solve(self, problem) -> Decisions:
         """Solve with the registered ``baseline_cdcs`` at ``options.sustain_soc``."""
-        from emsbench.registry import make_strategy
+        from emsbench.resolve import make_strategy
 
         baseline = make_strategy("baseline_cdcs", {"sustain_soc": self.options.sustain_soc})
         return baseline.solve(problem)

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from emsbench.cycles import resample
 from emsbench.evaluator import evaluate
 from emsbench.problem import Problem, Scenario
-from emsbench.registry import make_strategy
+from emsbench.resolve import make_strategy
 from emsbench.testing import cycles as random_cycles
 from emsbench.vehicle import components as comp
 from emsbench.vehicle.maps import Map1D

@@ -356,14 +356,14 @@ def fake_registries(monkeypatch):
 
 
 def test_make_strategy_validates_options(fake_registries):
-    s = registry.make_strategy("bounded", {"share": 0.2})
+    s = resolve.make_strategy("bounded", {"share": 0.2})
     assert s.options.share == 0.2 and s.options.label == "a"
-    assert registry.make_strategy("bounded", None).options.share == 0.5
+    assert resolve.make_strategy("bounded", None).options.share == 0.5
 
 
 def test_out_of_range_option_names_strategy_field_and_allowed_options(fake_registries):
     with pytest.raises(InputError) as info:
-        registry.make_strategy("bounded", {"share": 1.5})
+        resolve.make_strategy("bounded", {"share": 1.5})
     message = str(info.value)
     assert info.value.field == "share"
     assert "bounded" in message and "1.5" in message
@@ -372,7 +372,7 @@ def test_out_of_range_option_names_strategy_field_and_allowed_options(fake_regis
 
 def test_unknown_and_wrongly_typed_options_are_all_named(fake_registries):
     with pytest.raises(InputError) as info:
-        registry.make_strategy("bounded", {"shares": 0.3, "label": [1]})
+        resolve.make_strategy("bounded", {"shares": 0.3, "label": [1]})
     assert set(info.value.field.split(", ")) == {"shares", "label"}
     assert "shares: unknown option" in str(info.value)
     assert "label: Input should be a valid string (got [1])" in str(info.value)
@@ -380,13 +380,13 @@ def test_unknown_and_wrongly_typed_options_are_all_named(fake_registries):
 
 def test_options_must_be_a_mapping(fake_registries):
     with pytest.raises(InputError, match="mapping"):
-        registry.make_strategy("bounded", [("share", 0.3)])
+        resolve.make_strategy("bounded", [("share", 0.3)])
 
 
 def test_unknown_strategy_lists_known_ones(fake_registries):
     with pytest.raises(InputError, match="known strategies: bounded"):
-        registry.make_strategy("nosuch", {})
-    assert registry.get_strategy("bounded").name == "bounded"
+        resolve.make_strategy("nosuch", {})
+    assert resolve.get_strategy("bounded").name == "bounded"
 
 
 def test_resolve_cycle_by_name_route_and_file(fake_registries, tmp_path):
@@ -482,7 +482,7 @@ def test_check_strategy_accepts_the_builtin_baseline(short_problem):
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", PluginWarning)
-        baseline = registry.get_strategy("baseline_cdcs")
+        baseline = resolve.get_strategy("baseline_cdcs")
     assert check_strategy(baseline, short_problem).status == "ok"
 
 
@@ -513,13 +513,13 @@ def test_check_strategy_reports_the_evaluator_verdict(short_problem):
                                             ({"turbo": True}, "unknown option")])
 def test_an_option_error_has_one_wording_in_a_solve_and_in_a_study(tmp_path, options, words):
     """The command line / Python API and the study validation translate an option error with the same words."""
-    from emsbench.registry import get_strategy
+    from emsbench.resolve import get_strategy
     from emsbench.study import StudyError, load_study
 
     allowed = f"allowed options: {get_strategy('ddp_ecms').Options.describe()}"
     registry.registries.cache_clear()
     with pytest.raises(InputError) as solved:
-        registry.make_strategy("ddp_ecms", options)
+        resolve.make_strategy("ddp_ecms", options)
     assert str(solved.value).endswith(f"{words}; {allowed}")
     study = tmp_path / "s.yaml"
     (name, value), = options.items()

@@ -6,7 +6,7 @@ import pytest
 from emsbench.cycles import load_builtin_cycle, parse_route, resample
 from emsbench.evaluator import evaluate
 from emsbench.problem import Problem, Scenario
-from emsbench.registry import make_strategy
+from emsbench.resolve import make_strategy
 
 from helpers import make_problem
 

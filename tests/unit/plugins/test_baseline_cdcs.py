@@ -5,14 +5,14 @@ import pytest
 
 from emsbench.cycles import builtin_cycle_names
 from emsbench.evaluator import evaluate
-from emsbench.registry import make_strategy
+from emsbench.resolve import make_strategy
 from emsbench.testing import check_strategy_class
 
 from helpers import make_problem
 
 
 def test_contract():
-    from emsbench.registry import get_strategy
+    from emsbench.resolve import get_strategy
     check_strategy_class(get_strategy("baseline_cdcs"))
 
 

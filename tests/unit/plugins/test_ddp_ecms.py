@@ -9,7 +9,7 @@ import pytest
 
 from emsbench.evaluator import evaluate
 from emsbench.problem import Problem, Scenario
-from emsbench.registry import make_strategy
+from emsbench.resolve import make_strategy
 from emsbench.vehicle.maps import Map1D
 
 from helpers import make_problem

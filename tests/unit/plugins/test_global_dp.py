@@ -13,7 +13,7 @@ from emsbench.evaluator import evaluate
 from emsbench.executors import LocalExecutor
 from emsbench.results.figures import plot_results
 from emsbench.results.plotting import DPI, FIGSIZE_IN
-from emsbench.registry import make_strategy
+from emsbench.resolve import make_strategy
 from emsbench.results import open_results
 from emsbench.single import run_one
 from emsbench.study import load_study, run_study
@@ -140,7 +140,7 @@ def test_band_refinement_never_worsens_and_stays_clear_of_its_edges(spa_t8):
 def test_a_grid_that_would_not_fit_is_refused_before_allocation(spa_t8, monkeypatch):
     from emsbench.errors import InputError
     from emsbench.optimal.global_dp import memory_estimate_bytes
-    from emsbench.registry import make_strategy
+    from emsbench.resolve import make_strategy
     p = make_problem(spa_t8, "udds", 0.5)
     need = memory_estimate_bytes(p.n_intervals, p.n_modes, 1001)
     monkeypatch.setenv("EMSBENCH_MAX_MEMORY_GIB", str(0.5 * need / 2 ** 30))

@@ -7,7 +7,7 @@ import pytest
 
 from emsbench.evaluator import evaluate
 from emsbench.optimal.logic import erad_logic_mask, gear_logic_gears, gear_logic_mask, ice_logic_mask
-from emsbench.registry import make_strategy
+from emsbench.resolve import make_strategy
 
 from helpers import make_problem
 

@@ -13,7 +13,7 @@ from emsbench.evaluator import evaluate
 from emsbench.optimal.split import build_split_table
 from emsbench.powertrain import operating_point
 from emsbench.problem import Problem, Scenario
-from emsbench.registry import make_strategy
+from emsbench.resolve import make_strategy
 from emsbench.vehicle import (builtin_vehicle_path, components as comp, load_builtin_vehicle, read_vehicle_tree,
                               vehicle_from_tree)
 from emsbench.vehicle.modes import operating_modes
