@@ -45,7 +45,6 @@ hilly route read as flat gives plausible but wrong fuel figures.
 
 from __future__ import annotations
 
-import bisect
 import dataclasses
 import datetime as dt
 import math
@@ -61,6 +60,8 @@ from scipy.interpolate import Akima1DInterpolator
 from scipy.signal import savgol_filter
 
 from emsbench.cycles.cycle import Cycle, read_text
+from emsbench.cycles.track import (GRID_STEP_S, drop_spikes, ecef_m, longest_increasing, odd_window, slope_along,
+                                   standstill, unique_times)
 from emsbench.errors import InputError
 
 # --- filter settings (defaults of GpxFilter) -------------------------------------------------------
@@ -76,12 +77,6 @@ ELEVATION_STEP_M = 10.0        # bin length of the elevation profile along the d
 ELEVATION_SMOOTHING_M = 200.0  # Savitzky-Golay window of the elevation profile [m]
 ELEVATION_MEDIAN_POINTS = 5    # running median over this many points against elevation spikes [-]
 MIN_POINTS = 10                # fewest usable points of a track [-]
-GRID_STEP_S = 1.0              # time step of the resulting cycle [s]
-
-# WGS84 ellipsoid
-WGS84_A_M = 6378137.0
-WGS84_F = 1.0 / 298.257223563
-WGS84_E2 = WGS84_F * (2.0 - WGS84_F)
 
 _TRKPT = re.compile(r"<(?:[A-Za-z_][\w.-]*:)?trkpt\b")
 
@@ -241,137 +236,6 @@ def _utc(t: dt.datetime) -> dt.datetime:
     return t.replace(tzinfo=dt.UTC) if t.tzinfo is None else t
 
 
-def longest_increasing(values: np.ndarray) -> np.ndarray:
-    """Boolean mask of a longest strictly increasing subsequence of `values` (O(n log n)).
-
-    Ties between equally long subsequences go to the one that keeps earlier values.
-    """
-    tails: list[float] = []          # smallest tail value of an increasing run of each length
-    tail_idx: list[int] = []
-    prev = np.full(values.size, -1, dtype=np.int64)
-    for i, x in enumerate(values.tolist()):
-        k = bisect.bisect_left(tails, x)
-        if k == len(tails):
-            tails.append(x)
-            tail_idx.append(i)
-        else:
-            tails[k] = x
-            tail_idx[k] = i
-        prev[i] = tail_idx[k - 1] if k > 0 else -1
-    keep = np.zeros(values.size, dtype=bool)
-    i = tail_idx[-1] if tail_idx else -1
-    while i >= 0:
-        keep[i] = True
-        i = prev[i]
-    return keep
-
-
-def _unique_times(t: np.ndarray, lat: np.ndarray, lon: np.ndarray) -> np.ndarray:
-    """Indices of the timed points, one per timestamp: a repeated time whose points are all at one place
-    keeps the first; one whose points differ keeps none (which of them is right cannot be told)."""
-    idx = np.flatnonzero(np.isfinite(t))
-    order = idx[np.argsort(t[idx], kind="stable")]
-    _, first, count = np.unique(t[order], return_index=True, return_counts=True)
-    keep = np.zeros(t.size, dtype=bool)
-    for f, c in zip(first, count):
-        group = order[f:f + c]
-        if c == 1 or (np.all(lat[group] == lat[group[0]]) and np.all(lon[group] == lon[group[0]])):
-            keep[group.min()] = True
-    return np.flatnonzero(keep)
-
-
-def ecef_m(lat_deg: np.ndarray, lon_deg: np.ndarray) -> np.ndarray:
-    """Earth-centred Cartesian coordinates of points on the WGS84 ellipsoid (height 0) [m], shape (n, 3)."""
-    lat = np.radians(lat_deg)
-    lon = np.radians(lon_deg)
-    n = WGS84_A_M / np.sqrt(1.0 - WGS84_E2 * np.sin(lat) ** 2)
-    return np.column_stack((n * np.cos(lat) * np.cos(lon), n * np.cos(lat) * np.sin(lon),
-                            n * (1.0 - WGS84_E2) * np.sin(lat)))
-
-
-def path_length_m(lat_deg, lon_deg) -> float:
-    """Length of the polyline through the points on the WGS84 ellipsoid [m] (sum of chords, see module doc)."""
-    xyz = ecef_m(np.asarray(lat_deg, float), np.asarray(lon_deg, float))
-    return float(np.sum(np.linalg.norm(np.diff(xyz, axis=0), axis=1)))
-
-
-# ---------------------------------------------------------------------------
-# Filtering
-# ---------------------------------------------------------------------------
-
-def _drop_spikes(t: np.ndarray, xyz: np.ndarray, s: GpxFilter, min_points: int) -> np.ndarray:
-    """Mask of the points kept after removing position spikes (see the module docstring, step 3)."""
-    keep = np.ones(t.size, dtype=bool)
-    for _ in range(t.size):
-        idx = np.flatnonzero(keep)
-        if idx.size < max(3, min_points):
-            break
-        tk, pk = t[idx], xyz[idx]
-        t1, t2 = tk[1:-1] - tk[:-2], tk[2:] - tk[1:-1]
-        w = (t1 / (t1 + t2))[:, None]
-        dev = np.linalg.norm(pk[1:-1] - (pk[:-2] + w * (pk[2:] - pk[:-2])), axis=1)
-        ratio = np.concatenate(([0.0], dev / (s.spike_tolerance_m + s.max_accel_mps2 * t1 * t2 / 2), [0.0]))
-        end_speed = np.linalg.norm(pk[[1, -1]] - pk[[0, -2]], axis=1) / np.array([tk[1] - tk[0], tk[-1] - tk[-2]])
-        ratio[[0, -1]] = end_speed / s.max_speed_mps
-        bad = ratio > 1.0
-        if not np.any(bad):
-            break
-        # drop local maxima only: a spike also displaces its neighbours' interpolation
-        left = np.concatenate(([0.0], ratio[:-1]))
-        right = np.concatenate((ratio[1:], [0.0]))
-        worst = bad & (ratio >= left) & (ratio >= right)
-        keep[idx[worst]] = False
-    return keep
-
-
-def _standstill(v_mps: np.ndarray, s: GpxFilter) -> np.ndarray:
-    """`v_mps` with the standstills set to 0 (module docstring, step 5).
-
-    Below ``standstill_speed_mps`` the car stands; a run of samples at or above it that covers
-    less than ``standstill_move_m`` (its speeds integrated over the run and one step either side)
-    is drift of the fix around a standing car, and is set to 0 too.
-    """
-    v = np.where(v_mps < s.standstill_speed_mps, 0.0, v_mps)
-    moving = np.concatenate(([False], v > 0, [False]))
-    edges = np.flatnonzero(np.diff(moving.astype(np.int8)))
-    for a, b in zip(edges[::2], edges[1::2]):
-        if np.sum(v[a:b]) * GRID_STEP_S < s.standstill_move_m:
-            v[a:b] = 0.0
-    return v
-
-
-def _odd_window(length: float, step: float, n: int) -> int:
-    """An odd Savitzky-Golay window of about `length` / `step` samples, at least 3, at most n (odd)."""
-    w = max(3, round(length / step) | 1)
-    if w > n:
-        w = n if n % 2 else n - 1
-    return w
-
-
-def _slope(s_grid_m: np.ndarray, s_pts_m: np.ndarray, ele_pts_m: np.ndarray, s: GpxFilter) -> np.ndarray:
-    """dh/dx [-] at the distances `s_grid_m` from the point elevations (module docstring, step 6)."""
-    total = float(s_grid_m[-1])
-    n_bins = int(total // s.elevation_step_m)
-    if n_bins < 3:
-        return np.zeros_like(s_grid_m)
-    k = int(s.elevation_median_points)
-    if k > 1 and ele_pts_m.size >= k:
-        pad = np.pad(ele_pts_m, (k // 2, k - 1 - k // 2), mode="edge")
-        ele_pts_m = np.median(np.lib.stride_tricks.sliding_window_view(pad, k), axis=1)
-    step = total / n_bins
-    b = np.clip((s_pts_m / step).astype(np.int64), 0, n_bins - 1)
-    count = np.bincount(b, minlength=n_bins)
-    mean = np.bincount(b, weights=ele_pts_m, minlength=n_bins) / np.maximum(count, 1)
-    centres = (np.arange(n_bins) + 0.5) * step
-    filled = count > 0
-    profile = np.interp(centres, centres[filled], mean[filled])
-    w = _odd_window(s.elevation_smoothing_m, step, n_bins)
-    if w < 3:
-        return np.zeros_like(s_grid_m)
-    slope = savgol_filter(profile, w, min(2, w - 1), deriv=1, delta=step, mode="interp")
-    return np.interp(s_grid_m, centres, slope)
-
-
 def track_to_cycle(time_s: np.ndarray, lat_deg: np.ndarray, lon_deg: np.ndarray, ele_m: np.ndarray, *,
                    name: str, source: str, lines: list[int | None] | None = None,
                    settings: GpxFilter | None = None) -> GpxImport:
@@ -408,32 +272,9 @@ def track_to_cycle(time_s: np.ndarray, lat_deg: np.ndarray, lon_deg: np.ndarray,
     lat_all, lon_all = np.asarray(lat_deg, float), np.asarray(lon_deg, float)
     ele_all = np.asarray(ele_m, float)
     lines = [None] * t_all.size if lines is None else list(lines)
-    bad_pos = ~(np.isfinite(lat_all) & np.isfinite(lon_all) & (np.abs(lat_all) <= 90) & (np.abs(lon_all) <= 180))
-    if np.any(bad_pos):
-        k = int(np.argmax(bad_pos))
-        raise InputError(f"point {k + 1}: latitude {lat_all[k]:g} / longitude {lon_all[k]:g} out of range",
-                         source=source, line=lines[k])
-    timed = np.isfinite(t_all)
-    if not np.any(timed):
-        raise InputError("the track has no timestamps (<time> in its points): speeds cannot be derived",
-                         source=source)
-    if not s.flat and not np.any(np.isfinite(ele_all)):
-        raise InputError("the track has no elevation (<ele> in its points), so its grade is unknown; "
-                         "import it with `emsbench cycles import TRACK.gpx --flat -o route.csv` to drive it "
-                         "flat on purpose", source=source)
-    idx = _unique_times(t_all, lat_all, lon_all)
-    order = longest_increasing(t_all[idx])
-    idx_ordered = idx[order]
-    xyz = ecef_m(lat_all[idx_ordered], lon_all[idx_ordered])
-    spike_keep = _drop_spikes(t_all[idx_ordered], xyz, s, s.min_points)
-    kept = idx_ordered[spike_keep]
-    if kept.size < s.min_points:
-        raise InputError(f"too few usable points: {kept.size} of {t_all.size} (at least {s.min_points} with "
-                         f"increasing timestamps are needed; {int((~timed).sum())} have no time, "
-                         f"{int(timed.sum() - idx_ordered.size)} a repeated or out-of-order one, "
-                         f"{int((~spike_keep).sum())} are position spikes)", source=source)
+    _check_track(t_all, lat_all, lon_all, ele_all, s, source, lines)
+    kept, xyz, counts = _usable_points(t_all, lat_all, lon_all, s, source)
     t = t_all[kept] - t_all[kept[0]]
-    xyz = xyz[spike_keep]
     gaps = np.diff(t)
     j = int(np.argmax(gaps))
     if gaps[j] > s.max_gap_s:
@@ -445,12 +286,7 @@ def track_to_cycle(time_s: np.ndarray, lat_deg: np.ndarray, lon_deg: np.ndarray,
     if n < 3:
         raise InputError(f"the track lasts only {t[-1]:g} s", source=source)
     grid = np.arange(n) * GRID_STEP_S
-    pos = Akima1DInterpolator(t, xyz, axis=0, method="makima")(grid)
-    w = _odd_window(s.position_window_s, GRID_STEP_S, n)
-    vel = savgol_filter(pos, w, min(POSITION_POLYORDER, w - 1), deriv=1, delta=GRID_STEP_S, axis=0,
-                        mode="interp")
-    v_h = np.linalg.norm(vel, axis=1)
-    v_h = _standstill(v_h, s)
+    v_h = _horizontal_speed(t, xyz, grid, s)
     ele_kept = ele_all[kept]
     has_ele = np.isfinite(ele_kept)
     if not s.flat and has_ele.sum() < 2:
@@ -462,15 +298,58 @@ def track_to_cycle(time_s: np.ndarray, lat_deg: np.ndarray, lon_deg: np.ndarray,
     else:
         s_grid = np.concatenate(([0.0], np.cumsum((v_h[1:] + v_h[:-1]) / 2 * GRID_STEP_S)))
         s_pts = np.interp(t[has_ele], grid, s_grid)
-        slope = _slope(s_grid, s_pts, ele_kept[has_ele], s)
+        slope = slope_along(s_grid, s_pts, ele_kept[has_ele], s)
     cycle = Cycle(name=name, time_s=grid, speed_mps=v_h * np.sqrt(1.0 + slope ** 2),
                   grade_rad=np.arctan(slope), source=source)
-    return GpxImport(cycle=cycle, settings=s, points_read=int(t_all.size),
-                     dropped_without_time=int((~timed).sum()),
-                     dropped_time_order=int(timed.sum() - idx_ordered.size),
-                     dropped_spikes=int((~spike_keep).sum()),
+    return GpxImport(cycle=cycle, settings=s, points_read=int(t_all.size), **counts,
                      points_without_elevation=0 if s.flat else int((~has_ele).sum()),
                      longest_gap_s=float(gaps[j]))
+
+
+def _check_track(t_all: np.ndarray, lat_all: np.ndarray, lon_all: np.ndarray, ele_all: np.ndarray, s: GpxFilter,
+                 source: str, lines: list[int | None]) -> None:
+    """Refuse positions out of range, a track without time, or without elevation unless it is driven flat."""
+    bad_pos = ~(np.isfinite(lat_all) & np.isfinite(lon_all) & (np.abs(lat_all) <= 90) & (np.abs(lon_all) <= 180))
+    if np.any(bad_pos):
+        k = int(np.argmax(bad_pos))
+        raise InputError(f"point {k + 1}: latitude {lat_all[k]:g} / longitude {lon_all[k]:g} out of range",
+                         source=source, line=lines[k])
+    if not np.any(np.isfinite(t_all)):
+        raise InputError("the track has no timestamps (<time> in its points): speeds cannot be derived",
+                         source=source)
+    if not s.flat and not np.any(np.isfinite(ele_all)):
+        raise InputError("the track has no elevation (<ele> in its points), so its grade is unknown; "
+                         "import it with `emsbench cycles import TRACK.gpx --flat -o route.csv` to drive it "
+                         "flat on purpose", source=source)
+
+
+def _usable_points(t_all: np.ndarray, lat_all: np.ndarray, lon_all: np.ndarray, s: GpxFilter,
+                   source: str) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
+    """Steps 1-3: the kept points' indices, their ECEF positions [m] and the counts of the dropped ones."""
+    timed = np.isfinite(t_all)
+    idx = unique_times(t_all, lat_all, lon_all)
+    order = longest_increasing(t_all[idx])
+    idx_ordered = idx[order]
+    xyz = ecef_m(lat_all[idx_ordered], lon_all[idx_ordered])
+    spike_keep = drop_spikes(t_all[idx_ordered], xyz, s, s.min_points)
+    kept = idx_ordered[spike_keep]
+    counts = {"dropped_without_time": int((~timed).sum()), "dropped_time_order": int(timed.sum() - idx_ordered.size),
+              "dropped_spikes": int((~spike_keep).sum())}
+    if kept.size < s.min_points:
+        raise InputError(f"too few usable points: {kept.size} of {t_all.size} (at least {s.min_points} with "
+                         f"increasing timestamps are needed; {counts['dropped_without_time']} have no time, "
+                         f"{counts['dropped_time_order']} a repeated or out-of-order one, "
+                         f"{counts['dropped_spikes']} are position spikes)", source=source)
+    return kept, xyz[spike_keep], counts
+
+
+def _horizontal_speed(t: np.ndarray, xyz: np.ndarray, grid: np.ndarray, s: GpxFilter) -> np.ndarray:
+    """Steps 4-5: positions on the 1 s grid, their Savitzky-Golay velocity's length, standstills at 0 [m/s]."""
+    pos = Akima1DInterpolator(t, xyz, axis=0, method="makima")(grid)
+    w = odd_window(s.position_window_s, GRID_STEP_S, grid.size)
+    vel = savgol_filter(pos, w, min(POSITION_POLYORDER, w - 1), deriv=1, delta=GRID_STEP_S, axis=0,
+                        mode="interp")
+    return standstill(np.linalg.norm(vel, axis=1), s)
 
 
 def import_gpx(path: str | PathLike, name: str | None = None, settings: GpxFilter | None = None) -> GpxImport:

@@ -8,7 +8,7 @@ from gpx_synth import add_position_noise, ar1, distance_at, gpx_text, grade_prof
 from scipy.integrate import quad
 
 from emsbench.cycles import GpxFilter, import_gpx, load_builtin_cycle, load_cycle_csv, write_cycle_csv
-from emsbench.cycles.gpx import longest_increasing, path_length_m
+from emsbench.cycles.track import longest_increasing, path_length_m
 from emsbench.errors import InputError
 from emsbench.resolve import resolve_cycle
 
