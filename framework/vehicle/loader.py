@@ -41,11 +41,8 @@ and column).
 from __future__ import annotations
 
 import copy
-import csv
-import io
 import math
 import pathlib
-import re
 from collections.abc import Mapping
 from importlib import resources
 from os import PathLike
@@ -55,6 +52,7 @@ import numpy as np
 
 from emsbench.errors import InputError
 from emsbench.vehicle import schema
+from emsbench.vehicle.map_files import REL_TOL, MapFile
 from emsbench.vehicle.maps import Map1D, Map2D
 from emsbench.vehicle.params import (Battery, BeltDriven, Chassis, EfficiencyTable, ElectricMachine, Engine, Gearbox,
                                      RearDrive, Transitions, Vehicle)
@@ -65,7 +63,6 @@ RADPS_PER_RPM = math.pi / 30.0
 JPKG_PER_MJPKG = 1.0e6
 G_PER_KG = 1.0e3
 FUEL_GRID_POINTS = 41  # per axis of a fuel map built from an efficiency curve
-REL_TOL = 1e-6  # relative tolerance of range and energy checks on map values (CSV rounding)
 
 _DATA_PACKAGE = "emsbench.vehicle"
 _DATA_DIR = "data"
@@ -128,134 +125,6 @@ def apply_overrides(tree: dict, overrides: Mapping[str, Any], source: str) -> di
 
 
 # ---------------------------------------------------------------------------
-# Map CSVs
-# ---------------------------------------------------------------------------
-
-def _to_float(cell: Any) -> float:
-    try:
-        return float(cell)
-    except (TypeError, ValueError):
-        return math.nan
-
-
-class _Table:
-    """One map CSV referenced at dotted key `key` by the column mapping `ref`."""
-
-    def __init__(self, ctx: Context, key: str, ref: dict[str, str]) -> None:
-        self.ctx, self.key, self.ref = ctx, key, ref
-        path = pathlib.Path(ref["file"])
-        if not path.is_absolute() and ctx.base_dir is not None:
-            path = pathlib.Path(ctx.base_dir) / path
-        self.path = path
-        try:
-            found = path.is_file()
-        except OSError as exc:
-            ctx.error(f"{key}.file", f"cannot access map file {path}: {exc.strerror or exc}")
-        if not found:
-            ctx.error(f"{key}.file", f"map file not found: {path}")
-        try:
-            text = path.read_bytes().decode("utf-8-sig")
-        except (OSError, UnicodeDecodeError) as exc:
-            ctx.error(f"{key}.file", f"cannot read map file {path}: {exc}")
-        # CSV line of every data row (header = first non-comment, non-blank line)
-        content = [i for i, s in enumerate(re.split(r"\r\n|\r|\n", text), 1) if s.split("#", 1)[0].strip()]
-        self.header_line, self.row_lines = (content[0] if content else None), content[1:]
-        import pandas as pd  # here, not at the top: listing or naming vehicles reads no map
-
-        try:
-            df = pd.read_csv(io.StringIO(text), comment="#", dtype=str, skipinitialspace=True)
-        except (ValueError, csv.Error, IndexError, TypeError, OverflowError) as exc:
-            raise InputError(f"cannot read CSV ({str(exc).strip()}){self._of()}", source=str(path)) from None
-        df.columns = [str(c).strip() for c in df.columns]
-        if len(set(df.columns)) < len(df.columns):
-            raise InputError(f"duplicate column names in the header{self._of()}", source=str(path),
-                             line=self.header_line)
-        if len(df) < 2:
-            raise InputError(f"a map needs at least two data rows, found {len(df)}{self._of()}", source=str(path))
-        self.df = df
-        self._cache: dict[str, np.ndarray] = {}
-
-    def _of(self) -> str:
-        return f" (map '{self.key}' of {self.ctx.source})"
-
-    def line(self, row: int | None) -> int | None:
-        return self.row_lines[row] if row is not None and 0 <= row < len(self.row_lines) else None
-
-    def error(self, message: str, row: int | None = None, ckey: str | None = None) -> InputError:
-        """An error about the CSV file, at data row `row` and the column mapped to `ckey`."""
-        return InputError(message + self._of(), source=str(self.path), line=self.line(row),
-                          field=self.ref[ckey] if ckey else None)
-
-    def column(self, ckey: str) -> np.ndarray:
-        """Values of the column mapped to `ckey`, as finite floats."""
-        if ckey not in self._cache:
-            name = self.ref[ckey]
-            if name not in self.df.columns:
-                self.ctx.error(f"{self.key}.{ckey}", f"column '{name}' not found in {self.path}; "
-                                                     f"columns present: {', '.join(self.df.columns)}")
-            values = np.array([_to_float(cell) for cell in self.df[name]], dtype=float)
-            bad = np.flatnonzero(~np.isfinite(values))
-            if bad.size:
-                cell = self.df[name].iloc[bad[0]]
-                raise self.error(f"empty, non-numeric or non-finite cell {cell!r}", bad[0], ckey)
-            self._cache[ckey] = values
-        return self._cache[ckey]
-
-    def curve(self, xkey: str, ykey: str, name: str, x_scale: float = 1.0) -> Map1D:
-        """1-D curve y(x); x must be strictly increasing in file order."""
-        x, y = self.column(xkey), self.column(ykey)
-        bad = np.flatnonzero(np.diff(x) <= 0)
-        if bad.size:
-            i = bad[0] + 1
-            raise self.error(f"axis must be strictly increasing: {x[i]:g} follows {x[i - 1]:g}", i, xkey)
-        try:
-            return Map1D(x * x_scale, y, name=name)
-        except ValueError as exc:  # e.g. axis values that coincide after unit conversion
-            raise self.error(str(exc), None, xkey) from None
-
-    def grid(self, xkey: str, ykey: str, zkey: str, name: str, x_scale: float = 1.0) -> tuple[Map2D, np.ndarray]:
-        """2-D table z(x, y) from long format, and the data row of every grid cell."""
-        x, y, z = self.column(xkey), self.column(ykey), self.column(zkey)
-        xs, xi = np.unique(x, return_inverse=True)
-        ys, yi = np.unique(y, return_inverse=True)
-        for axis, k in ((xs, xkey), (ys, ykey)):
-            if axis.size < 2:
-                raise self.error(f"a 2-D map needs at least two distinct values in its axis columns", None, k)
-        rows = np.full((xs.size, ys.size), -1)
-        for r, (i, j) in enumerate(zip(xi, yi)):
-            if rows[i, j] >= 0:
-                raise self.error(f"not a rectangular grid: ({x[r]:g}, {y[r]:g}) appears twice "
-                                 f"(also on line {self.line(int(rows[i, j]))})", r, xkey)
-            rows[i, j] = r
-        if (rows < 0).any():
-            i, j = np.argwhere(rows < 0)[0]
-            raise self.error(f"not a rectangular grid: {self.ref[xkey]}={xs[i]:g}, {self.ref[ykey]}={ys[j]:g} "
-                             f"is missing ({xs.size} x {ys.size} grid needs {rows.size} rows, found {x.size})",
-                             None, xkey)
-        table = np.empty(rows.shape)
-        table[xi, yi] = z
-        try:
-            return Map2D(xs * x_scale, ys, table, name=name), rows
-        except ValueError as exc:
-            raise self.error(str(exc), None, xkey) from None
-
-    def check_covers(self, ckey: str, lo: float, hi: float, why: str) -> None:
-        """The column mapped to `ckey` must span [lo, hi] (file units) - otherwise the map would be clipped."""
-        values = self.column(ckey)
-        tol = REL_TOL * max(1.0, abs(lo), abs(hi))
-        if values.min() > lo + tol or values.max() < hi - tol:
-            raise self.error(f"the axis spans {values.min():g}..{values.max():g} but must cover "
-                             f"{lo:g}..{hi:g} ({why}); the map would be clipped", None, ckey)
-
-    def check_sign(self, ckey: str, sign: int, what: str) -> None:
-        """Every value of the column mapped to `ckey` must be >= 0 (`sign` 1) or <= 0 (`sign` -1)."""
-        bad = np.flatnonzero(sign * self.column(ckey) < 0)
-        if bad.size:
-            value = self.column(ckey)[bad[0]]
-            raise self.error(f"{what} must be {'>=' if sign > 0 else '<='} 0, got {value:g}", bad[0], ckey)
-
-
-# ---------------------------------------------------------------------------
 # Components
 # ---------------------------------------------------------------------------
 
@@ -264,7 +133,7 @@ def _engine(ctx: Context, e: dict) -> Engine:
     if max_rpm <= idle_rpm:
         ctx.error("engine.max_speed_rpm", f"must be above idle_speed_rpm ({idle_rpm:g}); got {max_rpm:g}")
     lhv_jpkg = e["fuel_lhv_mjpkg"] * JPKG_PER_MJPKG
-    fl = _Table(ctx, "engine.full_load", e["full_load"])
+    fl = MapFile(ctx, "engine.full_load", e["full_load"])
     max_torque = fl.curve("speed_rpm", "max_torque_nm", "engine max torque", RADPS_PER_RPM)
     drag_torque = fl.curve("speed_rpm", "drag_torque_nm", "engine drag torque", RADPS_PER_RPM)
     fl.check_sign("max_torque_nm", 1, "the maximum torque curve")
@@ -287,7 +156,7 @@ def _engine(ctx: Context, e: dict) -> Engine:
     if e["idle_fuel_rate_gps"] is not None and e["efficiency_curve"] is None:
         ctx.error("engine.idle_fuel_rate_gps", f"is only used together with 'efficiency_curve', not '{given[0]}'")
     if e["fuel_map"] is not None:
-        fm = _Table(ctx, "engine.fuel_map", e["fuel_map"])
+        fm = MapFile(ctx, "engine.fuel_map", e["fuel_map"])
         fuel, _ = fm.grid("speed_rpm", "torque_nm", "fuel_rate_gps", "engine fuel rate", RADPS_PER_RPM)
         fm.check_sign("fuel_rate_gps", 1, "the fuel rate")
         fm.check_covers("speed_rpm", idle_rpm, max_rpm, "engine idle to maximum speed")
@@ -296,7 +165,7 @@ def _engine(ctx: Context, e: dict) -> Engine:
         if e["idle_fuel_rate_gps"] is None:
             ctx.error("engine.idle_fuel_rate_gps", "missing required key 'idle_fuel_rate_gps' "
                                                    "(needed with 'efficiency_curve')")
-        ec = _Table(ctx, "engine.efficiency_curve", e["efficiency_curve"])
+        ec = MapFile(ctx, "engine.efficiency_curve", e["efficiency_curve"])
         eta = ec.curve("torque_nm", "efficiency", "engine brake efficiency")
         bad = np.flatnonzero((eta.y <= 0) | (eta.y > 1))
         if bad.size:
@@ -306,7 +175,7 @@ def _engine(ctx: Context, e: dict) -> Engine:
         fuel_gps = e["idle_fuel_rate_gps"] + G_PER_KG * np.outer(omega, torque / (eta(torque) * lhv_jpkg))
         fuel = Map2D(omega, torque, fuel_gps, name="engine fuel rate (from efficiency curve)")
     else:
-        es = _Table(ctx, "engine.efficiency_over_speed", e["efficiency_over_speed"])
+        es = MapFile(ctx, "engine.efficiency_over_speed", e["efficiency_over_speed"])
         indicated = es.curve("speed_rpm", "efficiency", "engine indicated efficiency", RADPS_PER_RPM)
         bad = np.flatnonzero((indicated.y <= 0) | (indicated.y > 1))
         if bad.size:
@@ -326,7 +195,7 @@ def _engine(ctx: Context, e: dict) -> Engine:
 
 def _machine(ctx: Context, key: str, m: dict, name: str) -> ElectricMachine:
     max_rpm = m["max_speed_rpm"]
-    lim = _Table(ctx, f"{key}.torque_limits", m["torque_limits"])
+    lim = MapFile(ctx, f"{key}.torque_limits", m["torque_limits"])
     t_max = lim.curve("speed_rpm", "max_torque_nm", f"{name} max torque", RADPS_PER_RPM)
     t_min = lim.curve("speed_rpm", "min_torque_nm", f"{name} min torque", RADPS_PER_RPM)
     lim.check_sign("max_torque_nm", 1, "the maximum (motoring) torque curve")
@@ -335,11 +204,11 @@ def _machine(ctx: Context, key: str, m: dict, name: str) -> ElectricMachine:
     if (m["efficiency_map"] is None) == (m["efficiency_table"] is None):
         ctx.error(key, "give exactly one of 'efficiency_map' (electrical power) or 'efficiency_table'")
     if m["efficiency_map"] is not None:
-        em = _Table(ctx, f"{key}.efficiency_map", m["efficiency_map"])
+        em = MapFile(ctx, f"{key}.efficiency_map", m["efficiency_map"])
         power, rows = em.grid("speed_rpm", "torque_nm", "electrical_power_w", f"{name} electrical power",
                               RADPS_PER_RPM)
     else:
-        em = _Table(ctx, f"{key}.efficiency_table", m["efficiency_table"])
+        em = MapFile(ctx, f"{key}.efficiency_table", m["efficiency_table"])
         eta, rows = em.grid("speed_rpm", "torque_nm", "efficiency", f"{name} efficiency", RADPS_PER_RPM)
         bad = np.argwhere((eta.z <= 0) | (eta.z > 1))
         if bad.size:
@@ -431,7 +300,7 @@ def _battery(ctx: Context, b: dict) -> Battery:
     if b["voltage_min_v"] >= b["voltage_max_v"]:
         ctx.error("battery.voltage_min_v", f"must be below voltage_max_v ({b['voltage_max_v']:g}); "
                                            f"got {b['voltage_min_v']:g}")
-    t = _Table(ctx, "battery.table", b["table"])
+    t = MapFile(ctx, "battery.table", b["table"])
     ocv = t.curve("soc", "ocv_v", "battery open-circuit voltage")
     r_dis = t.curve("soc", "r_discharge_ohm", "battery discharge resistance")
     r_chg = t.curve("soc", "r_charge_ohm", "battery charge resistance")
