@@ -45,7 +45,6 @@ hilly route read as flat gives plausible but wrong fuel figures.
 
 from __future__ import annotations
 
-import dataclasses
 import datetime as dt
 import math
 import pathlib
@@ -60,101 +59,11 @@ from scipy.interpolate import Akima1DInterpolator
 from scipy.signal import savgol_filter
 
 from emsbench.cycles.cycle import Cycle, read_text
-from emsbench.cycles.track import (GRID_STEP_S, drop_spikes, ecef_m, longest_increasing, odd_window, slope_along,
-                                   standstill, unique_times)
+from emsbench.cycles.track import (GRID_STEP_S, POSITION_POLYORDER, GpxFilter, drop_spikes, ecef_m,
+                                   longest_increasing, odd_window, slope_along, standstill, unique_times)
 from emsbench.errors import InputError
 
-# --- filter settings (defaults of GpxFilter) -------------------------------------------------------
-STANDSTILL_SPEED_MPS = 0.5     # below this filtered speed the car stands [m/s] (1.8 km/h)
-STANDSTILL_MOVE_M = 5.0        # a movement shorter than this between two standstills is drift [m]
-MAX_ACCEL_MPS2 = 8.0           # largest plausible acceleration, braking and cornering included [m/s^2]
-SPIKE_TOLERANCE_M = 15.0       # position deviation beyond what max_accel allows that marks a spike [m]
-MAX_SPEED_MPS = 75.0           # fastest plausible speed between two points [m/s] (270 km/h)
-MAX_GAP_S = 120.0              # longest time between two kept points that is bridged [s]
-POSITION_WINDOW_S = 9.0        # Savitzky-Golay window of the positions [s]
-POSITION_POLYORDER = 4         # its polynomial order: exact for speeds cubic in time over the window
-ELEVATION_STEP_M = 10.0        # bin length of the elevation profile along the distance [m]
-ELEVATION_SMOOTHING_M = 200.0  # Savitzky-Golay window of the elevation profile [m]
-ELEVATION_MEDIAN_POINTS = 5    # running median over this many points against elevation spikes [-]
-MIN_POINTS = 10                # fewest usable points of a track [-]
-
 _TRKPT = re.compile(r"<(?:[A-Za-z_][\w.-]*:)?trkpt\b")
-
-
-@dataclass(frozen=True)
-class GpxFilter:
-    """Settings of the GPX filter (see the module docstring for what each does).
-
-    Attributes
-    ----------
-    standstill_speed_mps
-        Filtered speed below which the car stands [m/s].
-    standstill_move_m
-        A movement between two standstills shorter than this is drift of the fix [m].
-    max_accel_mps2
-        Largest plausible acceleration, braking and cornering included [m/s^2].
-    spike_tolerance_m
-        Position deviation beyond the acceleration bound that marks a spike [m].
-    max_speed_mps
-        Fastest plausible speed between an end point and its neighbour [m/s].
-    max_gap_s
-        Longest time between two kept points that is interpolated [s].
-    position_window_s
-        Savitzky-Golay window of the positions [s].
-    elevation_step_m
-        Bin length of the elevation profile [m].
-    elevation_smoothing_m
-        Savitzky-Golay window of the elevation profile [m].
-    elevation_median_points
-        Running median over this many points against elevation spikes [-] (1: none).
-    min_points
-        Fewest usable points [-].
-    flat
-        Drive the track flat (grade 0), ignoring its elevation or its lack of one.
-    """
-
-    standstill_speed_mps: float = STANDSTILL_SPEED_MPS
-    standstill_move_m: float = STANDSTILL_MOVE_M
-    max_accel_mps2: float = MAX_ACCEL_MPS2
-    spike_tolerance_m: float = SPIKE_TOLERANCE_M
-    max_speed_mps: float = MAX_SPEED_MPS
-    max_gap_s: float = MAX_GAP_S
-    position_window_s: float = POSITION_WINDOW_S
-    elevation_step_m: float = ELEVATION_STEP_M
-    elevation_smoothing_m: float = ELEVATION_SMOOTHING_M
-    elevation_median_points: int = ELEVATION_MEDIAN_POINTS
-    min_points: int = MIN_POINTS
-    flat: bool = False
-
-    def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if f.name == "flat":
-                if not isinstance(value, bool):
-                    raise InputError(f"must be true or false, got {value!r}", field=f.name)
-                continue
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise InputError(f"must be a finite number, got {value!r}", field=f.name)
-            if f.name in ("elevation_median_points", "min_points") and value != int(value):
-                raise InputError(f"must be a whole number, got {value!r}", field=f.name)
-            if value < 0 or (value == 0 and f.name not in ("standstill_speed_mps", "standstill_move_m",
-                                                              "spike_tolerance_m")):
-                raise InputError(f"must be > 0, got {value!r}", field=f.name)
-        if self.min_points < 3:
-            raise InputError(f"must be at least 3, got {self.min_points}", field="min_points")
-
-    @classmethod
-    def from_mapping(cls, values: dict) -> GpxFilter:
-        """Settings from ``{name: value}``; an unknown name is an InputError listing the known ones."""
-        known = [f.name for f in dataclasses.fields(cls)]
-        for key in values:
-            if key not in known:
-                raise InputError(f"unknown filter setting; known: {', '.join(known)}", field=str(key))
-        return cls(**values)
-
-    def as_dict(self) -> dict:
-        """The settings as ``{name: value}``."""
-        return dataclasses.asdict(self)
 
 
 @dataclass(frozen=True, eq=False)

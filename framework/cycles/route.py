@@ -8,7 +8,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from emsbench.cycles.cycle import Cycle, load_builtin_cycle, load_cycle_csv
+from emsbench.cycles.cycle import Cycle, load_cycle_csv
 from emsbench.errors import InputError
 
 #: file suffixes read as cycle files (lower case): a cycle CSV, a recorded GPX track
