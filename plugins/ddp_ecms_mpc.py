@@ -171,8 +171,8 @@ class DdpEcmsMpc(Strategy):
 
             if not abs(lam) >= 0.05 * lam_default:  # a bracket search cannot widen from a costate of zero
                 lam = lam_default
-            planned, lam_h, steps = _plan(sub, make_planner, settings, lam, carry=o.terminal == "costate" and bool(parts)
-                                          and i1 < n)
+            carry = o.terminal == "costate" and bool(parts) and i1 < n
+            planned, lam_h, steps = _plan(sub, make_planner, settings, lam, carry=carry)
             if i1 == n and kept is not None and (planned is None or planned.status != Status.OK):
                 # a horizon that reaches the end and misses the target: the rest of the last plan that
                 # reached it is kept where, from the SoC the car has, it ends closer to the target
@@ -201,33 +201,36 @@ class DdpEcmsMpc(Strategy):
             rec["target"].append(target)
             rec["costate"].append(lam)
             rec["steps"].append(steps)
-        cat = lambda name: np.concatenate([getattr(d, name) for d in parts])
-        out = Decisions(cat("mode"), cat("t_ice_nm"), cat("t_isg_nm"), cat("t_erad_nm"), costate=lam_used,
-                        planned_soc=soc_path)
-        miss = soc - sf
-        if abs(miss) > o.soc_tolerance:
-            out.status = Status.TARGET_MISSED
-            out.message = (f"the last horizon ends {miss:+.5f} off the final SoC target {sf:g} "
-                           f"(horizon {o.horizon_s:g} s, preview {o.preview})")
-        times = np.array(rec["time"])
-        out.info.update({
-            "replan_time_s": times,
-            "replan_start_s": np.array(rec["start"]),
-            "replan_target_soc": np.array(rec["target"]),
-            "replan_costate": np.array(rec["costate"]),
-            "replan_steps": np.array(rec["steps"], dtype=np.int64),
-            "replan_time_median_s": float(np.median(times)),
-            "replan_time_max_s": float(np.max(times)),
-            "replans": int(times.size),
-            "replans_resplit": int(resplit),
-            "replan_fallbacks": int(fallbacks),
-            "replans_kept_previous": int(kept_plans),
-            "mode_overrides": int(overrides),
-            "build_time_s": build_s,
-            "preview": o.preview,
-            "terminal": o.terminal,
-        })
-        return out
+        counts = {"replans_resplit": int(resplit), "replan_fallbacks": int(fallbacks),
+                  "replans_kept_previous": int(kept_plans), "mode_overrides": int(overrides), "build_time_s": build_s}
+        return _joined(o, parts, lam_used, soc_path, soc - sf, sf, rec, counts)
+
+
+def _joined(o: DdpEcmsMpcOptions, parts: list[Decisions], lam_used: np.ndarray, soc_path: np.ndarray, miss: float,
+            sf: float, rec: dict[str, list], counts: dict) -> Decisions:
+    """The horizons' decisions joined, with the target check and the replanning record in ``info``."""
+    cat = lambda name: np.concatenate([getattr(d, name) for d in parts])  # noqa: E731
+    out = Decisions(cat("mode"), cat("t_ice_nm"), cat("t_isg_nm"), cat("t_erad_nm"), costate=lam_used,
+                    planned_soc=soc_path)
+    if abs(miss) > o.soc_tolerance:
+        out.status = Status.TARGET_MISSED
+        out.message = (f"the last horizon ends {miss:+.5f} off the final SoC target {sf:g} "
+                       f"(horizon {o.horizon_s:g} s, preview {o.preview})")
+    times = np.array(rec["time"])
+    out.info.update({
+        "replan_time_s": times,
+        "replan_start_s": np.array(rec["start"]),
+        "replan_target_soc": np.array(rec["target"]),
+        "replan_costate": np.array(rec["costate"]),
+        "replan_steps": np.array(rec["steps"], dtype=np.int64),
+        "replan_time_median_s": float(np.median(times)),
+        "replan_time_max_s": float(np.max(times)),
+        "replans": int(times.size),
+        **counts,
+        "preview": o.preview,
+        "terminal": o.terminal,
+    })
+    return out
 
 
 def _plan(sub: Problem, make_planner, settings, lam: float, carry: bool

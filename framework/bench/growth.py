@@ -43,8 +43,7 @@ REPEAT = {"ddp_ecms": 3, "global_dp": 1}
 def measure(strategy: str, k: int) -> dict[str, Any]:
     """One (strategy, k) record, measured in this process (see the module docstring)."""
     from emsbench.problem import Scenario
-    from emsbench.resolve import make_strategy
-    from emsbench.resolve import resolve_cycle, resolve_vehicle
+    from emsbench.resolve import make_strategy, resolve_cycle, resolve_vehicle
     from emsbench.single import build_problem
 
     problem = build_problem(resolve_cycle(f"wltc_class3b*{k}"), resolve_vehicle("spa_t8"),

@@ -23,8 +23,7 @@ import numpy as np
 from emsbench.cycles import load_builtin_cycle, parse_route
 from emsbench.evaluator import evaluate
 from emsbench.problem import Scenario
-from emsbench.resolve import make_strategy
-from emsbench.resolve import resolve_vehicle
+from emsbench.resolve import make_strategy, resolve_vehicle
 from emsbench.single import build_problem
 
 MILE_KM = 1.609344

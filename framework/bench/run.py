@@ -58,8 +58,7 @@ from emsbench import __version__
 from emsbench.errors import EmsbenchError
 from emsbench.evaluator import evaluate
 from emsbench.problem import Scenario
-from emsbench.resolve import make_strategy
-from emsbench.resolve import resolve_cycle, resolve_vehicle
+from emsbench.resolve import make_strategy, resolve_cycle, resolve_vehicle
 from emsbench.single import build_problem
 from emsbench.text import format_table
 

@@ -40,8 +40,7 @@ import numpy as np
 
 from emsbench.executors import LocalExecutor
 from emsbench.problem import Scenario
-from emsbench.resolve import make_strategy
-from emsbench.resolve import resolve_cycle, resolve_vehicle
+from emsbench.resolve import make_strategy, resolve_cycle, resolve_vehicle
 from emsbench.results import open_results
 from emsbench.single import build_problem
 from emsbench.study import load_study, run_study

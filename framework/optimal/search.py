@@ -19,6 +19,7 @@ What the bisection matches is a choice (``match``):
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass, field
 from typing import Callable, Literal, Protocol
@@ -140,60 +141,12 @@ def _mix_at_jump(sub: Problem, seg: Segment, res: BisectionResult, settings: Sea
     below, above = res.below.solution[0], res.above.solution[0]
     lam_mid = 0.5 * (res.below.lam + res.above.lam)
     lo_soc, hi_soc = sub.soc_min, sub.soc_max
-
-    def join(first: Plan, second: Plan, t: int) -> tuple[float, tuple]:
-        """Intervals [0, t) of ``first`` and [t, N) of ``second``."""
-        da, db = first.decisions, second.decisions
-        cat = lambda a, b: np.concatenate((a[:t], b[t:]))  # noqa: E731
-        dec = Decisions(cat(da.mode, db.mode), cat(da.t_ice_nm, db.t_ice_nm), cat(da.t_isg_nm, db.t_isg_nm),
-                        cat(da.t_erad_nm, db.t_erad_nm), costate=lam_mid)
-        dsoc = cat(np.diff(first.planned_soc), np.diff(second.planned_soc))
-        planned = np.empty(dsoc.size + 1)
-        planned[-1] = seg.soc_final
-        planned[:-1] = seg.soc_final - np.cumsum(dsoc[::-1])[::-1]
-        dec.planned_soc = planned
-        fuel_map = cat(first.fuel_map_gps, second.fuel_map_gps)
-        plan = Plan(lam_mid, dec, cat(first.p_elec_w, second.p_elec_w), planned,
-                    planned_fuel_g(sub, dec.mode, fuel_map), 0.5 * (first.cost_j + second.cost_j), fuel_map)
-        bt = battery_trajectory(sub, dec.mode, plan.p_elec_w)
-        err = bt.soc[-1] - aim if settings.match == "evaluated" else seg.soc_initial - planned[0]
-        return err, (plan, bt)
-
-    def search(first: Plan, second: Plan, sign: float):
-        """Bisection over the join interval; ``sign`` is the sign of the error with t = 0.
-
-        With ``accepts`` (a planner's own constraints on mode sequences, e.g.
-        minimum dwell times) the join must also pass it: the intervals next to
-        the bisection's answer are scanned for the nearest one that does.
-        """
-        lo, hi = 0, sub.n_intervals
-        best = None
-        while hi - lo > 1:
-            mid = (lo + hi) // 2
-            err, sol = join(first, second, mid)
-            if best is None or abs(err) < abs(best[0]):
-                best = (err, sol, mid)
-            if abs(err) <= tol:
-                break
-            if err * sign > 0:
-                lo = mid
-            else:
-                hi = mid
-        if best is None or accepts is None or accepts(best[1][0].decisions.mode):
-            return best
-        t0 = best[2]
-        for d in range(1, 400):
-            for t in (t0 - d, t0 + d):
-                if 0 < t < sub.n_intervals:
-                    err, sol = join(first, second, t)
-                    if abs(err) <= tol and accepts(sol[0].decisions.mode):
-                        return err, sol, t
-        return None
+    join = functools.partial(_join, sub, seg, settings, aim, lam_mid)
 
     # both orders of the join meet the target somewhere; keep the one that stays inside the window
     found = []
     for first, second, sign in ((below, above, 1.0), (above, below, -1.0)):
-        best = search(first, second, sign)
+        best = _search_join(sub.n_intervals, functools.partial(join, first, second), sign, tol, accepts)
         if best is not None and closest is not None and (accepts is None or accepts(best[1][0].decisions.mode)):
             closest.append((best[0], best[1]))
         if best is not None and abs(best[0]) <= tol:
@@ -209,6 +162,58 @@ def _mix_at_jump(sub: Problem, seg: Segment, res: BisectionResult, settings: Sea
     plan.decisions.info["joined_at_interval"] = t
     res.best = Trial(plan.lam, err, (plan, bt))
     return plan, bt
+
+
+def _join(sub: Problem, seg: Segment, settings: SearchSettings, aim: float, lam_mid: float, first: Plan,
+          second: Plan, t: int) -> tuple[float, tuple]:
+    """Intervals [0, t) of ``first`` and [t, N) of ``second`` at costate `lam_mid`: (SoC error, (plan, trajectory))."""
+    da, db = first.decisions, second.decisions
+    cat = lambda a, b: np.concatenate((a[:t], b[t:]))  # noqa: E731
+    dec = Decisions(cat(da.mode, db.mode), cat(da.t_ice_nm, db.t_ice_nm), cat(da.t_isg_nm, db.t_isg_nm),
+                    cat(da.t_erad_nm, db.t_erad_nm), costate=lam_mid)
+    dsoc = cat(np.diff(first.planned_soc), np.diff(second.planned_soc))
+    planned = np.empty(dsoc.size + 1)
+    planned[-1] = seg.soc_final
+    planned[:-1] = seg.soc_final - np.cumsum(dsoc[::-1])[::-1]
+    dec.planned_soc = planned
+    fuel_map = cat(first.fuel_map_gps, second.fuel_map_gps)
+    plan = Plan(lam_mid, dec, cat(first.p_elec_w, second.p_elec_w), planned,
+                planned_fuel_g(sub, dec.mode, fuel_map), 0.5 * (first.cost_j + second.cost_j), fuel_map)
+    bt = battery_trajectory(sub, dec.mode, plan.p_elec_w)
+    err = bt.soc[-1] - aim if settings.match == "evaluated" else seg.soc_initial - planned[0]
+    return err, (plan, bt)
+
+
+def _search_join(n: int, join, sign: float, tol: float, accepts):
+    """Bisection over the join interval of `join(t)`; ``sign`` is the sign of the error with t = 0.
+
+    With ``accepts`` (a planner's own constraints on mode sequences, e.g.
+    minimum dwell times) the join must also pass it: the intervals next to
+    the bisection's answer are scanned for the nearest one that does.
+    """
+    lo, hi = 0, n
+    best = None
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        err, sol = join(mid)
+        if best is None or abs(err) < abs(best[0]):
+            best = (err, sol, mid)
+        if abs(err) <= tol:
+            break
+        if err * sign > 0:
+            lo = mid
+        else:
+            hi = mid
+    if best is None or accepts is None or accepts(best[1][0].decisions.mode):
+        return best
+    t0 = best[2]
+    for d in range(1, 400):
+        for t in (t0 - d, t0 + d):
+            if 0 < t < n:
+                err, sol = join(t)
+                if abs(err) <= tol and accepts(sol[0].decisions.mode):
+                    return err, sol, t
+    return None
 
 
 def _split_at_jump(sub: Problem, seg: Segment, res: BisectionResult, settings: SearchSettings, planner,

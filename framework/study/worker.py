@@ -18,8 +18,7 @@ from typing import Any
 
 from emsbench.cycles import Cycle, shape_route
 from emsbench.errors import EmsbenchError, InfeasibleError
-from emsbench.resolve import make_strategy
-from emsbench.resolve import resolve_cycle, resolve_vehicle
+from emsbench.resolve import make_strategy, resolve_cycle, resolve_vehicle
 from emsbench.results import RunResult
 from emsbench.single import build_problem, run_one
 from emsbench.strategy import Status

@@ -139,8 +139,7 @@ def test_feedback_ecms_holds_its_reference_at_the_cost_of_an_ecms(example):
     closer to the target than a constant costate does, and the SoC-corrected fuel is that of a good
     ECMS: not below ddp_ecms's (the optimum's neighbour) by more than its grid, at most 10 % above."""
     from emsbench.evaluator import evaluate
-    from emsbench.resolve import make_strategy
-    from emsbench.resolve import resolve_vehicle
+    from emsbench.resolve import make_strategy, resolve_vehicle
 
     problem = make_problem(resolve_vehicle("spa_t8"), "nedc").segment(580, 1180, 0.5, 0.5)
     fb = evaluate(problem, example.FeedbackEcms().solve(problem))

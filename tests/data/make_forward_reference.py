@@ -14,8 +14,7 @@ import numpy as np
 
 from emsbench.evaluator import evaluate
 from emsbench.problem import Scenario
-from emsbench.resolve import make_strategy
-from emsbench.resolve import resolve_cycle, resolve_vehicle
+from emsbench.resolve import make_strategy, resolve_cycle, resolve_vehicle
 from emsbench.single import build_problem
 
 DIGITS = "0123456789abcdefghijklmnopqrstuvwxyz"

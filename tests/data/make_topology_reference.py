@@ -6,8 +6,7 @@ import hashlib, json, sys
 import numpy as np
 from emsbench.cycles import load_builtin_cycle, resample, Cycle
 from emsbench.problem import Problem, Scenario
-from emsbench.resolve import make_strategy
-from emsbench.resolve import resolve_vehicle
+from emsbench.resolve import make_strategy, resolve_vehicle
 from emsbench.evaluator import evaluate
 
 ARRAYS = ("p_req_w", "omega_crank_radps", "omega_gbin_radps", "omega_isg_radps", "tau_inertia_crank_nm",

@@ -21,8 +21,7 @@ from emsbench.evaluator import evaluate
 from emsbench.optimal.planner import DdpPlanner
 from emsbench.optimal.split import build_split_table
 from emsbench.problem import Problem, Scenario
-from emsbench.resolve import make_strategy
-from emsbench.resolve import resolve_vehicle
+from emsbench.resolve import make_strategy, resolve_vehicle
 from emsbench.strategy import Decisions
 from emsbench.testing import cycles as random_cycles
 

@@ -228,8 +228,7 @@ def test_slipping_launch_passes_no_negative_torque_and_the_brakes_take_the_surpl
     alone pushes more than the tiny positive demand to the wheels; the launch element passes nothing
     and the brakes take the surplus, so the interval stays drivable (found by the kinetic-energy
     property test)."""
-    from emsbench.resolve import make_strategy
-    from emsbench.resolve import resolve_vehicle
+    from emsbench.resolve import make_strategy, resolve_vehicle
 
     t = np.arange(12.0)
     v = np.array([0, 0, 0, 0, 0, 0, 0, 0, 1.0, 0.8046875, 0, 0])
