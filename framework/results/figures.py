@@ -18,6 +18,7 @@ from pathlib import Path
 import xarray as xr
 from matplotlib.figure import Figure
 
+from emsbench.results.comparison_plots import plot_fuel_vs_energy, plot_gap, plot_gap_vs_sweep, plot_sweep, sweep_axes
 from emsbench.results.plotting import (
     PlotReport,
     _point_label,
@@ -27,13 +28,8 @@ from emsbench.results.plotting import (
     plot_actuators,
     plot_bisection,
     plot_erad_sync,
-    plot_fuel_vs_energy,
-    plot_gap,
-    plot_gap_vs_sweep,
     plot_soc,
     plot_solution_split,
-    plot_sweep,
-    sweep_axes,
 )
 from emsbench.results.tree import open_results
 from emsbench.text import slug

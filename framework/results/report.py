@@ -27,97 +27,30 @@ import base64
 import datetime as _dt
 import html
 import io
-import json
 import os
-import re
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import xarray as xr
-import yaml
 
 from emsbench import __version__
 from emsbench.results.compare import comparison_frame, root_dataset
 from emsbench.results.figures import FIGURE_KINDS, FigureJob, compact_notes, figure_jobs
+from emsbench.results.html import code, grid_table, markdown_html
 from emsbench.results.plotting import DPI
+from emsbench.results.provenance_html import provenance_html
 from emsbench.results.tables import tables_markdown
 from emsbench.strategy import USABLE_STATUSES, Status
 
 #: File name of the report in a study's output folder.
 REPORT_NAME = "report.html"
 #: Run inputs listed one by one in the provenance; beyond this only their number and combined hash.
-MAX_LISTED_RUNS = 200
-NUM = ' class="num"'
-_STATUS_WORDS = {str(s) for s in Status} | {"missing"}  # "missing": a pair the study left out
 
 
 # ---------------------------------------------------------------------------
 # Markdown of table.md -> HTML (the subset tables.py writes)
 # ---------------------------------------------------------------------------
-
-def _inline(text: str) -> str:
-    out = html.escape(text, quote=False)
-    out = re.sub(r"\*\*(.+?)\*\*", r"<strong>\1</strong>", out)
-    return re.sub(r"`([^`]+)`", r"<code>\1</code>", out)
-
-
-def _cells(line: str) -> list[str]:
-    return [c.strip() for c in line.strip().strip("|").split("|")]
-
-
-def _table_html(lines: list[str], css: str) -> str:
-    headers, aligns, rows = _cells(lines[0]), _cells(lines[1]), [_cells(ln) for ln in lines[2:]]
-    numeric = [a.endswith(":") for a in aligns]
-
-    def cell(tag: str, text: str, j: int) -> str:
-        cls = ["num"] if j < len(numeric) and numeric[j] else []
-        if tag == "td" and text in _STATUS_WORDS:
-            cls += ["status", f"status-{text}"]
-        attr = f' class="{" ".join(cls)}"' if cls else ""
-        return f"<{tag}{attr}>{_inline(text)}</{tag}>"
-
-    head = "".join(cell("th", h, j) for j, h in enumerate(headers))
-    body = "\n".join("<tr>" + "".join(cell("td", c, j) for j, c in enumerate(r)) + "</tr>" for r in rows)
-    return (f'<div class="table-wrap"><table class="{css}">\n<thead><tr>{head}</tr></thead>\n'
-            f"<tbody>\n{body}\n</tbody></table></div>")
-
-
-def markdown_html(text: str, *, heading_offset: int = 1, skip_title: bool = True,
-                  table_class: str = "results-table") -> str:
-    """The Markdown that :mod:`emsbench.results.tables` writes, as HTML.
-
-    Headings, paragraphs (``**bold**``, `` `code` ``), lists of ``- `` items
-    and pipe tables (``---:`` marks a numeric column).  Heading levels are
-    moved down by `heading_offset`; with `skip_title` the level-1 heading (the
-    study's name, which the report shows already) is left out.
-    """
-    parts: list[str] = []
-    for block in re.split(r"\n\s*\n", text.strip()):
-        lines = [ln for ln in block.splitlines() if ln.strip()]
-        if not lines:
-            continue
-        first = lines[0]
-        m = re.match(r"^(#{1,6})\s+(.*)$", first)
-        if m and len(lines) == 1:
-            level = len(m.group(1))
-            if level == 1 and skip_title:
-                continue
-            tag = f"h{min(6, level + heading_offset)}"
-            parts.append(f"<{tag}>{_inline(m.group(2))}</{tag}>")
-        elif all(ln.lstrip().startswith("|") for ln in lines) and len(lines) >= 2:
-            parts.append(_table_html(lines, table_class))
-        elif all(ln.startswith("- ") for ln in lines):
-            parts.append('<ul class="notes">' + "".join(f"<li>{_inline(ln[2:])}</li>" for ln in lines) + "</ul>")
-        else:
-            parts.append(f"<p>{_inline(' '.join(ln.strip() for ln in lines))}</p>")
-    return "\n".join(parts)
-
-
-def count_markdown_tables(text: str) -> int:
-    """The number of pipe tables in a Markdown text (one alignment row each)."""
-    return sum(1 for ln in text.splitlines() if re.match(r"^\|(\s*:?-{3,}:?\s*\|)+\s*$", ln.strip()))
 
 
 # ---------------------------------------------------------------------------
@@ -194,12 +127,6 @@ def _figures_html(figs: list[tuple[FigureJob, bytes]], notes: list[str]) -> str:
 # Summary and provenance
 # ---------------------------------------------------------------------------
 
-def _json_attr(attrs: dict, key: str, default: Any) -> Any:
-    try:
-        return json.loads(attrs.get(key) or "null") or default
-    except (TypeError, ValueError):
-        return default
-
 
 def _fmt_range(values: np.ndarray, fmt: str, suffix: str = "") -> str:
     v = values[np.isfinite(values)]
@@ -207,19 +134,6 @@ def _fmt_range(values: np.ndarray, fmt: str, suffix: str = "") -> str:
         return "-"
     lo, hi = fmt.format(v.min()), fmt.format(v.max())
     return (lo if lo == hi else f"{lo} to {hi}") + suffix
-
-
-def _kv_table(rows: list[tuple[str, str]], css: str = "kv") -> str:
-    body = "".join(f"<tr><th>{html.escape(k)}</th><td>{v}</td></tr>" for k, v in rows)
-    return f'<div class="table-wrap"><table class="{css}"><tbody>{body}</tbody></table></div>'
-
-
-def _grid_table(headers: list[str], rows: list[list[str]], numeric: list[bool], css: str) -> str:
-    def cells(tag: str, values: list[str]) -> str:
-        return "".join(f"<{tag}{NUM if n else ''}>{v}</{tag}>" for v, n in zip(values, numeric))
-    body = "".join(f"<tr>{cells('td', r)}</tr>" for r in rows)
-    return (f'<div class="table-wrap"><table class="{css}"><thead><tr>{cells("th", [html.escape(h) for h in headers])}'
-            f"</tr></thead><tbody>{body}</tbody></table></div>")
 
 
 def _summary_html(ds: xr.Dataset) -> str:
@@ -265,140 +179,8 @@ def _summary_html(ds: xr.Dataset) -> str:
         more = f"<li>... and {len(bad) - 20} more (see table.md)</li>" if len(bad) > 20 else ""
         notes = (f'<p class="warn">{len(bad)} of {len(frame)} results are not ok:</p>'
                  f'<ul class="notes">{items}{more}</ul>')
-    return (_grid_table(headers, rows, [False, True, True, True, True], "summary-table")
+    return (grid_table(headers, rows, [False, True, True, True, True], "summary-table")
             + f"<p>{text}</p>" + notes)
-
-
-def _data_files(node: Any, prefix: str = "") -> list[tuple[str, str]]:
-    """(dotted key, file) of every ``file:`` entry of the vehicle parameters (its maps and tables)."""
-    out: list[tuple[str, str]] = []
-    if isinstance(node, dict):
-        for k, v in node.items():
-            key = f"{prefix}.{k}" if prefix else str(k)
-            if k == "file" and isinstance(v, str):
-                out.append((prefix, v))
-            else:
-                out += _data_files(v, key)
-    elif isinstance(node, list):
-        for i, v in enumerate(node):
-            out += _data_files(v, f"{prefix}[{i}]")
-    return out
-
-
-def _code(text: Any) -> str:
-    return f"<code>{html.escape(str(text))}</code>"
-
-
-def _cycle_text(spec: Any) -> str:
-    """A study cycle's spec (``{parts, repeat, grade_pct}`` or ``{path}``) in the route grammar's words."""
-    if not isinstance(spec, dict):
-        return _code(spec)
-    text = _code(spec["path"]) if spec.get("path") else _code("+".join(map(str, spec.get("parts") or [])) or "?")
-    if (spec.get("repeat") or 1) > 1:
-        text += f", driven {int(spec['repeat'])} times"
-    if spec.get("grade_pct") is not None:
-        text += f", grade {float(spec['grade_pct']):g} %"
-    return text
-
-
-def _details(summary: str, body: str) -> str:
-    return f"<details><summary>{html.escape(summary)}</summary><pre>{html.escape(body)}</pre></details>"
-
-
-def _provenance_html(ds: xr.Dataset, source: str | None) -> str:
-    a = ds.attrs
-    e = html.escape
-    parts: list[str] = []
-    try:
-        params = yaml.safe_load(a.get("vehicle_parameters") or "") or {}
-    except yaml.YAMLError:
-        params = {}
-    spec = _json_attr(a, "vehicle_spec", {})
-    vsrc = str(a.get("vehicle_source", ""))
-    rows = [("name", e(str(a.get("vehicle_name", "")))), ("topology", e(str(a.get("vehicle_topology", "")) or "-")),
-            ("file", _code(vsrc) if vsrc else "-")]
-    if isinstance(params, dict) and params.get("description"):
-        rows.append(("description", e(" ".join(str(params["description"]).split()))))
-    if spec.get("overrides"):
-        rows.append(("overrides", "<br>".join(f"{_code(k)} = {_code(v)}" for k, v in spec["overrides"].items())))
-    if "battery_capacity_ah" in a:
-        rows.append(("battery capacity", f"{float(a['battery_capacity_ah']):g} Ah"))
-    files = _data_files(params)
-    if files:
-        rows.append(("data files", "<br>".join(f"{e(k)}: {_code(f)}" for k, f in files)))
-    if vsrc and (Path(vsrc).parent / "PROVENANCE.md").is_file():
-        where = _code(Path(vsrc).parent / "PROVENANCE.md")
-        text = f"status (VERIFIED, DERIVED, ESTIMATE) and source of every value: {where}, and the file's comments"
-        rows.append(("sources", text))
-    parts += ["<h3>Vehicle</h3>", _kv_table(rows)]
-    if a.get("vehicle_parameters"):
-        parts.append(_details("vehicle parameters (as used)", str(a["vehicle_parameters"])))
-
-    strategies = _json_attr(a, "strategy_options", {})
-    versions = _json_attr(a, "versions", {})
-    plugins = versions.get("strategies", {}) if isinstance(versions, dict) else {}
-    srows = []
-    for label, s in strategies.items():
-        plugin = plugins.get(label, {})
-        dist = " ".join(str(x) for x in (plugin.get("distribution"), plugin.get("version")) if x) or "-"
-        opts = s.get("options") or {}
-        shown = "<br>".join(f"{_code(k)} = {_code(json.dumps(v, default=str))}" for k, v in opts.items()) or "defaults"
-        srows.append([e(label), _code(s.get("strategy", label)), e(dist), shown])
-    if srows:
-        parts += ["<h3>Strategies</h3>",
-                  _grid_table(["Label", "Strategy", "Plugin distribution", "Options"], srows,
-                              [False] * 4, "prov-table")]
-
-    scen = _json_attr(a, "scenarios", {})
-    if scen:
-        def f(x: Any) -> str:
-            return "-" if x is None else f"{float(x):g}"
-        rows_s = [[e(n), f(s.get("soc_initial")), f(s.get("soc_final")),
-                   f"{f(s.get('soc_min'))} to {f(s.get('soc_max'))}", "yes" if s.get("match_reference") else "no",
-                   e(", ".join(s.get("cycles") or []) or "all")]
-                  for n, s in scen.items()]
-        parts += ["<h3>Scenarios</h3>",
-                  _grid_table(["Scenario", "SoC initial", "SoC target", "SoC window", "matches the reference",
-                               "cycles"], rows_s, [False, True, True, True, False, False], "prov-table")]
-
-    rows = [("time step", f"{float(a.get('dt_s', float('nan'))):g} s")]
-    cycles = _json_attr(a, "cycles", {})
-    if cycles:
-        rows.append(("cycles", "<br>".join(f"{e(k)}: {_cycle_text(v)}" for k, v in cycles.items())))
-    elif a.get("cycle_source"):
-        rows.append(("cycle source", _code(a["cycle_source"])))
-    sweeps = _json_attr(a, "sweeps", {})
-    if sweeps.get("parameters"):
-        rows.append(("sweeps", f"mode {e(str(sweeps.get('mode')))}: " + "<br>".join(
-            f"{_code(k)}: {e(', '.join(map(str, v)))}" for k, v in sweeps["parameters"].items())))
-    parts += ["<h3>Inputs</h3>", _kv_table(rows)]
-
-    rows = []
-    if source:
-        rows.append(("results file", _code(source)))
-    if a.get("study_file"):
-        rows.append(("study file", _code(a["study_file"])))
-    if a.get("study_sha256"):
-        rows.append(("study file SHA-256", _code(a["study_sha256"])))
-    hashes = _json_attr(a, "inputs_hashes", {})
-    if a.get("inputs_sha256"):
-        what = (f"{_code(a['inputs_sha256'])} (of the {len(hashes)} runs' inputs hashes: strategy and options, "
-                "cycle, scenario, vehicle, Δt, versions)")
-        rows.append(("inputs SHA-256", what))
-    if versions:
-        vers = {k: v for k, v in versions.items() if k != "strategies"}
-        rows.append(("versions", "<br>".join(f"{e(k)} {e(str(v))}" for k, v in vers.items())))
-    else:
-        rows.append(("versions", f"emsbench {e(str(a.get('emsbench_version', '')))}"))
-    parts += ["<h3>Files, hashes and versions</h3>", _kv_table(rows)]
-    if hashes:
-        listed = sorted(hashes.items())[:MAX_LISTED_RUNS]
-        more = f"\n... and {len(hashes) - len(listed)} more" if len(hashes) > len(listed) else ""
-        parts.append(_details(f"inputs hash of each run ({len(hashes)})",
-                              "\n".join(f"{h}  {r}" for r, h in listed) + more))
-    if a.get("study_yaml"):
-        parts.append(_details("study file (as run)", str(a["study_yaml"])))
-    return "\n".join(parts)
 
 
 # ---------------------------------------------------------------------------
@@ -519,7 +301,7 @@ def render_report(tree: xr.DataTree, *, figures: Sequence[str | os.PathLike] | N
         ("summary", "At a glance", _summary_html(ds)),
         ("tables", "Tables", markdown_html(md)),
         ("figures", "Figures", _figures_html(figs, skipped)),
-        ("provenance", "Provenance", _provenance_html(ds, None if source is None else str(source))),
+        ("provenance", "Provenance", provenance_html(ds, None if source is None else str(source))),
     ]
     nav = "".join(f'<a href="#{sid}">{e(title)}</a>' for sid, title, _ in sections)
     body = "\n".join(f'<section id="{sid}">\n<h2>{e(title)}</h2>\n{content}\n</section>'
@@ -547,7 +329,7 @@ def render_report(tree: xr.DataTree, *, figures: Sequence[str | os.PathLike] | N
 <main>
 {body}
 </main>
-<footer>Written by emsbench {e(__version__)} on {e(generated)}{' from ' + _code(source) if source else ''}.
+<footer>Written by emsbench {e(__version__)} on {e(generated)}{' from ' + code(source) if source else ''}.
 Self-contained: the figures are embedded, nothing is loaded from elsewhere.</footer>
 </body>
 </html>

@@ -27,7 +27,8 @@ import pytest
 from emsbench.cli import main
 from emsbench.executors import SerialExecutor
 from emsbench.results import open_results
-from emsbench.results.report import REPORT_NAME, count_markdown_tables, markdown_html, render_report
+from emsbench.results.html import count_markdown_tables, markdown_html
+from emsbench.results.report import REPORT_NAME, render_report
 from emsbench.study import load_study, run_study
 
 PHONE = (390, 844)

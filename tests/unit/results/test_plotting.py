@@ -99,7 +99,7 @@ def test_solve_results_can_be_plotted(tmp_path):
 
 
 def test_sweep_figure_draws_each_strategy_against_the_swept_parameter(results):
-    from emsbench.results.plotting import plot_sweep, sweep_axes
+    from emsbench.results.comparison_plots import plot_sweep, sweep_axes
     tree = open_results(results.results_path)
     root = tree.to_dataset()
     dim = "strategy.eager.ice_on_speed_kmh"
@@ -123,7 +123,7 @@ def test_sweep_figure_draws_each_strategy_against_the_swept_parameter(results):
 def test_sweep_figure_of_a_zip_sweep_uses_its_first_parameter():
     import xarray as xr
 
-    from emsbench.results.plotting import plot_sweep, sweep_axes
+    from emsbench.results.comparison_plots import plot_sweep, sweep_axes
     shape = (2, 1, 1, 3)
     dims = ("strategy", "cycle", "scenario", "sweep")
     fuel = np.arange(6.0).reshape(shape) + 10
