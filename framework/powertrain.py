@@ -12,9 +12,7 @@ these same functions, so planned and evaluated figures agree.  Powers in
 
 from __future__ import annotations
 
-from bisect import bisect_right
 from dataclasses import dataclass
-from math import isnan
 
 import numpy as np
 
@@ -302,11 +300,10 @@ def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | No
     # the fixed point over the whole horizon, its sequential fallback and the last sweep, compiled: each
     # sweep evaluates the battery (charge, current, sync stretch) on every interval at its start SoC
     soc = np.full(n + 1, s0) if soc_guess is None else np.array(soc_guess, dtype=float)
-    xs, ys, lens, limits = battery_arrays(bat)
-    soc, charge, fail = powertrain_kernels.soc_trajectory(
-        np.ascontiguousarray(p_base, dtype=float), has_sync, np.ascontiguousarray(t_sync, dtype=float),
-        np.ascontiguousarray(e_sync, dtype=float), float(dt), float(s0), soc, float(q_as),
-        float(bat.coulombic_efficiency), xs, ys, lens, limits)
+    load = powertrain_kernels.BatteryLoad(np.ascontiguousarray(p_base, dtype=float), has_sync,
+                                          np.ascontiguousarray(t_sync, dtype=float),
+                                          np.ascontiguousarray(e_sync, dtype=float), float(dt))
+    soc, charge, fail = powertrain_kernels.soc_trajectory(load, float(s0), soc, rules.battery_model(bat))
     t_sync, p_peak, _ = sync_at(soc[:-1])
     p_sync = np.where(has_sync, p_peak - p_base, 0.0)
     chem = bat.ocv_v(soc[:-1]) * charge
@@ -316,84 +313,29 @@ def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | No
                              t_sync, p_base, soc, charge / dt, p_mean, chem, p_lo, p_hi, fail, prev, shaft_fuel_g)
 
 
-def battery_arrays(bat) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The battery for a compiled loop: x and y (3, L) of U_oc, R_dis and R_chg over SoC (``lens`` points
-    each, zero-padded) and its six limits (discharge current, minimum voltage, charge current, maximum
-    voltage, discharge and charge power), in the order of :func:`emsbench.rules.battery_power_limits`."""
-    curves = (bat.ocv_v, bat.r_discharge_ohm, bat.r_charge_ohm)
-    lens = np.array([c.x.size for c in curves], dtype=np.int64)
-    xs, ys = (np.zeros((3, int(lens.max()))) for _ in range(2))
-    for k, c in enumerate(curves):
-        xs[k, :c.x.size], ys[k, :c.x.size] = c.x, c.y
-    return xs, ys, lens, rules.battery_limits(bat)
-
-
-class _Curve:
-    """``np.interp(x, xp, fp)`` for one float, bit for bit: numpy's slope formula and special cases."""
-
-    def __init__(self, table) -> None:
-        self.x, self.y = table.x.tolist(), table.y.tolist()
-        self.slope = [(self.y[j + 1] - self.y[j]) / (self.x[j + 1] - self.x[j]) for j in range(len(self.x) - 1)]
-        self.last = len(self.x) - 1
-
-    def __call__(self, x: float) -> float:
-        if isnan(x):
-            return x
-        xp = self.x
-        j = bisect_right(xp, x) - 1
-        if j < 0:
-            return self.y[0]
-        if j >= self.last or xp[j] == x:
-            return self.y[j]
-        y = self.slope[j] * (x - xp[j]) + self.y[j]
-        if isnan(y):  # NaN in one direction: try the other, as numpy does
-            y = self.slope[j] * (x - xp[j + 1]) + self.y[j + 1]
-            if isnan(y) and self.y[j] == self.y[j + 1]:
-                y = self.y[j]
-        return y
-
-
 class ScalarBattery:
     """The battery of :mod:`emsbench.vehicle.components` at one SoC, in plain floats, for forward controllers.
 
     A controller that steps the SoC interval by interval calls the battery
     once per interval on a scalar; numpy's per-call overhead then dominates
-    its run time.  The rules (eq. 4.27-4.30, the combined power limits) are
-    the compiled functions of :mod:`emsbench.rules`, called on floats, so the
+    its run time.  The rules (the curves' look-up, eq. 4.27-4.30, the combined
+    power limits) are the compiled functions of :mod:`emsbench.rules`, called on floats, so the
     results equal the vectorised functions' bit for bit.  Powers in [W],
     currents in [A].
     """
 
     def __init__(self, battery) -> None:
         self.battery = battery
-        self._ocv, self._r_d, self._r_c = (_Curve(c) for c in (battery.ocv_v, battery.r_discharge_ohm,
-                                                               battery.r_charge_ohm))
-        # (the interpolation cannot give NaN on finite tables: the curves' slopes are finite)
-        self._shared_axis = self._ocv.x == self._r_d.x == self._r_c.x
+        self.model = rules.battery_model(battery)
+        self._curves = (self.model.xs, self.model.ys, self.model.slopes, self.model.lens, self.model.shared_axis)
         self.capacity_as = float(battery.capacity_as)
         self.coulombic_efficiency = float(battery.coulombic_efficiency)
         self._limits = rules.battery_limits(battery)
 
-    def curve_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool, np.ndarray]:
-        """The curves and limits for a compiled loop (:mod:`emsbench.optimal.forward_kernels`): x, y and
-        slopes (3, L) of U_oc, R_dis and R_chg (``lens`` points each), whether they share one axis, and
-        the six limits of :meth:`power_limits_w`."""
-        xs, ys, lens, limits = battery_arrays(self.battery)
-        slopes = np.zeros_like(xs)
-        for k, c in enumerate((self._ocv, self._r_d, self._r_c)):
-            slopes[k, :lens[k] - 1] = c.slope
-        return xs, ys, slopes, lens, bool(self._shared_axis), limits
-
     def state(self, soc: float) -> tuple[float, float, float]:
-        """Open-circuit voltage [V], discharge and charge resistance [ohm] at ``soc``."""
-        ocv = self._ocv
-        if self._shared_axis and not isnan(soc):  # one look-up for the three curves
-            xp = ocv.x
-            j = bisect_right(xp, soc) - 1
-            if 0 <= j < ocv.last and xp[j] != soc:
-                d = soc - xp[j]
-                return tuple(c.slope[j] * d + c.y[j] for c in (ocv, self._r_d, self._r_c))
-        return ocv(soc), self._r_d(soc), self._r_c(soc)
+        """Open-circuit voltage [V], discharge and charge resistance [ohm] at ``soc``
+        (:func:`emsbench.rules.battery_state`)."""
+        return rules.battery_state(*self._curves, soc)
 
     def power_limits_w(self, u: float, r_d: float, r_c: float) -> tuple[float, float]:
         """:func:`emsbench.rules.battery_power_limits` at the state ``(u, r_d, r_c)``."""

@@ -2,7 +2,8 @@
 
 :func:`emsbench.powertrain.battery_trajectory` solves soc[i+1] = soc[i] -
 q(soc[i]) as a fixed point over the whole horizon: a few sweeps, each
-evaluating the battery (U_oc and the resistances by ``np.interp``, the power
+evaluating the battery (U_oc and the resistances by ``np.interp``, in
+:func:`emsbench.lookup.curve_value`, the power
 limits, the ERAD synchronisation stretch) on every interval.  In numpy that
 is some forty calls per sweep on arrays of one route; here a sweep is one
 loop.  The operations are numpy's (its ``interp`` with its special cases,
@@ -14,19 +15,35 @@ the numpy code's.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
 from emsbench.kernels import _jit, np_maximum, np_minimum
+from emsbench.lookup import curve_cell_near, curve_value
 from emsbench.rules import (battery_current_dir, battery_power_limits, current_at, discriminant,
                             effective_current_a, sync_stretch)
 
 
+class BatteryLoad(NamedTuple):
+    """What the battery is asked for interval by interval (:func:`soc_trajectory`)."""
+
+    p_base_w: np.ndarray  #: (N,) steady terminal power (machines, auxiliaries, engine start)
+    has_sync: np.ndarray  #: (N,) whether the interval has an ERAD synchronisation
+    t_sync_s: np.ndarray  #: (N,) its time, min(dt_sync, dt) (0: none)
+    e_sync_j: np.ndarray  #: (N,) its energy (> 0 start, < 0 shutdown)
+    dt_s: float  #: the interval's length
+
+
 @_jit
-def _charge(u, r_d, r_c, pb, has_sync, ts, e, dt, ce, limits):
-    """Charge [A s] drawn over an interval with the battery at (U_oc, R_dis, R_chg), and whether the cells fell
-    short: ``battery_trajectory``'s ``charge_at`` (with ``sync_at``) for one interval of base power ``pb``
-    [W], synchronisation time ``ts`` [s] and energy ``e`` [J]."""
+def _charge(state, pb, sync, dt, bat):
+    """Charge [A s] drawn over an interval with the battery at ``state`` = (U_oc, R_dis, R_chg), and whether the
+    cells fell short: ``battery_trajectory``'s ``charge_at`` (with ``sync_at``) for one interval of base power
+    ``pb`` [W] and ``sync`` = (has_sync, time [s], energy [J]) of its synchronisation; ``bat`` the
+    :class:`~emsbench.rules.BatteryModel` (its limits and coulombic efficiency)."""
+    u, r_d, r_c = state
+    has_sync, ts, e = sync
+    ce, limits = bat.coulombic_efficiency, bat.limits
     if has_sync:  # sync_stretch at the battery's limits
         p_lo, p_hi = battery_power_limits(u, r_d, r_c, limits)
         ts, pk = sync_stretch(e, ts, pb, p_lo, p_hi, dt)
@@ -49,82 +66,62 @@ def _charge(u, r_d, r_c, pb, has_sync, ts, e, dt, ce, limits):
 
 
 @_jit
-def _sweep(soc, charge, fail, sequential, p_base, has_sync, t_sync, e_sync, dt, ce, q_as, xs, ys, slopes, lens, lim):
-    """Charge of every interval at its start SoC ``soc[i]`` (``charge_at``); ``sequential``: ``soc[i + 1] =
-    soc[i] - charge[i] / q_as`` as it goes (the sequential pass).
+def _sweep(soc, out, sequential, load, bat):
+    """Charge of every interval at its start SoC ``soc[i]`` (``charge_at``) into ``out`` = (charge, fail);
+    ``sequential``: ``soc[i + 1] = soc[i] - charge[i] / q_as`` as it goes (the sequential pass).
 
-    U_oc, R_dis and R_chg are ``np.interp`` of their curves (rows of ``xs``,
-    ``ys``, ``slopes``, of lengths ``lens``): the cell ``xp[j] <= s < xp[j + 1]``
-    (walked from the previous interval's: the SoC moves little), numpy's
-    slope ``(fp[j+1] - fp[j]) / (xp[j+1] - xp[j])`` (precomputed, as numpy
-    does for short curves), ``slope (s - xp[j]) + fp[j]`` and numpy's special
-    cases (below, at or above the axis, NaN).
+    U_oc, R_dis and R_chg are ``np.interp`` of their curves (:func:`emsbench.lookup.curve_value`), each in the
+    cell walked from the previous interval's (:func:`emsbench.lookup.curve_cell_near`: the SoC moves little).
     """
+    charge, fail = out
+    p_base, has_sync, t_sync, e_sync, dt = load
+    xs, ys, slopes, lens, q_as = bat.xs, bat.ys, bat.slopes, bat.lens, bat.capacity_as
     n = p_base.size
     g0 = g1 = g2 = 0
     state = np.empty(3)
     for i in range(n):
         s = soc[i]
         for k in range(3):
-            m = lens[k]
-            g = g0 if k == 0 else (g1 if k == 1 else g2)
             if math.isnan(s):
                 state[k] = s
                 continue
-            if xs[k, g] <= s:
-                while g + 1 < m and xs[k, g + 1] <= s:
-                    g += 1
-            else:
-                while g >= 0 and xs[k, g] > s:
-                    g -= 1
-            if g < 0:
-                y = ys[k, 0]
-                g = 0
-            elif g >= m - 1 or xs[k, g] == s:
-                y = ys[k, g]
-            else:
-                y = slopes[k, g] * (s - xs[k, g]) + ys[k, g]
-                if math.isnan(y):  # NaN in one direction: the other, as numpy
-                    y = slopes[k, g] * (s - xs[k, g + 1]) + ys[k, g + 1]
-                    if math.isnan(y) and ys[k, g] == ys[k, g + 1]:
-                        y = ys[k, g]
-            state[k] = y
+            m = lens[k]
+            g = curve_cell_near(xs[k], m, s, g0 if k == 0 else (g1 if k == 1 else g2))
+            state[k] = curve_value(xs[k], ys[k], slopes[k], m, g, s)
+            g = max(g, 0)
             if k == 0:
                 g0 = g
             elif k == 1:
                 g1 = g
             else:
                 g2 = g
-        charge[i], fail[i] = _charge(state[0], state[1], state[2], p_base[i], has_sync[i], t_sync[i], e_sync[i], dt,
-                                     ce, lim)
+        charge[i], fail[i] = _charge((state[0], state[1], state[2]), p_base[i], (has_sync[i], t_sync[i], e_sync[i]),
+                                     dt, bat)
         if sequential:
             soc[i + 1] = s - charge[i] / q_as
 
 
 @_jit
-def soc_trajectory(p_base, has_sync, t_sync, e_sync, dt, s0, soc_guess, q_as, ce, xs, ys, lens, limits):
+def soc_trajectory(load, s0, soc_guess, bat):
     """SoC (N+1,), charge [A s] (N,) and cap failures (N,) of ``battery_trajectory``, from ``soc_guess``.
 
     The fixed point as numpy swept it: ``charge_at(soc[:-1])``, ``soc[1:] =
     s0 - cumsum(charge) / q_as``, until the largest change is at most 1e-14
     (at most 80 sweeps, then the sequential pass), and a last sweep.
-    ``xs``, ``ys`` (3, L) hold the curves of U_oc, R_dis and R_chg over SoC
-    (``lens`` points each), ``limits`` the battery's current, voltage and power limits.
+    ``load``: the :class:`BatteryLoad` of the intervals; ``bat``: the
+    :class:`~emsbench.rules.BatteryModel`.
     """
-    slopes = np.zeros((3, xs.shape[1]))
-    for k in range(3):
-        for j in range(lens[k] - 1):
-            slopes[k, j] = (ys[k, j + 1] - ys[k, j]) / (xs[k, j + 1] - xs[k, j])
-    lim = (limits[0], limits[1], limits[2], limits[3], limits[4], limits[5])
-    n = p_base.size
+    q_as = bat.capacity_as
+    n = load.p_base_w.size
     soc = soc_guess.copy()
     soc[0] = s0
     charge = np.empty(n)
     fail = np.zeros(n, dtype=np.bool_)
+    out = (charge, fail)
     new = np.empty(n + 1)
     converged = False
     for _ in range(80):
-        _sweep(soc, charge, fail, False, p_base, has_sync, t_sync, e_sync, dt, ce, q_as, xs, ys, slopes, lens, lim)
+        _sweep(soc, out, False, load, bat)
         new[0] = s0
         cum = 0.0
         delta = abs(new[0] - soc[0])
@@ -139,8 +136,8 @@ def soc_trajectory(p_base, has_sync, t_sync, e_sync, dt, s0, soc_guess, q_as, ce
             converged = True
             break
     if not converged:  # the sequential pass
-        _sweep(soc, charge, fail, True, p_base, has_sync, t_sync, e_sync, dt, ce, q_as, xs, ys, slopes, lens, lim)
-    _sweep(soc, charge, fail, False, p_base, has_sync, t_sync, e_sync, dt, ce, q_as, xs, ys, slopes, lens, lim)
+        _sweep(soc, out, True, load, bat)
+    _sweep(soc, out, False, load, bat)
     cum = 0.0
     for i in range(n):
         cum = charge[i] if i == 0 else cum + charge[i]

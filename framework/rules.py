@@ -20,6 +20,9 @@ Rules here (thesis equation numbers):
 - :func:`charge_drawn_as`, the charge drawn at a constant power over a time (4.27, 4.30);
 - :func:`chemical_power_w`, the electrochemical power ``U_oc i_eff`` (3.6, 5.18), and
   :func:`terminal_power_w`, ``i (u - i r)`` (4.29);
+- :func:`battery_state`, the open-circuit voltage and the resistances at a SoC (``np.interp`` of their
+  curves, :mod:`emsbench.lookup`), and :func:`battery_at`, the state with its power limits, of a
+  :class:`BatteryModel` (the battery as compiled loops take it, made by :func:`battery_model`);
 - :func:`battery_power_limits`, the terminal power limits at a battery state (current, voltage, power and
   the maximum-power point);
 - :func:`transition_energy_j`, the battery energy of a mode change (5.6-5.9);
@@ -30,10 +33,12 @@ Rules here (thesis equation numbers):
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
 from emsbench.kernels import _jit, _jit_inline, np_maximum, np_minimum
+from emsbench.lookup import curve_at, curve_cell, curve_slopes, curve_value
 
 
 #: a power balance's tolerance: this absolute part [W] ...
@@ -122,6 +127,55 @@ def battery_power_limits(u, r_d, r_c, limits):
     i_max = np_minimum(np_minimum(i_dis, (u - v_min) / r_d), u / (2.0 * r_d))
     i_min = np_maximum(-i_chg, (u - v_max) / r_c)
     return np_maximum(-p_chg, terminal_power_w(i_min, u, r_c)), np_minimum(p_dis, terminal_power_w(i_max, u, r_d))
+
+
+class BatteryModel(NamedTuple):
+    """The battery as the compiled loops take it (:func:`battery_model`): its curves over SoC, its limits,
+    its capacity and its coulombic efficiency."""
+
+    xs: np.ndarray  #: (3, L) the SoC points of the U_oc [V], R_dis and R_chg [Ohm] curves (zero-padded)
+    ys: np.ndarray  #: (3, L) their values
+    slopes: np.ndarray  #: (3, L) numpy's interpolation slopes of each curve (:func:`emsbench.lookup.curve_slopes`)
+    lens: np.ndarray  #: (3,) the number of points of each curve
+    shared_axis: bool  #: whether the three curves share one SoC axis (one cell search for all three)
+    limits: tuple  #: the six limits of :func:`battery_power_limits` (:func:`battery_limits`)
+    capacity_as: float  #: [A s]
+    coulombic_efficiency: float
+
+
+def battery_model(battery) -> BatteryModel:
+    """A :class:`emsbench.vehicle.params.Battery` as a :class:`BatteryModel`."""
+    curves = (battery.ocv_v, battery.r_discharge_ohm, battery.r_charge_ohm)
+    lens = np.array([c.x.size for c in curves], dtype=np.int64)
+    xs, ys, slopes = (np.zeros((3, int(lens.max()))) for _ in range(3))
+    for k, c in enumerate(curves):
+        xs[k, :c.x.size], ys[k, :c.x.size] = c.x, c.y
+        slopes[k, :c.x.size - 1] = curve_slopes(c.x, c.y)
+    shared = all(c.x.size == curves[0].x.size and np.array_equal(c.x, curves[0].x) for c in curves)
+    return BatteryModel(xs, ys, slopes, lens, bool(shared), tuple(float(v) for v in battery_limits(battery)),
+                        float(battery.capacity_as), float(battery.coulombic_efficiency))
+
+
+@_jit_inline
+def battery_state(xs, ys, slopes, lens, shared_axis, soc):
+    """(U_oc [V], R_dis, R_chg [Ohm]) at ``soc``: ``np.interp`` of the three curves (rows of ``xs``, ``ys``,
+    ``slopes``, ``lens`` points each; :func:`emsbench.lookup.curve_at`), one cell search for a shared axis."""
+    if shared_axis and not math.isnan(soc):
+        n = lens[0]
+        j = curve_cell(xs[0], n, soc)
+        return (curve_value(xs[0], ys[0], slopes[0], n, j, soc), curve_value(xs[1], ys[1], slopes[1], n, j, soc),
+                curve_value(xs[2], ys[2], slopes[2], n, j, soc))
+    return (curve_at(xs[0], ys[0], slopes[0], lens[0], soc), curve_at(xs[1], ys[1], slopes[1], lens[1], soc),
+            curve_at(xs[2], ys[2], slopes[2], lens[2], soc))
+
+
+@_jit_inline
+def battery_at(bat, soc):
+    """(U_oc [V], R_dis, R_chg [Ohm], minimum and maximum terminal power [W]) of the :class:`BatteryModel`
+    ``bat`` at ``soc``: :func:`battery_state` and :func:`battery_power_limits`."""
+    u, r_d, r_c = battery_state(bat.xs, bat.ys, bat.slopes, bat.lens, bat.shared_axis, soc)
+    p_min, p_max = battery_power_limits(u, r_d, r_c, bat.limits)
+    return u, r_d, r_c, p_min, p_max
 
 
 @_jit
@@ -263,7 +317,8 @@ def _sync_flat(e_sync_j, t_sync_s, p_base_w, p_lo_w, p_hi_w, dt_s, ts, peak):
 
 
 @_jit
-def _interval_flat(p_base_w, e_sync_j, t_sync_s, dt_s, u, r_d, r_c, p_lo, p_hi, coulombic_efficiency, out):
+def _interval_flat(p_base_w, e_sync_j, t_sync_s, dt_s, state, coulombic_efficiency, out):
+    u, r_d, r_c, p_lo, p_hi = state
     for k in range(out.size):
         out[k] = interval_charge_as(p_base_w[k], e_sync_j[k], t_sync_s[k], dt_s[k],
                                     (u[k], r_d[k], r_c[k], p_lo[k], p_hi[k]), coulombic_efficiency)
@@ -330,7 +385,10 @@ def sync_stretch_array(e_sync_j, t_sync_s, p_base_w, p_lo_w, p_hi_w, dt_s):
 def interval_charge_array(p_base_w, e_sync_j, t_sync_s, dt_s, state, coulombic_efficiency: float):
     """:func:`interval_charge_as` element by element; ``state`` the five arrays (U_oc, R_dis, R_chg, p_lo,
     p_hi); every argument broadcast."""
-    return _apply(_interval_flat, (p_base_w, e_sync_j, t_sync_s, dt_s, *state), float(coulombic_efficiency))
+    flat, shape = _flat(p_base_w, e_sync_j, t_sync_s, dt_s, *state)
+    out = np.empty(flat[0].size)
+    _interval_flat(*flat[:4], tuple(flat[4:]), float(coulombic_efficiency), out)
+    return _shaped(out, shape)
 
 
 def battery_limits(battery) -> np.ndarray:

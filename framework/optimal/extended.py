@@ -27,7 +27,8 @@ from emsbench.optimal import forward_kernels, split_kernels
 from emsbench.optimal.ddp import transition_costs
 from emsbench.optimal.planner import Plan, battery_bounds, planned_fuel_g
 from emsbench.optimal.split import SplitTable
-from emsbench.powertrain import ScalarBattery, operating_point
+from emsbench import rules
+from emsbench.powertrain import operating_point
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions
 
@@ -106,9 +107,10 @@ class ExtendedPlanner:
             # per kind and mode, the candidate of least p_fuel + lam P_ech (5.16-5.18) with the evaluator's
             # sub-interval battery model (engine-start power over the interval, the ERAD synchronisation's
             # sub-interval, eq. 4.27-4.30) at the mode's interval-end SoC
-            split_kernels.extended_stage(self.admissible[i], t.p_batt_w[i], t.p_fuel_w[i], extra_w, sync_w, tsync,
-                                         bool(np.any(tsync > 0)), bat.ocv_v(s_end), bat.r_discharge_ohm(s_end),
-                                         bat.r_charge_ohm(s_end), ce, dt, float(lam), q_as, best_k[i], h_min, dsoc)
+            split_kernels.extended_stage((self.admissible[i], t.p_batt_w[i], t.p_fuel_w[i]),
+                                         (extra_w, sync_w, tsync, bool(np.any(tsync > 0))),
+                                         (bat.ocv_v(s_end), bat.r_discharge_ohm(s_end), bat.r_charge_ohm(s_end)),
+                                         (ce, dt, float(lam), q_as), (best_k[i], h_min, dsoc))
             stage = h_min[kind, rows[None, :]] * dt  # (m_prev, m)
             # transition battery energy is inside the stage cost (chem); the fuel part stays apart
             tot = stage + self.fuel_j[i] + w_value[i + 1][None, :]
@@ -200,14 +202,16 @@ def forward_ecms(problem: Problem, table: SplitTable, costate, modes: np.ndarray
     # the interval's synchronisation time min(dt_sync, dt) and energies (transition_battery)
     t_sync = np.array([min(ts, dt) if ts > 0 else 0.0 for ts in p.erad_sync_time_s.tolist()], dtype=float)
     fuel_tr_j = np.ascontiguousarray(p.transition_fuel_g * (veh.engine.fuel_lhv_jpkg / 1000.0))
-    bat = ScalarBattery(veh.battery)
-    out_modes, ks, lam_used, planned, overrides, failed = forward_kernels.ecms_forward(
-        table.p_batt_w, table.feasible, table.p_fuel_w, allowed_idx, allowed_start, prescribed,
-        np.ascontiguousarray(_transition_kinds(p)), fuel_tr_j, lam_given, feedback, soc_ref, gains,
-        float(p.scenario.soc_initial), int(p.initial_mode), veh.transitions.ice_start_energy_j / dt,
+    bat = rules.battery_model(veh.battery)
+    cands = forward_kernels.SplitCandidates(table.p_batt_w, table.feasible, table.p_fuel_w)
+    route = forward_kernels.ForwardRoute(allowed_idx, allowed_start, prescribed, float(p.scenario.soc_initial),
+                                         int(p.initial_mode), float(dt), float(p.soc_min), float(p.soc_max))
+    trans = forward_kernels.ForwardTransitions(
+        np.ascontiguousarray(_transition_kinds(p)), fuel_tr_j, veh.transitions.ice_start_energy_j / dt,
         np.ascontiguousarray(p.erad_start_energy_j, dtype=float), np.ascontiguousarray(p.erad_stop_energy_j, dtype=float),
-        t_sync, float(dt), float(bat.capacity_as), float(bat.coulombic_efficiency), float(p.soc_min),
-        float(p.soc_max), *bat.curve_arrays())
+        t_sync)
+    out_modes, ks, lam_used, planned, overrides, failed = forward_kernels.ecms_forward(
+        cands, route, trans, forward_kernels.Costate(lam_given, feedback, soc_ref, gains), bat)
     if failed >= 0:
         raise InfeasibleError(f"no feasible control at interval {failed} (t = {p.grid.time_s[failed]:g} s, "
                               f"SoC {planned[failed]:.4f})")

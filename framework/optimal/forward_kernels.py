@@ -6,20 +6,21 @@ battery at the SoC reached, take the best candidate of the interval
 (:func:`~emsbench.optimal.split_kernels.ecms_step`), advance the SoC.  In
 Python that cost some 20 us per interval around a 5 us kernel; here the
 whole route is one loop.  The battery is
-:class:`emsbench.powertrain.ScalarBattery`'s plain-float form (``np.interp``
-of its curves with numpy's special cases, Python's ``min``/``max`` in the
-power limits), so every number equals the Python loop's bit for bit.
+:class:`emsbench.powertrain.ScalarBattery`'s: the compiled rules of
+:mod:`emsbench.rules` (``np.interp`` of its curves with numpy's special cases,
+the power limits), so every number equals the Python loop's bit for bit.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
 from emsbench.kernels import _jit
 from emsbench.optimal.split_kernels import ecms_step
-from emsbench.rules import battery_power_limits
+from emsbench.rules import battery_at
 
 
 @_jit
@@ -34,68 +35,70 @@ def _py_max(a, b):
     return b if b > a else a  # noqa: FURB136
 
 
-@_jit
-def _cell(xs, n, x):
-    """``bisect_right(xp, x) - 1`` on the first ``n`` points of ``xs``: the last point at or below ``x``."""
-    lo, hi = 0, n
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if x < xs[mid]:
-            hi = mid
-        else:
-            lo = mid + 1
-    return lo - 1
+class SplitCandidates(NamedTuple):
+    """The split table's candidates as the forward loop reads them, (N, M, K) each."""
+
+    p_batt_w: np.ndarray  #: battery terminal power
+    feasible: np.ndarray  #: feasibility without the battery's limits
+    p_fuel_w: np.ndarray  #: fuel power
+
+
+class ForwardRoute(NamedTuple):
+    """The route of the forward ECMS: each interval's allowed modes, a prescribed mode per interval (or none),
+    the start and the SoC window."""
+
+    allowed_idx: np.ndarray  #: the allowed modes of interval i: allowed_idx[allowed_start[i]:allowed_start[i + 1]]
+    allowed_start: np.ndarray  #: (N + 1,)
+    modes: np.ndarray  #: (N,) the prescribed mode per interval; empty: chosen with the transition fuel
+    soc0: float  #: the initial SoC
+    prev0: int  #: the mode before the first interval
+    dt_s: float  #: the interval's length
+    soc_min: float  #: the SoC window
+    soc_max: float
+
+
+class ForwardTransitions(NamedTuple):
+    """The mode changes as the forward ECMS charges them (``extended._transition_kinds``, eq. 5.6-5.9)."""
+
+    kind: np.ndarray  #: (M, M) the transition kind of each mode change (bit 1: engine start, 2: ERAD start, 4: stop)
+    fuel_j: np.ndarray  #: (N, M, M) the transition fuel [J]
+    start_w: float  #: the engine start's energy spread over the interval [W]
+    e_start_j: np.ndarray  #: (N,) the ERAD synchronisation's energy on a start [J] ...
+    e_stop_j: np.ndarray  #: (N,) ... and on a shutdown
+    t_sync_s: np.ndarray  #: (N,) its time, min(dt_sync, dt) (0: none)
+
+
+class Costate(NamedTuple):
+    """The costate per interval: given, or (``feedback``) the SoC-feedback rule of ``aecms``."""
+
+    lam_given: np.ndarray  #: (N,) the costate where it is given
+    feedback: bool
+    soc_ref: np.ndarray  #: (N,) the reference SoC of the feedback rule
+    gains: np.ndarray  #: (5,) lambda_0, k_p, k_i, lambda_min, lambda_max
 
 
 @_jit
-def _curve(xs, ys, slopes, n, x):
-    """``powertrain._Curve.__call__``: ``np.interp(x, xp, fp)`` of one float, numpy's special cases included."""
-    if math.isnan(x):
-        return x
-    j = _cell(xs, n, x)
-    if j < 0:
-        return ys[0]
-    if j >= n - 1 or xs[j] == x:
-        return ys[j]
-    y = slopes[j] * (x - xs[j]) + ys[j]
-    if math.isnan(y):  # NaN in one direction: try the other, as numpy does
-        y = slopes[j] * (x - xs[j + 1]) + ys[j + 1]
-        if math.isnan(y) and ys[j] == ys[j + 1]:
-            y = ys[j]
-    return y
-
-
-@_jit
-def _state(xs, ys, slopes, lens, shared_axis, soc):
-    """``ScalarBattery.state``: (U_oc [V], R_dis, R_chg [Ohm]) at ``soc``, one cell search for a shared axis."""
-    if shared_axis and not math.isnan(soc):
-        n = lens[0]
-        j = _cell(xs[0], n, soc)
-        if 0 <= j < n - 1 and xs[0, j] != soc:
-            d = soc - xs[0, j]
-            return (slopes[0, j] * d + ys[0, j], slopes[1, j] * d + ys[1, j], slopes[2, j] * d + ys[2, j])
-    return (_curve(xs[0], ys[0], slopes[0], lens[0], soc), _curve(xs[1], ys[1], slopes[1], lens[1], soc),
-            _curve(xs[2], ys[2], slopes[2], lens[2], soc))
-
-
-@_jit
-def ecms_forward(p_batt_w, feasible, p_fuel_w, allowed_idx, allowed_start, modes, kind, fuel_tr_j, lam_given,
-                 feedback, soc_ref, gains, soc0, prev0, start_w, e_start_j, e_stop_j, t_sync_s, dt, q_as, ce,
-                 soc_min, soc_max, xs, ys, slopes, lens, shared_axis, limits):
+def ecms_forward(cands, route, trans, costate, bat):
     """The forward ECMS over the whole route: ``extended.forward_ecms``'s loop.
 
-    ``allowed_idx``/``allowed_start`` list each interval's allowed modes
-    (``allowed_idx[allowed_start[i]:allowed_start[i + 1]]``); ``modes`` (N,)
-    prescribes the mode per interval (empty: the mode is chosen with the
-    transition fuel from the previous mode).  The costate is ``lam_given[i]``,
-    or with ``feedback`` the SoC-feedback rule of ``aecms``: ``e = soc_ref[i] -
-    soc``, ``lambda = lambda_0 + k_p e + k_i I``, ``I += e dt``, then
+    ``cands``: the :class:`SplitCandidates`; ``route``: the :class:`ForwardRoute` (each interval's allowed
+    modes, the prescribed mode per interval, if any, else the mode is chosen with the transition fuel from
+    the previous mode); ``trans``: the :class:`ForwardTransitions`; ``bat``: the
+    :class:`~emsbench.rules.BatteryModel`, at the SoC reached (:func:`emsbench.rules.battery_at`).  The
+    costate (:class:`Costate`) is ``lam_given[i]``, or with ``feedback`` the SoC-feedback rule of ``aecms``:
+    ``e = soc_ref[i] - soc``, ``lambda = lambda_0 + k_p e + k_i I``, ``I += e dt``, then
     ``min(max(lambda, lambda_min), lambda_max)`` (``gains`` = lambda_0, k_p,
     k_i, lambda_min, lambda_max).
 
     Returns (modes, candidate indices, costates, SoC (N+1,), overrides, the
     first interval without a feasible control or -1).
     """
+    p_batt_w, feasible, p_fuel_w = cands
+    allowed_idx, allowed_start, modes, soc0, prev0, dt, soc_min, soc_max = route
+    kind, fuel_tr_j, start_w, e_start_j, e_stop_j, t_sync_s = trans
+    lam_given, feedback, soc_ref, gains = costate
+    q_as, ce = bat.capacity_as, bat.coulombic_efficiency
+    window = (q_as, ce, soc_min, soc_max)
     n = p_batt_w.shape[0]
     out_modes = np.empty(n, dtype=np.int64)
     ks = np.empty(n, dtype=np.int64)
@@ -117,22 +120,20 @@ def ecms_forward(p_batt_w, feasible, p_fuel_w, allowed_idx, allowed_start, modes
         else:
             lam = lam_given[i]
         lam_used[i] = lam
-        u, r_d, r_c = _state(xs, ys, slopes, lens, shared_axis, soc)
-        lo, hi = battery_power_limits(u, r_d, r_c, limits)
+        u, r_d, r_c, lo, hi = battery_at(bat, soc)
         hi = hi - start_w
         allowed = allowed_idx[allowed_start[i]:allowed_start[i + 1]]
-        args = (lam, soc, u, r_d, r_c, lo, hi, start_w, e_start_j[i], e_stop_j[i], t_sync_s[i], dt, q_as, ce,
-                soc_min, soc_max)
+        here = (p_batt_w[i], feasible[i], p_fuel_w[i])
+        from_prev = (kind[prev], fuel_tr_j[i, prev])
+        state = (lam, soc, u, r_d, r_c, lo, hi)
+        interval = (start_w, e_start_j[i], e_stop_j[i], t_sync_s[i], dt)
         if prescribed:
-            h, m, k, charge = ecms_step(p_batt_w[i], feasible[i], p_fuel_w[i], modes[i:i + 1], kind[prev],
-                                        fuel_tr_j[i, prev], False, *args)
+            h, m, k, charge = ecms_step(here, modes[i:i + 1], from_prev, False, state, interval, window)
             if not math.isfinite(h):
-                h, m, k, charge = ecms_step(p_batt_w[i], feasible[i], p_fuel_w[i], allowed, kind[prev],
-                                            fuel_tr_j[i, prev], False, *args)
+                h, m, k, charge = ecms_step(here, allowed, from_prev, False, state, interval, window)
                 overrides += 1
         else:
-            h, m, k, charge = ecms_step(p_batt_w[i], feasible[i], p_fuel_w[i], allowed, kind[prev],
-                                        fuel_tr_j[i, prev], True, *args)
+            h, m, k, charge = ecms_step(here, allowed, from_prev, True, state, interval, window)
         if not math.isfinite(h):
             return out_modes, ks, lam_used, planned, overrides, i
         out_modes[i] = m

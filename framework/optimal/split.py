@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from emsbench import kernels, rules
+from emsbench import kernels, lookup, rules
 from emsbench.optimal import split_kernels, table_kernels
 from emsbench.problem import Problem
 from emsbench.vehicle import components as comp
@@ -118,7 +118,7 @@ def _machine_power_rows(machine, omega_rows, torque):
 
     A machine given by a power map (:class:`~emsbench.vehicle.maps.Map2D`)
     is looked up with the speed's grid cell found once per row
-    (:func:`~emsbench.optimal.split_kernels.map_rows`, the map's own
+    (:func:`~emsbench.lookup.map_rows`, the map's own
     operations); other machine models (an efficiency table, a belt) are
     called as they are.
     """
@@ -126,7 +126,7 @@ def _machine_power_rows(machine, omega_rows, torque):
     w = np.asarray(omega_rows, dtype=float)
     if isinstance(table, Map2D):
         t = np.ascontiguousarray(np.broadcast_to(np.asarray(torque, dtype=float), (w.size,) + np.shape(torque)[1:]))
-        return split_kernels.map_rows(table.x, table.y, table.z, w, t.reshape(w.size, -1)).reshape(t.shape)
+        return lookup.map_rows(table.x, table.y, table.z, w, t.reshape(w.size, -1)).reshape(t.shape)
     return comp.machine_electrical_power_w(machine, w.reshape((-1,) + (1,) * (np.ndim(torque) - 1)), torque)
 
 
@@ -142,7 +142,7 @@ def _fuel_power_w(engine, omega_rows, rows, m, t_ice, out, lhv_jpg):
         mp = engine.fuel_rate_gps
         w = np.asarray(omega_rows, dtype=float)
         drag = np.asarray(engine.drag_torque_nm(w), dtype=float)
-        split_kernels.engine_fuel_power(mp.x, mp.y, mp.z, w, drag, float(lhv_jpg), rows, m, t_ice, out)
+        split_kernels.engine_fuel_power((mp.x, mp.y, mp.z), w, drag, float(lhv_jpg), (rows, m), t_ice, out)
     else:
         out[rows, m] = comp.engine_fuel_rate_gps(engine, omega_rows[:, None], t_ice[rows, m]) * lhv_jpg
 
@@ -261,8 +261,8 @@ def _three_actuator_envelope(p, rows, m, front: _FrontShafts, rear: _RearAxle, p
     # crank-torque lattice: base + l * r * d_isg
     base = t_drag + r * k_min * d_isg
     step = r * d_isg
-    shafts = (rear.w[rows], rear.lo[rows], rear.hi[rows], rear.p_inertia_w[rows], front.tau_c, p_req, p_req < 0,
-              front.slip, front.w_gb, front.pj_gb)
+    shafts = split_kernels.Shafts(rear.w[rows], rear.lo[rows], rear.hi[rows], rear.p_inertia_w[rows], front.tau_c,
+                                  p_req, p_req < 0, front.slip, front.w_gb, front.pj_gb)
     # the arg-min over the ISG grid runs in single precision (it only selects); the limit is compared in
     # numpy's promotion of float32 with the limit's type
     lim_w = float(np.asarray(p_elec_min_w, dtype=np.result_type(np.zeros(1, np.float32), p_elec_min_w)))
@@ -279,7 +279,7 @@ def _three_actuator_envelope(p, rows, m, front: _FrontShafts, rear: _RearAxle, p
         erad = (rear.curve.lo, rear.curve.step, rear.curve.values)
         given = (False, none2, none2, none3, none3)
     lattice = (t_drag, t_max, i_lo, i_hi, q, d_isg, k_min, k_cnt, base, step)
-    table_kernels.envelope(out, rows, m, float(aux_w), f_ice, lattice, shafts, consts, erad, isg, given)
+    table_kernels.envelope(out, (rows, m, float(aux_w), f_ice), lattice, shafts, consts, erad, isg, given)
 
 
 def _isg_source(isg, front: _FrontShafts, k_min, d_isg, k_cnt, k_w, none1, none2):
@@ -304,7 +304,8 @@ def _exact_erad(rows, rear: _RearAxle, shafts, consts, base, step, n_lat, t_drag
     ratio, gb_eff, spin, red_eff, tol_w = consts[:5]
 
     def close(t_crank):
-        t_e, good = split_kernels.close_demand(np.ascontiguousarray(t_crank), *shafts, gb_eff, spin, red_eff, tol_w)
+        t_e, good = split_kernels.close_demand(np.ascontiguousarray(t_crank), shafts,
+                                               split_kernels.Losses(gb_eff, spin, red_eff, tol_w))
         return rear.power_where(rows, t_e, good), t_e
 
     lat_p, lat_t = close(base[:, None] + np.arange(n_lat)[None, :] * step[:, None])
@@ -573,7 +574,7 @@ def _engine_in_gear_candidates(front: _FrontShafts, md, rear: _RearAxle | None, 
               p_release, tau_c, w_gb, pj_gb, braking, slip, surplus)
     consts = (float(r), float(veh.gearbox.efficiency), float(veh.gearbox.spin_loss_nm), _TOL_W)
     m = md.index
-    table_kernels.in_gear(out, rows, m, float(aux_w), np.linspace(0.0, 1.0, n_ice), shafts, consts, isg, rear_e)
+    table_kernels.in_gear(out, (rows, m, float(aux_w), np.linspace(0.0, 1.0, n_ice)), shafts, consts, isg, rear_e)
     if veh.isg is not None and not is_map:  # another ISG model: its power at the torques written
         pb, ts, ok = out[0], out[2], out[4]
         p_elec = front.isg_power(np.clip(ts[rows, m], i_lo[:, None], i_hi[:, None]))

@@ -16,11 +16,12 @@ numpy code gave.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
-from emsbench.kernels import _axis_cell, _jit, np_maximum, np_minimum
-from emsbench.kernels import _clip as _clip_query
+from emsbench.kernels import _jit, np_maximum, np_minimum
+from emsbench.lookup import map_at_row, map_row
 from emsbench.rules import battery_current_dir, effective_current_a
 
 
@@ -52,12 +53,37 @@ def _directional(eff, p, forward):
     return p / eff if forward else eff * p
 
 
+class Shafts(NamedTuple):
+    """The per-interval (R,) inputs of closing the demand with the ERAD (:func:`close_demand`)."""
+
+    w_e: np.ndarray  #: the ERAD's speed [rad/s]
+    e_lo: np.ndarray  #: its torque limits [Nm]
+    e_hi: np.ndarray
+    pj_e: np.ndarray  #: its rotor's inertia power [W]
+    tau_c: np.ndarray  #: the crankshaft's inertia torque [Nm]
+    p_req: np.ndarray  #: the wheel demand [W]
+    braking: np.ndarray  #: whether the demand brakes
+    slip: np.ndarray  #: whether the launch element slips
+    w_gb: np.ndarray  #: the gearbox input's speed [rad/s]
+    pj_gb: np.ndarray  #: its inertia power [W]
+
+
+class Losses(NamedTuple):
+    """The constants of closing the demand: the gearbox's efficiency and spin loss, the EGB's efficiency and the
+    power balance's tolerance."""
+
+    gb_eff: float
+    spin_nm: float  #: the gearbox's spin loss per rad/s [Nm]
+    red_eff: float
+    tol_w: float
+
+
 @_jit
-def close_demand(t_crank, w_e, e_lo, e_hi, pj_e, tau_c, p_req, braking, slip, w_gb, pj_gb, gb_eff, gb_spin_nm,
-                 red_eff, tol_w):
+def close_demand(t_crank, shafts, losses):
     """ERAD torque [Nm] closing the demand, and feasibility, for crank torques ``t_crank`` (R, C) [Nm].
 
-    ``split._three_actuator_envelope``'s ``close`` before its power look-up, per row of (R,) inputs:
+    ``split._three_actuator_envelope``'s ``close`` before its power look-up, per row of the :class:`Shafts`
+    ``shafts`` with the :class:`Losses` ``losses``:
     ``pfw = components.front_wheel_power_w`` (``t_clutch = t - tau_c``, ``t_clutch w_gb - pj_gb``, minus the
     spin loss ``spin w_gb``, the efficiency by direction), ``p_rear = p_req - pfw``, ``t_e =
     erad_torque_for_rear_power_nm`` (``(input power + pj_e) / w_e``, 0 at standstill), raised to the regen
@@ -72,18 +98,19 @@ def close_demand(t_crank, w_e, e_lo, e_hi, pj_e, tau_c, p_req, braking, slip, w_
     # with the bounds fixed, else element by element; the two differ only at a tie of 0.0 with -0.0
     fixed = n_c > 1 and n_rows <= 2
     for r in range(n_rows):
-        _close_row(t_crank[r], n_c, w_e[r], e_lo[r], e_hi[r], pj_e[r], tau_c[r], p_req[r], braking[r], slip[r], w_gb[r],
-                   pj_gb[r], gb_eff, gb_spin_nm, red_eff, tol_w, fixed, t_out[r], good_out[r])
+        _close_row(t_crank[r], n_c, shafts, r, losses, fixed, t_out[r], good_out[r])
     return t_out, good_out
 
 
 @_jit
-def _close_row(t_crank, n, w, lo, hi, pje, tc, pr, brk, sl, wg, pjg, gb_eff, gb_spin_nm, red_eff, tol_w, fixed, t_out,
-               good_out):
-    """:func:`close_demand` of one row's first ``n`` crank torques ``t_crank`` [Nm], into ``t_out``, ``good_out``.
+def _close_row(t_crank, n, shafts, r, losses, fixed, t_out, good_out):
+    """:func:`close_demand` of row ``r``'s first ``n`` crank torques ``t_crank`` [Nm], into ``t_out``, ``good_out``.
 
     ``fixed``: numpy's clip with the bounds fixed along its loop (:func:`_clip_fixed`), else element by element.
     """
+    w, lo, hi, pje, tc = shafts.w_e[r], shafts.e_lo[r], shafts.e_hi[r], shafts.pj_e[r], shafts.tau_c[r]
+    pr, brk, sl, wg, pjg = shafts.p_req[r], shafts.braking[r], shafts.slip[r], shafts.w_gb[r], shafts.pj_gb[r]
+    gb_eff, gb_spin_nm, red_eff, tol_w = losses
     spin = gb_spin_nm * wg
     safe = w if w > 0 else 1.0
     for c in range(n):
@@ -227,7 +254,7 @@ def _argmin_row(lat32, n_pts, isg32, k_cnt_r, base_j, lim, out):
         low_isg = min(low_isg, isg32[kk])
     check_lim = not (low + low_isg >= lim)
     if clean and not special:
-        _argmin_row_clean(lat32, isg32, base_j, first, last, k_r, lim, check_lim, out)
+        _argmin_row_clean(lat32, isg32, base_j, (first, last), k_r, lim, check_lim, out)
         return
     for j in range(base_j.size):
         base = base_j[j]
@@ -247,11 +274,11 @@ def _argmin_row(lat32, n_pts, isg32, k_cnt_r, base_j, lim, out):
 
 
 @_jit
-def _argmin_row_clean(lat32, isg32, base_j, first, last, k_r, lim, check_lim, out):
+def _argmin_row_clean(lat32, isg32, base_j, span, k_r, lim, check_lim, out):
     """One row of :func:`envelope_argmin` where no sum can be NaN: the first minimum per engine torque.
 
     A +inf lattice value gives a +inf sum, which never wins, so only the
-    points ``first..last`` are searched; where every sum is +inf the first
+    points ``span`` = (first, last) are searched; where every sum is +inf the first
     point (0) is kept.  Below the charge limit (where ``check_lim``) a sum is
     +inf.  Without a NaN the first minimum of ``t < bv`` is the first index
     whose sum equals the least sum, a zero of either sign equal to both; the
@@ -260,6 +287,7 @@ def _argmin_row_clean(lat32, isg32, base_j, first, last, k_r, lim, check_lim, ou
     two passes that the compiler vectorises, unlike the scalar ``t < bv``
     (no fast-math needed).
     """
+    first, last = span
     inf32 = np.float32(np.inf)
     zero32 = np.float32(0.0)
     sums = np.empty(isg32.size, dtype=np.float32)
@@ -291,65 +319,29 @@ def _order_key(bits):
 
 
 @_jit
-def _map_at(ax_y, z, i, u, yq):
-    """:func:`emsbench.kernels.bilinear` at ``yq`` in the first-axis cell ``i`` at fraction ``u`` (same operations)."""
-    y = _clip_query(yq, ax_y[0], ax_y[ax_y.size - 1])
-    j = _axis_cell(ax_y, y)
-    y0 = ax_y[j]
-    w = (y - y0) / (ax_y[j + 1] - y0)
-    z00 = z[i, j]
-    z01 = z[i, j + 1]
-    a = z00 + u * (z[i + 1, j] - z00)
-    b = z01 + u * (z[i + 1, j + 1] - z01)
-    return a + w * (b - a)
-
-
-@_jit
-def _map_row(ax_x, xq):
-    """First-axis cell and fraction of a :func:`emsbench.kernels.bilinear` query ``xq``."""
-    x = _clip_query(xq, ax_x[0], ax_x[ax_x.size - 1])
-    i = _axis_cell(ax_x, x)
-    x0 = ax_x[i]
-    return i, (x - x0) / (ax_x[i + 1] - x0)
-
-
-@_jit
-def map_rows(ax_x, ax_y, z, xq, yq):
-    """A :class:`~emsbench.vehicle.maps.Map2D` at ``(xq[r], yq[r, c])``: ``xq`` (R,) one speed per row, ``yq`` (R, C).
-
-    :func:`emsbench.kernels.bilinear`'s operations, bit for bit; the first
-    axis's cell and fraction, the same for the whole row, are found once per row.
-    """
-    n_rows, n_c = yq.shape
-    out = np.empty((n_rows, n_c))
-    for r in range(n_rows):
-        i, u = _map_row(ax_x, xq[r])
-        for c in range(n_c):
-            out[r, c] = _map_at(ax_y, z, i, u, yq[r, c])
-    return out
-
-
-@_jit
-def engine_fuel_power(ax_x, ax_y, z, w, drag, lhv_jpg, rows, m, t, out):
+def engine_fuel_power(fuel_map, w, drag, lhv_jpg, target, t, out):
     """Fuel power [W] of the engine torques ``t[rows[r], m, :]`` at speeds ``w`` (R,), into ``out[rows[r], m, :]``:
-    ``engine_fuel_rate_gps(w, t) * lhv_jpg``, with ``t`` and ``out`` the split table's (N, M, K) arrays.
+    ``engine_fuel_rate_gps(w, t) * lhv_jpg``, with ``t`` and ``out`` the split table's (N, M, K) arrays and
+    ``target`` = (rows, m).
 
-    ``components.engine_fuel_rate_gps`` of a fuel map ``(ax_x, ax_y, z)``
+    ``components.engine_fuel_rate_gps`` of a fuel map ``fuel_map`` = (x, y, z)
     with the drag torque ``drag`` (R,): the map at ``maximum(t, 0)`` for
     ``t >= 0``, else the map at zero torque times ``clip((t - drag) / d, 0, 1)``
     (``d = -drag`` where ``drag < 0``, else 1; numpy's fixed-bound clip),
     ``maximum(., 0)``; then times ``lhv_jpg`` [J/g].
     """
+    ax_x, ax_y, z = fuel_map
+    rows, m = target
     for r in range(rows.size):
         row = rows[r]
-        i, u = _map_row(ax_x, w[r])
-        zero_fuel = _map_at(ax_y, z, i, u, 0.0)
+        i, u = map_row(ax_x, w[r])
+        zero_fuel = map_at_row(ax_y, z, i, u, 0.0)
         dr = drag[r]
         d = -dr if dr < 0 else 1.0
         for c in range(t.shape[2]):
             tc = t[row, m, c]
             if tc >= 0.0:
-                f = _map_at(ax_y, z, i, u, np_maximum(tc, 0.0))
+                f = map_at_row(ax_y, z, i, u, np_maximum(tc, 0.0))
             else:
                 f = zero_fuel * _clip_fixed((tc - dr) / d, 0.0, 1.0)
             out[row, m, c] = np_maximum(f, 0.0) * lhv_jpg
@@ -366,18 +358,27 @@ def _effective_current(p, u, r_d, r_c, ce):
 
 
 @_jit
-def ecms_step(p_batt_w, feasible, p_fuel_w, modes_try, kind_prev, fuel_tr_prev_j, with_transition_fuel, lam, soc,
-              u, r_d, r_c, lo_w, hi_w, start_w, e_start_j, e_stop_j, t_sync_s, dt, q_as, ce, soc_min, soc_max):
+def ecms_step(cands, modes_try, prev, with_transition_fuel, state, interval, window):
     """One interval of the forward ECMS (``extended.forward_ecms``, compiled loop in ``forward_kernels``): the candidate with the lowest H dt.
 
-    ``p_batt_w``, ``feasible``, ``p_fuel_w`` are the interval's (M, K) candidates, ``kind_prev`` (M,) the
-    transition kinds and ``fuel_tr_prev_j`` (M,) the transition fuel from the previous mode.  Per candidate
+    ``cands`` = (p_batt_w, feasible, p_fuel_w), the interval's (M, K) candidates; ``prev`` = (kind_prev,
+    fuel_tr_prev_j), the transition kinds (M,) and the transition fuel (M,) [J] from the previous mode;
+    ``state`` = (lam, soc, u, r_d, r_c, lo_w, hi_w), the costate, the SoC and the battery there with its power
+    limits (the engine start's room taken off ``hi_w``); ``interval`` = (start_w, e_start_j, e_stop_j,
+    t_sync_s, dt), the engine start's power, the synchronisation's energies and time and the interval's
+    length; ``window`` = (q_as, ce, soc_min, soc_max), the capacity, the coulombic efficiency and the SoC
+    window.  Per candidate
     of the modes tried, as the numpy code: admissible inside [lo, hi], base power plus the engine start, the
     effective current (with the synchronisation's sub-interval where any mode tried synchronises: ``i1 (dt -
     ts) + i2 ts``, else ``i1 dt``), ``chem = u charge / dt``, the SoC guard, ``(p_fuel + lam chem) dt``
     (+inf where inadmissible) plus the transition fuel; the first minimum (or first NaN) in the order of
     ``modes_try`` and candidates.  Returns (H dt [J], mode, candidate index, charge [A s]).
     """
+    p_batt_w, feasible, p_fuel_w = cands
+    kind_prev, fuel_tr_prev_j = prev
+    lam, soc, u, r_d, r_c, lo_w, hi_w = state
+    start_w, e_start_j, e_stop_j, t_sync_s, dt = interval
+    q_as, ce, soc_min, soc_max = window
     n_try = modes_try.size
     k_n = p_batt_w.shape[1]
     any_sync = False
@@ -481,19 +482,24 @@ def _extended_current(p, u, r_d, r_c, ce):
 
 
 @_jit
-def extended_stage(admissible, p_batt_w, p_fuel_w, extra_w, sync_w, t_sync_s, any_sync, u, r_d, r_c, ce, dt, lam,
-                   q_as, best_k, h_min, dsoc):
+def extended_stage(cands, kinds, at_end, consts, out):
     """One interval of the extended-Hamiltonian DDP (``extended.ExtendedPlanner``, thesis 6.1.5), per transition
     kind and mode: the candidate with the least ``p_fuel + lam chem`` and its charge drawn.
 
-    ``admissible``, ``p_batt_w``, ``p_fuel_w``: the interval's (M, K) candidates; ``extra_w``, ``sync_w``,
-    ``t_sync_s``: (8,) engine-start power, synchronisation power and time per kind; ``u``, ``r_d``, ``r_c``:
-    (M,) battery values at each mode's interval-end SoC.  Per candidate, as the numpy code: ``pb = adm ? p :
+    ``cands`` = (admissible, p_batt_w, p_fuel_w): the interval's (M, K) candidates; ``kinds`` = (extra_w,
+    sync_w, t_sync_s, any_sync): (8,) engine-start power, synchronisation power and time per kind, and whether
+    any kind synchronises; ``at_end`` = (u, r_d, r_c): (M,) battery values at each mode's interval-end SoC;
+    ``consts`` = (ce, dt, lam, q_as); ``out`` = (best_k, h_min, dsoc), (8, M) each.  Per candidate, as the numpy code: ``pb = adm ? p :
     0``, ``base = pb + extra``, the effective current (``i1 (dt - ts) + (ts > 0 ? i2 : 0) ts`` where any kind
     synchronises, else ``i1 dt``), ``chem = u charge / dt``, ``H = adm and ok ? p_fuel + lam chem : inf``; the
     first minimum over the candidates (or the first NaN).  Fills ``best_k``, ``h_min`` and ``dsoc = charge /
     q_as`` (8, M).
     """
+    admissible, p_batt_w, p_fuel_w = cands
+    extra_w, sync_w, t_sync_s, any_sync = kinds
+    u, r_d, r_c = at_end
+    ce, dt, lam, q_as = consts
+    best_k, h_min, dsoc = out
     m_n, k_n = p_batt_w.shape
     for kd in range(extra_w.size):
         ts = t_sync_s[kd]

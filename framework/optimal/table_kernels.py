@@ -10,7 +10,7 @@ ones; here one row is done at a time in small buffers, and the results go
 straight into the table's (N, M, K) arrays.  The per-point arithmetic is
 that of the kernels in :mod:`emsbench.optimal.split_kernels` (the demand
 closed by ``_close_row``, the ERAD curve ``_curve_row``, the ISG map
-``_map_row``/``_map_at``, the single-precision arg-min ``_argmin_row``), which
+``emsbench.lookup.map_row``/``map_at_row``, the single-precision arg-min ``_argmin_row``), which
 their property tests hold equal to the numpy expressions; the rest follows
 the numpy code in order and operands, with numpy's rules for ``clip``,
 ``maximum`` and ``minimum``.
@@ -23,6 +23,7 @@ import math
 import numpy as np
 
 from emsbench.kernels import _jit, np_minimum
+from emsbench.lookup import map_at_row, map_row
 from emsbench.rules import power_tolerance_w
 from emsbench.optimal.split_kernels import (
     _argmin_row,
@@ -31,8 +32,6 @@ from emsbench.optimal.split_kernels import (
     _close_row,
     _curve_row,
     _directional,
-    _map_at,
-    _map_row,
 )
 
 
@@ -59,10 +58,11 @@ def isg_grid(k_min, d_isg, k_cnt, i_lo, i_hi, k_w):
 
 
 @_jit
-def envelope(out, rows, m, aux_w, f_ice, lattice, shafts, consts, erad, isg, given):
+def envelope(out, target, lattice, shafts, consts, erad, isg, given):
     """Scenario 4 of every interval ``rows`` (R,) of mode ``m``, written into the table's arrays.
 
-    ``out`` = (p_batt, t_ice, t_isg, t_erad, feasible), each (N, M, n_ice + 1).  Per row, as the numpy code:
+    ``out`` = (p_batt, t_ice, t_isg, t_erad, feasible), each (N, M, n_ice + 1); ``target`` = (rows, m, aux_w,
+    f_ice): the intervals, the mode, the auxiliary power [W] and the engine torques' fractions (n_ice,).  Per row, as the numpy code:
     engine torques ``t_drag + (t_max - t_drag) f_ice``; the crank-torque lattice ``base + l step`` for the
     ``(n_ice - 1) q + k_w`` points the engine/ISG pairs reach, the ERAD closing the demand at each
     (:func:`_close_row`) and its electrical power (:func:`_curve_row`, +inf where it cannot close it);
@@ -74,13 +74,14 @@ def envelope(out, rows, m, aux_w, f_ice, lattice, shafts, consts, erad, isg, giv
 
     ``lattice`` = (t_drag, t_max, i_lo, i_hi, q, d_isg, k_min, k_cnt, base, step) (R,), and the width
     ``n_lat`` and ``k_w`` numpy's arrays had (numpy's clip loop depends on them); ``shafts`` the closing's
-    (R,) inputs; ``consts`` = (ratio, gb_eff, spin_nm, red_eff, tol_w, lim32, p_elec_min_w, n_lat, k_w);
+    (R,) inputs (:class:`~emsbench.optimal.split_kernels.Shafts`); ``consts`` = (ratio, gb_eff, spin_nm, red_eff, tol_w, lim32, p_elec_min_w, n_lat, k_w);
     ``erad`` = the curve (lo, step, values) per interval, ``isg`` = (has_isg, is_map, x, y, z, w_isg,
     p_grid, p_limits) with ``p_grid`` (R, k_w), ``p_limits`` (R, 2) where the ISG is no map; ``given`` =
     (use, lat_p, lat_t, lim_p, lim_t): the ERAD's torque and power on the lattice (R, n_lat) and at the limit
     points (R, 2, n_ice), computed outside (exact machine losses).
     """
     pb, ti, ts, te, ok = out
+    rows, m, aux_w, f_ice = target
     t_drag, t_max, i_lo, i_hi, q, d_isg, k_min, k_cnt, base, step = lattice
     lim32, n_lat, k_w = consts[5], consts[7], consts[8]
     has_isg, is_map, ix, iy, iz, w_isg, p_grid, p_limits = isg
@@ -98,14 +99,14 @@ def envelope(out, rows, m, aux_w, f_ice, lattice, shafts, consts, erad, isg, giv
         for j in range(n_ice):
             t_ice[j] = t_drag[r] + (t_max[r] - t_drag[r]) * f_ice[j]
             base_j[j] = j * q[r]
-        cell, frac = _map_row(ix, w_isg[r]) if is_map else (0, 0.0)
+        cell, frac = map_row(ix, w_isg[r]) if is_map else (0, 0.0)
         for kk in range(k_w):
             valid = kk < k_cnt[r]
             t_isg[kk] = _isg_grid_torque(k_min[r] + kk, d_isg[r], i_lo[r], i_hi[r], fixed_isg) if valid else 0.0
             if not has_isg:
                 p_isg[kk] = 0.0 if valid else np.inf
             elif is_map:
-                p_isg[kk] = _map_at(iy, iz, cell, frac, t_isg[kk]) if valid else np.inf
+                p_isg[kk] = map_at_row(iy, iz, cell, frac, t_isg[kk]) if valid else np.inf
             else:
                 p_isg[kk] = p_grid[r, kk]
             isg32[kk] = np.float32(p_isg[kk])
@@ -116,7 +117,7 @@ def envelope(out, rows, m, aux_w, f_ice, lattice, shafts, consts, erad, isg, giv
             lp, lt = lat_p, lat_t
             for c in range(n_pts):
                 lat_tc[c] = base[r] + float(c) * step[r]
-            _close_erad(r, lat_tc, n_pts, shafts, consts, fixed_lat, erad, row, lat_t, lat_good, lat_p)
+            _close_erad((r, row), lat_tc, n_pts, fixed_lat, shafts, consts, erad, (lat_t, lat_good, lat_p))
         for c in range(n_pts):
             lat32[c] = np.float32(lp[c])
         _argmin_row(lat32, n_pts, isg32, k_cnt[r], base_j, lim32, best)
@@ -126,10 +127,10 @@ def envelope(out, rows, m, aux_w, f_ice, lattice, shafts, consts, erad, isg, giv
             ts_best[j] = t_isg[b]
             te_best[j] = lt[base_j[j] + b]
         if has_isg:
-            p_lims = (_map_at(iy, iz, cell, frac, i_lo[r]) if is_map else p_limits[r, 0],
-                      _map_at(iy, iz, cell, frac, i_hi[r]) if is_map else p_limits[r, 1])
-            _limit_points(r, row, i_lo[r], i_hi[r], p_lims, t_ice, shafts, consts, n_rows <= 2, erad, given, p_best,
-                          ts_best, te_best)
+            p_lims = (map_at_row(iy, iz, cell, frac, i_lo[r]) if is_map else p_limits[r, 0],
+                      map_at_row(iy, iz, cell, frac, i_hi[r]) if is_map else p_limits[r, 1])
+            _limit_points((r, row, n_rows <= 2), (i_lo[r], i_hi[r], p_lims), t_ice, shafts, consts, erad, given,
+                          (p_best, ts_best, te_best))
         for j in range(n_ice + 1):
             jj = min(j, n_ice - 1)
             good = j < n_ice and math.isfinite(p_best[j])
@@ -141,23 +142,27 @@ def envelope(out, rows, m, aux_w, f_ice, lattice, shafts, consts, erad, isg, giv
 
 
 @_jit
-def _close_erad(r, t_crank, n, shafts, consts, fixed, erad, row, t_e, good, p_e):
-    """The ERAD closing the demand at row ``r``'s first ``n`` crank torques, and its power (+inf where it cannot)."""
-    w_e, e_lo, e_hi, pj_e, tau_c, p_req, braking, slip, w_gb, pj_gb = shafts
-    gb_eff, spin_nm, red_eff, tol_w = consts[1], consts[2], consts[3], consts[4]
-    _close_row(t_crank, n, w_e[r], e_lo[r], e_hi[r], pj_e[r], tau_c[r], p_req[r], braking[r], slip[r], w_gb[r],
-               pj_gb[r], gb_eff, spin_nm, red_eff, tol_w, fixed, t_e, good)
+def _close_erad(at, t_crank, n, fixed, shafts, consts, erad, out):
+    """The ERAD closing the demand at ``at`` = (r, interval)'s first ``n`` crank torques, and its power (+inf
+    where it cannot), into ``out`` = (t_e, good, p_e)."""
+    r, row = at
+    t_e, good, p_e = out
+    _close_row(t_crank, n, shafts, r, (consts[1], consts[2], consts[3], consts[4]), fixed, t_e, good)
     _curve_row(erad[0], erad[1], erad[2], row, t_e, good, n, p_e)
 
 
 @_jit
-def _limit_points(r, row, lo, hi, p_lims, t_ice, shafts, consts, few_rows, erad, given, p_best, ts_best, te_best):
-    """The ISG at its limits ``lo``, ``hi`` (power ``p_lims``) for every engine torque, taken where the battery
-    power is lower.
+def _limit_points(at, isg_limits, t_ice, shafts, consts, erad, given, best):
+    """The ISG at its limits ``isg_limits`` = (lo, hi, their powers) for every engine torque, taken where the
+    battery power is lower than ``best`` = (p_best, ts_best, te_best), updated; ``at`` = (r, interval, whether
+    there are at most two rows).
 
     As numpy: crank torque ``t_ice + ratio t_lim``, the ERAD closing the demand and its power plus the ISG's,
     +inf below ``p_elec_min_w``; ``p < p_best`` replaces the pick (the lower limit first).
     """
+    r, row, few_rows = at
+    lo, hi, p_lims = isg_limits
+    p_best, ts_best, te_best = best
     ratio, p_elec_min_w = consts[0], consts[6]
     use_given, lim_p_in, lim_t_in = given[0], given[3], given[4]
     n_ice = t_ice.size
@@ -172,7 +177,7 @@ def _limit_points(r, row, lo, hi, p_lims, t_ice, shafts, consts, few_rows, erad,
             rt = ratio * t_lim
             for j in range(n_ice):
                 tc[j] = t_ice[j] + rt
-            _close_erad(r, tc, n_ice, shafts, consts, fixed, erad, row, t_e, good, p_e)
+            _close_erad((r, row), tc, n_ice, fixed, shafts, consts, erad, (t_e, good, p_e))
         for j in range(n_ice):
             pe = p_e[j] + p_lims[s]
             if pe < p_elec_min_w:
@@ -184,9 +189,10 @@ def _limit_points(r, row, lo, hi, p_lims, t_ice, shafts, consts, few_rows, erad,
 
 
 @_jit
-def in_gear(out, rows, m, aux_w, f_ice, front, consts, isg, rear_e):
+def in_gear(out, target, front, consts, isg, rear_e):
     """Scenario 2 of every interval ``rows`` (R,) of mode ``m`` (or 4 with the ERAD set by logic), written into
-    the table's arrays ``out`` = (p_batt, t_ice, t_isg, t_erad, feasible), (N, M, n_ice + 1).
+    the table's arrays ``out`` = (p_batt, t_ice, t_isg, t_erad, feasible), (N, M, n_ice + 1); ``target`` =
+    (rows, m, aux_w, f_ice) as :func:`envelope`'s.
 
     ``split._engine_in_gear_candidates``'s (rows, candidates) part, per candidate as numpy: engine torques
     ``t_drag + (t_max - t_drag) f_ice`` and the engine alone ``t_alone``; the ISG torque meeting the front
@@ -205,6 +211,7 @@ def in_gear(out, rows, m, aux_w, f_ice, front, consts, isg, rear_e):
     ``isg`` = (has_isg, is_map, x, y, z, w_isg).
     """
     pb, ti, ts, te, ok = out
+    rows, m, aux_w, f_ice = target
     t_drag, t_max, i_lo, i_hi, t_req, t_zero, t_alone, pfr, p_rel, tau_c, w_gb, pj_gb, brk, slip, surplus = front
     ratio, gb_eff, spin_nm, tol_w = consts
     has_isg, is_map, ix, iy, iz, w_isg = isg
@@ -215,7 +222,7 @@ def in_gear(out, rows, m, aux_w, f_ice, front, consts, isg, rear_e):
         row = rows[r]
         lo, hi, tc, wg, pf_r = i_lo[r], i_hi[r], tau_c[r], w_gb[r], pfr[r]
         spin = spin_nm * wg
-        cell, frac = _map_row(ix, w_isg[r]) if is_map else (0, 0.0)
+        cell, frac = map_row(ix, w_isg[r]) if is_map else (0, 0.0)
         for k in range(n_ice + 1):
             t_ice = t_drag[r] + (t_max[r] - t_drag[r]) * f_ice[k] if k < n_ice else t_alone[r]
             t_isg = 0.0
@@ -236,7 +243,7 @@ def in_gear(out, rows, m, aux_w, f_ice, front, consts, isg, rear_e):
                 good = good and abs(pfw - pf_r) <= power_tolerance_w(pf_r)
             p = 0.0
             if is_map:
-                p = _map_at(iy, iz, cell, frac, _clip_fixed(t_isg, lo, hi) if fixed else _clip(t_isg, lo, hi))
+                p = map_at_row(iy, iz, cell, frac, _clip_fixed(t_isg, lo, hi) if fixed else _clip(t_isg, lo, hi))
             if use_e:
                 good = good and ok_e[r]
                 p = p + p_e[r]

@@ -7,12 +7,11 @@ outside a map's axes is the caller's responsibility to mark infeasible
 
 from __future__ import annotations
 
-from bisect import bisect_right
 from dataclasses import dataclass
 
 import numpy as np
 
-from emsbench.kernels import bilinear
+from emsbench.lookup import map_at, map_points
 
 
 def _check_axis(axis: np.ndarray, what: str) -> np.ndarray:
@@ -75,27 +74,17 @@ class Map2D:
         object.__setattr__(self, "x", x)
         object.__setattr__(self, "y", y)
         object.__setattr__(self, "z", z)
-        object.__setattr__(self, "_lists", (x.tolist(), y.tolist(), z.tolist()))
 
     def __call__(self, x, y):
         xb, yb = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
-        out = bilinear(self.x, self.y, self.z, xb.ravel(), yb.ravel())
+        out = map_points(self.x, self.y, self.z, xb.ravel(), yb.ravel())
         return out.reshape(xb.shape) if xb.ndim else out[0]
 
     def at(self, x: float, y: float) -> float:
-        """The value at one point, in plain floats: :meth:`__call__`'s formula and order, bit for bit.
+        """The value at one point as a float: the compiled look-up of :meth:`__call__`
+        (:func:`emsbench.lookup.map_at`), called on floats.
 
         For controllers that evaluate one point at a time, where numpy's
         per-call overhead would dominate.
         """
-        xs, ys, z = self._lists
-        x = min(max(x, xs[0]), xs[-1])
-        y = min(max(y, ys[0]), ys[-1])
-        i = min(max(bisect_right(xs, x) - 1, 0), len(xs) - 2)
-        j = min(max(bisect_right(ys, y) - 1, 0), len(ys) - 2)
-        u = (x - xs[i]) / (xs[i + 1] - xs[i])
-        w = (y - ys[j]) / (ys[j + 1] - ys[j])
-        z0, z1 = z[i], z[i + 1]
-        a = z0[j] + u * (z1[j] - z0[j])
-        b = z0[j + 1] + u * (z1[j + 1] - z0[j + 1])
-        return a + w * (b - a)
+        return map_at(self.x, self.y, self.z, x, y)

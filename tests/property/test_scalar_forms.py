@@ -74,14 +74,16 @@ def test_a_maps_value_at_one_point_equals_its_vectorised_call(label, table, fx, 
 @pytest.mark.parametrize("name", VEHICLES)
 @settings(max_examples=100, deadline=None)
 @given(soc=st.one_of(st.floats(-0.2, 1.2, **finite), st.just(float("nan"))), on_axis=st.integers(-1, 40))
-def test_the_forward_loops_battery_is_the_scalar_battery(name, soc, on_axis):
-    """forward_kernels' compiled battery state gives ScalarBattery's floats, also on the table points, outside
-    the axis and at NaN (both take the power limits from emsbench.rules)."""
-    from emsbench.optimal import forward_kernels as fk
-    sb = ScalarBattery(vehicle(name).battery)
-    xs, ys, slopes, lens, shared, _ = sb.curve_arrays()
-    if 0 <= on_axis < lens[0]:
-        soc = float(xs[0, on_axis])
-    want = sb.state(soc)
-    got = fk._state(xs, ys, slopes, lens, shared, soc)
+def test_the_compiled_battery_state_is_np_interp(name, soc, on_axis):
+    """The compiled battery state (emsbench.rules.battery_state, which ScalarBattery and the forward loop call)
+    is np.interp of the three curves, also on the table points, outside the axis and at NaN."""
+    from emsbench import rules
+    bat = vehicle(name).battery
+    m = rules.battery_model(bat)
+    if 0 <= on_axis < m.lens[0]:
+        soc = float(m.xs[0, on_axis])
+    want = (bat.ocv_v(soc), bat.r_discharge_ohm(soc), bat.r_charge_ohm(soc))
+    got = rules.battery_state(m.xs, m.ys, m.slopes, m.lens, m.shared_axis, soc)
+    at = rules.battery_at(m, soc)
+    assert all(_same(a, b) for a, b in zip(at[:3], want))
     assert all(_same(a, b) for a, b in zip(got, want))

@@ -65,8 +65,9 @@ def test_close_demand_is_the_numpy_closing(data):
     sl = np.array(data.draw(st.lists(st.booleans(), min_size=n_rows, max_size=n_rows)))
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         want = _close_numpy(gearbox, rear, t_crank, w, lo, hi, pje, tc, pr, brk, sl, w_gb, pj_gb, 1e-3)
-    got = split_kernels.close_demand(t_crank, w, lo, hi, pje, tc, pr, brk, sl, w_gb, pj_gb, gearbox.efficiency,
-                                     gearbox.spin_loss_nm, rear.reduction_efficiency, 1e-3)
+    got = split_kernels.close_demand(t_crank, split_kernels.Shafts(w, lo, hi, pje, tc, pr, brk, sl, w_gb, pj_gb),
+                                     split_kernels.Losses(gearbox.efficiency, gearbox.spin_loss_nm,
+                                                          rear.reduction_efficiency, 1e-3))
     assert _same(got[0], want[0])
     assert np.array_equal(got[1], want[1])
 
@@ -188,9 +189,10 @@ class _Step:
     def __call__(self, i, prev, modes_try, with_transition_fuel, lam, soc, u, r_d, r_c, lo, hi):
         t = self.table
         return split_kernels.ecms_step(
-            t.p_batt_w[i], t.feasible[i], t.p_fuel_w[i], modes_try, self.kind[prev], self.fuel_tr_j[i, prev],
-            with_transition_fuel, lam, soc, u, r_d, r_c, lo, hi, self.start_w, self.e_start_i[i], self.e_stop_i[i],
-            self.t_sync_i[i], self.dt, self.q_as, self.ce, self.soc_min, self.soc_max)
+            (t.p_batt_w[i], t.feasible[i], t.p_fuel_w[i]), modes_try, (self.kind[prev], self.fuel_tr_j[i, prev]),
+            with_transition_fuel, (lam, soc, u, r_d, r_c, lo, hi),
+            (self.start_w, self.e_start_i[i], self.e_stop_i[i], self.t_sync_i[i], self.dt),
+            (self.q_as, self.ce, self.soc_min, self.soc_max))
 
 
 @pytest.fixture(scope="module")
@@ -264,9 +266,9 @@ def test_extended_stage_is_the_numpy_stage(spa_t8, data):
     with np.errstate(invalid="ignore"):  # inf * 0 where a synchronisation time is 0, as in the numpy code
         want = _extended_stage_numpy(bat, adm, p_batt, p_fuel, extra_w, sync_w, tsync, s_end, dt, lam, q_as)
     got = (np.empty((8, m), dtype=np.int64), np.empty((8, m)), np.empty((8, m)))
-    split_kernels.extended_stage(adm, p_batt, p_fuel, extra_w, sync_w, tsync, bool(np.any(tsync > 0)),
-                                 bat.ocv_v(s_end), bat.r_discharge_ohm(s_end), bat.r_charge_ohm(s_end),
-                                 float(bat.coulombic_efficiency), dt, lam, q_as, *got)
+    split_kernels.extended_stage((adm, p_batt, p_fuel), (extra_w, sync_w, tsync, bool(np.any(tsync > 0))),
+                                 (bat.ocv_v(s_end), bat.r_discharge_ohm(s_end), bat.r_charge_ohm(s_end)),
+                                 (float(bat.coulombic_efficiency), dt, lam, q_as), got)
     assert np.array_equal(got[0], want[0])
     assert _same(got[1], want[1]) and _same(got[2], want[2])
 
