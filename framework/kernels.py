@@ -1,8 +1,7 @@
 """Compiled kernels of the optimisers' loops and of the map look-ups (numba).
 
-The DDP recursion over intervals (thesis eq. 5.5), the minimisation of the
-Hamiltonian over the split candidates (eq. 5.16) and the bilinear map
-look-up are loops whose numpy
+The DDP recursion over intervals (thesis eq. 5.5) and the minimisation of the
+Hamiltonian over the split candidates (eq. 5.16) are loops whose numpy
 form materialises large temporary arrays or calls numpy thousands of times
 per solve.  Each kernel
 here performs exactly the floating-point operations of the numpy expression
@@ -278,70 +277,6 @@ def compress_admissible(p_fuel_w, p_ech_w, admissible):
 
 
 @_jit
-def _axis_cell(axis, v):
-    """``clip(searchsorted(axis, v, side="right") - 1, 0, axis.size - 2)`` for a clipped query ``v``."""
-    n = axis.size
-    if math.isnan(v):
-        return n - 2
-    lo = 0
-    hi = n
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if axis[mid] <= v:
-            lo = mid + 1
-        else:
-            hi = mid
-    i = lo - 1
-    if i < 0:
-        return 0
-    if i > n - 2:
-        return n - 2
-    return i
-
-
-@_jit
-def _clip(v, lo, hi):
-    """``np.clip`` of a scalar (NaN stays NaN)."""
-    if v < lo:
-        return lo
-    if v > hi:
-        return hi
-    return v
-
-
-@_jit
-def bilinear(ax_x, ax_y, z, xq, yq):
-    """Bilinear look-up of :class:`emsbench.vehicle.maps.Map2D` at flat queries ``xq``, ``yq`` (clipped).
-
-    Same operations as ``Map2D.__call__``: ``u = (x - x0) / (x1 - x0)``, ``a = z00 + u (z10 - z00)``,
-    ``b = z01 + u (z11 - z01)``, ``a + w (b - a)``.
-    """
-    n = xq.size
-    out = np.empty(n)
-    x_lo, x_hi = ax_x[0], ax_x[ax_x.size - 1]
-    y_lo, y_hi = ax_y[0], ax_y[ax_y.size - 1]
-    for q in range(n):
-        x = _clip(xq[q], x_lo, x_hi)
-        y = _clip(yq[q], y_lo, y_hi)
-        i = _axis_cell(ax_x, x)
-        j = _axis_cell(ax_y, y)
-        x0 = ax_x[i]
-        x1 = ax_x[i + 1]
-        y0 = ax_y[j]
-        y1 = ax_y[j + 1]
-        u = (x - x0) / (x1 - x0)
-        w = (y - y0) / (y1 - y0)
-        z00 = z[i, j]
-        z10 = z[i + 1, j]
-        z01 = z[i, j + 1]
-        z11 = z[i + 1, j + 1]
-        a = z00 + u * (z10 - z00)
-        b = z01 + u * (z11 - z01)
-        out[q] = a + w * (b - a)
-    return out
-
-
-@_jit
 def grid_cell(pos, n_points):
     """The grid cell ``j`` and the fraction ``f`` of a query at grid position ``pos = (x - s0) / h`` in
     :func:`value_interp`: ``pos`` 0 where not >= 0, ``j = min(int(pos), n - 2)``,
@@ -355,10 +290,13 @@ def grid_cell(pos, n_points):
 
 
 @_jit
-def cell_value(lo, hi, f, j, xq, bc, vbc, s0, h):
+def cell_value(lo, hi, f, j, xq, boundary, axis):
     """The rest of :func:`value_interp` from the cell's values ``lo``, ``hi`` and the column's
-    boundary (``bc``, ``vbc``): ``(hi - lo) f + lo``, and where that is not below +inf the boundary rule (from
-    the grid point, from the boundary point, or +inf).  Scalar arguments only: a call costs nothing."""
+    ``boundary`` = (``bc``, ``vbc``) on the grid ``axis`` = (``s0``, ``h``): ``(hi - lo) f + lo``, and where that
+    is not below +inf the boundary rule (from the grid point, from the boundary point, or +inf).  Scalar
+    arguments only: a call costs nothing."""
+    bc, vbc = boundary
+    s0, h = axis
     o = hi - lo
     o *= f
     o += lo
@@ -394,7 +332,7 @@ def value_interp(values, b, vb, x, cols, s0, h, n_points):
         xq = x[q]
         c = cols[q]
         j, f = grid_cell((xq - s0) / h, n_points)
-        out[q] = cell_value(values[j, c], values[j + 1, c], f, j, xq, b[c], vb[c], s0, h)
+        out[q] = cell_value(values[j, c], values[j + 1, c], f, j, xq, (b[c], vb[c]), (s0, h))
     return out
 
 

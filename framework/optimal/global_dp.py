@@ -64,6 +64,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from emsbench import rules
 from emsbench.errors import InfeasibleError, InputError
 from emsbench.kernels import nan_to_num, value_interp
 from emsbench.limits import memory_limit_bytes
@@ -272,13 +273,13 @@ class _GlobalDP:
         self.keep = pareto_mask(self.p_batt_all, fuel_gps, self.feasible, np.full(self.n, float(np.max(lo_w))))
         self.fuel_g_all = fuel_gps * self.dt
         self.rows = np.arange(self.m)
-        # the battery for the compiled inversions at any SoC: its curves and limits
-        self.curves = tuple(np.ascontiguousarray(a, dtype=float) for c in (bat.ocv_v, bat.r_discharge_ohm,
-                                                                          bat.r_charge_ohm) for a in (c.x, c.y))
-        self.limits = tuple(float(v) for v in (bat.discharge_current_max_a, bat.voltage_min_v,
-                                               bat.charge_current_max_a, bat.voltage_max_v,
-                                               bat.discharge_power_max_w, bat.charge_power_max_w))
         self.e_ice_dt = float(self.e_ice_j / self.dt)
+        # the compiled stage's battery (its model for the inversions at any SoC, its state on the grid) and grid
+        u, r_d, r_c = self.grid_at_flat[:3]
+        self.batt = kern.GridBattery(rules.battery_model(bat), u, r_d, r_c, lo_w, hi_w, self.hi_start_w, self.lo_max,
+                                     self.hi_start_min, self.e_ice_dt)
+        self.dp_grid = kern.DpGrid(self.grid, float(self.soc_min), float(self.step), soc_points, float(self.soc_min),
+                                   float(self.soc_max), self._EPS, float(self.dt))
 
     # ------------------------------------------------------------ backward pass
     def backward(self, progress):
@@ -292,8 +293,8 @@ class _GlobalDP:
         for i in range(n - 1, -1, -1):
             st = self._stage(i, values[i + 1], bnd[i + 1], bnd_v[i + 1])
             # V[s, prev] = min over mode of transition fuel + G_kind(prev, mode)[s, mode], and the boundary
-            kern.combine_modes(st.g_kind, st.kind_b, st.kind_vb, self.kind, self.fuel_tr_g[i], float(self.soc_min),
-                               self._EPS, values[i], bnd[i], bnd_v[i])
+            kern.combine_modes((st.g_kind, st.kind_b, st.kind_vb), self.kind, self.fuel_tr_g[i],
+                               (float(self.soc_min), self._EPS), (values[i], bnd[i], bnd_v[i]))
             if progress is not None:
                 progress(n - i, n)
         return values, bnd, bnd_v
@@ -304,8 +305,8 @@ class _GlobalDP:
         mi, ki = np.nonzero(self.keep[i])  # candidates sorted by mode
         pb = self.p_batt_all[i, mi, ki]
         fuel = self.fuel_g_all[i, mi, ki]
-        g0, b0, vb0, kstar, cb, seg_start, seg_end = self._without_transition(
-            mi, pb, fuel, v_next, b_next, vb_next)
+        cands, nxt = kern.Candidates(mi, pb, fuel), kern.NextValue(v_next, b_next, vb_next)
+        g0, b0, vb0, kstar, cb, seg_start, seg_end = self._without_transition(cands, nxt)
         low = b0 < self.soc_min + self._EPS  # not binding: the grid's lowest point is feasible
         b0 = np.where(low, self.soc_min, b0)
         vb0 = np.where(low, g0[0], vb0)
@@ -321,16 +322,13 @@ class _GlobalDP:
             cols = self.rows[(self.kind == kd).any(axis=0) & feasible_modes]
             if not cols.size:
                 continue
-            self._with_transition(st, i, int(kd), cols, pb, fuel, kstar, cb, seg_start, seg_end,
-                                  v_next, b_next, vb_next)
+            self._with_transition(st, i, int(kd), cols, cands, nxt, kstar, cb, seg_start, seg_end)
         return st
 
-    def _without_transition(self, mi, pb, fuel, v_next, b_next, vb_next):
+    def _without_transition(self, cands, nxt):
         """G0[s, mode] over all kept candidates, its arg-min, each mode's most-charging candidate at the
         boundary, and the candidate segment of each mode."""
-        soc_points, m, grid, step, eps = self.soc_points, self.m, self.grid, self.step, self._EPS
-        bat, dt, q_as = self.bat, self.dt, self.q_as
-        u, r_d, r_c, lo_w, _ = self.grid_at_flat
+        soc_points, m, mi = self.soc_points, self.m, cands.mi
         g0 = np.full((soc_points, m), _INF)
         b0 = np.full(m, _INF)
         vb0 = np.full(m, _INF)
@@ -342,21 +340,15 @@ class _GlobalDP:
             return g0, b0, vb0, kstar, cb, seg_start, seg_end
         # eq. 4.30 at every grid SoC and candidate, the window and the battery limits: one compiled loop
         # that keeps the minimum per mode and its first candidate
-        kern.no_transition_values(grid, u, r_d, r_c, lo_w, self.hi_start_w, self.lo_max, self.hi_start_min, mi,
-                                  pb, fuel, v_next, b_next, vb_next, float(self.soc_min), float(step), soc_points,
-                                  float(self.soc_min), float(self.soc_max), eps, float(dt), float(q_as),
-                                  float(bat.coulombic_efficiency), g0, kstar)
+        kern.no_transition_values(cands, nxt, self.batt, self.dp_grid, (g0, kstar))
         starts = np.flatnonzero(np.r_[True, mi[1:] != mi[:-1]])
         seg_start[mi[starts]] = starts
         seg_end[mi[starts]] = np.r_[starts[1:], mi.size]
         # boundary: the start SoC from which each candidate lands on the next boundary, by mode the lowest
-        kern.no_transition_boundary(mi, pb, fuel, b_next, vb_next, self.curves, self.limits, self.e_ice_dt,
-                                    float(self.soc_max), eps, float(dt), float(q_as), float(bat.coulombic_efficiency),
-                                    b0, vb0, cb)
+        kern.no_transition_boundary(cands, nxt, self.batt, self.dp_grid, (b0, vb0, cb))
         return g0, b0, vb0, kstar, cb, seg_start, seg_end
 
-    def _with_transition(self, st: _Stage, i, kd, cols, pb, fuel, kstar, cb, seg_start, seg_end,
-                         v_next, b_next, vb_next) -> None:
+    def _with_transition(self, st: _Stage, i, kd, cols, cands, nxt, kstar, cb, seg_start, seg_end) -> None:
         """Fill `st` for transition kind `kd` in modes `cols`.
 
         G0's optimum and its neighbours along the mode's candidates are evaluated exactly at every
@@ -365,22 +357,16 @@ class _GlobalDP:
         transition's boundary keeps a feasible option.
         """
         soc_min, eps = self.soc_min, self._EPS
-        ex, sy, tsy = (float(q) for q in transition_battery(self.p, i, np.array(kd)))
+        trans = kern.TransitionBattery(*(float(q) for q in transition_battery(self.p, i, np.array(kd))))
         # boundary: the most-charging candidate of the next boundary, inverted with the transition
         kb, kvb = np.empty(cols.size), np.empty(cols.size)
-        kern.transition_boundary(cols, cb, pb, fuel, b_next, vb_next, ex, sy, tsy, self.curves, self.limits,
-                                 self.e_ice_dt, float(self.soc_max), eps, float(self.dt), float(self.q_as),
-                                 float(self.bat.coulombic_efficiency), kb, kvb)
+        kern.transition_boundary(cols, cb, cands, nxt, trans, self.batt, self.dp_grid, (kb, kvb))
         st.kind_b[kd, cols], st.kind_vb[kd, cols] = kb, kvb
         # G0's optimum and its neighbours at every grid SoC; where none of those reaches a feasible state
         # (next to the boundary, or where only the transition's own energy makes the mode feasible), every
         # candidate of the mode
-        u, r_d, r_c, lo_w, hi_w = self.grid_at_flat
-        gk = kern.transition_values(self.grid, u, r_d, r_c, lo_w, hi_w, self.hi_start_w, cols, kstar, seg_start,
-                                    seg_end, kb, self.offsets, self.exhaustive, pb, fuel, ex, sy,
-                                    tsy, v_next, b_next, vb_next, float(soc_min), float(self.step),
-                                    self.soc_points, float(soc_min), float(self.soc_max), eps, float(self.dt),
-                                    float(self.q_as), float(self.bat.coulombic_efficiency))
+        search = kern.TransitionSearch(cols, kstar, seg_start, seg_end, kb, self.offsets, self.exhaustive)
+        gk = kern.transition_values(search, cands, nxt, trans, self.batt, self.dp_grid)
         st.g_kind[kd][:, cols] = gk
         lowk = st.kind_b[kd, cols] < soc_min + eps
         st.kind_b[kd, cols] = np.where(lowk, soc_min, st.kind_b[kd, cols])

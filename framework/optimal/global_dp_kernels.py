@@ -17,59 +17,79 @@ docstrings name the numpy expression.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
 from emsbench.kernels import _jit, cell_value, grid_cell, np_minimum
-from emsbench.rules import (battery_power_limits, charge_drawn_as, current_denominator, discriminant,
+from emsbench.rules import (BatteryModel, battery_at, charge_drawn_as, current_denominator, discriminant,
                             interval_charge_as)
 
 _INF = np.inf
 
 
-@_jit
-def interp(x, xp, fp):
-    """``np.interp(x, xp, fp)`` of a scalar ``x`` (numpy's algorithm; ``xp`` strictly increasing, 2 points or more)."""
-    n = xp.size
-    if math.isnan(x):
-        return x
-    if x > xp[n - 1]:
-        return fp[n - 1]
-    if x < xp[0]:
-        return fp[0]
-    lo = 0
-    hi = n
-    while lo < hi:  # the last j with xp[j] <= x
-        mid = (lo + hi) >> 1
-        if x >= xp[mid]:
-            lo = mid + 1
-        else:
-            hi = mid
-    j = lo - 1
-    if j == n - 1 or xp[j] == x:
-        return fp[j]
-    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
-    res = slope * (x - xp[j]) + fp[j]
-    if math.isnan(res):  # numpy: if we get NaN in one direction, try the other
-        res = slope * (x - xp[j + 1]) + fp[j + 1]
-        if math.isnan(res) and fp[j] == fp[j + 1]:
-            res = fp[j]
-    return res
+class DpGrid(NamedTuple):
+    """The DP's SoC grid, its window and the interval's length."""
+
+    grid: np.ndarray  #: (S,) the grid SoC, ``s0 + h arange(S)``
+    s0: float  #: the grid's first point
+    h: float  #: its step
+    n_points: int  #: S
+    soc_min: float  #: the SoC window
+    soc_max: float
+    eps: float  #: the window's tolerance
+    dt_s: float  #: the interval's length
 
 
-@_jit
-def battery_at(x, curves, limits):
-    """OCV [V], resistances [Ohm] and power limits [W] at SoC ``x``: ``global_dp._battery_at``.
+class GridBattery(NamedTuple):
+    """The battery of the DP: its model and its state and power limits at every grid SoC."""
 
-    ``curves``: (SoC, value) of the OCV, the discharge and the charge resistance; ``limits``: the discharge
-    current, minimum voltage, charge current, maximum voltage, discharge and charge power limits; the
-    power limits by :func:`emsbench.rules.battery_power_limits`.
-    """
-    u = interp(x, curves[0], curves[1])
-    r_d = interp(x, curves[2], curves[3])
-    r_c = interp(x, curves[4], curves[5])
-    p_min, p_max = battery_power_limits(u, r_d, r_c, limits)
-    return u, r_d, r_c, p_min, p_max
+    model: BatteryModel  #: the battery's curves, limits, capacity and efficiency (:func:`~emsbench.rules.battery_model`)
+    u: np.ndarray  #: (S,) U_oc [V]
+    r_d: np.ndarray  #: (S,) R_dis [Ohm]
+    r_c: np.ndarray  #: (S,) R_chg [Ohm]
+    lo_w: np.ndarray  #: (S,) the least terminal power [W]
+    hi_w: np.ndarray  #: (S,) the greatest terminal power [W]
+    hi_start_w: np.ndarray  #: (S,) that less the engine start's power (room for an engine start)
+    lo_max: float  #: max(lo_w)
+    hi_start_min: float  #: min(hi_start_w)
+    e_ice_dt: float  #: the engine start's energy spread over the interval [W]
+
+
+class Candidates(NamedTuple):
+    """One interval's kept candidates, sorted by mode."""
+
+    mi: np.ndarray  #: the mode of each
+    pb: np.ndarray  #: its battery power [W]
+    fuel: np.ndarray  #: its fuel [g]
+
+
+class NextValue(NamedTuple):
+    """The cost-to-go of the next interval: on the grid (S, M) and at each mode's boundary (M,)."""
+
+    v_next: np.ndarray
+    b_next: np.ndarray  #: the boundary SoC
+    vb_next: np.ndarray  #: the value there
+
+
+class TransitionBattery(NamedTuple):
+    """The battery side of one transition kind (``powertrain.transition_battery``)."""
+
+    extra_w: float  #: the engine start's power spread over the interval
+    e_sync_j: float  #: the ERAD synchronisation's energy
+    t_sync_s: float  #: its time (0: none)
+
+
+class TransitionSearch(NamedTuple):
+    """Where :func:`transition_values` looks: the modes, G0's arg-min and each mode's candidate segment."""
+
+    cols: np.ndarray  #: the modes of the transition kind
+    kstar: np.ndarray  #: (S, M) G0's first arg-min candidate (-1: none)
+    seg_start: np.ndarray  #: (M,) each mode's candidates: mi[seg_start:seg_end]
+    seg_end: np.ndarray
+    kind_b: np.ndarray  #: (len(cols),) the transition's boundary SoC per column
+    offsets: np.ndarray  #: the neighbours of G0's candidate to evaluate
+    exhaustive: bool  #: every candidate everywhere
 
 
 _FLOAT_MAX = float(np.finfo(np.float64).max)
@@ -88,39 +108,47 @@ def finite_or(x, nan, posinf, neginf):
 
 
 @_jit
-def invert(s_end, p, extra_w, e_sync_j, t_sync_s, curves, limits, dt, q_as, coulombic_efficiency):
-    """Start SoC whose interval ends at ``s_end``: ``_GlobalDP._invert`` before, for one candidate.
+def invert(s_end, p, trans, bat, dt):
+    """Start SoC whose interval ends at ``s_end``: ``_GlobalDP._invert`` before, for one candidate of battery
+    power ``p`` with the transition ``trans`` (:class:`TransitionBattery`) and the battery ``bat``
+    (:class:`~emsbench.rules.BatteryModel`).
 
     Three fixed-point passes ``s = s_end + charge(s) / q_as`` with the charge of
     ``global_dp.interval_charge_as`` (NaN -> 0) at ``clip(s, 0, 1)`` (NaN and +inf -> 1), then NaN -> +inf.
     """
+    extra_w, e_sync_j, t_sync_s = trans
+    q_as, coulombic_efficiency = bat.capacity_as, bat.coulombic_efficiency
     s_st = s_end
     for _ in range(3):
         x = min(max(finite_or(s_st, 1.0, 1.0, -_FLOAT_MAX), 0.0), 1.0)
-        u, r_d, r_c, lo, hi = battery_at(x, curves, limits)
-        q = interval_charge_as(p + extra_w, e_sync_j, t_sync_s, dt, (u, r_d, r_c, lo, hi), coulombic_efficiency)
+        q = interval_charge_as(p + extra_w, e_sync_j, t_sync_s, dt, battery_at(bat, x), coulombic_efficiency)
         s_st = s_end + finite_or(q, 0.0, _FLOAT_MAX, -_FLOAT_MAX) / q_as
     return finite_or(s_st, _INF, _FLOAT_MAX, -_FLOAT_MAX)
 
 
 @_jit
-def admissible_at(s_st, p, curves, limits, e_ice_dt, soc_max, eps):
+def admissible_at(s_st, p, bat, e_ice_dt, grid):
     """``_GlobalDP._admissible_at`` before: the battery limits at ``clip(s_st, 0, 1)`` (NaN -> 0, +inf -> 1),
-    the engine-start room ``e_ice_dt`` [W] kept, and the window's top."""
+    the engine-start room ``e_ice_dt`` [W] kept, and the window's top (``grid``: the :class:`DpGrid`)."""
     x = min(max(finite_or(s_st, 0.0, 1.0, -_FLOAT_MAX), 0.0), 1.0)
-    _, _, _, lo, hi = battery_at(x, curves, limits)
-    return math.isfinite(s_st) and p >= lo and p <= hi - e_ice_dt and s_st <= soc_max + eps
+    _, _, _, lo, hi = battery_at(bat, x)
+    return math.isfinite(s_st) and p >= lo and p <= hi - e_ice_dt and s_st <= grid.soc_max + grid.eps
 
 
 @_jit
-def no_transition_boundary(mi, pb, fuel, b_next, vb_next, curves, limits, e_ice_dt, soc_max, eps, dt, q_as,
-                           coulombic_efficiency, b0, vb0, cb):
-    """Each mode's most-charging candidate at the next boundary: ``b0``, ``vb0``, ``cb`` (filled per mode).
+def no_transition_boundary(cands, nxt, batt, grid, out):
+    """Each mode's most-charging candidate at the next boundary: ``out`` = (b0, vb0, cb), filled per mode.
 
     The numpy form: ``s = invert(b_next[mode], pb)`` where ``admissible_at(s, pb)`` and ``b_next`` finite,
     else +inf; per mode the first candidate in ``np.lexsort((fuel, s, mode))``; ``b0 = s``, ``vb0 = fuel +
-    vb_next`` and ``cb`` its index where ``s`` is finite, else +inf and -1.
+    vb_next`` and ``cb`` its index where ``s`` is finite, else +inf and -1.  ``cands``: the
+    :class:`Candidates`; ``nxt``: the :class:`NextValue`; ``batt``: the :class:`GridBattery`.
     """
+    mi, pb, fuel = cands
+    _, b_next, vb_next = nxt
+    b0, vb0, cb = out
+    bat, e_ice_dt, dt = batt.model, batt.e_ice_dt, grid.dt_s
+    none = (0.0, 0.0, 0.0)
     best_c = -1
     best_s = _INF
     for c in range(mi.size + 1):
@@ -134,8 +162,8 @@ def no_transition_boundary(mi, pb, fuel, b_next, vb_next, curves, limits, e_ice_
         if c == mi.size:
             break
         bt = b_next[mi[c]]
-        s_st = invert(bt, pb[c], 0.0, 0.0, 0.0, curves, limits, dt, q_as, coulombic_efficiency)
-        ok = admissible_at(s_st, pb[c], curves, limits, e_ice_dt, soc_max, eps) and math.isfinite(bt)
+        s_st = invert(bt, pb[c], none, bat, dt)
+        ok = admissible_at(s_st, pb[c], bat, e_ice_dt, grid) and math.isfinite(bt)
         s_key = s_st if ok else _INF
         if best_c < 0 or s_key < best_s or (s_key == best_s and fuel[c] < fuel[best_c]):
             best_c = c
@@ -143,32 +171,35 @@ def no_transition_boundary(mi, pb, fuel, b_next, vb_next, curves, limits, e_ice_
 
 
 @_jit
-def transition_boundary(cols, cb, pb, fuel, b_next, vb_next, extra_w, e_sync_j, t_sync_s, curves, limits,
-                        e_ice_dt, soc_max, eps, dt, q_as, coulombic_efficiency, kind_b, kind_vb):
-    """One transition kind's boundary SoC and value per mode of ``cols`` (into ``kind_b``, ``kind_vb`` by column).
+def transition_boundary(cols, cb, cands, nxt, trans, batt, grid, out):
+    """One transition kind's boundary SoC and value per mode of ``cols`` (into ``out`` = (kind_b, kind_vb) by
+    column).
 
-    The no-transition boundary candidate ``cb`` of the mode inverted with the transition's battery power:
-    ``s = invert(b_next, pb[cb])`` where ``cb >= 0``, ``admissible_at(s)`` and ``b_next`` finite, then
-    ``fuel[cb] + vb_next``; +inf elsewhere.
+    The no-transition boundary candidate ``cb`` of the mode inverted with the transition's battery power
+    (``trans``, a :class:`TransitionBattery`): ``s = invert(b_next, pb[cb])`` where ``cb >= 0``,
+    ``admissible_at(s)`` and ``b_next`` finite, then ``fuel[cb] + vb_next``; +inf elsewhere.
     """
+    _, pb, fuel = cands
+    _, b_next, vb_next = nxt
+    kind_b, kind_vb = out
+    bat, e_ice_dt, dt = batt.model, batt.e_ice_dt, grid.dt_s
     for j in range(cols.size):
         col = cols[j]
         c = cb[col]
         ci = c if c >= 0 else 0
         b_end = b_next[col]
-        s_b = invert(b_end, pb[ci], extra_w, e_sync_j, t_sync_s, curves, limits, dt, q_as, coulombic_efficiency)
-        ok = (c >= 0 and admissible_at(s_b, pb[ci], curves, limits, e_ice_dt, soc_max, eps)
-              and math.isfinite(b_end))
+        s_b = invert(b_end, pb[ci], trans, bat, dt)
+        ok = (c >= 0 and admissible_at(s_b, pb[ci], bat, e_ice_dt, grid) and math.isfinite(b_end))
         kind_b[j] = s_b if ok else _INF
         kind_vb[j] = fuel[ci] + vb_next[col] if ok else _INF
 
 
 @_jit
-def no_transition_values(grid, u, r_d, r_c, lo_w, hi_start_w, lo_max, hi_start_min, mi, pb, fuel, v_next, b_next,
-                         vb_next, s0, h, n_points, soc_min, soc_max, eps, dt, q_as, coulombic_efficiency, g0, kstar):
-    """G0[s, mode] (``g0``, filled) and its first arg-min candidate (``kstar``, -1: none) over the kept candidates.
+def no_transition_values(cands, nxt, batt, grid, out):
+    """G0[s, mode] and its first arg-min candidate (-1: none) over the kept candidates, into ``out`` = (g0, kstar).
 
-    ``mi``, ``pb``, ``fuel``: each candidate's mode, battery power [W] and fuel [g], sorted by mode.  The
+    ``cands`` (:class:`Candidates`): each candidate's mode, battery power [W] and fuel [g], sorted by mode;
+    ``nxt``: the :class:`NextValue`; ``batt``: the :class:`GridBattery`; ``grid``: the :class:`DpGrid`.  The
     numpy form, per grid SoC ``s`` and candidate ``c``: ``den`` the denominator of eq. 4.30
     (:func:`emsbench.rules.current_denominator`, the resistance by the power's direction ``dis``), and the
     current ``2 pb / den`` with its factor taken out of the grid loop: ``s_next = grid - (2 dt / q_as) (dis ? 1 :
@@ -178,7 +209,17 @@ def no_transition_values(grid, u, r_d, r_c, lo_w, hi_start_w, lo_max, hi_start_m
     limits at the grid SoC for candidates beyond ``lo_max`` or ``hi_start_min``; then the minimum per mode
     and its first candidate among those below +inf.
     """
-    n_s = grid.size
+    mi, pb, fuel = cands
+    v_next, b_next, vb_next = nxt
+    g0, kstar = out
+    u, r_d, r_c, lo_w, hi_start_w = batt.u, batt.r_d, batt.r_c, batt.lo_w, batt.hi_start_w
+    lo_max, hi_start_min = batt.lo_max, batt.hi_start_min
+    q_as, coulombic_efficiency = batt.model.capacity_as, batt.model.coulombic_efficiency
+    s0, h, n_points, soc_min, soc_max, eps, dt = grid.s0, grid.h, grid.n_points, grid.soc_min, grid.soc_max, \
+        grid.eps, grid.dt_s
+    axis = (s0, h)
+    soc_grid = grid.grid
+    n_s = soc_grid.size
     n_c = pb.size
     k = 2.0 * dt / q_as
     dis = np.empty(n_c, dtype=np.bool_)
@@ -191,13 +232,13 @@ def no_transition_values(grid, u, r_d, r_c, lo_w, hi_start_w, lo_max, hi_start_m
         for s in (0, n_s - 1):
             rd, rc = r_d[s], r_c[s]  # both loaded, then chosen: the loop stays branch-free
             den = current_denominator(u[s], discriminant(pb[c], u[s], rd if dis[c] else rc))
-            dist = abs((grid[s] - np.true_divide(coef[c], den)) - grid[s])
+            dist = abs((soc_grid[s] - np.true_divide(coef[c], den)) - soc_grid[s])
             if dist > reach:  # nanmax with initial 0: a NaN never wins
                 reach = dist
     reach = 1.5 * reach + h  # h: the grid step
     edge = np.empty(n_s, dtype=np.bool_)
     for s in range(n_s):
-        edge[s] = grid[s] < soc_min + reach or grid[s] > soc_max - reach
+        edge[s] = soc_grid[s] < soc_min + reach or soc_grid[s] > soc_max - reach
     g0[:, :] = _INF
     kstar[:, :] = -1
     sn_s = np.empty(n_s)
@@ -210,7 +251,7 @@ def no_transition_values(grid, u, r_d, r_c, lo_w, hi_start_w, lo_max, hi_start_m
         for s in range(n_s):  # no branch: vectorised (np.true_divide: numpy's division, no ZeroDivisionError)
             rd, rc = r_d[s], r_c[s]  # both loaded, then chosen: the loop stays branch-free (vectorised)
             den = current_denominator(u[s], discriminant(p, u[s], rd if dis_c else rc))
-            sn = grid[s] - np.true_divide(cc, den)
+            sn = soc_grid[s] - np.true_divide(cc, den)
             sn_s[s] = sn
             pos_s[s] = np.true_divide(sn - s0, h)
         fc = fuel[c]
@@ -225,47 +266,59 @@ def no_transition_values(grid, u, r_d, r_c, lo_w, hi_start_w, lo_max, hi_start_m
             if edge[s] and not (sn >= soc_min - eps and sn <= soc_max + eps):
                 continue
             jj, f = grid_cell(pos_s[s], n_points)
-            val = cell_value(v_next[jj, col], v_next[jj + 1, col], f, jj, sn, bc, vbc, s0, h) + fc
+            val = cell_value(v_next[jj, col], v_next[jj + 1, col], f, jj, sn, (bc, vbc), axis) + fc
             if val < g0[s, col]:
                 g0[s, col] = val
                 kstar[s, col] = c
 
 
 @_jit
-def option_next_soc(n, p, soc, u, r_d, r_c, lo_w, hi_w, hi_start_w, extra_w, e_sync_j, t_sync_s, soc_min, soc_max,
-                    eps, dt, q_as, coulombic_efficiency, s0, h, sn, pos):
+def option_next_soc(n, p, at, trans, bat, grid, out):
     """Next SoC ``sn[k]`` (NaN: not an option) and its grid position ``pos[k]`` of candidates ``k < n`` with the
-    transition (battery quantities per candidate): ``_with_transition``'s ``option`` before its look-up.
+    transition ``trans`` (:class:`TransitionBattery`), into ``out`` = (sn, pos): ``_with_transition``'s
+    ``option`` before its look-up.
 
+    ``p`` the candidates' battery power [W], ``at`` = (soc, u, r_d, r_c, lo_w, hi_w, hi_start_w) the battery
+    quantities per candidate, ``bat`` the :class:`~emsbench.rules.BatteryModel`, ``grid`` the :class:`DpGrid`.
     ``soc - charge / q_as`` with the charge of :func:`interval_charge_as`, NaN unless the charge is finite, the
     power within the battery limits (engine-start room kept) and the next SoC in the window;
     ``pos = (sn - s0) / h``.  One loop per case of the synchronisation, without branches: vectorised.
     """
+    soc, u, r_d, r_c, lo_w, hi_w, hi_start_w = at
+    extra_w, e_sync_j, t_sync_s = trans
+    q_as, coulombic_efficiency = bat.capacity_as, bat.coulombic_efficiency
+    window = (grid.soc_min, grid.soc_max, grid.eps, grid.s0, grid.h)
+    dt = grid.dt_s
+    sn, pos = out
     if t_sync_s > 0:  # one loop per case of the synchronisation, without branches: vectorised
         for k in range(n):
             q = interval_charge_as(p[k] + extra_w, e_sync_j, t_sync_s, dt, (u[k], r_d[k], r_c[k], lo_w[k], hi_w[k]),
                                    coulombic_efficiency)
-            sn[k], pos[k] = _option(q, soc[k], p[k], lo_w[k], hi_start_w[k], soc_min, soc_max, eps, q_as, s0, h)
+            sn[k], pos[k] = _option(q, soc[k], p[k], (lo_w[k], hi_start_w[k]), window, q_as)
     else:
         for k in range(n):
             q = charge_drawn_as(p[k] + extra_w, u[k], r_d[k], r_c[k], dt, coulombic_efficiency)
-            sn[k], pos[k] = _option(q, soc[k], p[k], lo_w[k], hi_start_w[k], soc_min, soc_max, eps, q_as, s0, h)
+            sn[k], pos[k] = _option(q, soc[k], p[k], (lo_w[k], hi_start_w[k]), window, q_as)
 
 
 @_jit
-def _option(q, soc, p, lo_w, hi_start_w, soc_min, soc_max, eps, q_as, s0, h):
-    """Next SoC (NaN: not an option) and its grid position of one candidate with charge ``q`` [A s]."""
+def _option(q, soc, p, limits, window, q_as):
+    """Next SoC (NaN: not an option) and its grid position of one candidate with charge ``q`` [A s]; ``limits`` =
+    (lo_w, hi_start_w), ``window`` = (soc_min, soc_max, eps, s0, h)."""
+    lo_w, hi_start_w = limits
+    soc_min, soc_max, eps, s0, h = window
     s_nx = soc - np.true_divide(q, q_as)
     ok = math.isfinite(q) and p >= lo_w and p <= hi_start_w and s_nx >= soc_min - eps and s_nx <= soc_max + eps
     return (s_nx if ok else np.nan), np.true_divide(s_nx - s0, h)
 
 
 @_jit
-def transition_values(grid, u, r_d, r_c, lo_w, hi_w, hi_start_w, cols, kstar, seg_start, seg_end, kind_b,
-                      offsets, exhaustive, pb, fuel, extra_w, e_sync_j, t_sync_s, v_next, b_next, vb_next, s0, h,
-                      n_points, soc_min, soc_max, eps, dt, q_as, coulombic_efficiency):
+def transition_values(search, cands, nxt, trans, batt, grid):
     """G_kind[s, j] (S, len(cols)) of one transition kind: the best of G0's candidate and its neighbours.
 
+    ``search``: the :class:`TransitionSearch` (``cols``, ``kstar``, the modes' candidate segments, ``kind_b``,
+    ``offsets``, ``exhaustive``); ``cands``, ``nxt``, ``trans``, ``batt``, ``grid``: the :class:`Candidates`,
+    :class:`NextValue`, :class:`TransitionBattery`, :class:`GridBattery` and :class:`DpGrid`.
     At every grid SoC of mode ``cols[j]``: the minimum of the options (:func:`option_next_soc`, then
     ``V(next SoC) + fuel``) at ``kstar[s, col]`` and at ``clip(kstar + d, first, last)`` of the mode for
     ``d`` in ``offsets`` (none where ``kstar`` is -1; a candidate already evaluated for the row is not
@@ -273,7 +326,16 @@ def transition_values(grid, u, r_d, r_c, lo_w, hi_w, hi_start_w, cols, kstar, se
     ``kind_b[j] - h`` (``kind_b``: the transition's boundary SoC of the column), the minimum over every
     candidate of the mode.  The options of one offset are evaluated for all rows at once (vectorised).
     """
-    n_s = grid.size
+    cols, kstar, seg_start, seg_end, kind_b, offsets, exhaustive = search
+    _, pb, fuel = cands
+    v_next, b_next, vb_next = nxt
+    u, r_d, r_c, lo_w, hi_w, hi_start_w = batt.u, batt.r_d, batt.r_c, batt.lo_w, batt.hi_w, batt.hi_start_w
+    bat = batt.model
+    s0, h, n_points = grid.s0, grid.h, grid.n_points
+    axis = (s0, h)
+    soc_grid = grid.grid
+    at_grid = (soc_grid, u, r_d, r_c, lo_w, hi_w, hi_start_w)
+    n_s = soc_grid.size
     n_off = offsets.size
     out = np.empty((n_s, cols.size))
     cand = np.empty((n_off + 1, n_s), dtype=np.int64)
@@ -283,13 +345,14 @@ def transition_values(grid, u, r_d, r_c, lo_w, hi_w, hi_start_w, cols, kstar, se
     p = np.empty(n_s)
     sn = np.empty(max(n_s, k_max))
     pos = np.empty(max(n_s, k_max))
+    opt = (sn, pos)
     row = np.empty((8, k_max))  # the fallback's candidates: power and the row's battery quantities
+    at_row = (row[1], row[2], row[3], row[4], row[5], row[6], row[7])
     for j in range(cols.size):
         col = cols[j]
         first = seg_start[col]
         last = seg_end[col] - 1
-        bc = b_next[col]
-        vbc = vb_next[col]
+        bnd = (b_next[col], vb_next[col])
         for o in range(n_off + 1):
             for s in range(n_s):
                 ks = kstar[s, col]
@@ -299,14 +362,13 @@ def transition_values(grid, u, r_d, r_c, lo_w, hi_w, hi_start_w, cols, kstar, se
                         c = -1
                 cand[o, s] = c
                 p[s] = pb[c] if c >= 0 else 0.0
-            option_next_soc(n_s, p, grid, u, r_d, r_c, lo_w, hi_w, hi_start_w, extra_w, e_sync_j, t_sync_s,
-                            soc_min, soc_max, eps, dt, q_as, coulombic_efficiency, s0, h, sn, pos)
+            option_next_soc(n_s, p, at_grid, trans, bat, grid, opt)
             for s in range(n_s):
                 c = cand[o, s]
                 v = _INF
                 if c >= 0 and not math.isnan(sn[s]):
                     jj, f = grid_cell(pos[s], n_points)
-                    v = cell_value(v_next[jj, col], v_next[jj + 1, col], f, jj, sn[s], bc, vbc, s0, h) + fuel[c]
+                    v = cell_value(v_next[jj, col], v_next[jj + 1, col], f, jj, sn[s], bnd, axis) + fuel[c]
                 if o == 0:
                     out[s, j] = v
                 elif c >= 0:
@@ -316,24 +378,22 @@ def transition_values(grid, u, r_d, r_c, lo_w, hi_w, hi_start_w, cols, kstar, se
         n_k = last - first + 1
         for s in range(n_s):
             g = out[s, j]
-            if (exhaustive or not g < _INF) and n_k > 0 and grid[s] >= above:
+            if (exhaustive or not g < _INF) and n_k > 0 and soc_grid[s] >= above:
                 for k in range(n_k):
                     row[0, k] = pb[first + k]
-                    row[1, k] = grid[s]
+                    row[1, k] = soc_grid[s]
                     row[2, k] = u[s]
                     row[3, k] = r_d[s]
                     row[4, k] = r_c[s]
                     row[5, k] = lo_w[s]
                     row[6, k] = hi_w[s]
                     row[7, k] = hi_start_w[s]
-                option_next_soc(n_k, row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7], extra_w,
-                                e_sync_j, t_sync_s, soc_min, soc_max, eps, dt, q_as, coulombic_efficiency, s0, h,
-                                sn, pos)
+                option_next_soc(n_k, row[0], at_row, trans, bat, grid, opt)
                 for k in range(n_k):
                     if not math.isnan(sn[k]):
                         jj, f = grid_cell(pos[k], n_points)
-                        g = np_minimum(g, cell_value(v_next[jj, col], v_next[jj + 1, col], f, jj, sn[k], bc, vbc,
-                                                     s0, h) + fuel[first + k])
+                        g = np_minimum(g, cell_value(v_next[jj, col], v_next[jj + 1, col], f, jj, sn[k], bnd,
+                                                     axis) + fuel[first + k])
                 out[s, j] = g
     return out
 
@@ -351,14 +411,18 @@ def better_boundary(b_new, v_new, b_best, v_best):
 
 
 @_jit
-def combine_modes(g_kind, kind_b, kind_vb, kind, fuel_tr_g, soc_min, eps, values, bnd, bnd_v):
-    """The cost-to-go of one interval per previous mode from its values per transition kind (filled in place).
+def combine_modes(stage, kind, fuel_tr_g, window, out):
+    """The cost-to-go of one interval per previous mode from its values per transition kind, into ``out`` =
+    (values, bnd, bnd_v); ``stage`` = (g_kind, kind_b, kind_vb), ``window`` = (soc_min, eps).
 
     The numpy form: ``values[s, prev] = min over mode of g_kind[kind[prev, mode], s, mode] +
     fuel_tr_g[prev, mode]`` (a NaN wins); the boundary per previous mode is the lexicographic first (SoC,
     then value, then mode) of ``kind_b[kind, mode]`` with value ``kind_vb[kind, mode] + fuel_tr_g`` (+inf
     where the SoC is not finite), set to (``soc_min``, ``values[0, prev]``) where below ``soc_min + eps``.
     """
+    g_kind, kind_b, kind_vb = stage
+    soc_min, eps = window
+    values, bnd, bnd_v = out
     n_s = g_kind.shape[1]
     m = kind.shape[0]
     best = np.empty(n_s)

@@ -11,7 +11,7 @@ import oracles as oracle
 import numpy as np
 import pytest
 
-from emsbench import kernels, rules
+from emsbench import kernels, lookup, rules
 from emsbench.optimal import global_dp as gdp
 from emsbench.optimal import global_dp_kernels as kern
 from emsbench.registry import resolve_vehicle
@@ -37,7 +37,8 @@ def test_interp_is_numpys():
         fp_inf[n // 2] = np.inf  # an infinite slope: numpy's NaN fallbacks
         x = np.concatenate((rng.uniform(xp[0] - 1, xp[-1] + 1, 300), xp, _SPECIAL, np.nextafter(xp, np.inf)))
         for f in (fp, fp_inf):
-            got = np.array([kern.interp(v, xp, f) for v in x])
+            slopes = lookup.curve_slopes(xp, f)
+            got = np.array([lookup.curve_at(xp, f, slopes, n, v) for v in x])
             assert _same(got, np.interp(x, xp, f)), (n, f)
 
 
@@ -61,7 +62,7 @@ def test_cost_to_go_is_value_interp():
     for q in range(x.size):
         j, f = kern.grid_cell((x[q] - s0) / h, n)
         c = cols[q]
-        got[q] = kern.cell_value(values[j, c], values[j + 1, c], f, j, x[q], b[c], vb[c], s0, h)
+        got[q] = kern.cell_value(values[j, c], values[j + 1, c], f, j, x[q], (b[c], vb[c]), (s0, h))
     assert _same(got, want)
 
 
@@ -104,12 +105,8 @@ def test_interval_charge_is_the_numpy_model(battery):
 def test_battery_at_is_the_numpy_battery(battery):
     x = np.concatenate((np.linspace(0.0, 1.0, 1001), battery.ocv_v.x, [0.0, 1.0, -0.0]))
     want = gdp._battery_at(battery, x)
-    curves = tuple(np.ascontiguousarray(a, dtype=float) for c in (battery.ocv_v, battery.r_discharge_ohm,
-                                                                  battery.r_charge_ohm) for a in (c.x, c.y))
-    limits = tuple(float(v) for v in (battery.discharge_current_max_a, battery.voltage_min_v,
-                                      battery.charge_current_max_a, battery.voltage_max_v,
-                                      battery.discharge_power_max_w, battery.charge_power_max_w))
-    got = np.array([kern.battery_at(v, curves, limits) for v in x]).T
+    model = rules.battery_model(battery)
+    got = np.array([rules.battery_at(model, v) for v in x]).T
     for k in range(5):
         assert _same(got[k], want[k]), k
 
@@ -141,6 +138,6 @@ def test_combine_modes_is_the_numpy_minimum():
         fuel_tr = rng.choice([0.0, 0.0, 0.25, 1.0], size=(m, m))
         want = _combine_numpy(g_kind, kind_b, kind_vb, kind, fuel_tr, 0.2, 1e-12)
         values, bnd, bnd_v = np.empty((n_s, m)), np.empty(m), np.empty(m)
-        kern.combine_modes(g_kind, kind_b, kind_vb, kind, fuel_tr, 0.2, 1e-12, values, bnd, bnd_v)
+        kern.combine_modes((g_kind, kind_b, kind_vb), kind, fuel_tr, (0.2, 1e-12), (values, bnd, bnd_v))
         for a, b in zip((values, bnd, bnd_v), want):
             assert _same(a, b), trial
