@@ -132,23 +132,26 @@ def operating_point(problem: Problem, idx, mode, t_ice, t_isg, t_erad, fuel: boo
     p_j_erad = np.where(erad_on, p.p_inertia_erad_w[idx], 0.0)
 
     t_min, t_max = comp.engine_torque_limits_nm(eng, w_crank)
-    flag(ice_on & (t_ice > t_max + 1e-6), "engine torque above full load", t_ice, t_max)
-    flag(ice_on & (t_ice < t_min - 1e-6), "engine torque below drag torque", t_ice, t_min)
+    above, below = rules.torque_outside_array(t_ice, t_min, t_max)
+    flag(ice_on & above, "engine torque above full load", t_ice, t_max)
+    flag(ice_on & below, "engine torque below drag torque", t_ice, t_min)
     fuel_rate = (np.where(ice_on, comp.engine_fuel_rate_gps(eng, w_crank, t_ice), 0.0) if fuel
                  else np.full(mode.shape, np.nan))
     p_ice = t_ice * w_crank
     if veh.isg is not None:
         lo, hi = comp.machine_torque_limits_nm(veh.isg, w_isg)
-        flag(isg_on & (t_isg > hi + 1e-6), "ISG torque above its limit", t_isg, hi)
-        flag(isg_on & (t_isg < lo - 1e-6), "ISG torque below its limit", t_isg, lo)
+        above, below = rules.torque_outside_array(t_isg, lo, hi)
+        flag(isg_on & above, "ISG torque above its limit", t_isg, hi)
+        flag(isg_on & below, "ISG torque below its limit", t_isg, lo)
         p_isg_el = np.where(isg_on, comp.machine_electrical_power_w(veh.isg, w_isg, t_isg), 0.0)
     else:
         p_isg_el = np.zeros(mode.shape)
     p_isg = t_isg * w_isg
     if veh.rear is not None:
         lo, hi = comp.machine_torque_limits_nm(veh.rear.machine, w_erad)
-        flag(erad_on & (t_erad > hi + 1e-6), "ERAD torque above its limit", t_erad, hi)
-        flag(erad_on & (t_erad < lo - 1e-6), "ERAD torque below its limit", t_erad, lo)
+        above, below = rules.torque_outside_array(t_erad, lo, hi)
+        flag(erad_on & above, "ERAD torque above its limit", t_erad, hi)
+        flag(erad_on & below, "ERAD torque below its limit", t_erad, lo)
         p_erad_el = np.where(erad_on, comp.machine_electrical_power_w(veh.rear.machine, w_erad, t_erad), 0.0)
         p_erad = t_erad * w_erad
         p_rear = np.where(erad_on, comp.reduction_output_power_w(veh.rear, p_erad - p_j_erad), 0.0)
@@ -161,10 +164,9 @@ def operating_point(problem: Problem, idx, mode, t_ice, t_isg, t_erad, fuel: boo
     t_clutch = t_ice + veh.isg_ratio * t_isg - tau_crank
     in_gear = isg_on & (gear > 0)  # the crank side (or a P2 machine alone) drives the gearbox input
     neutral_on = ice_on & (gear == 0)
-    flag(neutral_on & (np.abs(t_clutch) > 1e-6), "net crank torque in neutral (nothing takes it)",
-         t_clutch, 0)
-    flag(slip & (t_clutch < -1e-6), "negative crank torque through a slipping launch element",
-         t_clutch, 0)
+    in_neutral, slip_back = rules.clutch_violations_array(t_clutch, neutral_on, slip)
+    flag(in_neutral, "net crank torque in neutral (nothing takes it)", t_clutch, 0)
+    flag(slip_back, "negative crank torque through a slipping launch element", t_clutch, 0)
     p_gbin = np.where(in_gear, t_clutch * w_gbin - p_j_gbin, 0.0)  # into the gear mesh
     p_slip = np.where(slip, t_clutch * (w_crank - w_gbin), 0.0)
     p_front = np.where(in_gear, comp.gearbox_output_power_w(veh.gearbox, p_gbin, w_gbin), 0.0)
@@ -172,14 +174,12 @@ def operating_point(problem: Problem, idx, mode, t_ice, t_isg, t_erad, fuel: boo
     p_shaft_inertia = np.where(isg_on, p_j_crank, 0.0) + np.where(in_gear, p_j_gbin, 0.0) + p_j_erad
 
     p_brake = p_req - p_front - p_rear
-    tol = abs_tolerance_w(p_req)
     # the brakes take nothing of a positive demand, except what the decelerating shafts push to the
     # wheels beyond it (a launch element that slips passes no negative torque)
-    release = np.maximum(-p_shaft_inertia, 0.0)
-    flag((p_req >= 0) & ((p_brake > tol) | (p_brake < -release - tol)), "wheel demand not met",
-         p_front + p_rear, p_req)
-    flag((p_req < 0) & (p_brake > tol), "actuators brake more than demanded", p_front + p_rear, p_req)
-    flag((p_req < 0) & (p_brake < p_req - tol), "actuators propel while braking", p_front + p_rear, 0)
+    not_met, brakes_more, propels = rules.demand_violations_array(p_req, p_brake, p_shaft_inertia)
+    flag(not_met, "wheel demand not met", p_front + p_rear, p_req)
+    flag(brakes_more, "actuators brake more than demanded", p_front + p_rear, p_req)
+    flag(propels, "actuators propel while braking", p_front + p_rear, 0)
     return OperatingPoint(mode, ice_on, erad_on, gear, t_ice, t_isg, t_erad, w_crank, w_gbin, slip,
                           p_req, fuel_rate, p_ice, p_isg, p_erad, p_isg_el, p_erad_el, p_gbin, p_slip,
                           p_front, p_rear, p_neutral, p_brake, checks, p_shaft_inertia, p_j_erad)

@@ -12,7 +12,10 @@ tie rules (:func:`emsbench.kernels.np_minimum`), so that compiled and numpy call
 
 Rules here (thesis equation numbers):
 
-- :func:`power_tolerance_w`, the tolerance of a power balance in the operating point's checks;
+- :func:`power_tolerance_w`, the tolerance of a power balance in the operating point's checks, and those
+  checks: :func:`torque_outside_nm` (the torque limits), :func:`clutch_violations` (neutral, the slipping
+  launch element), :func:`demand_violations` (the wheel demand), and :func:`crank_side_violated`, all of
+  them for one engine-mode control;
 - :func:`battery_current_a`, eq. 4.30: ``i = 2 p / (u + sqrt(u^2 - 4 r p))``, NaN beyond the cells; its
   parts :func:`discriminant` and :func:`current_denominator`, and :func:`battery_current_dir` with the
   resistance chosen by the power's direction;
@@ -51,6 +54,56 @@ POWER_TOL_REL = 1e-7
 def power_tolerance_w(p_w):
     """Tolerance [W] of a power balance (the operating point's feasibility): 1 mW plus 1e-7 of the power."""
     return POWER_TOL_ABS_W + POWER_TOL_REL * abs(p_w)
+
+
+#: a torque's tolerance [Nm] in the operating point's checks (limits, the clutch)
+TORQUE_TOL_NM = 1e-6
+
+
+@_jit_inline
+def torque_outside_nm(t_nm, lo_nm, hi_nm):
+    """(above, below): whether a torque [Nm] lies above ``hi_nm`` or below ``lo_nm`` by more than
+    :data:`TORQUE_TOL_NM` (the operating point's limit checks; NaN is neither)."""
+    return t_nm > hi_nm + TORQUE_TOL_NM, t_nm < lo_nm - TORQUE_TOL_NM
+
+
+@_jit_inline
+def clutch_violations(t_clutch_nm, neutral, slip):
+    """(neutral, slip): a net crank torque [Nm] in neutral that nothing takes, and a negative crank torque
+    through a slipping launch element, beyond :data:`TORQUE_TOL_NM` (the operating point's clutch checks)."""
+    return (neutral and abs(t_clutch_nm) > TORQUE_TOL_NM), (slip and t_clutch_nm < -TORQUE_TOL_NM)
+
+
+@_jit_inline
+def demand_violations(p_req_w, p_brake_w, p_shaft_inertia_w):
+    """(not met, brakes more, propels): the operating point's wheel-demand checks of the brakes' share
+    ``p_brake_w = p_req - p_front - p_rear`` [W] within :func:`power_tolerance_w` of the demand.
+
+    A positive demand: the brakes take nothing, except what the decelerating shafts (their inertia power
+    ``p_shaft_inertia_w`` < 0) push to the wheels beyond it, ``release = max(-p_shaft_inertia, 0)``; a
+    negative demand: the actuators brake at most the demand and do not propel.
+    """
+    tol = power_tolerance_w(p_req_w)
+    release = np_maximum(-p_shaft_inertia_w, 0.0)
+    return ((p_req_w >= 0) and (p_brake_w > tol or p_brake_w < -release - tol), (p_req_w < 0) and p_brake_w > tol,
+            (p_req_w < 0) and p_brake_w < p_req_w - tol)
+
+
+@_jit_inline
+def crank_side_violated(engine, isg, clutch, wheel):
+    """Whether an engine mode's crank-side control violates a check of the operating point: ``engine`` =
+    (torque, drag torque, full-load torque), ``isg`` = (torque, lower, upper limit) [Nm] (:func:`torque_outside_nm`,
+    both torques finite), ``clutch`` = (the net crank torque [Nm], in neutral, slipping)
+    (:func:`clutch_violations`), ``wheel`` = (demand, the brakes' share, the shafts' inertia power) [W]
+    (:func:`demand_violations`)."""
+    t_ice, t_min, t_max = engine
+    t_isg, lo, hi = isg
+    ice_hi, ice_lo = torque_outside_nm(t_ice, t_min, t_max)
+    isg_hi, isg_lo = torque_outside_nm(t_isg, lo, hi)
+    neutral, slip = clutch_violations(clutch[0], clutch[1], clutch[2])
+    not_met, brakes, propels = demand_violations(wheel[0], wheel[1], wheel[2])
+    return (ice_hi or ice_lo or isg_hi or isg_lo or not (math.isfinite(t_ice) and math.isfinite(t_isg)) or neutral
+            or slip or not_met or brakes or propels)
 
 
 @_jit_inline
@@ -324,6 +377,24 @@ def _interval_flat(p_base_w, e_sync_j, t_sync_s, dt_s, state, coulombic_efficien
                                     (u[k], r_d[k], r_c[k], p_lo[k], p_hi[k]), coulombic_efficiency)
 
 
+@_jit
+def _torque_flat(t_nm, lo_nm, hi_nm, above, below):
+    for k in range(above.size):
+        above[k], below[k] = torque_outside_nm(t_nm[k], lo_nm[k], hi_nm[k])
+
+
+@_jit
+def _clutch_flat(t_clutch_nm, neutral, slip, out):
+    for k in range(t_clutch_nm.size):
+        out[0, k], out[1, k] = clutch_violations(t_clutch_nm[k], neutral[k], slip[k])
+
+
+@_jit
+def _demand_flat(p_req_w, p_brake_w, p_shaft_inertia_w, out):
+    for k in range(p_req_w.size):
+        out[0, k], out[1, k], out[2, k] = demand_violations(p_req_w[k], p_brake_w[k], p_shaft_inertia_w[k])
+
+
 def _flat(*arrays):
     """The arguments as float arrays broadcast to one shape, raveled (contiguous), and that shape."""
     args = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in arrays))
@@ -351,6 +422,38 @@ def power_tolerance_array(p_w):
 def battery_current_array(p_w, u_v, r_ohm):
     """:func:`battery_current_a` element by element, every argument broadcast (a float for scalars)."""
     return _apply(_current_flat, (p_w, u_v, r_ohm))
+
+
+def _flat_typed(*arrays):
+    """The arguments broadcast to one shape, raveled (contiguous, their own dtypes), and that shape."""
+    args = np.broadcast_arrays(*(np.asarray(a) for a in arrays))
+    return [np.ascontiguousarray(a).ravel() for a in args], args[0].shape
+
+
+def torque_outside_array(t_nm, lo_nm, hi_nm):
+    """:func:`torque_outside_nm` element by element (the arguments broadcast): (above, below) masks."""
+    (t, lo, hi), shape = _flat(t_nm, lo_nm, hi_nm)
+    above, below = np.empty(t.size, dtype=bool), np.empty(t.size, dtype=bool)
+    _torque_flat(t, lo, hi, above, below)
+    return above.reshape(shape), below.reshape(shape)
+
+
+def clutch_violations_array(t_clutch_nm, neutral, slip):
+    """:func:`clutch_violations` element by element (the arguments broadcast): (neutral, slip) masks."""
+    (t, nt, sl), shape = _flat_typed(np.asarray(t_clutch_nm, dtype=float), np.asarray(neutral, dtype=bool),
+                                     np.asarray(slip, dtype=bool))
+    out = np.empty((2, t.size), dtype=bool)
+    _clutch_flat(t, nt, sl, out)
+    return out[0].reshape(shape), out[1].reshape(shape)
+
+
+def demand_violations_array(p_req_w, p_brake_w, p_shaft_inertia_w):
+    """:func:`demand_violations` element by element (the arguments broadcast): (not met, brakes more, propels)
+    masks."""
+    (pr, pbk, psi), shape = _flat(p_req_w, p_brake_w, p_shaft_inertia_w)
+    out = np.empty((3, pr.size), dtype=bool)
+    _demand_flat(pr, pbk, psi, out)
+    return out[0].reshape(shape), out[1].reshape(shape), out[2].reshape(shape)
 
 
 def effective_current_array(i_a, coulombic_efficiency: float):

@@ -42,7 +42,7 @@ from emsbench import hookimpl
 from emsbench.errors import InfeasibleError
 from emsbench.powertrain import ScalarBattery, operating_point
 from emsbench.problem import Problem
-from emsbench.rules import power_tolerance_w, transition_energy_j
+from emsbench.rules import crank_side_violated, transition_energy_j
 from emsbench.strategy import Decisions, Strategy, StrategyOptions
 from emsbench.vehicle import components as comp
 
@@ -534,7 +534,8 @@ class _Slots:
 
         The rule of :class:`_ChargeRule` and the checks of
         :func:`operating_point` for this one engine mode (engine on, ERAD torque
-        0), in the same floating-point order.
+        0): the same compiled rules (:func:`emsbench.rules.crank_side_violated`),
+        on the front power computed in the same floating-point order.
         """
         (t_crank, w_isg, lo, hi, t_drag, t_max, standing, gear, slip, tau, w_gbin, p_j_gbin, p_req, p_rear,
          p_erad_el, p_si, accepted_at_zero, t_ice_zero, t_isg_zero, p_elec_zero) = self._dep[d]
@@ -554,21 +555,15 @@ class _Slots:
             elif t_ice < t_drag:
                 t_ice = t_drag
                 t_isg = min(max((t_crank - t_drag) / ratio, lo), hi)
-        if (t_ice > t_max + 1e-6 or t_ice < t_drag - 1e-6 or t_isg > hi + 1e-6 or t_isg < lo - 1e-6
-                or not (isfinite(t_ice) and isfinite(t_isg))):
-            return None
         t_clutch = t_ice + ratio * t_isg - tau
-        if (gear == 0 and abs(t_clutch) > 1e-6) or (slip and t_clutch < -1e-6):
-            return None
         if gear > 0:
             gb = self._gb
             p_net = (t_clutch * w_gbin - p_j_gbin) - gb.spin_loss_nm * w_gbin
             p_front = gb.efficiency * p_net if p_net >= 0.0 else p_net / gb.efficiency
         else:
             p_front = 0.0
-        p_brake = p_req - p_front - p_rear
-        tol = power_tolerance_w(p_req)
-        if p_brake > tol or p_brake < (-max(-p_si, 0.0) - tol if p_req >= 0 else p_req - tol):
+        if crank_side_violated((t_ice, t_drag, t_max), (t_isg, lo, hi), (t_clutch, gear == 0, slip),
+                               (p_req, p_req - p_front - p_rear, p_si)):
             return None
         return t_ice, t_isg, self._isg_power(w_isg, t_isg) + p_erad_el
 

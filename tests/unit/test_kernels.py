@@ -282,3 +282,38 @@ def test_transition_battery_energy_is_the_numpy_sum(data):
     # the same values, NaN where numpy has NaN, and the same sign of every zero (a NaN's sign bit is not a value)
     num = ~np.isnan(want)
     assert np.array_equal(got, want, equal_nan=True) and np.array_equal(np.signbit(got[num]), np.signbit(want[num]))
+
+
+_check_value = st.one_of(st.floats(-1e4, 1e4), st.sampled_from([0.0, -0.0, 1e-6, -1e-6, 2e-6, 1e-3, np.nan, np.inf,
+                                                                  -np.inf]))
+
+
+@given(st.data())
+@settings(max_examples=150, deadline=None)
+def test_the_operating_points_checks_are_the_numpy_checks(data):
+    """rules' torque, clutch and wheel-demand checks over arrays are operating_point's numpy expressions before
+    them, and crank_side_violated on floats is their union for one engine-mode control."""
+    n = data.draw(st.integers(1, 12))
+    t, lo, hi, t_cl, p_req, p_brk, p_si = (np.array(data.draw(st.lists(_check_value, min_size=n, max_size=n)))
+                                           for _ in range(7))
+    lo, hi = np.minimum(lo, hi), np.maximum(lo, hi)
+    neutral, slip = (np.array(data.draw(st.lists(st.booleans(), min_size=n, max_size=n))) for _ in range(2))
+    above, below = rules.torque_outside_array(t, lo, hi)
+    assert np.array_equal(above, t > hi + 1e-6) and np.array_equal(below, t < lo - 1e-6)
+    in_neutral, slip_back = rules.clutch_violations_array(t_cl, neutral, slip)
+    assert np.array_equal(in_neutral, neutral & (np.abs(t_cl) > 1e-6))
+    assert np.array_equal(slip_back, slip & (t_cl < -1e-6))
+    tol = 1e-3 + 1e-7 * np.abs(p_req)
+    release = np.maximum(-p_si, 0.0)
+    want = ((p_req >= 0) & ((p_brk > tol) | (p_brk < -release - tol)), (p_req < 0) & (p_brk > tol),
+            (p_req < 0) & (p_brk < p_req - tol))
+    got = rules.demand_violations_array(p_req, p_brk, p_si)
+    assert all(np.array_equal(a, b) for a, b in zip(got, want))
+    for k in range(n):
+        t_isg, isg_lo, isg_hi = t[(k + 1) % n], lo[(k + 1) % n], hi[(k + 1) % n]
+        union = (above[k] or below[k] or t_isg > isg_hi + 1e-6 or t_isg < isg_lo - 1e-6
+                 or not (np.isfinite(t[k]) and np.isfinite(t_isg)) or in_neutral[k] or slip_back[k]
+                 or any(w[k] for w in want))
+        assert rules.crank_side_violated((t[k], lo[k], hi[k]), (t_isg, isg_lo, isg_hi),
+                                         (t_cl[k], bool(neutral[k]), bool(slip[k])),
+                                         (p_req[k], p_brk[k], p_si[k])) == union
