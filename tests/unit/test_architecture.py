@@ -119,3 +119,51 @@ def test_every_subpackage_is_installed():
     source = REPO_ROOT / "framework"  # the source tree, not the installed copy (which lacks what is not listed)
     folders = {".".join(["emsbench", *p.parent.relative_to(source).parts]) for p in source.rglob("__init__.py")}
     assert folders and folders - listed == set()
+
+
+#: the decorators that compile a function with numba: numba's own and the package's lazy ones
+NUMBA_DECORATORS = {"_jit", "_jit_inline", "njit", "jit", "vectorize", "guvectorize", "generated_jit", "cfunc",
+                    "stencil"}
+#: a compiled function's arguments at most: more are grouped into named structures (docs/developer/kernels.md)
+MAX_KERNEL_ARGS = 8
+
+
+def _decorator_name(node) -> str:
+    if isinstance(node, ast.Call):
+        node = node.func
+    if isinstance(node, ast.Attribute):
+        return node.attr
+    return node.id if isinstance(node, ast.Name) else ""
+
+
+def _long_kernels(tree: ast.AST) -> list[tuple[int, str, int]]:
+    """(line, name, number of parameters) of each numba-compiled function of ``tree`` with more than
+    :data:`MAX_KERNEL_ARGS` parameters (``*args`` and ``**kwargs`` count one each)."""
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and any(
+                _decorator_name(d) in NUMBA_DECORATORS for d in node.decorator_list):
+            a = node.args
+            n = len(a.posonlyargs) + len(a.args) + len(a.kwonlyargs) + (a.vararg is not None) + (a.kwarg is not None)
+            if n > MAX_KERNEL_ARGS:
+                out.append((node.lineno, node.name, n))
+    return out
+
+
+def test_the_check_of_the_kernels_arguments_finds_a_long_one():
+    source = ("@_jit\ndef long(a, b, c, d, e, f, g, h, i):\n    pass\n\n"
+              "@numba.njit(cache=True)\ndef wide(a, b, c, d, e, f, g, h, *rest):\n    pass\n\n"
+              "@_jit_inline\ndef short(a, b, c, d, e, f, g, h):\n    pass\n\n"
+              "def plain(a, b, c, d, e, f, g, h, i):\n    pass\n")
+    assert [name for _, name, _ in _long_kernels(ast.parse(source))] == ["long", "wide"]
+
+
+def test_kernels_take_at_most_eight_arguments():
+    """Every compiled function of the package and of the built-in plugins takes at most eight arguments: longer
+    lists are grouped into named structures per component (a battery, a grid, the split candidates, ...)."""
+    import emsbench.plugins
+
+    roots = (PACKAGE, Path(emsbench.plugins.__file__).resolve().parent)
+    long = [f"{p.relative_to(root.parent)}:{line}: {name} ({n} arguments)" for root in roots
+            for p in sorted(root.rglob("*.py")) for line, name, n in _long_kernels(ast.parse(p.read_text()))]
+    assert long == []
