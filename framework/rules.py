@@ -12,7 +12,10 @@ tie rules (:func:`emsbench.kernels.np_minimum`), so that compiled and numpy call
 
 Rules here (thesis equation numbers):
 
-- :func:`power_tolerance_w`, the tolerance of a power balance in the operating point's checks;
+- :func:`power_tolerance_w`, the tolerance of a power balance in the operating point's checks, and those
+  checks: :func:`torque_outside_nm` (the torque limits), :func:`clutch_violations` (neutral, the slipping
+  launch element), :func:`demand_violations` (the wheel demand), and :func:`crank_side_violated`, all of
+  them for one engine-mode control;
 - :func:`battery_current_a`, eq. 4.30: ``i = 2 p / (u + sqrt(u^2 - 4 r p))``, NaN beyond the cells; its
   parts :func:`discriminant` and :func:`current_denominator`, and :func:`battery_current_dir` with the
   resistance chosen by the power's direction;
@@ -20,6 +23,9 @@ Rules here (thesis equation numbers):
 - :func:`charge_drawn_as`, the charge drawn at a constant power over a time (4.27, 4.30);
 - :func:`chemical_power_w`, the electrochemical power ``U_oc i_eff`` (3.6, 5.18), and
   :func:`terminal_power_w`, ``i (u - i r)`` (4.29);
+- :func:`battery_state`, the open-circuit voltage and the resistances at a SoC (``np.interp`` of their
+  curves, :mod:`emsbench.lookup`), and :func:`battery_at`, the state with its power limits, of a
+  :class:`BatteryModel` (the battery as compiled loops take it, made by :func:`battery_model`);
 - :func:`battery_power_limits`, the terminal power limits at a battery state (current, voltage, power and
   the maximum-power point);
 - :func:`transition_energy_j`, the battery energy of a mode change (5.6-5.9);
@@ -30,10 +36,12 @@ Rules here (thesis equation numbers):
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
 from emsbench.kernels import _jit, _jit_inline, np_maximum, np_minimum
+from emsbench.lookup import curve_at, curve_cell, curve_slopes, curve_value
 
 
 #: a power balance's tolerance: this absolute part [W] ...
@@ -46,6 +54,56 @@ POWER_TOL_REL = 1e-7
 def power_tolerance_w(p_w):
     """Tolerance [W] of a power balance (the operating point's feasibility): 1 mW plus 1e-7 of the power."""
     return POWER_TOL_ABS_W + POWER_TOL_REL * abs(p_w)
+
+
+#: a torque's tolerance [Nm] in the operating point's checks (limits, the clutch)
+TORQUE_TOL_NM = 1e-6
+
+
+@_jit_inline
+def torque_outside_nm(t_nm, lo_nm, hi_nm):
+    """(above, below): whether a torque [Nm] lies above ``hi_nm`` or below ``lo_nm`` by more than
+    :data:`TORQUE_TOL_NM` (the operating point's limit checks; NaN is neither)."""
+    return t_nm > hi_nm + TORQUE_TOL_NM, t_nm < lo_nm - TORQUE_TOL_NM
+
+
+@_jit_inline
+def clutch_violations(t_clutch_nm, neutral, slip):
+    """(neutral, slip): a net crank torque [Nm] in neutral that nothing takes, and a negative crank torque
+    through a slipping launch element, beyond :data:`TORQUE_TOL_NM` (the operating point's clutch checks)."""
+    return (neutral and abs(t_clutch_nm) > TORQUE_TOL_NM), (slip and t_clutch_nm < -TORQUE_TOL_NM)
+
+
+@_jit_inline
+def demand_violations(p_req_w, p_brake_w, p_shaft_inertia_w):
+    """(not met, brakes more, propels): the operating point's wheel-demand checks of the brakes' share
+    ``p_brake_w = p_req - p_front - p_rear`` [W] within :func:`power_tolerance_w` of the demand.
+
+    A positive demand: the brakes take nothing, except what the decelerating shafts (their inertia power
+    ``p_shaft_inertia_w`` < 0) push to the wheels beyond it, ``release = max(-p_shaft_inertia, 0)``; a
+    negative demand: the actuators brake at most the demand and do not propel.
+    """
+    tol = power_tolerance_w(p_req_w)
+    release = np_maximum(-p_shaft_inertia_w, 0.0)
+    return ((p_req_w >= 0) and (p_brake_w > tol or p_brake_w < -release - tol), (p_req_w < 0) and p_brake_w > tol,
+            (p_req_w < 0) and p_brake_w < p_req_w - tol)
+
+
+@_jit_inline
+def crank_side_violated(engine, isg, clutch, wheel):
+    """Whether an engine mode's crank-side control violates a check of the operating point: ``engine`` =
+    (torque, drag torque, full-load torque), ``isg`` = (torque, lower, upper limit) [Nm] (:func:`torque_outside_nm`,
+    both torques finite), ``clutch`` = (the net crank torque [Nm], in neutral, slipping)
+    (:func:`clutch_violations`), ``wheel`` = (demand, the brakes' share, the shafts' inertia power) [W]
+    (:func:`demand_violations`)."""
+    t_ice, t_min, t_max = engine
+    t_isg, lo, hi = isg
+    ice_hi, ice_lo = torque_outside_nm(t_ice, t_min, t_max)
+    isg_hi, isg_lo = torque_outside_nm(t_isg, lo, hi)
+    neutral, slip = clutch_violations(clutch[0], clutch[1], clutch[2])
+    not_met, brakes, propels = demand_violations(wheel[0], wheel[1], wheel[2])
+    return (ice_hi or ice_lo or isg_hi or isg_lo or not (math.isfinite(t_ice) and math.isfinite(t_isg)) or neutral
+            or slip or not_met or brakes or propels)
 
 
 @_jit_inline
@@ -122,6 +180,55 @@ def battery_power_limits(u, r_d, r_c, limits):
     i_max = np_minimum(np_minimum(i_dis, (u - v_min) / r_d), u / (2.0 * r_d))
     i_min = np_maximum(-i_chg, (u - v_max) / r_c)
     return np_maximum(-p_chg, terminal_power_w(i_min, u, r_c)), np_minimum(p_dis, terminal_power_w(i_max, u, r_d))
+
+
+class BatteryModel(NamedTuple):
+    """The battery as the compiled loops take it (:func:`battery_model`): its curves over SoC, its limits,
+    its capacity and its coulombic efficiency."""
+
+    xs: np.ndarray  #: (3, L) the SoC points of the U_oc [V], R_dis and R_chg [Ohm] curves (zero-padded)
+    ys: np.ndarray  #: (3, L) their values
+    slopes: np.ndarray  #: (3, L) numpy's interpolation slopes of each curve (:func:`emsbench.lookup.curve_slopes`)
+    lens: np.ndarray  #: (3,) the number of points of each curve
+    shared_axis: bool  #: whether the three curves share one SoC axis (one cell search for all three)
+    limits: tuple  #: the six limits of :func:`battery_power_limits` (:func:`battery_limits`)
+    capacity_as: float  #: [A s]
+    coulombic_efficiency: float
+
+
+def battery_model(battery) -> BatteryModel:
+    """A :class:`emsbench.vehicle.params.Battery` as a :class:`BatteryModel`."""
+    curves = (battery.ocv_v, battery.r_discharge_ohm, battery.r_charge_ohm)
+    lens = np.array([c.x.size for c in curves], dtype=np.int64)
+    xs, ys, slopes = (np.zeros((3, int(lens.max()))) for _ in range(3))
+    for k, c in enumerate(curves):
+        xs[k, :c.x.size], ys[k, :c.x.size] = c.x, c.y
+        slopes[k, :c.x.size - 1] = curve_slopes(c.x, c.y)
+    shared = all(c.x.size == curves[0].x.size and np.array_equal(c.x, curves[0].x) for c in curves)
+    return BatteryModel(xs, ys, slopes, lens, bool(shared), tuple(float(v) for v in battery_limits(battery)),
+                        float(battery.capacity_as), float(battery.coulombic_efficiency))
+
+
+@_jit_inline
+def battery_state(xs, ys, slopes, lens, shared_axis, soc):
+    """(U_oc [V], R_dis, R_chg [Ohm]) at ``soc``: ``np.interp`` of the three curves (rows of ``xs``, ``ys``,
+    ``slopes``, ``lens`` points each; :func:`emsbench.lookup.curve_at`), one cell search for a shared axis."""
+    if shared_axis and not math.isnan(soc):
+        n = lens[0]
+        j = curve_cell(xs[0], n, soc)
+        return (curve_value(xs[0], ys[0], slopes[0], n, j, soc), curve_value(xs[1], ys[1], slopes[1], n, j, soc),
+                curve_value(xs[2], ys[2], slopes[2], n, j, soc))
+    return (curve_at(xs[0], ys[0], slopes[0], lens[0], soc), curve_at(xs[1], ys[1], slopes[1], lens[1], soc),
+            curve_at(xs[2], ys[2], slopes[2], lens[2], soc))
+
+
+@_jit_inline
+def battery_at(bat, soc):
+    """(U_oc [V], R_dis, R_chg [Ohm], minimum and maximum terminal power [W]) of the :class:`BatteryModel`
+    ``bat`` at ``soc``: :func:`battery_state` and :func:`battery_power_limits`."""
+    u, r_d, r_c = battery_state(bat.xs, bat.ys, bat.slopes, bat.lens, bat.shared_axis, soc)
+    p_min, p_max = battery_power_limits(u, r_d, r_c, bat.limits)
+    return u, r_d, r_c, p_min, p_max
 
 
 @_jit
@@ -263,10 +370,29 @@ def _sync_flat(e_sync_j, t_sync_s, p_base_w, p_lo_w, p_hi_w, dt_s, ts, peak):
 
 
 @_jit
-def _interval_flat(p_base_w, e_sync_j, t_sync_s, dt_s, u, r_d, r_c, p_lo, p_hi, coulombic_efficiency, out):
+def _interval_flat(p_base_w, e_sync_j, t_sync_s, dt_s, state, coulombic_efficiency, out):
+    u, r_d, r_c, p_lo, p_hi = state
     for k in range(out.size):
         out[k] = interval_charge_as(p_base_w[k], e_sync_j[k], t_sync_s[k], dt_s[k],
                                     (u[k], r_d[k], r_c[k], p_lo[k], p_hi[k]), coulombic_efficiency)
+
+
+@_jit
+def _torque_flat(t_nm, lo_nm, hi_nm, above, below):
+    for k in range(above.size):
+        above[k], below[k] = torque_outside_nm(t_nm[k], lo_nm[k], hi_nm[k])
+
+
+@_jit
+def _clutch_flat(t_clutch_nm, neutral, slip, out):
+    for k in range(t_clutch_nm.size):
+        out[0, k], out[1, k] = clutch_violations(t_clutch_nm[k], neutral[k], slip[k])
+
+
+@_jit
+def _demand_flat(p_req_w, p_brake_w, p_shaft_inertia_w, out):
+    for k in range(p_req_w.size):
+        out[0, k], out[1, k], out[2, k] = demand_violations(p_req_w[k], p_brake_w[k], p_shaft_inertia_w[k])
 
 
 def _flat(*arrays):
@@ -296,6 +422,38 @@ def power_tolerance_array(p_w):
 def battery_current_array(p_w, u_v, r_ohm):
     """:func:`battery_current_a` element by element, every argument broadcast (a float for scalars)."""
     return _apply(_current_flat, (p_w, u_v, r_ohm))
+
+
+def _flat_typed(*arrays):
+    """The arguments broadcast to one shape, raveled (contiguous, their own dtypes), and that shape."""
+    args = np.broadcast_arrays(*(np.asarray(a) for a in arrays))
+    return [np.ascontiguousarray(a).ravel() for a in args], args[0].shape
+
+
+def torque_outside_array(t_nm, lo_nm, hi_nm):
+    """:func:`torque_outside_nm` element by element (the arguments broadcast): (above, below) masks."""
+    (t, lo, hi), shape = _flat(t_nm, lo_nm, hi_nm)
+    above, below = np.empty(t.size, dtype=bool), np.empty(t.size, dtype=bool)
+    _torque_flat(t, lo, hi, above, below)
+    return above.reshape(shape), below.reshape(shape)
+
+
+def clutch_violations_array(t_clutch_nm, neutral, slip):
+    """:func:`clutch_violations` element by element (the arguments broadcast): (neutral, slip) masks."""
+    (t, nt, sl), shape = _flat_typed(np.asarray(t_clutch_nm, dtype=float), np.asarray(neutral, dtype=bool),
+                                     np.asarray(slip, dtype=bool))
+    out = np.empty((2, t.size), dtype=bool)
+    _clutch_flat(t, nt, sl, out)
+    return out[0].reshape(shape), out[1].reshape(shape)
+
+
+def demand_violations_array(p_req_w, p_brake_w, p_shaft_inertia_w):
+    """:func:`demand_violations` element by element (the arguments broadcast): (not met, brakes more, propels)
+    masks."""
+    (pr, pbk, psi), shape = _flat(p_req_w, p_brake_w, p_shaft_inertia_w)
+    out = np.empty((3, pr.size), dtype=bool)
+    _demand_flat(pr, pbk, psi, out)
+    return out[0].reshape(shape), out[1].reshape(shape), out[2].reshape(shape)
 
 
 def effective_current_array(i_a, coulombic_efficiency: float):
@@ -330,7 +488,10 @@ def sync_stretch_array(e_sync_j, t_sync_s, p_base_w, p_lo_w, p_hi_w, dt_s):
 def interval_charge_array(p_base_w, e_sync_j, t_sync_s, dt_s, state, coulombic_efficiency: float):
     """:func:`interval_charge_as` element by element; ``state`` the five arrays (U_oc, R_dis, R_chg, p_lo,
     p_hi); every argument broadcast."""
-    return _apply(_interval_flat, (p_base_w, e_sync_j, t_sync_s, dt_s, *state), float(coulombic_efficiency))
+    flat, shape = _flat(p_base_w, e_sync_j, t_sync_s, dt_s, *state)
+    out = np.empty(flat[0].size)
+    _interval_flat(*flat[:4], tuple(flat[4:]), float(coulombic_efficiency), out)
+    return _shaped(out, shape)
 
 
 def battery_limits(battery) -> np.ndarray:
