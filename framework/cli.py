@@ -23,7 +23,7 @@ from typing import Any
 
 import yaml
 
-from emsbench import PROJECT_NAME, __version__
+from emsbench import PROJECT_NAME, __version__, faults, interrupts
 from emsbench.errors import EmsbenchError, InputError
 from emsbench.text import format_table
 
@@ -212,12 +212,29 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(study.summary(), file=sys.stderr)
     outcome = run_study(study, args.output, executor=executor, resume=args.resume,
                         progress=not args.no_progress)
-    print(outcome.summary())
-    if outcome.tree is not None and not args.quiet:
-        from emsbench.results.tables import summary_table
+    try:
+        faults.point("summary")
+        print(outcome.summary())
+        if outcome.tree is not None and not args.quiet:
+            from emsbench.results.tables import summary_table
 
-        print("\n" + summary_table(outcome.tree))
+            print("\n" + summary_table(outcome.tree))
+    except Exception:
+        if not interrupts.pending():
+            raise
+        _study_complete(outcome)
+    except KeyboardInterrupt:
+        _study_complete(outcome)
     return outcome.exit_code
+
+
+def _study_complete(outcome) -> None:
+    """A Ctrl-C while the summary of a finished study is printed: everything is saved."""
+    from emsbench.study.runner import StudyInterrupted
+
+    interrupts.acknowledge()
+    raise StudyInterrupted(f"while printing the summary; the study is complete, every file saved in "
+                           f"{outcome.out_dir}") from None
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -526,17 +543,18 @@ def entry() -> None:
     After Ctrl-C the exit code is 130 however the interrupt landed; once :func:`main` has returned, the
     work is over and a Ctrl-C changes nothing (the program ends with main's code).
     """
-    from emsbench import interrupts
-
     interrupts.install()  # a Ctrl-C is raised again until it is taken (emsbench.interrupts)
-    code = 130
+    code = None
     try:
         code = main()
+        faults.point("exit")
         # the interpreter's shutdown takes a second or more; a Ctrl-C then would raise in an exit handler
         # (a traceback) or, late in the shutdown, end the process by SIGINT with no message
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-    except KeyboardInterrupt:  # landed as main returned: `code` is main's if it had returned
+    except KeyboardInterrupt as exc:  # landed as main returned: `code` is main's if it had returned
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+        if code is None:  # outside main's own handler (before its try, or as it returned): the one line here
+            code = _interrupted(exc)
     interrupts.acknowledge()
     if code == 130:
         # a Ctrl-C that landed inside code an extension ran through the C API (e.g. during an import)
@@ -614,16 +632,24 @@ def main(argv: Sequence[str] | None = None) -> int:
             if not args.debug:
                 warnings.showwarning = _show_warning
             return int(args.func(args) or 0)
-    except EmsbenchError as exc:
+    except KeyboardInterrupt as exc:  # one line, whatever was running (a study adds what it saved)
+        return _interrupted(exc)
+    except Exception as exc:
+        if interrupts.pending():  # raised by C code in which a Ctrl-C landed (and which cleared it): the Ctrl-C
+            return _interrupted(KeyboardInterrupt())
+        if not isinstance(exc, EmsbenchError):
+            raise
         if args.debug:
             traceback.print_exc()
         else:
             print(f"{PROJECT_NAME}: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt as exc:  # one line, whatever was running (a study adds what it saved)
-        from emsbench import interrupts
 
-        interrupts.acknowledge()
-        detail = " ".join(str(exc).split())
-        print(f"{PROJECT_NAME}: interrupted" + (f"; {detail}" if detail else ""), file=sys.stderr, flush=True)
-        return 130
+
+def _interrupted(exc: KeyboardInterrupt) -> int:
+    """Ctrl-C: exit code 130 and one line, with what a study says it saved."""
+    interrupts.acknowledge()
+    detail = " ".join(str(exc).split())
+    sep = " " if detail.startswith("while ") else "; "
+    print(f"{PROJECT_NAME}: interrupted" + (f"{sep}{detail}" if detail else ""), file=sys.stderr, flush=True)
+    return 130

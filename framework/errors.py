@@ -78,3 +78,24 @@ class InputErrors(InputError):
 
 class InfeasibleError(EmsbenchError):
     """The route cannot be driven by the vehicle, or a strategy found no feasible control."""
+
+
+class WriteError(EmsbenchError):
+    """An output file could not be written: the disk full, the folder read-only or gone, or a failure the
+    NetCDF library reports itself (``RuntimeError: NetCDF: HDF error``).  Nothing was left under its name
+    (:mod:`emsbench.results.files`).
+
+    Parameters
+    ----------
+    path
+        The file that was being written.
+    reason
+        The error that stopped it, or its text.
+    """
+
+    def __init__(self, path, reason: BaseException | str) -> None:
+        self.path = path
+        if isinstance(reason, BaseException):
+            reason = getattr(reason, "strerror", None) or str(reason) or type(reason).__name__
+        self.reason = " ".join(str(reason).split())
+        super().__init__(f"cannot write {path}: {self.reason}")

@@ -57,3 +57,11 @@ def acknowledge() -> None:
         if _waiting is not None:
             _waiting.set()
             _waiting = None
+
+
+def pending() -> bool:
+    """True while a Ctrl-C is waiting to be taken: an error raised now is most likely its consequence (C code
+    that cleared the ``KeyboardInterrupt`` and reported an error of its own, such as matplotlib's
+    ``ValueError: Invalid affine transformation matrix``), and is to be handled as the interrupt."""
+    with _lock:
+        return _waiting is not None and not _waiting.is_set()

@@ -144,9 +144,9 @@ def figure_jobs(tree: xr.DataTree) -> list[FigureJob]:
     return jobs
 
 
-def plot_results(tree_or_path: xr.DataTree | str | os.PathLike, out_dir: str | os.PathLike
-                 ) -> PlotReport:
-    """Write every figure the results have data for into `out_dir`.
+def plot_results(tree_or_path: xr.DataTree | str | os.PathLike, out_dir: str | os.PathLike,
+                 report: PlotReport | None = None) -> PlotReport:
+    """Write every figure the results have data for into `out_dir`, each file whole or not at all.
 
     Parameters
     ----------
@@ -154,18 +154,26 @@ def plot_results(tree_or_path: xr.DataTree | str | os.PathLike, out_dir: str | o
         A results tree or the path of a ``results.nc``.
     out_dir
         Folder for the PNG files (created).
+    report
+        Filled as the figures are written (default: a new one), so that a caller interrupted half-way
+        knows which are.
 
     Returns
     -------
     PlotReport
         The files written and a note for each figure skipped.
+
+    Raises
+    ------
+    emsbench.errors.WriteError
+        A figure file could not be written (the figures before it are).
     """
     if isinstance(tree_or_path, xr.DataTree):
         tree = tree_or_path
     else:
         tree = open_results(tree_or_path)
     out = Path(out_dir)
-    report = PlotReport()
+    report = PlotReport() if report is None else report
     for job in figure_jobs(tree):
         fig, note = job.draw()
         if fig is not None:

@@ -49,6 +49,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
+from emsbench.results.files import atomic_path
+
 
 FIGSIZE_IN = (10.0, 6.0)
 DPI = 100
@@ -75,8 +77,9 @@ def _new_figure(nrows: int = 1, ncols: int = 1, **kw):
 
 
 def _save(fig: Figure, path: Path, report: PlotReport) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=DPI)
+    """Write `fig` as the PNG `path`, whole or not at all (a failure: :class:`~emsbench.errors.WriteError`)."""
+    with atomic_path(path, "figure") as tmp:
+        fig.savefig(tmp, format="png", dpi=DPI)
     report.written.append(path)
 
 

@@ -41,6 +41,7 @@ import yaml
 from emsbench import __version__
 from emsbench.results.compare import comparison_frame, root_dataset
 from emsbench.results.figures import FIGURE_KINDS, FigureJob, compact_notes, figure_jobs
+from emsbench.results.files import write_text
 from emsbench.results.plotting import DPI
 from emsbench.results.tables import tables_markdown
 from emsbench.strategy import USABLE_STATUSES, Status
@@ -566,7 +567,8 @@ def write_report(tree: xr.DataTree, out_path: str | os.PathLike, *,
         says what is wrong with a file that is not one).
     out_path
         The HTML file; an existing folder gets ``report.html`` inside it.
-        Written to a temporary file beside it, then renamed into place.
+        Written to a temporary file beside it, then renamed into place; a failure to write raises
+        :class:`~emsbench.errors.WriteError` naming the file.
     figures
         PNG files already drawn from these results, embedded as they are
         (default: every figure drawn from the tree).
@@ -579,8 +581,4 @@ def write_report(tree: xr.DataTree, out_path: str | os.PathLike, *,
     if out.is_dir():
         out = out / REPORT_NAME
     text = render_report(tree, figures=figures, notes=notes, source=source)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, out)
-    return out
+    return write_text(out, text, "report")

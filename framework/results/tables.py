@@ -33,6 +33,7 @@ import pandas as pd
 import xarray as xr
 
 from emsbench.results.compare import comparison_frame, root_dataset, sweep_dims
+from emsbench.results.files import write_text
 
 # ---------------------------------------------------------------------------
 # Markdown
@@ -211,15 +212,18 @@ def tables_markdown(tree, layout: str = "ratios", costate_reference: str | None 
 
 
 def write_tables(tree, out_dir: str | os.PathLike, layout: str = "ratios",
-                 costate_reference: str | None = None) -> list[Path]:
-    """Write ``table.md`` and ``table.csv`` into `out_dir`; returns their paths."""
+                 costate_reference: str | None = None, written: list[Path] | None = None) -> list[Path]:
+    """Write ``table.md`` and ``table.csv`` into `out_dir`, each whole or not at all; returns their paths.
+
+    Each path is also appended to `written` as soon as its file is in place.  A failure to write raises
+    :class:`~emsbench.errors.WriteError` naming the file.
+    """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    md = out / "table.md"
-    md.write_text(tables_markdown(tree, layout, costate_reference), encoding="utf-8")
-    csv = out / "table.csv"
-    comparison_frame(tree, costate_reference=costate_reference).to_csv(csv, index=False)
-    return [md, csv]
+    written = [] if written is None else written
+    written.append(write_text(out / "table.md", tables_markdown(tree, layout, costate_reference), "table"))
+    written.append(write_text(out / "table.csv", comparison_frame(tree, costate_reference=costate_reference)
+                              .to_csv(index=False), "table"))
+    return written[-2:]
 
 
 # ---------------------------------------------------------------------------

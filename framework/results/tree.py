@@ -40,6 +40,7 @@ from emsbench.results.encoding import (
     unpack_timeseries,
     write_flat_netcdf,
 )
+from emsbench.results.files import atomic_path
 from emsbench.strategy import USABLE_STATUSES
 from emsbench.text import format_table
 from emsbench.vehicle.modes import erad_sync_curve
@@ -553,13 +554,6 @@ def run_file_intact(path: str | os.PathLike) -> bool:
     return ds.attrs.get(DIGEST_ATTR) == data_digest(ds)
 
 
-def _readable(path: str) -> None:
-    """Give a temporary file the permissions of a normally created one (mkstemp makes it 0600)."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(path, 0o666 & ~umask)
-
-
 def write_results(tree: xr.DataTree, path: str | os.PathLike) -> Path:
     """Write ``tree`` to NetCDF atomically: a failure leaves no half-written file.
 
@@ -576,25 +570,17 @@ def _write_netcdf_atomic(obj, path: str | os.PathLike, digest: bool = False,
     With `digest` (a run file: a Dataset), it is written with netCDF4 directly
     (:func:`~emsbench.results.encoding.write_flat_netcdf`), the data are read
     back from the temporary file and their :func:`data_digest` stored as an
-    attribute before the rename.
+    attribute before the rename.  A failure to write raises :class:`~emsbench.errors.WriteError`
+    (:mod:`emsbench.results.files`).
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_path(path, "run_file" if digest else "results_nc") as tmp:
         if digest:
             with netCDF4.Dataset(tmp, "w", format="NETCDF4") as nc:
                 write_flat_netcdf(obj, nc)
                 nc.setncattr(DIGEST_ATTR, data_digest(read_flat_variables(nc)))
         else:
             obj.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
-        _readable(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-    return path
+    return Path(path)
 
 
 def open_results(path: str | os.PathLike) -> xr.DataTree:

@@ -20,8 +20,8 @@ from typing import Any
 
 import xarray as xr
 
-from emsbench import __version__
-from emsbench.errors import EmsbenchError
+from emsbench import __version__, faults, interrupts
+from emsbench.errors import EmsbenchError, WriteError
 from emsbench.registry import get_strategy
 from emsbench.results import (
     build_tree,
@@ -32,6 +32,7 @@ from emsbench.results import (
     write_results,
 )
 from emsbench.results.figures import plot_results
+from emsbench.results.plotting import PlotReport
 from emsbench.results.report import REPORT_NAME, write_report
 from emsbench.results.tables import write_tables
 from emsbench.results.tree import DIGEST_ATTR, run_file_intact
@@ -140,13 +141,85 @@ def assemble_study(study: Study, out_dir: str | os.PathLike, tasks: list[RunTask
     ``in_memory`` are runs already in memory by run id (the runner's, whose
     files it has just written: the same values as read back); the others
     are read from their files.
-    """
 
-    out = Path(out_dir)
+    Every file is written whole or not at all (:mod:`emsbench.results.files`).  A Ctrl-C raises
+    :class:`StudyInterrupted` and a failure to write :class:`StudyWriteError`, each with one line that
+    says what is written and that ``--resume`` finishes the rest from the run files.
+    """
+    progress = _Progress(Path(out_dir))
+    try:
+        return _assemble(study, progress, tasks, points, list(computed), list(reused), in_memory)
+    except KeyboardInterrupt:
+        interrupts.acknowledge()
+        raise StudyInterrupted(f"while {progress.stage}; {progress.saved(study)}") from None
+    except WriteError as exc:
+        if interrupts.pending():  # the library's own error for a Ctrl-C that landed inside it
+            interrupts.acknowledge()
+            raise StudyInterrupted(f"while {progress.stage}; {progress.saved(study)}") from None
+        raise StudyWriteError(f"{exc}; {progress.saved(study, fix=True)}") from None
+    except Exception:
+        if interrupts.pending():  # e.g. matplotlib's ValueError for a Ctrl-C that landed in its C++ code
+            interrupts.acknowledge()
+            raise StudyInterrupted(f"while {progress.stage}; {progress.saved(study)}") from None
+        raise
+
+
+class StudyWriteError(EmsbenchError):
+    """A file of the study could not be written: the study stopped, keeping every file written before."""
+
+
+class StudyInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a study; its message says what is saved and how to resume."""
+
+
+@dataclass
+class _Progress:
+    """What the assembly has written so far, for the line of an interrupt or a write failure."""
+
+    out: Path
+    stage: str = "assembling the results"
+    runs: int | None = None  # the study's runs, once known
+    failed: int | None = None  # runs whose status is failed (a resume computes them again), once known
+    results: Path | None = None
+    tables: list[Path] = field(default_factory=list)
+    figures: PlotReport = field(default_factory=PlotReport)
+    figures_done: bool = False
+    report: Path | None = None
+
+    def saved(self, study: Study, fix: bool = False) -> str:
+        outputs = study.outputs
+        written = [p.name for p in ([self.results] if self.results else []) + self.tables]
+        if self.figures.written:
+            n = len(self.figures.written)
+            written.append(f"{n} figure{'s' if n != 1 else ''} in {self.out / 'figures'}")
+        if self.report is not None:
+            written.append(self.report.name)
+        missing = [] if self.results else ["results.nc"]
+        if outputs.tables:
+            missing += [n for n in ("table.md", "table.csv") if n not in written]
+        if outputs.plots and not self.figures_done:
+            missing.append("the other figures" if self.figures.written else "the figures")
+        if outputs.report and self.report is None:
+            missing.append(REPORT_NAME)
+        runs = (f"the {self.runs} runs are saved in {self.out / 'runs'}" if self.runs is not None
+                else f"the runs are saved in {self.out / 'runs'}")
+        text = runs + (f"; written: {', '.join(written)}" if written else "")
+        text += f"; not written: {', '.join(missing)}" if missing else ""
+        again = ("the finished runs are not computed again" if self.failed is None
+                 else f"its {self.failed} failed runs are computed again, no other" if self.failed
+                 else "no run is computed again")
+        return text + f"; {'fix the folder, then ' if fix else ''}finish with --resume -o {self.out} ({again})"
+
+
+def _assemble(study: Study, progress: _Progress, tasks: list[RunTask] | None, points: list[RunPoint] | None,
+              computed: list[str], reused: list[str], in_memory: Mapping[str, Any] | None) -> StudyOutcome:
+    out = progress.out
+    faults.point("assembly")
     if tasks is None or points is None:
         tasks, points = study.expand(reference_targets(study, out) if study.matches_reference
                                      else None)
     by_id = {t.run_id: t for t in tasks}
+    progress.runs = len(by_id)
     loaded: dict[str, Any] = {}
     missing = []
     for run_id in by_id:
@@ -174,21 +247,25 @@ def assemble_study(study: Study, out_dir: str | os.PathLike, tasks: list[RunTask
         counts[r.status] = counts.get(r.status, 0) + 1
         if r.status in ("failed", "infeasible"):
             failures.append((run_id, r.status, r.message))
+    progress.failed = counts.get(Status.FAILED, 0)
     tree = _study_tree(study, results, {t.run_id: t.inputs_hash for t in tasks})
-    results_path = write_results(tree, out / "results.nc")
-    outcome = StudyOutcome(out, results_path, counts, list(computed), list(reused), failures, tree=tree)
+    progress.stage = "writing results.nc"
+    results_path = progress.results = write_results(tree, out / "results.nc")
+    outcome = StudyOutcome(out, results_path, counts, computed, reused, failures, tree=tree)
     if study.outputs.tables:
-
+        progress.stage = "writing the tables"
         outcome.tables = write_tables(tree, out, layout=study.outputs.table_layout,
-                                      costate_reference=study.costate_reference)
+                                      costate_reference=study.costate_reference, written=progress.tables)
     if study.outputs.plots:
-
-        report = plot_results(tree, out / "figures")
+        progress.stage = "writing the figures"
+        report = plot_results(tree, out / "figures", report=progress.figures)
+        progress.figures_done = True
         outcome.figures, outcome.notes = report.written, report.skipped
     if study.outputs.report:  # the figures just written are embedded as they are, else drawn for it
-        outcome.report = write_report(tree, out / REPORT_NAME, source=results_path,
-                                      figures=outcome.figures if study.outputs.plots else None,
-                                      notes=outcome.notes)
+        progress.stage = "writing the report"
+        outcome.report = progress.report = write_report(
+            tree, out / REPORT_NAME, source=results_path, figures=outcome.figures if study.outputs.plots else None,
+            notes=outcome.notes)
     return outcome
 
 

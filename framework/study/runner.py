@@ -13,11 +13,20 @@ import sys
 import traceback
 from pathlib import Path
 
-from emsbench import __version__, interrupts
-from emsbench.errors import EmsbenchError
+from emsbench import __version__, faults, interrupts
+from emsbench.errors import WriteError
 from emsbench.executors import LocalExecutor
 from emsbench.results import RunResult, check_output_dir, write_run
-from emsbench.study.assemble import StudyOutcome, assemble_study, reference_targets, run_file_finished, run_file_path
+from emsbench.study.assemble import (
+    StudyInterrupted,
+    StudyOutcome,
+    StudyWriteError,
+    assemble_study,
+    reference_targets,
+    run_file_finished,
+    run_file_path,
+)
+from emsbench.study.lock import output_lock
 from emsbench.study.plan import AnyTarget, RunTask, Study
 from emsbench.study.worker import TaskOutcome, execute_task, log_text, one_line
 
@@ -45,6 +54,11 @@ def run_study(study: Study, out_dir: str | os.PathLike | None = None, *, executo
     progress
         Show a progress bar (runs done, failed, ETA) on `stream` (stderr).
 
+    The study holds the lock of ``out_dir`` while it runs (:mod:`emsbench.study.lock`): a second study on
+    the same folder raises :class:`~emsbench.study.lock.OutputLocked` at once.  A Ctrl-C raises
+    ``StudyInterrupted`` and a file that cannot be written ``StudyWriteError``, each with one line saying
+    what is saved and how to resume.
+
     Returns
     -------
     StudyOutcome
@@ -53,6 +67,11 @@ def run_study(study: Study, out_dir: str | os.PathLike | None = None, *, executo
 
     stream = sys.stderr if stream is None else stream
     out = check_output_dir(Path(out_dir) if out_dir is not None else study.default_output_dir())
+    with output_lock(out):  # one study at a time in a folder: a second one is refused (OutputLocked)
+        return _run_study(study, out, executor, resume, progress, stream)
+
+
+def _run_study(study: Study, out: Path, executor, resume: bool, progress: bool, stream) -> StudyOutcome:
     (out / "runs").mkdir(parents=True, exist_ok=True)
     (out / "logs").mkdir(parents=True, exist_ok=True)
     executor = executor if executor is not None else LocalExecutor()
@@ -77,6 +96,7 @@ def run_study(study: Study, out_dir: str | os.PathLike | None = None, *, executo
                 bar = _progress_bar(total, len(reused), study.name, stream, progress and bool(todo))
             elif todo:
                 bar.update(len(reused) - (bar.n - len(computed)))
+            faults.point("runs")
             for task, outcome in executor.run(execute_task, todo):
                 if isinstance(outcome, BaseException):  # the worker itself died
                     outcome = _worker_died(task, outcome)
@@ -89,12 +109,15 @@ def run_study(study: Study, out_dir: str | os.PathLike | None = None, *, executo
                         log_path.unlink()
                     write_run(result, run_file_path(out, task.run_id),
                               {**file_attrs, "run_id": task.run_id, "inputs_hash": task.inputs_hash})
-                except OSError as exc:  # the output went away or filled up: stop, keep what is written
+                except (OSError, WriteError) as exc:  # the output went away or filled up: stop, keep what is written
+                    if interrupts.pending():  # the library's own error for a Ctrl-C that landed inside it
+                        raise KeyboardInterrupt from None
+                    reason = exc.reason if isinstance(exc, WriteError) else exc.strerror or exc
                     saved = len(computed) + len(reused)
                     lost = [t.run_id for t in todo if t.run_id not in set(computed)]
                     named = ", ".join(lost[:3]) + (f" and {len(lost) - 3} more" if len(lost) > 3 else "")
                     raise StudyWriteError(
-                        f"cannot write the run {task.run_id} into {out}: {exc.strerror or exc}; {saved} of "
+                        f"cannot write the run {task.run_id} into {out}: {reason}; {saved} of "
                         f"{total} runs are saved in {out / 'runs'}; not saved: {named}; fix the folder and "
                         f"continue with --resume -o {out}") from None
                 computed.append(task.run_id)
@@ -104,17 +127,31 @@ def run_study(study: Study, out_dir: str | os.PathLike | None = None, *, executo
                 if bar is not None:
                     bar.set_postfix_str(f"failed={n_failed}", refresh=False)
                     bar.update(1)
-    except KeyboardInterrupt:
-        interrupts.acknowledge()
         if bar is not None:
             bar.close()
             bar = None
-        raise StudyInterrupted(f"{len(computed) + len(reused)} of {total} runs are saved in "
-                               f"{out / 'runs'}; continue with --resume -o {out}") from None
+        return assemble_study(study, out, tasks, points, computed=computed, reused=reused, in_memory=kept)
+    except StudyInterrupted:  # from the assembly, which says what it wrote
+        raise
+    except Exception:
+        if not interrupts.pending():
+            raise
+        # an error raised for a Ctrl-C that landed in a library's C code: the interrupt
+        _interrupted(bar, computed, reused, total, out)
+    except KeyboardInterrupt:
+        _interrupted(bar, computed, reused, total, out)
     finally:
         if bar is not None:
             bar.close()
-    return assemble_study(study, out, tasks, points, computed=computed, reused=reused, in_memory=kept)
+
+
+def _interrupted(bar, computed: list[str], reused: list[str], total: int, out: Path):
+    """Ctrl-C during the runs: the progress bar closed, StudyInterrupted with what is saved."""
+    interrupts.acknowledge()
+    if bar is not None:
+        bar.close()
+    raise StudyInterrupted(f"{len(computed) + len(reused)} of {total} runs are saved in "
+                           f"{out / 'runs'}; continue with --resume -o {out}") from None
 
 
 class ResultCache(dict):
@@ -131,14 +168,6 @@ class ResultCache(dict):
         if self.bytes + size <= self.max_bytes:
             self[run_id] = result
             self.bytes += size
-
-
-class StudyWriteError(EmsbenchError):
-    """A run file could not be written: the study stopped, keeping every run written before."""
-
-
-class StudyInterrupted(KeyboardInterrupt):
-    """Ctrl-C during a study; its message says how many runs are saved and how to resume."""
 
 
 def _progress_bar(total: int, initial: int, name: str, stream, enabled: bool):
