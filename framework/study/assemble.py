@@ -57,6 +57,7 @@ class StudyOutcome:
     notes: list[str] = field(default_factory=list)
     tree: Any = None  # the results tree written to results_path
     report: Path | None = None  # report.html (outputs.report)
+    lost: str | None = None  # why runs were lost with the executor (a Dask scheduler gone): one line for stderr
 
     @property
     def exit_code(self) -> int:
@@ -214,12 +215,12 @@ class _Progress:
 def _assemble(study: Study, progress: _Progress, tasks: list[RunTask] | None, points: list[RunPoint] | None,
               computed: list[str], reused: list[str], in_memory: Mapping[str, Any] | None) -> StudyOutcome:
     out = progress.out
-    faults.point("assembly")
     if tasks is None or points is None:
         tasks, points = study.expand(reference_targets(study, out) if study.matches_reference
                                      else None)
     by_id = {t.run_id: t for t in tasks}
     progress.runs = len(by_id)
+    faults.point("assembly")
     loaded: dict[str, Any] = {}
     missing = []
     for run_id in by_id:
