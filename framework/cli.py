@@ -214,6 +214,8 @@ def cmd_run(args: argparse.Namespace) -> int:
                         progress=not args.no_progress)
     try:
         faults.point("summary")
+        if outcome.lost:
+            print(f"{PROJECT_NAME}: error: {outcome.lost}", file=sys.stderr)
         print(outcome.summary())
         if outcome.tree is not None and not args.quiet:
             from emsbench.results.tables import summary_table

@@ -14,9 +14,11 @@ started and stops the workers.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import signal
+import socket
 import threading
 import time
 import uuid
@@ -163,7 +165,7 @@ class DaskExecutor:
         if not tasks:
             return
         try:
-            from distributed import Client, LocalCluster, as_completed
+            from distributed import Client, LocalCluster
         except ImportError as exc:  # pragma: no cover - a dependency
             from emsbench.errors import EmsbenchError
             raise EmsbenchError("--executor dask needs the package 'distributed' "
@@ -172,18 +174,20 @@ class DaskExecutor:
         # these runs, and xarray, which locks each NetCDF write the runner makes with a lock of the default
         # scheduler, keeps a local lock instead of one held by the (possibly remote, possibly lost) scheduler
         cluster = None
-        if self.scheduler is None:
-            cluster = LocalCluster(n_workers=min(self.workers, len(tasks)), threads_per_worker=1,
-                                   processes=True, dashboard_address=None,
-                                   silence_logs=logging.ERROR)
-            client = Client(cluster, set_as_default=False)
-        else:
-            try:
-                client = Client(self.scheduler, timeout="20s", set_as_default=False)
-            except (OSError, TimeoutError, ValueError, TypeError) as exc:  # unreachable, or a malformed address
-                from emsbench.errors import InputError
-                raise InputError(f"cannot connect to the Dask scheduler: {' '.join(str(exc).split())}",
-                                 field=self.scheduler) from None
+        quiet = _QuietDistributed() if self.scheduler is not None else contextlib.nullcontext()
+        with quiet:
+            if self.scheduler is None:
+                cluster = LocalCluster(n_workers=min(self.workers, len(tasks)), threads_per_worker=1,
+                                       processes=True, dashboard_address=None,
+                                       silence_logs=logging.ERROR)
+                client = Client(cluster, set_as_default=False)
+            else:
+                client = _connect(Client, self.scheduler)
+            yield from self._run(client, cluster, fn, tasks)
+
+    def _run(self, client, cluster, fn, tasks: list) -> Iterator[tuple[Any, Any]]:
+        from distributed import as_completed
+
         batch = uuid.uuid4().hex[:8]
         futures = []
         by_key = {}
@@ -196,8 +200,12 @@ class DaskExecutor:
                 task = by_key[fut.key]
                 try:
                     outcome = fut.result()
-                except Exception as exc:  # noqa: BLE001 - a lost worker, a cancelled task
+                except Exception as exc:  # noqa: BLE001 - a lost worker, a cancelled task, the scheduler lost
                     outcome = exc
+                    if (getattr(exc, "reason", None) == "scheduler-connection-lost"  # every unfinished run at once
+                            or getattr(client, "status", "running") != "running"):  # e.g. its result in transit
+                        outcome = SchedulerLost(f"the Dask scheduler {self.scheduler or 'of the local cluster'} "
+                                                "was lost before this run finished")
                 fut.release()
                 yield task, outcome
         finally:
@@ -206,23 +214,138 @@ class DaskExecutor:
                 client.cancel(futures)
             except Exception:  # noqa: BLE001 - the client may already be closing
                 pass
-            client.close()
+            _close(client)
             if cluster is not None:
                 cluster.close()
 
 
+class SchedulerLost(Exception):
+    """The outcome of a run sent to a Dask scheduler that went away before the run finished."""
+
+
+#: seconds to wait for a scheduler's host name to resolve, for its port to accept a connection, and for its
+#: handshake; then the address is refused
+CONNECT_TIMEOUT_S = 5.0
+
+
+class _QuietDistributed:
+    """Dask's own log lines off while a study talks to the user's scheduler: a lost scheduler is reported in
+    one line by the study, not also by the client's attempts to reconnect (with tracebacks)."""
+
+    def __enter__(self):
+        names = ["distributed", *(n for n in logging.Logger.manager.loggerDict if n.startswith("distributed."))]
+        self.levels = {name: logging.getLogger(name).level for name in names}  # Dask sets some loggers' own
+        for name in names:
+            logging.getLogger(name).setLevel(logging.CRITICAL)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for name, level in self.levels.items():
+            logging.getLogger(name).setLevel(level)
+
+
+def _connect(client_class, address: str):
+    """A client of the scheduler at `address`, or :class:`~emsbench.errors.InputError` within seconds:
+    nothing listens there, or no Dask handshake within :data:`CONNECT_TIMEOUT_S`.  A client whose start
+    failed is closed here, so that it does not try again (and print) when it is collected."""
+    from emsbench.errors import InputError
+
+    _, host, port = _scheduler_host_port(address)
+    if host is not None:
+        try:
+            socket.create_connection((host, port), timeout=CONNECT_TIMEOUT_S).close()
+        except OSError as exc:
+            reason = "no answer" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
+            raise InputError(f"cannot connect to the Dask scheduler: {reason}", field=address) from None
+        try:  # the Client's own start waits for a handshake without end
+            _handshake(address)
+        except Exception as exc:  # noqa: BLE001 - no answer, or not a Dask scheduler (it answered something else)
+            reason = "no answer" if isinstance(exc, TimeoutError) else f"{type(exc).__name__}: {exc}"
+            raise InputError(f"cannot connect to the Dask scheduler: no Dask handshake within "
+                             f"{CONNECT_TIMEOUT_S:g} s ({' '.join(reason.split())[:200]})", field=address) from None
+    client = client_class.__new__(client_class)
+    try:
+        client.__init__(address, timeout=f"{CONNECT_TIMEOUT_S}s", set_as_default=False)
+    except Exception as exc:  # no handshake, or not a Dask scheduler at all (it answered something else)
+        _close(client)
+        reason = " ".join(str(exc).split())[:200]
+        raise InputError(f"cannot connect to the Dask scheduler: no Dask handshake ({type(exc).__name__}: {reason})",
+                         field=address) from None
+    except BaseException:
+        _close(client)
+        raise
+    return client
+
+
+def _handshake(address: str) -> None:
+    """Open a Dask connection to `address` and close it again: the handshake, within :data:`CONNECT_TIMEOUT_S`."""
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def probe() -> None:
+        comm = await asyncio.wait_for(connect(address, timeout=CONNECT_TIMEOUT_S), CONNECT_TIMEOUT_S)
+        await comm.close()
+
+    asyncio.run(probe())
+
+
+def _close(client) -> None:
+    """Close `client` within seconds, whatever state it is in, and make sure it is not closed again when
+    collected (``Client.__del__`` would wait, then print "Exception ignored in ...")."""
+    try:
+        client.close(timeout=CONNECT_TIMEOUT_S)
+    except BaseException:  # noqa: BLE001 - a half-made or lost client: nothing more to release
+        pass
+    with contextlib.suppress(Exception):
+        if getattr(client, "status", "closed") != "closed":
+            client.status = "closed"
+            client._loop_runner.stop()
+
+
+def _scheduler_host_port(address: str) -> tuple[str, str | None, int | None]:
+    """The scheme, host and port of a scheduler address (host and port None for schemes without them)."""
+    from distributed.comm.addressing import parse_address, parse_host_port
+    from distributed.comm.registry import get_backend
+
+    scheme, location = parse_address(address)
+    get_backend(scheme)  # ValueError for a scheme Dask does not know
+    if scheme not in ("tcp", "tls"):
+        return scheme, None, None
+    host, port = parse_host_port(location)  # ValueError without a port: tcp://HOST:PORT is the form
+    if not host:
+        raise ValueError(f"no host in {address!r}")
+    return scheme, host, int(port)
+
+
 def _check_scheduler_address(address: str) -> None:
-    """A malformed ``--scheduler`` address is bad input, found before any work (not when connecting)."""
+    """A malformed ``--scheduler`` address, or one whose host is not found, is bad input, refused before
+    any work."""
     from emsbench.errors import InputError
     try:
-        from distributed.comm.addressing import parse_address, parse_host_port
-        scheme, location = parse_address(address)
-        if scheme in ("tcp", "tls"):
-            parse_host_port(location, 8786)
+        _, host, port = _scheduler_host_port(address)
     except ImportError:  # pragma: no cover - a dependency; reported when the executor runs
         return
     except (ValueError, TypeError) as exc:
-        raise InputError(f"not a Dask scheduler address: {' '.join(str(exc).split())}", field=address) from None
+        raise InputError(f"not a Dask scheduler address (the form is tcp://HOST:PORT): "
+                         f"{' '.join(str(exc).split())}", field=address) from None
+    if host is None:
+        return
+    found: list = []
+
+    def resolve() -> None:
+        try:
+            found.append(socket.getaddrinfo(host, port, type=socket.SOCK_STREAM))
+        except OSError as exc:
+            found.append(exc)
+
+    resolver = threading.Thread(target=resolve, name="emsbench-resolve", daemon=True)
+    resolver.start()
+    resolver.join(CONNECT_TIMEOUT_S)  # getaddrinfo has no timeout of its own
+    if not found or isinstance(found[0], OSError):
+        why = (found[0].strerror or str(found[0])) if found else f"no answer within {CONNECT_TIMEOUT_S:g} s"
+        raise InputError(f"not a Dask scheduler address: its host {host!r} is not found ({why})",
+                         field=address) from None
 
 
 def make_executor(kind: str = "local", *, workers: int | None = None,

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from emsbench import __version__, faults, interrupts
 from emsbench.errors import WriteError
-from emsbench.executors import LocalExecutor
+from emsbench.executors import LocalExecutor, SchedulerLost
 from emsbench.results import RunResult, check_output_dir, write_run
 from emsbench.study.assemble import (
     StudyInterrupted,
@@ -80,6 +80,8 @@ def _run_study(study: Study, out: Path, executor, resume: bool, progress: bool, 
     reused: list[str] = []
     kept = ResultCache()  # the runs computed here, for the assembly (it need not read them back)
     n_failed = 0
+    lost: list[str] = []  # runs not finished because the Dask scheduler went away
+    lost_why = ""
     bar = None
     total = len(study.expand(AnyTarget() if study.matches_reference else None)[0])
     phases = [None, "targets"] if study.matches_reference else [None]
@@ -98,7 +100,10 @@ def _run_study(study: Study, out: Path, executor, resume: bool, progress: bool, 
                 bar.update(len(reused) - (bar.n - len(computed)))
             faults.point("runs")
             for task, outcome in executor.run(execute_task, todo):
-                if isinstance(outcome, BaseException):  # the worker itself died
+                if isinstance(outcome, SchedulerLost):
+                    lost.append(task.run_id)
+                    lost_why = str(outcome)
+                if isinstance(outcome, BaseException):  # the worker itself died, or the scheduler
                     outcome = _worker_died(task, outcome)
                 result = outcome.result
                 log_path = out / "logs" / f"{task.run_id}.log"
@@ -130,7 +135,12 @@ def _run_study(study: Study, out: Path, executor, resume: bool, progress: bool, 
         if bar is not None:
             bar.close()
             bar = None
-        return assemble_study(study, out, tasks, points, computed=computed, reused=reused, in_memory=kept)
+        outcome = assemble_study(study, out, tasks, points, computed=computed, reused=reused, in_memory=kept)
+        if lost:
+            outcome.lost = (f"{lost_why.replace(' before this run finished', '')}: {len(lost)} of {total} runs "
+                            f"not finished, recorded as failed; compute them with --resume -o {out} (on a new "
+                            "scheduler, or --executor local)")
+        return outcome
     except StudyInterrupted:  # from the assembly, which says what it wrote
         raise
     except Exception:
@@ -185,7 +195,8 @@ def _progress_bar(total: int, initial: int, name: str, stream, enabled: bool):
 
 def _worker_died(task: RunTask, exc: BaseException) -> TaskOutcome:
 
-    msg = one_line(f"worker failed: {type(exc).__name__}: {exc}")
+    msg = one_line(f"not computed: {exc}" if isinstance(exc, SchedulerLost)
+                   else f"worker failed: {type(exc).__name__}: {exc}")
     result = RunResult(task.label, task.cycle_label, task.scenario["name"], "failed", msg,
                        sweep=dict(task.sweep))
     tb = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))

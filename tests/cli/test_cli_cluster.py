@@ -250,3 +250,108 @@ def _run_and_kill_a_worker(cluster: _Cluster, study: Path, out: Path, log: Path)
         if run.poll() is None:
             run.kill()
             run.wait(timeout=30)
+
+
+# ---------------------------------------------------------------------------
+# The scheduler lost mid-study, and addresses that name no scheduler
+# ---------------------------------------------------------------------------
+
+#: seconds within which a lost scheduler's unfinished runs are recorded and the study ends (it takes about one)
+LOST_SCHEDULER_S = 20.0
+
+
+@pytest.mark.skipif(not hasattr(os, "killpg"), reason="kills process groups")
+def test_a_lost_scheduler_fails_the_unfinished_runs_and_a_local_resume_completes(tmp_path):
+    shutil.copyfile(builtin_cycle_path("jp1015_dpm"), tmp_path / "city.csv")
+    study = tmp_path / "cluster.yaml"
+    study.write_text(STUDY)
+    local = _emsbench_run(study, tmp_path / "local", tmp_path / "local.log", "--workers", "1")  # the reference
+    out = tmp_path / "dask"
+    try:
+        with _dask_cluster(tmp_path, n_workers=1) as cluster:
+            assert local.wait(timeout=600) == 0, (tmp_path / "local.log").read_text()
+            run = subprocess.Popen([sys.executable, "-m", "emsbench", "run", str(study), "--no-progress", "-o", str(out),
+                                    "--executor", "dask", "--scheduler", cluster.address],
+                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            try:
+                def midway(dask_scheduler) -> bool:  # runs on the scheduler: one run done, three or more to do
+                    done = {t[0] for t in dask_scheduler.transition_log if t[2] == "memory"}
+                    todo = [k for k, ts in dask_scheduler.tasks.items() if ts.state not in ("memory", "erred")]
+                    return len(done) >= 1 and len(todo) >= 3
+
+                _until("the study did not get half-way", lambda: cluster.client.run_on_scheduler(midway), 600, [run],
+                       cluster.logs)
+                cluster.client.close()  # the test's own client, before its scheduler goes
+                _kill_group(cluster.procs[0])
+                lost_at = time.monotonic()
+                stdout, stderr = run.communicate(timeout=600)
+                ended_s = time.monotonic() - lost_at
+            finally:
+                if run.poll() is None:
+                    run.kill()
+                    run.wait(timeout=30)
+    finally:
+        if local.poll() is None:
+            local.kill()
+            local.wait(timeout=30)
+
+    assert run.returncode == 1, stderr
+    assert ended_s < LOST_SCHEDULER_S, ended_s
+    assert "Traceback" not in stderr and "Exception" not in stderr, stderr
+    (line,) = [ln for ln in stderr.splitlines() if not ln.startswith("cluster: ")]
+    assert line.startswith(f"emsbench: error: the Dask scheduler {cluster.address} was lost: "), line
+    assert f"--resume -o {out}" in line, line
+    root = xr.open_datatree(out / "results.nc").to_dataset()
+    status, message = root["status"].values.ravel(), root["message"].values.ravel()
+    failed = int((status == "failed").sum())
+    assert 1 <= failed <= N_RUNS - 1 and f": {failed} of {N_RUNS} runs not finished" in line, (line, status)
+    assert all(m.startswith("not computed: the Dask scheduler") for m in message[status == "failed"]), message
+    assert _runs_written(out) == N_RUNS  # the unfinished ones as failed runs, redone on resume
+
+    resume = subprocess.run([sys.executable, "-m", "emsbench", "run", str(study), "--no-progress", "-o", str(out),
+                             "--resume", "--workers", "1"], capture_output=True, text=True, timeout=600)
+    assert resume.returncode == 0, resume.stderr
+    assert f"({failed} computed, {N_RUNS - failed} reused)" in resume.stdout, resume.stdout
+    _assert_same_results(tmp_path / "local" / "results.nc", out / "results.nc")
+
+
+def _closed_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+#: seconds a bad address may take to be refused: the process's start on a loaded machine and, for a port that
+#: accepts but never answers, the handshake's timeout (5 s); before, 40 s
+REFUSED_WITHIN_S = 30.0
+
+
+@pytest.mark.parametrize("kind", ["not-an-address", "unknown host", "closed port", "silent port"])
+def test_a_bad_scheduler_address_is_refused_at_once(tmp_path, kind):
+    import socket
+
+    silent = None
+    if kind == "silent port":  # accepts connections (the kernel's backlog) and never says anything
+        silent = socket.socket()
+        silent.bind(("127.0.0.1", 0))
+        silent.listen(8)
+    address = {"not-an-address": "not-an-address", "unknown host": "tcp://not-an-address.invalid:8786",
+               "closed port": f"tcp://127.0.0.1:{_closed_port()}",
+               "silent port": f"tcp://127.0.0.1:{silent.getsockname()[1] if silent else 0}"}[kind]
+    (tmp_path / "s.yaml").write_text(STUDY.replace("city.csv", str(builtin_cycle_path("jp1015_dpm"))))
+    started = time.monotonic()
+    try:
+        proc = subprocess.run([sys.executable, "-m", "emsbench", "run", str(tmp_path / "s.yaml"), "--no-progress",
+                               "-o", str(tmp_path / "out"), "--executor", "dask", "--scheduler", address],
+                              capture_output=True, text=True, timeout=300)
+    finally:
+        if silent is not None:
+            silent.close()
+    elapsed_s = time.monotonic() - started
+    assert proc.returncode == 2, proc.stderr
+    (line,) = [ln for ln in proc.stderr.splitlines() if not ln.startswith("cluster: ")]
+    assert line.startswith(f"emsbench: error: '{address}': ") and "scheduler" in line, proc.stderr
+    assert elapsed_s < REFUSED_WITHIN_S, elapsed_s
+    assert not list((tmp_path / "out").glob("runs/*.nc"))
