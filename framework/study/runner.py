@@ -80,7 +80,7 @@ def _run_study(study: Study, out: Path, executor, resume: bool, progress: bool, 
     reused: list[str] = []
     kept = ResultCache()  # the runs computed here, for the assembly (it need not read them back)
     n_failed = 0
-    lost: list[str] = []  # runs not finished because the Dask scheduler went away
+    scheduler_lost: list[str] = []  # runs not finished because the Dask scheduler went away
     lost_why = ""
     bar = None
     total = len(study.expand(AnyTarget() if study.matches_reference else None)[0])
@@ -101,7 +101,7 @@ def _run_study(study: Study, out: Path, executor, resume: bool, progress: bool, 
             faults.point("runs")
             for task, outcome in executor.run(execute_task, todo):
                 if isinstance(outcome, SchedulerLost):
-                    lost.append(task.run_id)
+                    scheduler_lost.append(task.run_id)
                     lost_why = str(outcome)
                 if isinstance(outcome, BaseException):  # the worker itself died, or the scheduler
                     outcome = _worker_died(task, outcome)
@@ -136,10 +136,10 @@ def _run_study(study: Study, out: Path, executor, resume: bool, progress: bool, 
             bar.close()
             bar = None
         outcome = assemble_study(study, out, tasks, points, computed=computed, reused=reused, in_memory=kept)
-        if lost:
-            outcome.lost = (f"{lost_why.replace(' before this run finished', '')}: {len(lost)} of {total} runs "
-                            f"not finished, recorded as failed; compute them with --resume -o {out} (on a new "
-                            "scheduler, or --executor local)")
+        if scheduler_lost:
+            why = lost_why.replace(" before this run finished", "")
+            outcome.lost = (f"{why}: {len(scheduler_lost)} of {total} runs not finished, recorded as failed; "
+                            f"compute them with --resume -o {out} (on a new scheduler, or --executor local)")
         return outcome
     except StudyInterrupted:  # from the assembly, which says what it wrote
         raise

@@ -270,8 +270,8 @@ def test_a_lost_scheduler_fails_the_unfinished_runs_and_a_local_resume_completes
     try:
         with _dask_cluster(tmp_path, n_workers=1) as cluster:
             assert local.wait(timeout=600) == 0, (tmp_path / "local.log").read_text()
-            run = subprocess.Popen([sys.executable, "-m", "emsbench", "run", str(study), "--no-progress", "-o", str(out),
-                                    "--executor", "dask", "--scheduler", cluster.address],
+            run = subprocess.Popen([sys.executable, "-m", "emsbench", "run", str(study), "--no-progress",
+                                    "-o", str(out), "--executor", "dask", "--scheduler", cluster.address],
                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
             try:
                 def midway(dask_scheduler) -> bool:  # runs on the scheduler: one run done, three or more to do
