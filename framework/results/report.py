@@ -37,6 +37,7 @@ import xarray as xr
 from emsbench import __version__
 from emsbench.results.compare import comparison_frame, root_dataset
 from emsbench.results.figures import FIGURE_KINDS, FigureJob, compact_notes, figure_jobs
+from emsbench.results.files import write_text
 from emsbench.results.html import code, grid_table, markdown_html
 from emsbench.results.plotting import DPI
 from emsbench.results.provenance_html import provenance_html
@@ -348,7 +349,8 @@ def write_report(tree: xr.DataTree, out_path: str | os.PathLike, *,
         says what is wrong with a file that is not one).
     out_path
         The HTML file; an existing folder gets ``report.html`` inside it.
-        Written to a temporary file beside it, then renamed into place.
+        Written to a temporary file beside it, then renamed into place; a failure to write raises
+        :class:`~emsbench.errors.WriteError` naming the file.
     figures
         PNG files already drawn from these results, embedded as they are
         (default: every figure drawn from the tree).
@@ -361,8 +363,4 @@ def write_report(tree: xr.DataTree, out_path: str | os.PathLike, *,
     if out.is_dir():
         out = out / REPORT_NAME
     text = render_report(tree, figures=figures, notes=notes, source=source)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, out)
-    return out
+    return write_text(out, text, "report")
