@@ -406,8 +406,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     """``emsbench bench``: speed and memory figures of the fixed benchmark problems."""
-    from emsbench.bench.run import (BENCH_CASES, format_convergence, format_records, run_bench, run_convergence,
-                                    write_json)
+    from emsbench.bench.run import (
+        BENCH_CASES,
+        format_convergence,
+        format_records,
+        run_bench,
+        run_convergence,
+        write_json,
+    )
 
     if args.study_overhead:
         return _bench_study_overhead(args)
@@ -490,8 +496,8 @@ def _multiples(text: str) -> tuple[int, ...]:
 
 def _bench_growth(args: argparse.Namespace) -> int:
     """``emsbench bench --growth [K,...]``: see :mod:`emsbench.bench.growth`."""
-    from emsbench.bench.run import write_json
     from emsbench.bench.growth import format_growth, run_growth
+    from emsbench.bench.run import write_json
 
     records = run_growth(args.growth, progress=lambda msg: print(msg, file=sys.stderr))
     print(format_growth(records))

@@ -15,10 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from emsbench import kernels, rules
 from emsbench.cycles import QuasiStaticGrid
 from emsbench.errors import InfeasibleError, InputError
-from emsbench.model import demand, transitions
+from emsbench.model import demand, rules, transitions
 from emsbench.model.demand import wheel_demand
 from emsbench.model.kinematics import ModeSet, route_kinematics
 from emsbench.model.parts import Part
@@ -161,7 +160,7 @@ class Problem:
         standing = np.asarray(self.grid.speed_start_mps, dtype=float) <= 0.0
         if modes.size > standing.size:
             raise IndexError(f"{modes.size} modes for a route of {standing.size} intervals")
-        return kernels.shift_sequence(np.ascontiguousarray(self.gear[modes], dtype=np.int64),
+        return transitions.shift_sequence(np.ascontiguousarray(self.gear[modes], dtype=np.int64),
                                       np.ascontiguousarray(standing[:modes.size]), int(self.gear[init]))
 
     def shaft_energy_change_j(self, boundary, prev, new) -> tuple[np.ndarray, np.ndarray]:
@@ -221,7 +220,7 @@ class Problem:
 
         Shape (M, M) for a scalar interval, (K, M, M) for an array of K.
         ICE start energy plus ERAD synchronisation (eq. 5.6):
-        :func:`emsbench.rules.transition_energy_j`.
+        :func:`emsbench.model.rules.transition_energy_j`.
         """
         i = np.asarray(interval)
         flags = (np.ascontiguousarray(x, dtype=float) for x in (self.ice_start, self.erad_start, self.erad_stop))

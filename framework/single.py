@@ -14,7 +14,7 @@ import xarray as xr
 
 from emsbench.cycles import Cycle, resample
 from emsbench.errors import EmsbenchError
-from emsbench.evaluator import evaluate
+from emsbench.model.evaluator import evaluate
 from emsbench.problem import Problem, Scenario
 from emsbench.results import RunResult, build_tree, metrics_table, provenance_attrs, vehicle_group, write_results
 from emsbench.strategy import Status, Strategy

@@ -3,7 +3,7 @@
 A strategy is a class with a unique ``name``, an ``Options`` model (strict
 pydantic: unknown options are errors) and a ``solve(problem)`` method that
 returns :class:`Decisions`.  The shared evaluator then judges the decisions
-(:func:`emsbench.evaluator.evaluate`); a strategy's own bookkeeping is kept
+(:func:`emsbench.model.evaluator.evaluate`); a strategy's own bookkeeping is kept
 beside the evaluated figures, never instead of them.
 """
 

@@ -79,7 +79,7 @@ def check_strategy(cls: type[Strategy], problem: Problem) -> Any:
 
     Runs :func:`check_strategy_class`, instantiates `cls` with its default
     options, solves `problem` and judges the decisions with the shared
-    evaluator :func:`emsbench.evaluator.evaluate`.
+    evaluator :func:`emsbench.model.evaluator.evaluate`.
 
     Parameters
     ----------
@@ -100,7 +100,7 @@ def check_strategy(cls: type[Strategy], problem: Problem) -> Any:
         (e.g. wrong length), or its status is not ``"ok"`` (the message lists
         its violations).
     """
-    from emsbench.evaluator import evaluate
+    from emsbench.model.evaluator import evaluate
 
     check_strategy_class(cls)
     decisions = cls().solve(problem)

@@ -37,9 +37,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from emsbench.errors import InfeasibleError
+from emsbench.model import rules
+from emsbench.model.powertrain import operating_point, transition_battery
 from emsbench.optimal.split import SplitTable, build_split_table, minimise
-from emsbench import rules
-from emsbench.powertrain import operating_point, transition_battery
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions
 from emsbench.vehicle import components as comp
@@ -193,7 +193,7 @@ def _with_exact_powers(problem: Problem, table: SplitTable) -> SplitTable:
     """The table with every feasible candidate's battery and fuel power recomputed by the evaluator's physics.
 
     The table's machine losses come from per-interval torque curves; the
-    judge's :func:`emsbench.powertrain.operating_point` evaluates the maps
+    judge's :func:`emsbench.model.powertrain.operating_point` evaluates the maps
     exactly.  With its figures a strategy's planned SoC and fuel are the
     evaluator's, and a candidate it rejects is dropped.
     """
@@ -232,7 +232,7 @@ def modes_where(problem: Problem, *, ice_on: bool | None = None, erad_on: bool |
 def _transition_battery(problem: Problem, i: int, prev_mode, mode):
     """Engine-start energy [J], ERAD synchronisation energy [J] and time [s] of a change into interval ``i``.
 
-    As the evaluator charges them (:func:`emsbench.powertrain.transition_battery`): no
+    As the evaluator charges them (:func:`emsbench.model.powertrain.transition_battery`): no
     synchronisation where the ERAD has no speed to synchronise.
     """
     mode = np.asarray(mode, dtype=np.int64)

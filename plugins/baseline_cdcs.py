@@ -40,9 +40,9 @@ from pydantic import Field
 
 from emsbench import hookimpl
 from emsbench.errors import InfeasibleError
-from emsbench.powertrain import ScalarBattery, operating_point
+from emsbench.model.powertrain import ScalarBattery, operating_point
+from emsbench.model.rules import crank_side_violated, transition_energy_j
 from emsbench.problem import Problem
-from emsbench.rules import crank_side_violated, transition_energy_j
 from emsbench.strategy import Decisions, Strategy, StrategyOptions
 from emsbench.vehicle import components as comp
 
@@ -534,7 +534,7 @@ class _Slots:
 
         The rule of :class:`_ChargeRule` and the checks of
         :func:`operating_point` for this one engine mode (engine on, ERAD torque
-        0): the same compiled rules (:func:`emsbench.rules.crank_side_violated`),
+        0): the same compiled rules (:func:`emsbench.model.rules.crank_side_violated`),
         on the front power computed in the same floating-point order.
         """
         (t_crank, w_isg, lo, hi, t_drag, t_max, standing, gear, slip, tau, w_gbin, p_j_gbin, p_req, p_rear,

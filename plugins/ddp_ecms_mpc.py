@@ -46,9 +46,10 @@ from pydantic import Field, model_validator
 from emsbench import hookimpl
 from emsbench.cycles.preview import preview_grid
 from emsbench.errors import InfeasibleError
+from emsbench.model.powertrain import battery_trajectory, operating_point
+
 # the optimisers and the judge are imported where used: loading the plugin (emsbench list) does not import them
 from emsbench.optimal.options import CostateSearchOptions, build_table, search_settings
-from emsbench.powertrain import battery_trajectory, operating_point
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions, Status, Strategy
 
@@ -275,7 +276,7 @@ def _apply(real: Problem, table: SplitTable, planned: Decisions | None, lam_h: n
     ``resplit`` (planned modes, split again on the real demand) or ``ecms``
     (no plan: modes and split by ECMS).
     """
-    from emsbench.evaluator import check_limits
+    from emsbench.model.evaluator import check_limits
     from emsbench.optimal.extended import forward_ecms
 
     if planned is None:

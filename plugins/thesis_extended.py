@@ -21,9 +21,10 @@ import numpy as np
 from pydantic import Field
 
 from emsbench import hookimpl
+from emsbench.model.powertrain import battery_trajectory, operating_point
+
 # the optimisers are imported where used, so that loading the plugin (emsbench list) does not import them
 from emsbench.optimal.options import CostateSearchOptions, build_table, record_search, search_settings
-from emsbench.powertrain import battery_trajectory, operating_point
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions, Strategy
 

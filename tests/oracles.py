@@ -1,6 +1,6 @@
 """The numpy forms of the battery's rules, as the tests' oracles.
 
-The package computes each rule once, in :mod:`emsbench.rules` (compiled scalar functions); these are the
+The package computes each rule once, in :mod:`emsbench.model.rules` (compiled scalar functions); these are the
 numpy expressions those functions reproduce bit for bit, written independently, so a test that compares
 a kernel with them can fail.  They live here and nowhere in the package.
 """

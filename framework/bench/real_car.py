@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from emsbench.cycles import load_builtin_cycle, parse_route
-from emsbench.evaluator import evaluate
+from emsbench.model.evaluator import evaluate
 from emsbench.problem import Scenario
 from emsbench.resolve import make_strategy, resolve_vehicle
 from emsbench.single import build_problem

@@ -56,7 +56,7 @@ import numpy as np
 
 from emsbench import __version__
 from emsbench.errors import EmsbenchError
-from emsbench.evaluator import evaluate
+from emsbench.model.evaluator import evaluate
 from emsbench.problem import Scenario
 from emsbench.resolve import make_strategy, resolve_cycle, resolve_vehicle
 from emsbench.single import build_problem

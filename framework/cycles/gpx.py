@@ -59,8 +59,18 @@ from scipy.interpolate import Akima1DInterpolator
 from scipy.signal import savgol_filter
 
 from emsbench.cycles.cycle import Cycle, read_text
-from emsbench.cycles.track import (GRID_STEP_S, POSITION_POLYORDER, GpxFilter, drop_spikes, ecef_m,
-                                   longest_increasing, odd_window, slope_along, standstill, unique_times)
+from emsbench.cycles.track import (
+    GRID_STEP_S,
+    POSITION_POLYORDER,
+    GpxFilter,
+    drop_spikes,
+    ecef_m,
+    longest_increasing,
+    odd_window,
+    slope_along,
+    standstill,
+    unique_times,
+)
 from emsbench.errors import InputError
 
 _TRKPT = re.compile(r"<(?:[A-Za-z_][\w.-]*:)?trkpt\b")

@@ -12,7 +12,6 @@ so that the distance is sum_k v_k * dt and the speed change is sum_k a_k * dt.
 
 from __future__ import annotations
 
-
 import math
 from dataclasses import dataclass, replace
 

@@ -10,6 +10,7 @@ import dataclasses
 
 import numpy as np
 
+from emsbench.compiled import _jit
 from emsbench.model.kinematics import Kinematics, ModeSet
 from emsbench.model.parts import Part, fixed, per_interval
 from emsbench.vehicle import components as comp
@@ -116,3 +117,29 @@ def shaft_energy_charged_j(vehicle: Vehicle, ms: ModeSet, kin: Kinematics, bound
     e_idle = 0.5 * kin.j_crank_kgm2 * vehicle.engine.idle_speed_radps ** 2
     crank = np.where(start, crank - min(e_idle, vehicle.transitions.ice_start_energy_j), crank)
     return np.maximum(crank, 0.0) + np.maximum(gbin, 0.0)
+
+
+@_jit
+def shift_sequence(gears, standing, last):
+    """``Problem.shift_sequence``'s walk over the intervals' gears (N,) from the last engaged gear ``last``.
+
+    A stop (``standing``) right after an interval outside a gear resets the
+    last engaged gear; an interval in gear counts a shift from the last
+    engaged gear and the gears stepped down.  Returns (downshift gears,
+    gear shift), (N,) each.
+    """
+    n = gears.size
+    down = np.zeros(n, dtype=np.int64)
+    shift = np.zeros(n, dtype=np.bool_)
+    prev_gear = last
+    for k in range(n):
+        g = gears[k]
+        if prev_gear == 0 and standing[k]:
+            last = 0
+        if g > 0:
+            if last > 0:
+                down[k] = max(last - g, 0)
+                shift[k] = last != g
+            last = g
+        prev_gear = g
+    return down, shift

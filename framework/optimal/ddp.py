@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from emsbench import kernels
+from emsbench.optimal import ddp_kernels
 from emsbench.problem import Problem
 
 
@@ -58,7 +58,7 @@ def solve_modes(h_w: np.ndarray, dt_s: float, fuel_j: np.ndarray, batt_j: np.nda
     """
     n, m = h_w.shape
     fuel3 = fuel_j if fuel_j.ndim == 3 else np.broadcast_to(fuel_j, (n, m, m))
-    modes, value, first = kernels.ddp_solve(np.ascontiguousarray(h_w, dtype=float), float(dt_s),
+    modes, value, first = ddp_kernels.ddp_solve(np.ascontiguousarray(h_w, dtype=float), float(dt_s),
                                             np.ascontiguousarray(fuel3, dtype=float),
                                             np.ascontiguousarray(batt_j, dtype=float), float(lam), int(initial_mode))
     mode0 = int(modes[0])

@@ -23,12 +23,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from emsbench.errors import InfeasibleError
+from emsbench.model import rules
+from emsbench.model.powertrain import operating_point
 from emsbench.optimal import forward_kernels, split_kernels
 from emsbench.optimal.ddp import transition_costs
 from emsbench.optimal.planner import Plan, battery_bounds, planned_fuel_g
 from emsbench.optimal.split import SplitTable
-from emsbench import rules
-from emsbench.powertrain import operating_point
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions
 
@@ -180,7 +180,7 @@ def forward_ecms(problem: Problem, table: SplitTable, costate, modes: np.ndarray
     (:func:`~emsbench.optimal.split_kernels.ecms_step`, as
     :func:`~emsbench.optimal.split_kernels.extended_stage`'s, here with the
     battery's state at the interval's SoC from
-    :class:`~emsbench.powertrain.ScalarBattery`'s plain-float formulas).
+    :class:`~emsbench.model.powertrain.ScalarBattery`'s plain-float formulas).
     Candidates that would leave the SoC window are never taken.  The loop is
     compiled (:func:`~emsbench.optimal.forward_kernels.ecms_forward`).
     """

@@ -6,8 +6,8 @@ battery at the SoC reached, take the best candidate of the interval
 (:func:`~emsbench.optimal.split_kernels.ecms_step`), advance the SoC.  In
 Python that cost some 20 us per interval around a 5 us kernel; here the
 whole route is one loop.  The battery is
-:class:`emsbench.powertrain.ScalarBattery`'s: the compiled rules of
-:mod:`emsbench.rules` (``np.interp`` of its curves with numpy's special cases,
+:class:`emsbench.model.powertrain.ScalarBattery`'s: the compiled rules of
+:mod:`emsbench.model.rules` (``np.interp`` of its curves with numpy's special cases,
 the power limits), so every number equals the Python loop's bit for bit.
 """
 
@@ -18,9 +18,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from emsbench.kernels import _jit
+from emsbench.compiled import _jit
+from emsbench.model.rules import battery_at
 from emsbench.optimal.split_kernels import ecms_step
-from emsbench.rules import battery_at
 
 
 @_jit
@@ -84,7 +84,7 @@ def ecms_forward(cands, route, trans, costate, bat):
     ``cands``: the :class:`SplitCandidates`; ``route``: the :class:`ForwardRoute` (each interval's allowed
     modes, the prescribed mode per interval, if any, else the mode is chosen with the transition fuel from
     the previous mode); ``trans``: the :class:`ForwardTransitions`; ``bat``: the
-    :class:`~emsbench.rules.BatteryModel`, at the SoC reached (:func:`emsbench.rules.battery_at`).  The
+    :class:`~emsbench.model.rules.BatteryModel`, at the SoC reached (:func:`emsbench.model.rules.battery_at`).  The
     costate (:class:`Costate`) is ``lam_given[i]``, or with ``feedback`` the SoC-feedback rule of ``aecms``:
     ``e = soc_ref[i] - soc``, ``lambda = lambda_0 + k_p e + k_i I``, ``I += e dt``, then
     ``min(max(lambda, lambda_min), lambda_max)`` (``gains`` = lambda_0, k_p,

@@ -64,16 +64,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from emsbench import rules
+from emsbench.compiled import nan_to_num
 from emsbench.errors import InfeasibleError, InputError
-from emsbench.kernels import nan_to_num, value_interp
 from emsbench.limits import memory_limit_bytes
+from emsbench.model import rules
+from emsbench.model.powertrain import operating_point
+from emsbench.model.rules import interval_charge_array
 from emsbench.optimal import global_dp_kernels as kern
 from emsbench.optimal.extended import _transition_kinds, transition_battery
+from emsbench.optimal.global_dp_kernels import value_interp
 from emsbench.optimal.split import SplitTable
-from emsbench.powertrain import operating_point
 from emsbench.problem import Problem
-from emsbench.rules import interval_charge_array
 from emsbench.strategy import Decisions
 from emsbench.vehicle import components as comp
 
@@ -110,7 +111,7 @@ def exact_candidates(problem: Problem, table: SplitTable) -> tuple[np.ndarray, n
 
     The split tables interpolate the machines' loss maps along torque (a few
     W off in the three-actuator modes); the DP and its read-out use the
-    evaluator's :func:`~emsbench.powertrain.operating_point` instead, so its
+    evaluator's :func:`~emsbench.model.powertrain.operating_point` instead, so its
     SoC trajectory is the evaluator's.
     """
     i, m, k = np.nonzero(table.feasible)
@@ -132,7 +133,7 @@ def interval_charge_as(bat, p_w, extra_w, e_sync_j, t_sync_s, dt, soc, at=None):
     the ERAD synchronisation energy delivered in the first ``t_sync_s``
     (0: none).  Where the battery's power limit cannot take base plus
     synchronisation power, the synchronisation is stretched to the limit, at
-    most the interval (:func:`emsbench.rules.interval_charge_as`).
+    most the interval (:func:`emsbench.model.rules.interval_charge_as`).
     Battery quantities at ``soc``, the interval-start SoC (or ``at``: their
     values there from :func:`_battery_at`); all arguments broadcast.
     """

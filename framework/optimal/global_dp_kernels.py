@@ -21,9 +21,15 @@ from typing import NamedTuple
 
 import numpy as np
 
-from emsbench.kernels import _jit, cell_value, grid_cell, np_minimum
-from emsbench.rules import (BatteryModel, battery_at, charge_drawn_as, current_denominator, discriminant,
-                            interval_charge_as)
+from emsbench.compiled import _jit, np_minimum
+from emsbench.model.rules import (
+    BatteryModel,
+    battery_at,
+    charge_drawn_as,
+    current_denominator,
+    discriminant,
+    interval_charge_as,
+)
 
 _INF = np.inf
 
@@ -44,7 +50,7 @@ class DpGrid(NamedTuple):
 class GridBattery(NamedTuple):
     """The battery of the DP: its model and its state and power limits at every grid SoC."""
 
-    model: BatteryModel  #: the battery's curves, limits, capacity and efficiency (:func:`~emsbench.rules.battery_model`)
+    model: BatteryModel  #: the battery's curves, limits, capacity and efficiency (:func:`~emsbench.model.rules.battery_model`)
     u: np.ndarray  #: (S,) U_oc [V]
     r_d: np.ndarray  #: (S,) R_dis [Ohm]
     r_c: np.ndarray  #: (S,) R_chg [Ohm]
@@ -111,7 +117,7 @@ def finite_or(x, nan, posinf, neginf):
 def invert(s_end, p, trans, bat, dt):
     """Start SoC whose interval ends at ``s_end``: ``_GlobalDP._invert`` before, for one candidate of battery
     power ``p`` with the transition ``trans`` (:class:`TransitionBattery`) and the battery ``bat``
-    (:class:`~emsbench.rules.BatteryModel`).
+    (:class:`~emsbench.model.rules.BatteryModel`).
 
     Three fixed-point passes ``s = s_end + charge(s) / q_as`` with the charge of
     ``global_dp.interval_charge_as`` (NaN -> 0) at ``clip(s, 0, 1)`` (NaN and +inf -> 1), then NaN -> +inf.
@@ -201,7 +207,7 @@ def no_transition_values(cands, nxt, batt, grid, out):
     ``cands`` (:class:`Candidates`): each candidate's mode, battery power [W] and fuel [g], sorted by mode;
     ``nxt``: the :class:`NextValue`; ``batt``: the :class:`GridBattery`; ``grid``: the :class:`DpGrid`.  The
     numpy form, per grid SoC ``s`` and candidate ``c``: ``den`` the denominator of eq. 4.30
-    (:func:`emsbench.rules.current_denominator`, the resistance by the power's direction ``dis``), and the
+    (:func:`emsbench.model.rules.current_denominator`, the resistance by the power's direction ``dis``), and the
     current ``2 pb / den`` with its factor taken out of the grid loop: ``s_next = grid - (2 dt / q_as) (dis ? 1 :
     eta_c) pb / den``,
     ``val = V(s_next) + fuel``, +inf where ``s_next`` is NaN, outside the window in the rows within
@@ -279,7 +285,7 @@ def option_next_soc(n, p, at, trans, bat, grid, out):
     ``option`` before its look-up.
 
     ``p`` the candidates' battery power [W], ``at`` = (soc, u, r_d, r_c, lo_w, hi_w, hi_start_w) the battery
-    quantities per candidate, ``bat`` the :class:`~emsbench.rules.BatteryModel`, ``grid`` the :class:`DpGrid`.
+    quantities per candidate, ``bat`` the :class:`~emsbench.model.rules.BatteryModel`, ``grid`` the :class:`DpGrid`.
     ``soc - charge / q_as`` with the charge of :func:`interval_charge_as`, NaN unless the charge is finite, the
     power within the battery limits (engine-start room kept) and the next SoC in the window;
     ``pos = (sn - s0) / h``.  One loop per case of the synchronisation, without branches: vectorised.
@@ -451,3 +457,67 @@ def combine_modes(stage, kind, fuel_tr_g, window, out):
         low = b_i < soc_min + eps
         bnd[a] = soc_min if low else b_i
         bnd_v[a] = values[0, a] if low else vb_i
+
+
+# ---------------------------------------------------------------------------
+# The read-out: cost-to-go interpolation (global_dp.py)
+# ---------------------------------------------------------------------------
+
+@_jit
+def grid_cell(pos, n_points):
+    """The grid cell ``j`` and the fraction ``f`` of a query at grid position ``pos = (x - s0) / h`` in
+    :func:`value_interp`: ``pos`` 0 where not >= 0, ``j = min(int(pos), n - 2)``,
+    ``f = pos - j``."""
+    if not pos >= 0.0:
+        pos = 0.0
+    j = int(pos)
+    if j > n_points - 2:  # noqa: PLR1730 (value_interp's order)
+        j = n_points - 2
+    return j, pos - j
+
+
+@_jit
+def cell_value(lo, hi, f, j, xq, boundary, axis):
+    """The rest of :func:`value_interp` from the cell's values ``lo``, ``hi`` and the column's
+    ``boundary`` = (``bc``, ``vbc``) on the grid ``axis`` = (``s0``, ``h``): ``(hi - lo) f + lo``, and where that
+    is not below +inf the boundary rule (from the grid point, from the boundary point, or +inf).  Scalar
+    arguments only: a call costs nothing."""
+    bc, vbc = boundary
+    s0, h = axis
+    o = hi - lo
+    o *= f
+    o += lo
+    if o < _INF:
+        return o
+    s_lo = s0 + j * h
+    d = s_lo + h - bc
+    if d < 1e-300:  # noqa: PLR1730 (np.maximum keeps a NaN; max() would not)
+        d = 1e-300
+    g = (xq - bc) / d
+    from_b = vbc + g * (hi - vbc) if g > 0.0 else vbc
+    if math.isfinite(lo) and f <= 0.0:
+        res = lo
+    elif not math.isfinite(lo) and s_lo < bc and xq >= bc - 1e-12:
+        res = from_b
+    else:
+        res = _INF
+    return res if res < _INF else _INF  # noqa: FURB136 (NaN -> +inf)
+
+
+@_jit
+def value_interp(values, b, vb, x, cols, s0, h, n_points):
+    """Cost-to-go look-up of :class:`emsbench.optimal.global_dp.ValueFunction` at flat queries.
+
+    Same operations as its numpy form: ``pos = (x - s0) / h`` (0 where not >= 0),
+    ``j = min(int(pos), n - 2)``, ``f = pos - j`` (:func:`grid_cell`), ``(hi - lo) f + lo`` on the grid, and
+    where that is not below +inf the boundary rule (from the grid point, from the boundary point, or +inf;
+    :func:`cell_value`, which global_dp's backward stage uses too).
+    """
+    n = x.size
+    out = np.empty(n)
+    for q in range(n):
+        xq = x[q]
+        c = cols[q]
+        j, f = grid_cell((xq - s0) / h, n_points)
+        out[q] = cell_value(values[j, c], values[j + 1, c], f, j, xq, (b[c], vb[c]), (s0, h))
+    return out

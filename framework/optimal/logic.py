@@ -14,8 +14,8 @@ from typing import Callable
 
 import numpy as np
 
+from emsbench.model.powertrain import battery_trajectory, operating_point
 from emsbench.optimal.search import SearchOutcome, SearchSettings, solve_with_costate
-from emsbench.powertrain import battery_trajectory, operating_point
 from emsbench.problem import Problem
 from emsbench.vehicle import components as comp
 

@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from emsbench.errors import InfeasibleError
+from emsbench.model.powertrain import operating_point
 from emsbench.optimal.ddp import dwell_ok, solve_modes, solve_modes_dwell, transition_costs
 from emsbench.optimal.split import AdmissibleCandidates, SplitTable
-from emsbench.powertrain import operating_point
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions
 from emsbench.vehicle import components as comp

@@ -26,9 +26,9 @@ from typing import Callable, Literal, Protocol
 
 import numpy as np
 
+from emsbench.model.powertrain import battery_trajectory
 from emsbench.optimal.bisection import BisectionResult, Trial, bisect_costate
 from emsbench.optimal.planner import Plan, battery_bounds, planned_fuel_g
-from emsbench.powertrain import battery_trajectory
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions, Status
 

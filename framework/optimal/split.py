@@ -40,8 +40,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from emsbench import kernels, lookup, rules
-from emsbench.optimal import split_kernels, table_kernels
+from emsbench.model import lookup, rules
+from emsbench.optimal import ddp_kernels, split_kernels, table_kernels
 from emsbench.problem import Problem
 from emsbench.vehicle import components as comp
 from emsbench.vehicle.maps import Map2D
@@ -109,7 +109,7 @@ def minimise(p_fuel_w: np.ndarray, p_ech_w: np.ndarray, admissible: np.ndarray |
     ech = np.ascontiguousarray(np.broadcast_to(p_ech_w, shape), dtype=float)
     adm = (np.ascontiguousarray(np.broadcast_to(admissible, shape), dtype=bool) if admissible is not None
            else np.ones((1, 1, 1), dtype=bool))
-    h_w, best = kernels.hamiltonian_min(fuel, ech, adm, admissible is not None, float(lam))
+    h_w, best = ddp_kernels.hamiltonian_min(fuel, ech, adm, admissible is not None, float(lam))
     return Hamiltonian(h_w, best)
 
 
@@ -118,7 +118,7 @@ def _machine_power_rows(machine, omega_rows, torque):
 
     A machine given by a power map (:class:`~emsbench.vehicle.maps.Map2D`)
     is looked up with the speed's grid cell found once per row
-    (:func:`~emsbench.lookup.map_rows`, the map's own
+    (:func:`~emsbench.model.lookup.map_rows`, the map's own
     operations); other machine models (an efficiency table, a belt) are
     called as they are.
     """
@@ -158,7 +158,7 @@ class AdmissibleCandidates:
 
     def __init__(self, p_fuel_w: np.ndarray, p_ech_w: np.ndarray, admissible: np.ndarray) -> None:
         self.shape = admissible.shape
-        self.p_fuel_w, self.p_ech_w, self.k_idx, self.start = kernels.compress_admissible(
+        self.p_fuel_w, self.p_ech_w, self.k_idx, self.start = ddp_kernels.compress_admissible(
             *(np.broadcast_to(np.asarray(a, dtype=float), self.shape) for a in (p_fuel_w, p_ech_w)),
             np.asarray(admissible, dtype=bool))
 

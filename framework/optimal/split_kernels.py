@@ -20,9 +20,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from emsbench.kernels import _jit, np_maximum, np_minimum
-from emsbench.lookup import map_at_row, map_row
-from emsbench.rules import battery_current_dir, effective_current_a
+from emsbench.compiled import _jit, np_maximum, np_minimum
+from emsbench.model.lookup import map_at_row, map_row
+from emsbench.model.rules import battery_current_dir, effective_current_a
 
 
 @_jit
@@ -425,7 +425,7 @@ def ecms_step(cands, modes_try, prev, with_transition_fuel, state, interval, win
 
 @_jit
 def hamiltonian_admissible(fuel_w, ech_w, k_idx, start, n, m, k_n, lam):
-    """:func:`emsbench.kernels.hamiltonian_min` of masked (N, M, K) arrays, from their admissible entries only.
+    """:func:`emsbench.optimal.ddp_kernels.hamiltonian_min` of masked (N, M, K) arrays, from their admissible entries only.
 
     The masked arrays hold ``p_fuel = +inf`` and ``p_ech = 0`` at the
     inadmissible candidates; here only the admissible ones are stored, cell by

@@ -10,7 +10,7 @@ ones; here one row is done at a time in small buffers, and the results go
 straight into the table's (N, M, K) arrays.  The per-point arithmetic is
 that of the kernels in :mod:`emsbench.optimal.split_kernels` (the demand
 closed by ``_close_row``, the ERAD curve ``_curve_row``, the ISG map
-``emsbench.lookup.map_row``/``map_at_row``, the single-precision arg-min ``_argmin_row``), which
+``emsbench.model.lookup.map_row``/``map_at_row``, the single-precision arg-min ``_argmin_row``), which
 their property tests hold equal to the numpy expressions; the rest follows
 the numpy code in order and operands, with numpy's rules for ``clip``,
 ``maximum`` and ``minimum``.
@@ -22,9 +22,9 @@ import math
 
 import numpy as np
 
-from emsbench.kernels import _jit, np_minimum
-from emsbench.lookup import map_at_row, map_row
-from emsbench.rules import power_tolerance_w
+from emsbench.compiled import _jit, np_minimum
+from emsbench.model.lookup import map_at_row, map_row
+from emsbench.model.rules import power_tolerance_w
 from emsbench.optimal.split_kernels import (
     _argmin_row,
     _clip,
@@ -200,7 +200,7 @@ def in_gear(out, target, front, consts, isg, rear_e):
     i_hi)]``, the slipping element's ``(tau_c - t_ice) / ratio``; feasible inside the ISG's limits (1e-9), the
     slipping element passing no negative torque, the front-wheel power of ``t_ice + ratio t_isg`` meeting the
     demand (braking: between it and zero; a surplus: up to the release power; else within
-    :func:`emsbench.rules.power_tolerance_w`); the ISG's power at its torque clipped to its limits (numpy's
+    :func:`emsbench.model.rules.power_tolerance_w`); the ISG's power at its torque clipped to its limits (numpy's
     loop with the bounds fixed for at most two rows); where the ERAD is set by logic, its feasibility, power
     and torque ``rear_e`` = (use, ok, p, t) (R,).  ``p_batt = aux + p`` where feasible, else ``aux + 0``;
     written only where ``isg`` gives the ISG's map or no ISG (another model's power is looked up afterwards

@@ -10,14 +10,35 @@
 - :mod:`.report`: the self-contained HTML report.
 """
 
-from emsbench.evaluator import equivalent_fuel_g
-from emsbench.results.compare import (RATIO_METRICS, comparison_frame, delta_soc0_pct,
-                                      gap_to_optimum_pct, reprice_equivalent_fuel, root_dataset, sweep_dims)
-from emsbench.results.tree import (METRIC_VARIABLES, OPTIONAL_METRIC_VARIABLES, STRING_METRICS, RunResult, build_tree,
-                                   check_output_dir,
-                                   internals_datasets, metrics_table, netcdf_name_problem, open_results,
-                                   provenance_attrs, read_run,
-                                   run_from_dataset, run_to_dataset, vehicle_group, write_results, write_run)
+from emsbench.model.evaluator import equivalent_fuel_g
+from emsbench.results.compare import (
+                                      RATIO_METRICS,
+                                      comparison_frame,
+                                      delta_soc0_pct,
+                                      gap_to_optimum_pct,
+                                      reprice_equivalent_fuel,
+                                      root_dataset,
+                                      sweep_dims,
+)
+from emsbench.results.tree import (
+                                      METRIC_VARIABLES,
+                                      OPTIONAL_METRIC_VARIABLES,
+                                      STRING_METRICS,
+                                      RunResult,
+                                      build_tree,
+                                      check_output_dir,
+                                      internals_datasets,
+                                      metrics_table,
+                                      netcdf_name_problem,
+                                      open_results,
+                                      provenance_attrs,
+                                      read_run,
+                                      run_from_dataset,
+                                      run_to_dataset,
+                                      vehicle_group,
+                                      write_results,
+                                      write_run,
+)
 
 __all__ = [
     "METRIC_VARIABLES", "OPTIONAL_METRIC_VARIABLES", "RATIO_METRICS", "STRING_METRICS",

@@ -3,7 +3,7 @@
 - equivalent fuel: every run of a study re-priced with one equivalence
   factor per cycle, scenario and sweep point (the reference strategy's
   costate, else the vehicle's default), through the judge's own formula
-  (:func:`emsbench.evaluator.equivalent_fuel_g`);
+  (:func:`emsbench.model.evaluator.equivalent_fuel_g`);
 - Δξ0: final SoC minus the reference's, in % SoC (thesis sign convention);
 - the gap to the global optimum: equivalent fuel above the optimum's fuel;
 - ratios to the reference (:func:`comparison_frame`, the tidy table behind
@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from emsbench.evaluator import equivalent_fuel_g
+from emsbench.model.evaluator import equivalent_fuel_g
 
 RATIO_METRICS = ("fuel_g", "equivalent_fuel_g", "ice_starts", "gear_shifts", "erad_starts")
 _BASE_DIMS = ("strategy", "cycle", "scenario")

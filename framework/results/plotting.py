@@ -51,7 +51,6 @@ from matplotlib.ticker import MaxNLocator
 
 from emsbench.results.files import atomic_path
 
-
 FIGSIZE_IN = (10.0, 6.0)
 DPI = 100
 MAX_LINES = 12  # SoC lines per figure; further sweep points are left out (and said so)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from emsbench import rules
+from emsbench.model import rules
 from emsbench.vehicle.params import Battery, Chassis, ElectricMachine, Engine, Gearbox, RearDrive
 
 # ---------------------------------------------------------------- chassis
@@ -205,7 +205,7 @@ def battery_ocv_r(battery: Battery, soc, p_batt_w):
 
 def battery_current_a(battery: Battery, p_batt_w, soc):
     """Battery current [A] for terminal power ``p_batt_w`` [W], thesis eq. 4.30
-    (:func:`emsbench.rules.battery_current_a`).
+    (:func:`emsbench.model.rules.battery_current_a`).
 
     NaN where the power exceeds the maximum the cell chemistry can deliver
     (U_oc^2 < 4 R_i P).
@@ -216,7 +216,7 @@ def battery_current_a(battery: Battery, p_batt_w, soc):
 
 
 def battery_terminal_power_w(battery: Battery, current_a, soc):
-    """Terminal power [W] for a current [A], thesis eq. 4.29 (:func:`emsbench.rules.terminal_power_w`)."""
+    """Terminal power [W] for a current [A], thesis eq. 4.29 (:func:`emsbench.model.rules.terminal_power_w`)."""
     i = np.asarray(current_a, dtype=float)
     s = np.asarray(soc, dtype=float)
     r = np.where(i >= 0.0, battery.r_discharge_ohm(s), battery.r_charge_ohm(s))
@@ -225,13 +225,13 @@ def battery_terminal_power_w(battery: Battery, current_a, soc):
 
 def battery_effective_current_a(battery: Battery, current_a):
     """Current [A] that changes the stored charge: coulombic efficiency on charge
-    (:func:`emsbench.rules.effective_current_a`)."""
+    (:func:`emsbench.model.rules.effective_current_a`)."""
     return rules.effective_current_array(current_a, battery.coulombic_efficiency)
 
 
 def battery_chemical_power_w(battery: Battery, current_a, soc):
     """Electrochemical power P_ech = U_oc I [W], thesis eq. 3.6 and 5.18
-    (:func:`emsbench.rules.chemical_power_w`).
+    (:func:`emsbench.model.rules.chemical_power_w`).
 
     With a coulombic efficiency below one the charging current is weighted by
     it, so that P_ech = -dSoC/dt U_oc Q_0 holds in both directions.
@@ -242,7 +242,7 @@ def battery_chemical_power_w(battery: Battery, current_a, soc):
 
 def battery_power_limits_w(battery: Battery, soc):
     """(minimum, maximum) terminal power [W] at ``soc``, all limits combined
-    (:func:`emsbench.rules.battery_power_limits`).
+    (:func:`emsbench.model.rules.battery_power_limits`).
 
     Combines the power limits, the current limits, the terminal-voltage window
     and the maximum-power point U_oc / (2 R_i) beyond which eq. 4.30 has no

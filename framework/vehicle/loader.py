@@ -54,8 +54,18 @@ from emsbench.errors import InputError
 from emsbench.vehicle import schema
 from emsbench.vehicle.map_files import REL_TOL, MapFile
 from emsbench.vehicle.maps import Map1D, Map2D
-from emsbench.vehicle.params import (Battery, BeltDriven, Chassis, EfficiencyTable, ElectricMachine, Engine, Gearbox,
-                                     RearDrive, Transitions, Vehicle)
+from emsbench.vehicle.params import (
+    Battery,
+    BeltDriven,
+    Chassis,
+    EfficiencyTable,
+    ElectricMachine,
+    Engine,
+    Gearbox,
+    RearDrive,
+    Transitions,
+    Vehicle,
+)
 from emsbench.vehicle.schema import Context
 from emsbench.yamltree import ErrorCollector, read_yaml_tree
 

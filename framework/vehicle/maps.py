@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from emsbench.lookup import map_at, map_points
+from emsbench.model.lookup import map_at, map_points
 
 
 def _check_axis(axis: np.ndarray, what: str) -> np.ndarray:
@@ -82,7 +82,7 @@ class Map2D:
 
     def at(self, x: float, y: float) -> float:
         """The value at one point as a float: the compiled look-up of :meth:`__call__`
-        (:func:`emsbench.lookup.map_at`), called on floats.
+        (:func:`emsbench.model.lookup.map_at`), called on floats.
 
         For controllers that evaluate one point at a time, where numpy's
         per-call overhead would dominate.

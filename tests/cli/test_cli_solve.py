@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import xarray as xr
 
-from emsbench.evaluator import TIMESERIES_VARIABLES
+from emsbench.model.evaluator import TIMESERIES_VARIABLES
 from emsbench.results import METRIC_VARIABLES
 
 
@@ -40,9 +40,9 @@ def test_solve_writes_netcdf_schema(tmp_path):
 
 
 def test_round_trip_is_identical(tmp_path):
+    from emsbench.resolve import make_strategy, resolve_cycle, resolve_vehicle
     from emsbench.results import open_results, write_results
     from emsbench.single import run_solve
-    from emsbench.resolve import make_strategy, resolve_cycle, resolve_vehicle
     outcome = run_solve(make_strategy("baseline_cdcs"), resolve_cycle("udds"), resolve_vehicle("spa_t8"),
                         0.4, 0.4, 1.0, tmp_path)
     tree = open_results(outcome.path)

@@ -54,7 +54,7 @@ def test_list_loads_every_plugin_but_no_optimiser_no_judge_and_no_compiled_kerne
     modules = _modules_after("from emsbench import cli\nassert cli.main(['list']) == 0")
     assert "emsbench.plugins.ddp_ecms" in modules and "emsbench.plugins.global_dp" in modules
     assert _loaded(modules, HEAVY) == [] and _optimisers(modules) == []
-    assert _loaded(modules, ("emsbench.evaluator", "emsbench.results", "emsbench.single")) == []
+    assert _loaded(modules, ("emsbench.model.evaluator", "emsbench.results", "emsbench.single")) == []
 
 
 def test_the_statistics_of_a_builtin_cycle_read_no_track_machinery():
@@ -67,7 +67,7 @@ def test_a_solve_imports_its_own_strategy_s_machinery_and_no_gpx_reader():
     modules = _modules_after("from emsbench import cli\n"
                              "assert cli.main(['solve', '--strategy', 'baseline_cdcs', '--cycle', 'nedc']) == 0")
     assert _loaded(modules, GPX) == [] and _optimisers(modules) == []
-    assert _loaded(modules, ("numba", "xarray", "emsbench.evaluator")) == ["numba", "xarray", "emsbench.evaluator"]
+    assert _loaded(modules, ("numba", "xarray", "emsbench.model.evaluator")) == ["numba", "xarray", "emsbench.model.evaluator"]
 
 
 def test_a_gpx_name_of_emsbench_cycles_imports_the_reader_when_first_used():

@@ -17,7 +17,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from helpers import EXAMPLE_PLUGIN, make_problem
 
 EXAMPLE = EXAMPLE_PLUGIN
@@ -107,7 +106,7 @@ def test_thermostat_switches_the_engine_at_its_band(example, vehicle):
     """UDDS's first 600 s from SoC 0.52 to 0.50: the engine starts below the band (0.49) and stops above it
     (0.51), wherever the wanted modes admit a split; the evaluator accepts the run."""
     from emsbench import toolkit
-    from emsbench.evaluator import evaluate
+    from emsbench.model.evaluator import evaluate
     from emsbench.resolve import resolve_vehicle
 
     problem = make_problem(resolve_vehicle(vehicle), "udds").segment(0, 600, 0.52, 0.50)
@@ -138,7 +137,7 @@ def test_feedback_ecms_holds_its_reference_at_the_cost_of_an_ecms(example):
     """NEDC's last ECE and the EUDC (600 s), charge sustaining on spa_t8: the feedback brings the final SoC
     closer to the target than a constant costate does, and the SoC-corrected fuel is that of a good
     ECMS: not below ddp_ecms's (the optimum's neighbour) by more than its grid, at most 10 % above."""
-    from emsbench.evaluator import evaluate
+    from emsbench.model.evaluator import evaluate
     from emsbench.resolve import make_strategy, resolve_vehicle
 
     problem = make_problem(resolve_vehicle("spa_t8"), "nedc").segment(580, 1180, 0.5, 0.5)

@@ -12,7 +12,7 @@ import sys
 
 import numpy as np
 
-from emsbench.evaluator import evaluate
+from emsbench.model.evaluator import evaluate
 from emsbench.problem import Scenario
 from emsbench.resolve import make_strategy, resolve_cycle, resolve_vehicle
 from emsbench.single import build_problem

@@ -15,7 +15,7 @@ import sys
 
 import numpy as np
 
-from emsbench.evaluator import evaluate
+from emsbench.model.evaluator import evaluate
 from emsbench.optimal.global_dp import solve_global
 from emsbench.optimal.split import build_split_table
 from emsbench.problem import Scenario

@@ -29,10 +29,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from helpers import topology_vehicle  # noqa: E402
 
-from emsbench.evaluator import evaluate  # noqa: E402
+from emsbench.model.evaluator import evaluate  # noqa: E402
 from emsbench.optimal.split import build_split_table  # noqa: E402
 from emsbench.problem import Scenario  # noqa: E402
-from emsbench.resolve import make_strategy, resolve_cycle, resolve_vehicle# noqa: E402
+from emsbench.resolve import make_strategy, resolve_cycle, resolve_vehicle  # noqa: E402
 from emsbench.single import build_problem  # noqa: E402
 
 TABLE_FIELDS = ("p_batt_w", "p_fuel_w", "t_ice_nm", "t_isg_nm", "t_erad_nm", "feasible")

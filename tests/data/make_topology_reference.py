@@ -2,12 +2,16 @@
 
 Run from the repository root: python tests/data/make_topology_reference.py tests/data/topology_reference.json
 (regenerate only on a deliberate change of the model, and say why in the commit)."""
-import hashlib, json, sys
+import hashlib
+import json
+import sys
+
 import numpy as np
-from emsbench.cycles import load_builtin_cycle, resample, Cycle
+
+from emsbench.cycles import Cycle, load_builtin_cycle, resample
+from emsbench.model.evaluator import evaluate
 from emsbench.problem import Problem, Scenario
 from emsbench.resolve import make_strategy, resolve_vehicle
-from emsbench.evaluator import evaluate
 
 ARRAYS = ("p_req_w", "omega_crank_radps", "omega_gbin_radps", "omega_isg_radps", "tau_inertia_crank_nm",
           "p_inertia_crank_w", "p_inertia_gbin_w", "p_inertia_erad_w", "allowed", "transition_fuel_g",

@@ -191,7 +191,7 @@ def test_the_study_files_validate(page, block, tmp_path):
 
 def test_the_results_page_lists_every_variable():
     """docs/user/results.md names every metric and time-series variable a results file can hold."""
-    from emsbench.evaluator import TIMESERIES_VARIABLES
+    from emsbench.model.evaluator import TIMESERIES_VARIABLES
     from emsbench.results import METRIC_VARIABLES, OPTIONAL_METRIC_VARIABLES
 
     text = read_page("docs/user/results.md")

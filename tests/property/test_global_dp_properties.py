@@ -18,7 +18,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from emsbench.errors import InfeasibleError
-from emsbench.evaluator import evaluate
+from emsbench.model.evaluator import evaluate
 from emsbench.optimal.global_dp import solve_global
 from emsbench.optimal.split import build_split_table
 from emsbench.strategy import Decisions

@@ -17,7 +17,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from emsbench.cycles import resample
-from emsbench.evaluator import evaluate
+from emsbench.model.evaluator import evaluate
 from emsbench.optimal.planner import DdpPlanner
 from emsbench.optimal.split import build_split_table
 from emsbench.problem import Problem, Scenario

@@ -7,7 +7,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from emsbench.cycles import resample
-from emsbench.evaluator import evaluate
+from emsbench.model.evaluator import evaluate
 from emsbench.problem import Problem, Scenario
 from emsbench.resolve import make_strategy
 from emsbench.testing import cycles as random_cycles

@@ -2,14 +2,14 @@
 
 from functools import cache
 
-import oracles as oracle
 import numpy as np
+import oracles as oracle
 import pytest
 from helpers import topology_vehicle
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from emsbench.powertrain import ScalarBattery
+from emsbench.model.powertrain import ScalarBattery
 from emsbench.resolve import resolve_vehicle
 from emsbench.vehicle import components as comp
 
@@ -75,9 +75,9 @@ def test_a_maps_value_at_one_point_equals_its_vectorised_call(label, table, fx, 
 @settings(max_examples=100, deadline=None)
 @given(soc=st.one_of(st.floats(-0.2, 1.2, **finite), st.just(float("nan"))), on_axis=st.integers(-1, 40))
 def test_the_compiled_battery_state_is_np_interp(name, soc, on_axis):
-    """The compiled battery state (emsbench.rules.battery_state, which ScalarBattery and the forward loop call)
+    """The compiled battery state (emsbench.model.rules.battery_state, which ScalarBattery and the forward loop call)
     is np.interp of the three curves, also on the table points, outside the axis and at NaN."""
-    from emsbench import rules
+    from emsbench.model import rules
     bat = vehicle(name).battery
     m = rules.battery_model(bat)
     if 0 <= on_axis < m.lens[0]:

@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import make_problem
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from emsbench.powertrain import operating_point
+from emsbench.model.powertrain import operating_point
 from emsbench.optimal.split import build_split_table, isg_lattice, minimise
 from emsbench.vehicle import components as comp
-
-from helpers import make_problem
 
 SOC_REF = 0.5
 

@@ -14,18 +14,17 @@ import functools
 
 import numpy as np
 import pytest
+from helpers import DOWNSTREAM_CHOICES, UPSTREAM_CHOICES, exhaustive, make_problem, topology_vehicle
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from emsbench.errors import InfeasibleError
-from emsbench.evaluator import evaluate
+from emsbench.model.evaluator import evaluate
+from emsbench.model.powertrain import operating_point
 from emsbench.optimal.global_dp import solve_global
 from emsbench.optimal.planner import DdpPlanner
 from emsbench.optimal.split import build_split_table
-from emsbench.powertrain import operating_point
 from emsbench.strategy import Decisions
-
-from helpers import DOWNSTREAM_CHOICES, UPSTREAM_CHOICES, exhaustive, make_problem, topology_vehicle
 
 TOPOLOGIES = [(u, d) for u in UPSTREAM_CHOICES for d in DOWNSTREAM_CHOICES if (u, d) != (None, None)]
 

@@ -16,7 +16,7 @@ import emsbench
 PACKAGE = Path(emsbench.__file__).resolve().parent
 MAX_LINES = 700
 #: Parts of the package that judge, compare and run: they must find strategies through the registry.
-CORE = ("study", "results", "model", "evaluator.py", "powertrain.py", "problem.py", "single.py", "executors.py")
+CORE = ("study", "results", "model", "problem.py", "single.py", "executors.py")
 
 
 def _module_name(path: Path) -> str:

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from emsbench.cycles import Cycle, resample
-from emsbench.evaluator import evaluate
-from emsbench.powertrain import operating_point
+from emsbench.model.evaluator import evaluate
+from emsbench.model.powertrain import operating_point
 from emsbench.problem import Problem, Scenario
 from emsbench.strategy import Decisions
 

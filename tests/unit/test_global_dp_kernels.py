@@ -7,12 +7,13 @@ modes are checked on drawn inputs with NaN, infinities and ties, so a difference
 
 from __future__ import annotations
 
-import oracles as oracle
 import numpy as np
+import oracles as oracle
 import pytest
 
-from emsbench import kernels, lookup, rules
+from emsbench.model import lookup, rules
 from emsbench.optimal import global_dp as gdp
+from emsbench.optimal import global_dp_kernels
 from emsbench.optimal import global_dp_kernels as kern
 from emsbench.resolve import resolve_vehicle
 
@@ -57,7 +58,7 @@ def test_cost_to_go_is_value_interp():
     x = np.concatenate((rng.uniform(0.19, 0.81, 3000), grid, [np.nan, 0.0, -0.0, -1.0, 5.0, b[1], b[1] - 1e-13,
                                                               b[1] - 1e-11]))
     cols = rng.integers(0, 4, x.size)
-    want = kernels.value_interp(values, b, vb, x, cols, s0, h, n)
+    want = global_dp_kernels.value_interp(values, b, vb, x, cols, s0, h, n)
     got = np.empty(x.size)
     for q in range(x.size):
         j, f = kern.grid_cell((x[q] - s0) / h, n)

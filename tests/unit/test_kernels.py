@@ -4,13 +4,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import oracles as oracle
 import numpy as np
+import oracles as oracle
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from emsbench import kernels, rules
-from emsbench.optimal import split_kernels
+from emsbench import compiled
+from emsbench.model import rules, transitions
+from emsbench.optimal import ddp_kernels, split_kernels
 from emsbench.optimal.global_dp import ValueFunction
 from emsbench.vehicle.maps import Map2D
 
@@ -59,7 +60,7 @@ def test_ddp_kernel_is_the_numpy_recursion(data):
     init = data.draw(st.integers(0, m - 1))
     with np.errstate(invalid="ignore", over="ignore"):
         want = _ddp_numpy(h, 1.0, fuel, batt, lam, init)
-    got = kernels.ddp_solve(h, 1.0, fuel, batt, lam, init)
+    got = ddp_kernels.ddp_solve(h, 1.0, fuel, batt, lam, init)
     for w, g in zip(want, got):
         assert np.array_equal(w, g, equal_nan=True)
 
@@ -77,7 +78,7 @@ def test_hamiltonian_kernel_is_the_numpy_minimum(data):
         h += fuel
     h[~adm] = np.inf
     best = np.argmin(h, axis=2)
-    h_w, got = kernels.hamiltonian_min(fuel, ech, adm, True, lam)
+    h_w, got = ddp_kernels.hamiltonian_min(fuel, ech, adm, True, lam)
     assert np.array_equal(got, best)
     assert np.array_equal(h_w, np.take_along_axis(h, best[..., None], axis=2)[..., 0], equal_nan=True)
 
@@ -172,9 +173,9 @@ def test_value_function_kernel_is_the_numpy_interpolation():
 def test_nan_to_num_is_numpy_s():
     x = np.array([[np.nan, np.inf, -np.inf], [0.0, -0.0, 1e308]])
     for kw in ({}, {"nan": 1.0, "posinf": 1.0}, {"nan": np.inf}, {"posinf": 1.0}):
-        assert np.array_equal(kernels.nan_to_num(x, **kw), np.nan_to_num(x, **kw), equal_nan=True)
-        assert np.array_equal(kernels.nan_to_num(x[:, ::2], **kw), np.nan_to_num(x[:, ::2], **kw), equal_nan=True)
-    assert np.ndim(kernels.nan_to_num(np.nan)) == 0 and kernels.nan_to_num(np.nan) == 0.0
+        assert np.array_equal(compiled.nan_to_num(x, **kw), np.nan_to_num(x, **kw), equal_nan=True)
+        assert np.array_equal(compiled.nan_to_num(x[:, ::2], **kw), np.nan_to_num(x[:, ::2], **kw), equal_nan=True)
+    assert np.ndim(compiled.nan_to_num(np.nan)) == 0 and compiled.nan_to_num(np.nan) == 0.0
 
 
 def test_chemical_power_kernel_is_the_numpy_form():
@@ -221,7 +222,7 @@ def test_numba_is_imported_only_when_a_kernel_runs():
 
     code = """
 import sys
-from emsbench import cli, kernels
+from emsbench import cli, compiled
 from emsbench.registry import registries
 names = list(registries().strategies)
 assert cli.main(["validate", "studies/quickstart.yaml"]) == 0
@@ -230,7 +231,7 @@ from pathlib import Path
 
 import numpy as np
 from emsbench.optimal.global_dp import value_interp
-print(kernels.argmin_first(np.array([2.0, 1.0, 1.0])), "numba" in sys.modules, type(kernels.argmin_first).__name__)
+print(compiled.argmin_first(np.array([2.0, 1.0, 1.0])), "numba" in sys.modules, type(compiled.argmin_first).__name__)
 print(value_interp.dispatcher is not None)
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
@@ -262,7 +263,7 @@ def test_shift_sequence_is_the_python_walk(data):
     gears = np.array(data.draw(st.lists(st.integers(0, 8), min_size=n, max_size=n)), dtype=np.int64)
     standing = np.array(data.draw(st.lists(st.booleans(), min_size=n, max_size=n)), dtype=bool)
     last = data.draw(st.integers(0, 8))
-    got = kernels.shift_sequence(gears, standing, last)
+    got = transitions.shift_sequence(gears, standing, last)
     want = _shift_sequence_python(gears.tolist(), standing.tolist(), last)
     assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
 

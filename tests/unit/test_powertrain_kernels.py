@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-import oracles as oracle
 import numpy as np
+import oracles as oracle
 import pytest
 from helpers import make_problem
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from emsbench.powertrain import battery_trajectory
+from emsbench.model.powertrain import battery_trajectory
 
 
 def _soc_numpy(bat, p_base, t_sync, e_sync, p_peak, dt, s0, soc_guess):

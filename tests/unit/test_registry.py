@@ -22,11 +22,17 @@ import emsbench
 from emsbench import PROJECT_NAME, hookimpl, hookspecs, registry, resolve
 from emsbench.cycles import Cycle
 from emsbench.errors import EmsbenchError, InputError
-from emsbench.registry import (ENV_ALLOW, ENV_DISABLE, PluginWarning, RegistrationError,
-                               Registries, get_plugin_manager, load_registries)
+from emsbench.registry import (
+    ENV_ALLOW,
+    ENV_DISABLE,
+    PluginWarning,
+    RegistrationError,
+    Registries,
+    get_plugin_manager,
+    load_registries,
+)
 from emsbench.strategy import Decisions, Strategy, StrategyOptions
 from emsbench.testing import check_strategy_class
-
 
 # ---------------------------------------------------------------------------
 # Helpers and fixtures

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from emsbench import toolkit
 from emsbench.errors import InfeasibleError
-from emsbench.evaluator import evaluate
+from emsbench.model.evaluator import evaluate
 from emsbench.problem import Problem, Scenario
 from emsbench.strategy import Decisions
 from emsbench.testing import cycles

@@ -4,14 +4,13 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
-import oracles as oracle
 import numpy as np
+import oracles as oracle
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from emsbench import kernels
-from emsbench.optimal import split_kernels
+from emsbench.optimal import ddp_kernels, split_kernels
 from emsbench.vehicle import components as comp
 from emsbench.vehicle.params import Gearbox
 
@@ -154,7 +153,7 @@ def _ecms_step_numpy(step, i, prev, modes_try, with_transition_fuel, lam, soc, u
 @given(st.data())
 @settings(max_examples=120, deadline=None)
 def test_ecms_step_is_the_numpy_step(ecms_case, data):
-    from emsbench.powertrain import ScalarBattery
+    from emsbench.model.powertrain import ScalarBattery
     p, step = ecms_case
     i = data.draw(st.integers(0, p.n_intervals - 1))
     prev = data.draw(st.integers(0, p.n_modes - 1))
@@ -214,7 +213,7 @@ def test_admissible_minimisation_is_the_masked_minimisation(data):
     adm = np.array(data.draw(st.lists(st.booleans(), min_size=n * m * k, max_size=n * m * k))).reshape(n, m, k)
     lam = data.draw(st.sampled_from([2.5, 0.0, -1.0, 1e300, np.inf, -np.inf, np.nan]))
     with np.errstate(invalid="ignore", over="ignore"):
-        want = kernels.hamiltonian_min(np.where(adm, fuel, np.inf), np.where(adm, ech, 0.0), np.ones((1, 1, 1), bool),
+        want = ddp_kernels.hamiltonian_min(np.where(adm, fuel, np.inf), np.where(adm, ech, 0.0), np.ones((1, 1, 1), bool),
                                        False, lam)
         got = AdmissibleCandidates(fuel, ech, adm).minimise(lam)
     assert _same(got.h_w, want[0]) and np.array_equal(got.best, want[1])
@@ -478,7 +477,7 @@ def _in_gear_numpy(front, md, rear, p_req, n_ice):
 def test_in_gear_kernel_is_the_numpy_candidates(envelope_problems, data):
     """The compiled engine-in-gear candidates (scenario 2, or 4 with the ERAD set by logic) are what numpy gave,
     for all or a few intervals of a mode, other grids, with a power-map ISG, a belt-driven one and none."""
-    from emsbench.optimal.split import _FrontShafts, _engine_in_gear_candidates
+    from emsbench.optimal.split import _engine_in_gear_candidates, _FrontShafts
     p, _, rears = data.draw(st.sampled_from(envelope_problems))
     modes = [md for md in p.modes if md.gear != 0 and p.allowed[:, md.index].any()]
     md = data.draw(st.sampled_from(modes))
@@ -508,7 +507,7 @@ def test_in_gear_kernel_on_drawn_shafts(spa_t8, data):
     decelerating input pushing more than the demand), braking, standstill, signed zeros at the ISG's limits."""
     from types import SimpleNamespace
 
-    from emsbench.optimal.split import _FrontShafts, _engine_in_gear_candidates
+    from emsbench.optimal.split import _engine_in_gear_candidates, _FrontShafts
     n_rows = data.draw(st.integers(1, 4))
 
     def drawn(values):

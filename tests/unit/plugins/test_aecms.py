@@ -2,13 +2,12 @@
 
 import numpy as np
 import pytest
+from helpers import make_problem
 
 from emsbench.cycles import load_builtin_cycle, parse_route, resample
-from emsbench.evaluator import evaluate
+from emsbench.model.evaluator import evaluate
 from emsbench.problem import Problem, Scenario
 from emsbench.resolve import make_strategy
-
-from helpers import make_problem
 
 
 def test_decisions_do_not_depend_on_the_future(spa_t8):

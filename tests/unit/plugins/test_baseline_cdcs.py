@@ -2,13 +2,12 @@
 
 import numpy as np
 import pytest
+from helpers import make_problem
 
 from emsbench.cycles import builtin_cycle_names
-from emsbench.evaluator import evaluate
+from emsbench.model.evaluator import evaluate
 from emsbench.resolve import make_strategy
 from emsbench.testing import check_strategy_class
-
-from helpers import make_problem
 
 
 def test_contract():

@@ -6,13 +6,12 @@ import dataclasses
 
 import numpy as np
 import pytest
+from helpers import make_problem
 
-from emsbench.evaluator import evaluate
+from emsbench.model.evaluator import evaluate
 from emsbench.problem import Problem, Scenario
 from emsbench.resolve import make_strategy
 from emsbench.vehicle.maps import Map1D
-
-from helpers import make_problem
 
 CS_CYCLES = ["nedc", "wltc_class3b", "udds", "hwfet"]
 

@@ -10,8 +10,8 @@ import pytest
 
 from emsbench.cycles import load_builtin_cycle, resample
 from emsbench.cycles.preview import preview_grid, smooth_noise
-from emsbench.evaluator import evaluate
 from emsbench.executors import SerialExecutor
+from emsbench.model.evaluator import evaluate
 from emsbench.plugins.ddp_ecms import DdpEcms
 from emsbench.plugins.ddp_ecms_mpc import DdpEcmsMpc
 from emsbench.problem import Problem, Scenario

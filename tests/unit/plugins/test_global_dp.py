@@ -7,18 +7,17 @@ import textwrap
 import matplotlib.image
 import numpy as np
 import pytest
+from helpers import make_problem
 
 from emsbench.errors import InfeasibleError
-from emsbench.evaluator import evaluate
 from emsbench.executors import LocalExecutor
-from emsbench.results.figures import plot_results
-from emsbench.results.plotting import DPI, FIGSIZE_IN
+from emsbench.model.evaluator import evaluate
 from emsbench.resolve import make_strategy
 from emsbench.results import open_results
+from emsbench.results.figures import plot_results
+from emsbench.results.plotting import DPI, FIGSIZE_IN
 from emsbench.single import run_one
 from emsbench.study import load_study, run_study
-
-from helpers import make_problem
 
 # a narrow window keeps the grid fine (6.25e-5 SoC per point) at a small cost; the CS optimum stays inside it
 WINDOW = {"soc_min": 0.45, "soc_max": 0.55}

@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import make_problem
 
-from emsbench.evaluator import evaluate
+from emsbench.model.evaluator import evaluate
 from emsbench.optimal.logic import erad_logic_mask, gear_logic_gears, gear_logic_mask, ice_logic_mask
 from emsbench.resolve import make_strategy
-
-from helpers import make_problem
 
 RESTRICTED = ["erad_start_logic", "erad_start_torque_logic", "ice_start_logic", "gear_logic"]
 ALL = ["ecms", "ddp_ecms_extended", "ddp_ecms_replay", *RESTRICTED]

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from emsbench.executors import SerialExecutor
+from emsbench.results import open_results
 from emsbench.results.figures import plot_results
 from emsbench.results.plotting import DPI, FIGSIZE_IN
-from emsbench.results import open_results
 from emsbench.study import load_study, run_study
 
 PNG_SHAPE = (int(FIGSIZE_IN[1] * DPI), int(FIGSIZE_IN[0] * DPI))

@@ -11,8 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from emsbench.evaluator import evaluate
 from emsbench.executors import SerialExecutor
+from emsbench.model.evaluator import evaluate
 from emsbench.results import RunResult, build_tree, read_run, write_results, write_run
 from emsbench.results.encoding import pack_timeseries, read_flat_netcdf, unpack_timeseries, write_flat_netcdf
 from emsbench.results.tree import run_file_intact

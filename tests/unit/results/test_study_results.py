@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from emsbench.evaluator import evaluate
-from emsbench.results import (RunResult, build_tree, equivalent_fuel_g, open_results, read_run,
-                              write_results, write_run)
+from emsbench.model.evaluator import evaluate
+from emsbench.results import RunResult, build_tree, equivalent_fuel_g, open_results, read_run, write_results, write_run
 
 
 @pytest.mark.parametrize("lam", [0.0, 2.2, 3.7])

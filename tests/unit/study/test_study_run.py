@@ -14,13 +14,12 @@ import matplotlib.image
 import numpy as np
 import pytest
 import xarray as xr
-
-from emsbench.evaluator import TIMESERIES_VARIABLES
-from emsbench.results.plotting import DPI, FIGSIZE_IN
-from emsbench.results import METRIC_VARIABLES, equivalent_fuel_g, open_results
-from emsbench.study import load_study, run_study
-
 from helpers import REPO_ROOT
+
+from emsbench.model.evaluator import TIMESERIES_VARIABLES
+from emsbench.results import METRIC_VARIABLES, equivalent_fuel_g, open_results
+from emsbench.results.plotting import DPI, FIGSIZE_IN
+from emsbench.study import load_study, run_study
 
 ROOT = REPO_ROOT
 QUICKSTART = ROOT / "studies" / "quickstart.yaml"

@@ -6,20 +6,18 @@ import json
 
 import numpy as np
 import pytest
+from helpers import REPO_ROOT, make_problem, topology_vehicle
 
 from emsbench.cycles import Cycle, load_builtin_cycle, resample
 from emsbench.errors import InputError
-from emsbench.evaluator import evaluate
+from emsbench.model.evaluator import evaluate
+from emsbench.model.powertrain import operating_point
 from emsbench.optimal.split import build_split_table
-from emsbench.powertrain import operating_point
 from emsbench.problem import Problem, Scenario
 from emsbench.resolve import make_strategy
-from emsbench.vehicle import (builtin_vehicle_path, components as comp, load_builtin_vehicle, read_vehicle_tree,
-                              vehicle_from_tree)
+from emsbench.vehicle import builtin_vehicle_path, load_builtin_vehicle, read_vehicle_tree, vehicle_from_tree
+from emsbench.vehicle import components as comp
 from emsbench.vehicle.modes import operating_modes
-
-from helpers import REPO_ROOT, make_problem, topology_vehicle
-
 
 
 def _tree(name="spa_t8"):

@@ -3,7 +3,7 @@
 Every look-up of the package is one of these: the compiled kernels call them (numba inlines them), numpy
 code calls them through the compiled loops at the bottom of this module (:func:`map_points`, behind
 :meth:`emsbench.vehicle.maps.Map2D.__call__`), and plain-float code (:meth:`~emsbench.vehicle.maps.Map2D.at`,
-:class:`emsbench.powertrain.ScalarBattery`) calls the compiled function itself.  Where numpy code
+:class:`emsbench.model.powertrain.ScalarBattery`) calls the compiled function itself.  Where numpy code
 interpolates a 1-D curve it calls ``np.interp`` (:class:`~emsbench.vehicle.maps.Map1D`), whose algorithm
 :func:`curve_at` performs, special cases included.
 
@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-from emsbench.kernels import _jit, _jit_inline
+from emsbench.compiled import _jit, _jit_inline
 
 
 @_jit_inline

@@ -5,7 +5,7 @@ into every path's power, with the checks that do not depend on the SoC;
 :func:`battery_trajectory` charges the transitions and integrates the
 SoC-dependent battery forward; :func:`sync_stretch` is the ERAD
 synchronisation at the battery's power limit.  The judge
-(:mod:`emsbench.evaluator`) and the solvers of :mod:`emsbench.optimal` use
+(:mod:`emsbench.model.evaluator`) and the solvers of :mod:`emsbench.optimal` use
 these same functions, so planned and evaluated figures agree.  Powers in
 [W], speeds in [rad/s], torques in [Nm].
 """
@@ -16,13 +16,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from emsbench import powertrain_kernels, rules
+from emsbench.model import powertrain_kernels, rules
 from emsbench.problem import Problem
 from emsbench.vehicle import components as comp
 
 
 def abs_tolerance_w(p_w):
-    """Tolerance [W] of a power balance: :func:`emsbench.rules.power_tolerance_w` element by element."""
+    """Tolerance [W] of a power balance: :func:`emsbench.model.rules.power_tolerance_w` element by element."""
     return rules.power_tolerance_array(p_w)
 
 
@@ -224,7 +224,7 @@ def transition_battery(p: Problem, prev, mode, interval):
 
 def sync_stretch(e_sync_j, t_sync_s, p_base_w, p_lo_w, p_hi_w, dt_s):
     """Synchronisation time [s] and battery peak power [W] of ERAD synchronisations (eq. 5.6, 5.9):
-    :func:`emsbench.rules.sync_stretch` element by element.
+    :func:`emsbench.model.rules.sync_stretch` element by element.
 
     The rotor's energy ``e_sync_j`` (> 0 on a start, < 0 on a shutdown) is
     delivered in the ERAD's own synchronisation time ``t_sync_s`` on top of
@@ -257,7 +257,7 @@ def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | No
     over the whole horizon, which converges to the sequential solution to
     round-off in a few sweeps (``soc_guess``, e.g. a planned trajectory,
     speeds it up); a sequential pass is the fallback.  The sweeps are
-    compiled (:func:`emsbench.powertrain_kernels.soc_trajectory`, the numpy
+    compiled (:func:`emsbench.model.powertrain_kernels.soc_trajectory`, the numpy
     sweeps' operations in their order).
     """
     p, veh = problem, problem.vehicle
@@ -280,7 +280,6 @@ def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | No
     p_peak = p_base + p_sync
     t_rest = dt - t_sync
     s0 = p.scenario.soc_initial if soc_initial is None else float(soc_initial)
-    q_as = bat.capacity_as
 
     sync_idx = np.flatnonzero(has_sync)
 
@@ -319,7 +318,7 @@ class ScalarBattery:
     A controller that steps the SoC interval by interval calls the battery
     once per interval on a scalar; numpy's per-call overhead then dominates
     its run time.  The rules (the curves' look-up, eq. 4.27-4.30, the combined
-    power limits) are the compiled functions of :mod:`emsbench.rules`, called on floats, so the
+    power limits) are the compiled functions of :mod:`emsbench.model.rules`, called on floats, so the
     results equal the vectorised functions' bit for bit.  Powers in [W],
     currents in [A].
     """
@@ -334,16 +333,16 @@ class ScalarBattery:
 
     def state(self, soc: float) -> tuple[float, float, float]:
         """Open-circuit voltage [V], discharge and charge resistance [ohm] at ``soc``
-        (:func:`emsbench.rules.battery_state`)."""
+        (:func:`emsbench.model.rules.battery_state`)."""
         return rules.battery_state(*self._curves, soc)
 
     def power_limits_w(self, u: float, r_d: float, r_c: float) -> tuple[float, float]:
-        """:func:`emsbench.rules.battery_power_limits` at the state ``(u, r_d, r_c)``."""
+        """:func:`emsbench.model.rules.battery_power_limits` at the state ``(u, r_d, r_c)``."""
         return rules.battery_power_limits(u, r_d, r_c, self._limits)
 
     @staticmethod
     def current_a(p_batt_w: float, u: float, r_d: float, r_c: float) -> float:
-        """:func:`emsbench.rules.battery_current_dir` (NaN beyond what the cells deliver)."""
+        """:func:`emsbench.model.rules.battery_current_dir` (NaN beyond what the cells deliver)."""
         return rules.battery_current_dir(p_batt_w, u, r_d, r_c)
 
     def soc_step(self, current_a: float, dt_s: float) -> float:

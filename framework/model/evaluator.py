@@ -22,7 +22,13 @@ import numpy as np
 import xarray as xr
 
 from emsbench import __version__
-from emsbench.powertrain import BatteryTrajectory, OperatingPoint, abs_tolerance_w, battery_trajectory, operating_point
+from emsbench.model.powertrain import (
+    BatteryTrajectory,
+    OperatingPoint,
+    abs_tolerance_w,
+    battery_trajectory,
+    operating_point,
+)
 from emsbench.problem import Problem
 from emsbench.strategy import USABLE_STATUSES, Decisions, Status
 from emsbench.vehicle.modes import erad_kinetic_energy_j

@@ -3,12 +3,12 @@
 Every loop of the package that needs one of these rules calls the function here: the compiled kernels
 call it directly (numba inlines it), numpy code calls it through the compiled loops at the bottom of this
 module (one element at a time, the same machine code), and the plain-float code of
-:class:`emsbench.powertrain.ScalarBattery` calls the compiled function itself.  A numpy form of a rule may
+:class:`emsbench.model.powertrain.ScalarBattery` calls the compiled function itself.  A numpy form of a rule may
 exist in the tests, as their oracle, and nowhere else.
 
 Each function performs the floating-point operations of the numpy expression named in its docstring, in
 that order, with numpy's division (no ``ZeroDivisionError``) and numpy's ``minimum``/``maximum`` NaN and
-tie rules (:func:`emsbench.kernels.np_minimum`), so that compiled and numpy callers agree bit for bit.
+tie rules (:func:`emsbench.compiled.np_minimum`), so that compiled and numpy callers agree bit for bit.
 
 Rules here (thesis equation numbers):
 
@@ -24,7 +24,7 @@ Rules here (thesis equation numbers):
 - :func:`chemical_power_w`, the electrochemical power ``U_oc i_eff`` (3.6, 5.18), and
   :func:`terminal_power_w`, ``i (u - i r)`` (4.29);
 - :func:`battery_state`, the open-circuit voltage and the resistances at a SoC (``np.interp`` of their
-  curves, :mod:`emsbench.lookup`), and :func:`battery_at`, the state with its power limits, of a
+  curves, :mod:`emsbench.model.lookup`), and :func:`battery_at`, the state with its power limits, of a
   :class:`BatteryModel` (the battery as compiled loops take it, made by :func:`battery_model`);
 - :func:`battery_power_limits`, the terminal power limits at a battery state (current, voltage, power and
   the maximum-power point);
@@ -40,9 +40,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from emsbench.kernels import _jit, _jit_inline, np_maximum, np_minimum
-from emsbench.lookup import curve_at, curve_cell, curve_slopes, curve_value
-
+from emsbench.compiled import _jit, _jit_inline, np_maximum, np_minimum
+from emsbench.model.lookup import curve_at, curve_cell, curve_slopes, curve_value
 
 #: a power balance's tolerance: this absolute part [W] ...
 POWER_TOL_ABS_W = 1e-3
@@ -188,7 +187,7 @@ class BatteryModel(NamedTuple):
 
     xs: np.ndarray  #: (3, L) the SoC points of the U_oc [V], R_dis and R_chg [Ohm] curves (zero-padded)
     ys: np.ndarray  #: (3, L) their values
-    slopes: np.ndarray  #: (3, L) numpy's interpolation slopes of each curve (:func:`emsbench.lookup.curve_slopes`)
+    slopes: np.ndarray  #: (3, L) numpy's interpolation slopes of each curve (:func:`emsbench.model.lookup.curve_slopes`)
     lens: np.ndarray  #: (3,) the number of points of each curve
     shared_axis: bool  #: whether the three curves share one SoC axis (one cell search for all three)
     limits: tuple  #: the six limits of :func:`battery_power_limits` (:func:`battery_limits`)
@@ -212,7 +211,7 @@ def battery_model(battery) -> BatteryModel:
 @_jit_inline
 def battery_state(xs, ys, slopes, lens, shared_axis, soc):
     """(U_oc [V], R_dis, R_chg [Ohm]) at ``soc``: ``np.interp`` of the three curves (rows of ``xs``, ``ys``,
-    ``slopes``, ``lens`` points each; :func:`emsbench.lookup.curve_at`), one cell search for a shared axis."""
+    ``slopes``, ``lens`` points each; :func:`emsbench.model.lookup.curve_at`), one cell search for a shared axis."""
     if shared_axis and not math.isnan(soc):
         n = lens[0]
         j = curve_cell(xs[0], n, soc)

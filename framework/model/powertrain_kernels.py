@@ -1,9 +1,9 @@
 """Compiled kernel of the battery trajectory (thesis 4.27-4.30, 5.6): the fixed-point sweeps of the SoC.
 
-:func:`emsbench.powertrain.battery_trajectory` solves soc[i+1] = soc[i] -
+:func:`emsbench.model.powertrain.battery_trajectory` solves soc[i+1] = soc[i] -
 q(soc[i]) as a fixed point over the whole horizon: a few sweeps, each
 evaluating the battery (U_oc and the resistances by ``np.interp``, in
-:func:`emsbench.lookup.curve_value`, the power
+:func:`emsbench.model.lookup.curve_value`, the power
 limits, the ERAD synchronisation stretch) on every interval.  In numpy that
 is some forty calls per sweep on arrays of one route; here a sweep is one
 loop.  The operations are numpy's (its ``interp`` with its special cases,
@@ -19,10 +19,16 @@ from typing import NamedTuple
 
 import numpy as np
 
-from emsbench.kernels import _jit, np_maximum, np_minimum
-from emsbench.lookup import curve_cell_near, curve_value
-from emsbench.rules import (battery_current_dir, battery_power_limits, current_at, discriminant,
-                            effective_current_a, sync_stretch)
+from emsbench.compiled import _jit, np_maximum, np_minimum
+from emsbench.model.lookup import curve_cell_near, curve_value
+from emsbench.model.rules import (
+    battery_current_dir,
+    battery_power_limits,
+    current_at,
+    discriminant,
+    effective_current_a,
+    sync_stretch,
+)
 
 
 class BatteryLoad(NamedTuple):
@@ -40,7 +46,7 @@ def _charge(state, pb, sync, dt, bat):
     """Charge [A s] drawn over an interval with the battery at ``state`` = (U_oc, R_dis, R_chg), and whether the
     cells fell short: ``battery_trajectory``'s ``charge_at`` (with ``sync_at``) for one interval of base power
     ``pb`` [W] and ``sync`` = (has_sync, time [s], energy [J]) of its synchronisation; ``bat`` the
-    :class:`~emsbench.rules.BatteryModel` (its limits and coulombic efficiency)."""
+    :class:`~emsbench.model.rules.BatteryModel` (its limits and coulombic efficiency)."""
     u, r_d, r_c = state
     has_sync, ts, e = sync
     ce, limits = bat.coulombic_efficiency, bat.limits
@@ -70,8 +76,8 @@ def _sweep(soc, out, sequential, load, bat):
     """Charge of every interval at its start SoC ``soc[i]`` (``charge_at``) into ``out`` = (charge, fail);
     ``sequential``: ``soc[i + 1] = soc[i] - charge[i] / q_as`` as it goes (the sequential pass).
 
-    U_oc, R_dis and R_chg are ``np.interp`` of their curves (:func:`emsbench.lookup.curve_value`), each in the
-    cell walked from the previous interval's (:func:`emsbench.lookup.curve_cell_near`: the SoC moves little).
+    U_oc, R_dis and R_chg are ``np.interp`` of their curves (:func:`emsbench.model.lookup.curve_value`), each in the
+    cell walked from the previous interval's (:func:`emsbench.model.lookup.curve_cell_near`: the SoC moves little).
     """
     charge, fail = out
     p_base, has_sync, t_sync, e_sync, dt = load
@@ -109,7 +115,7 @@ def soc_trajectory(load, s0, soc_guess, bat):
     s0 - cumsum(charge) / q_as``, until the largest change is at most 1e-14
     (at most 80 sweeps, then the sequential pass), and a last sweep.
     ``load``: the :class:`BatteryLoad` of the intervals; ``bat``: the
-    :class:`~emsbench.rules.BatteryModel`.
+    :class:`~emsbench.model.rules.BatteryModel`.
     """
     q_as = bat.capacity_as
     n = load.p_base_w.size
