@@ -9,7 +9,8 @@ import sys
 import pytest
 
 from emsbench import registry
-from emsbench.cli import _key_value, main
+from emsbench.cli import main
+from emsbench.cli.parser import _key_value
 from emsbench.registry import ENV_ALLOW, ENV_DISABLE, PluginWarning
 
 pytestmark = pytest.mark.filterwarnings(f"ignore::{PluginWarning.__module__}.{PluginWarning.__name__}")

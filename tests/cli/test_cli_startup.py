@@ -46,8 +46,9 @@ def _loaded(modules: list[str], names) -> list[str]:
 def test_importing_the_command_line_imports_no_numerics():
     modules = _modules_after("import emsbench.cli")
     assert _loaded(modules, ("numpy", "pydantic", "pluggy", *HEAVY)) == []
-    assert [m for m in modules if m.startswith("emsbench.") and m not in ("emsbench.cli", "emsbench.errors",
-                                                                           "emsbench.text", "emsbench.inputs")] == []
+    light = ("emsbench.cli", "emsbench.cli.parser", "emsbench.cli.commands", "emsbench.errors", "emsbench.text",
+             "emsbench.inputs", "emsbench.faults", "emsbench.interrupts")
+    assert [m for m in modules if m.startswith("emsbench.") and m not in light] == []
 
 
 def test_list_loads_every_plugin_but_no_optimiser_no_judge_and_no_compiled_kernels():

@@ -6,7 +6,7 @@ import re
 import pytest
 
 from emsbench.bench.growth import format_growth, run_growth
-from emsbench.cli import _multiples
+from emsbench.cli.parser import _multiples
 
 
 def test_growth_is_per_interval_time_relative_to_the_smallest_route_and_a_failed_process_is_recorded(monkeypatch):
