@@ -40,15 +40,14 @@ from pydantic import Field
 
 from emsbench import hookimpl
 from emsbench.errors import InfeasibleError
-from emsbench.model.powertrain import ScalarBattery, operating_point
-from emsbench.model.rules import crank_side_violated, transition_energy_j
+from emsbench.model.powertrain import ScalarBattery
+from emsbench.model.rules import transition_energy_j
+from emsbench.plugins.baseline_slots import ChargeRule, Slots
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions, Strategy, StrategyOptions
 from emsbench.vehicle import components as comp
 
 RPM = np.pi / 30.0
-#: candidates per interval and group judged up front; the loop rarely needs more (the rest are judged on demand)
-EAGER = 3
 
 
 class BaselineOptions(StrategyOptions):
@@ -138,7 +137,7 @@ class BaselineCDCS(Strategy):
         The ISG takes ``p_charge_w`` (charging > 0) where the engine's limits
         allow; while braking the engine takes the braking torque down to its drag
         torque (fuel cut-off) and the ISG regenerates the rest it can.  Also
-        returns the SoC-independent inputs of the rule (:class:`_ChargeRule`).
+        returns the SoC-independent inputs of the rule (:class:`ChargeRule`).
         ``ctx`` is :meth:`_front_context` of the (interval, mode) pairs.
         """
         veh = problem.vehicle
@@ -156,14 +155,14 @@ class BaselineCDCS(Strategy):
         brake_ice = np.minimum(np.maximum(t_crank, t_drag), 0.0)
         top = np.where(t_crank <= brake_ice, 0.0, isg_hi)
         brake_isg = np.clip((t_crank - brake_ice) / ratio, isg_lo, top) if has_isg else np.zeros_like(tau)
-        rule = _ChargeRule(t_crank, w_isg, isg_lo, isg_hi, t_drag, t_max, ratio, has_isg)
+        rule = ChargeRule(t_crank, w_isg, isg_lo, isg_hi, t_drag, t_max, ratio, has_isg)
         drive_ice, drive_isg = rule.torques(p_charge_w)
         t_ice = np.where(slipping, slip_ice, np.where(braking, brake_ice, drive_ice))
         t_isg = np.where(slipping, slip_isg, np.where(braking, brake_isg, drive_isg))
         charges = ~slipping & ~braking & has_isg & (w_isg > 0)  # the ISG torque follows p_charge_w
         return t_ice, t_isg, charges, rule
 
-    def _candidates(self, problem: Problem) -> tuple[_Slots, _Slots]:
+    def _candidates(self, problem: Problem) -> tuple[Slots, Slots]:
         """The candidate controls of every interval, engine-on ones and electric ones, in the rules' order.
 
         Everything here is independent of the SoC.  The one SoC-dependent
@@ -176,27 +175,9 @@ class BaselineCDCS(Strategy):
         rows = np.arange(n)
         has_erad = veh.rear is not None
         moving = problem.speed_mps > 0
-        ice, ev = _Slots(n), _Slots(n)
+        ice, ev = Slots(n), Slots(n)
         zeros = np.zeros(n)
-        if has_erad:
-            m = problem.mode_index(False, True, 0)
-            p_req = problem.p_req_w[:, m]
-            w = problem.omega_erad_radps
-            pj_e = problem.p_inertia_erad_w
-            t = comp.erad_torque_for_rear_power_nm(veh.rear, p_req, w, pj_e)
-            lo, _ = comp.machine_torque_limits_nm(veh.rear.machine, w)
-            regen = (w > 0) & (p_req < 0)
-            t_regen = np.maximum(t, lo)
-            # from the full regeneration to none (the rotor's own inertia torque at most)
-            t_zero = np.minimum(comp.erad_torque_for_rear_power_nm(veh.rear, 0.0, w, pj_e), 0.0)
-            t_first = np.where(w > 0, np.where(regen, t_zero + (t_regen - t_zero) * 1.0, t), 0.0)
-            ev.add(True, m, zeros, zeros, t_first)
-            for f in (0.6, 0.3, 0.0):
-                ev.add(regen, m, zeros, zeros, t_zero + (t_regen - t_zero) * f)
-        if veh.electric_in_gear:
-            self._p2_electric(problem, ev)
-        m_off = problem.initial_mode  # all off (key off)
-        ev.add(problem.p_req_w[:, m_off] <= 0, m_off, zeros, zeros, zeros)
+        self._electric_slots(problem, ev, zeros)
 
         erad_states = (False, True) if veh.erad_decouplable else ((True,) if has_erad else (False,))
         col_rows = rows[:, None]
@@ -245,21 +226,52 @@ class BaselineCDCS(Strategy):
                                 np.where(brk, t_e[rows, g], d_e))
                     else:
                         ice.add(on & ~brk, modes[g], d_ice, d_isg, d_e)
+        self._standstill_slots(problem, ice, moving, zeros)
+        return ice.done(problem), ev.done(problem)
+
+    def _electric_slots(self, problem: Problem, ev: Slots, zeros: np.ndarray) -> None:
+        """The electric candidates: ERAD alone (driving, or regenerating from all to none), the P2 machine in
+        gear, and all off where the wheels ask for no power."""
+        veh = problem.vehicle
+        has_erad = veh.rear is not None
+        if has_erad:
+            m = problem.mode_index(False, True, 0)
+            p_req = problem.p_req_w[:, m]
+            w = problem.omega_erad_radps
+            pj_e = problem.p_inertia_erad_w
+            t = comp.erad_torque_for_rear_power_nm(veh.rear, p_req, w, pj_e)
+            lo, _ = comp.machine_torque_limits_nm(veh.rear.machine, w)
+            regen = (w > 0) & (p_req < 0)
+            t_regen = np.maximum(t, lo)
+            # from the full regeneration to none (the rotor's own inertia torque at most)
+            t_zero = np.minimum(comp.erad_torque_for_rear_power_nm(veh.rear, 0.0, w, pj_e), 0.0)
+            t_first = np.where(w > 0, np.where(regen, t_zero + (t_regen - t_zero) * 1.0, t), 0.0)
+            ev.add(True, m, zeros, zeros, t_first)
+            for f in (0.6, 0.3, 0.0):
+                ev.add(regen, m, zeros, zeros, t_zero + (t_regen - t_zero) * f)
+        if veh.electric_in_gear:
+            self._p2_electric(problem, ev)
+        m_off = problem.initial_mode  # all off (key off)
+        ev.add(problem.p_req_w[:, m_off] <= 0, m_off, zeros, zeros, zeros)
+
+    def _standstill_slots(self, problem: Problem, ice: Slots, moving: np.ndarray, zeros: np.ndarray) -> None:
+        """At standstill the engine idles in neutral, charging through the ISG by the charge rule or not."""
+        veh = problem.vehicle
+        has_erad = veh.rear is not None
         if problem.ice_on.any():
             m_n = problem.mode_index(True, has_erad and not veh.erad_decouplable, 0)
             w_isg = problem.omega_isg_radps[:, m_n]
             standing = ~moving
             if veh.isg is not None:
                 lo, hi = comp.machine_torque_limits_nm(veh.isg, w_isg)
-                rule = _ChargeRule(zeros, w_isg, lo, hi, *comp.engine_torque_limits_nm(
+                rule = ChargeRule(zeros, w_isg, lo, hi, *comp.engine_torque_limits_nm(
                     veh.engine, problem.omega_crank_radps[:, m_n]), veh.isg_ratio, True, standing=True)
                 ice.add(standing, m_n, -veh.isg_ratio * zeros, zeros, zeros, rule=rule, charges=w_isg > 0)
             else:
                 ice.add(standing, m_n, zeros, zeros, zeros)
             ice.add(standing, m_n, zeros, zeros, zeros)
-        return ice.done(problem), ev.done(problem)
 
-    def _p2_electric(self, problem: Problem, ev: _Slots) -> None:
+    def _p2_electric(self, problem: Problem, ev: Slots) -> None:
         """Electric driving through the gearbox with a P2 machine (K0 open), gears in the schedule's order.
 
         The machine meets the demand, or regenerates while braking as far as its
@@ -300,40 +312,20 @@ class BaselineCDCS(Strategy):
         aux = veh.aux_power_w
         e_start = veh.transitions.ice_start_energy_j
         soc_min, soc_max = problem.soc_min, problem.soc_max
-        starts = problem.ice_start.tolist()
-        ice_on_mode = problem.ice_on.tolist()
-        erad_starts, erad_stops = problem.erad_start.tolist(), problem.erad_stop.tolist()
-        e_sync_start, e_sync_stop = problem.erad_start_energy_j.tolist(), problem.erad_stop_energy_j.tolist()
-        m_ev = problem.mode_index(False, True, 0) if veh.rear is not None else problem.initial_mode
-        v_kmh_all = (problem.speed_mps * 3.6).tolist()
-        p_wheel_kw_all = (problem.p_req_w[:, m_ev] / 1e3).tolist()
+        (starts, ice_on_mode, erad_starts, erad_stops, e_sync_start, e_sync_stop, v_kmh_all, p_wheel_kw_all,
+         moving) = _route_lists(problem)
         electric_only = not problem.has_electric_drive
-        moving = (problem.speed_mps > 0).tolist()
         out_mode = np.empty(n, dtype=np.int64)
         out_t = np.empty((n, 3))
         planned = np.empty(n + 1)
         soc = problem.scenario.soc_initial
         planned[0] = soc
-        prev = problem.initial_mode
-        ice_on_time = 0.0
+        prev, ice_on_time = problem.initial_mode, 0.0
         cs = soc <= sustain
         for i in range(n):
-            v_kmh = v_kmh_all[i]
-            p_wheel_kw = p_wheel_kw_all[i]
+            v_kmh, p_wheel_kw = v_kmh_all[i], p_wheel_kw_all[i]
             cs = cs or soc <= sustain
-            ice_now = ice_on_mode[prev]
-            if cs:
-                want = (p_wheel_kw > o.ice_on_power_kw or v_kmh > o.ice_on_speed_kmh
-                        or soc < low)
-                may_stop = (p_wheel_kw < o.ice_off_power_kw and v_kmh < o.ice_off_speed_kmh
-                            and soc > 0.5 * (low + sustain) and ice_on_time >= o.ice_min_on_s)
-                want_ice = want or (ice_now and not may_stop)
-                err_pct = (sustain - soc) * 100.0
-                p_charge = min(max(o.soc_gain_kw_per_pct * err_pct, -o.assist_power_max_kw),
-                               o.charge_power_max_kw) * 1e3
-            else:
-                want_ice = v_kmh > o.ev_max_speed_kmh or (ice_now and ice_on_time < o.ice_min_on_s)
-                p_charge = 0.0
+            want_ice, p_charge = _rule(o, cs, soc, sustain, low, v_kmh, p_wheel_kw, ice_on_mode[prev], ice_on_time)
             if electric_only and moving[i]:
                 want_ice = True
             # the first candidate the shared physics accepts at this SoC that keeps the SoC inside its
@@ -369,12 +361,10 @@ class BaselineCDCS(Strategy):
                         fallback, excess_best = (m, t_ice, t_isg, t_erad, p_elec), excess
                 if chosen is not None:
                     break
+            chosen = chosen or fallback
             if chosen is None:
-                chosen = fallback
-            if chosen is None:
-                raise InfeasibleError(
-                    f"baseline_cdcs found no feasible control at interval {i} "
-                    f"(t = {problem.grid.time_s[i]:g} s, v = {v_kmh:.1f} km/h, SoC = {soc:.4f})")
+                raise InfeasibleError(f"baseline_cdcs found no feasible control at interval {i} (t = "
+                                      f"{problem.grid.time_s[i]:g} s, v = {v_kmh:.1f} km/h, SoC = {soc:.4f})")
             m, t_ice, t_isg, t_erad, p_elec = chosen
             out_mode[i] = m
             out_t[i] = (t_ice, t_isg, t_erad)
@@ -387,191 +377,37 @@ class BaselineCDCS(Strategy):
             planned[i + 1] = soc
             ice_on_time = ice_on_time + dt if ice_on_mode[m] else 0.0
             prev = m
-        dec = Decisions(out_mode, out_t[:, 0].copy(), out_t[:, 1].copy(), out_t[:, 2].copy())
-        dec.planned_soc = planned
-        dec.info = {"sustain_soc": sustain}
-        return dec
+        return Decisions(out_mode, out_t[:, 0].copy(), out_t[:, 1].copy(), out_t[:, 2].copy(), planned_soc=planned,
+                         info={"sustain_soc": sustain})
 
 
-class _ChargeRule:
-    """The load-point shift of an engine mode: ISG torque from the charge power, on the actual SoC.
+def _rule(o: BaselineOptions, cs: bool, soc: float, sustain: float, low: float, v_kmh: float, p_wheel_kw: float,
+          ice_now: bool, ice_on_time: float) -> tuple[bool, float]:
+    """The production-like rule of one interval: (engine wanted, charge power [W]).
 
-    Holds, per slot, what the rule needs that does not depend on the SoC: the
-    net crank torque the demand asks for, the ISG's speed and limits and the
-    engine's.  :meth:`torques` is the rule vectorised (used with 0 W to build
-    the tables); a bound single slot (:meth:`bind`) evaluates one candidate in
-    the loop with the shared physics.
+    Charge sustaining (``cs``): the engine starts above a wheel power or speed or below the low SoC, and
+    stops below the lower thresholds once it has run its minimum time and the SoC has recovered; the
+    charge power follows the SoC error (negative: assist).  Charge depleting: electric up to a speed.
     """
-
-    def __init__(self, t_crank, w_isg, isg_lo, isg_hi, t_drag, t_max, ratio, has_isg, standing=False):
-        self.t_crank, self.w_isg, self.isg_lo, self.isg_hi = t_crank, w_isg, isg_lo, isg_hi
-        self.t_drag, self.t_max, self.ratio, self.has_isg, self.standing = t_drag, t_max, ratio, has_isg, standing
-
-    def take(self, rows, cols) -> _ChargeRule:
-        """The rule of one candidate column: entry ``[rows[k], cols[k]]`` for interval k."""
-        f = (self.t_crank, self.w_isg, self.isg_lo, self.isg_hi, self.t_drag, self.t_max)
-        return _ChargeRule(*(np.broadcast_to(a, self.t_crank.shape)[rows, cols] for a in f), self.ratio, self.has_isg,
-                           self.standing)
-
-    def torques(self, p_charge_w):
-        """(engine, ISG) torque [Nm] for the charge power ``p_charge_w`` [W] (> 0 charging)."""
-        ratio, w_isg = self.ratio, self.w_isg
-        if self.standing:  # charging at standstill in neutral: the engine holds the ISG's torque
-            t_isg = np.maximum(-p_charge_w / np.where(w_isg > 0, w_isg, 1.0), self.isg_lo) if p_charge_w > 0 else \
-                np.zeros_like(w_isg)
-            t_isg = np.where(w_isg > 0, t_isg, 0.0)
-            return -ratio * t_isg, t_isg
-        if self.has_isg:
-            t_isg = np.where(w_isg > 0, np.clip(-p_charge_w / np.where(w_isg > 0, w_isg, 1.0), self.isg_lo,
-                                                self.isg_hi), 0.0)
-        else:
-            t_isg = np.zeros_like(self.t_crank)
-        t_ice = self.t_crank - ratio * t_isg
-        if self.has_isg:
-            over, under = t_ice > self.t_max, t_ice < self.t_drag
-            t_isg = np.where(over, np.clip((self.t_crank - self.t_max) / ratio, self.isg_lo, self.isg_hi),
-                             np.where(under, np.clip((self.t_crank - self.t_drag) / ratio, self.isg_lo,
-                                                     self.isg_hi), t_isg))
-            t_ice = np.where(over, self.t_max, np.where(under, self.t_drag, t_ice))
-        return t_ice, t_isg
+    if cs:
+        want = p_wheel_kw > o.ice_on_power_kw or v_kmh > o.ice_on_speed_kmh or soc < low
+        may_stop = (p_wheel_kw < o.ice_off_power_kw and v_kmh < o.ice_off_speed_kmh
+                    and soc > 0.5 * (low + sustain) and ice_on_time >= o.ice_min_on_s)
+        err_pct = (sustain - soc) * 100.0
+        p_charge = min(max(o.soc_gain_kw_per_pct * err_pct, -o.assist_power_max_kw), o.charge_power_max_kw) * 1e3
+        return want or (ice_now and not may_stop), p_charge
+    return v_kmh > o.ev_max_speed_kmh or (ice_now and ice_on_time < o.ice_min_on_s), 0.0
 
 
-class _Slots:
-    """Candidate controls of every interval in one group (engine on, or electric), in order of preference.
-
-    Columns are added in the rules' order, each a candidate kind over all
-    intervals with a ``present`` mask.  :meth:`done` judges every present
-    candidate at once with the shared physics (:func:`operating_point`) and
-    keeps, per interval, those it accepts (the load-point-shift candidates
-    whose mode is possible stay in any case: their torques follow the SoC).
-    """
-
-    def __init__(self, n: int) -> None:
-        self.n = n
-        self._cols: list[tuple] = []
-
-    def add(self, present, mode, t_ice, t_isg, t_erad, rule: _ChargeRule | None = None, charges=None) -> None:
-        self._cols.append((present, mode, t_ice, t_isg, t_erad, rule, False if rule is None else charges))
-
-    def done(self, problem: Problem) -> _Slots:
-        """Judge the first :data:`EAGER` candidates of every interval now, the rest when the loop reaches them."""
-        veh = problem.vehicle
-        n = self.n
-        if not self._cols:
-            self.add(False, 0, 0.0, 0.0, 0.0)
-        self._problem = problem
-        k = len(self._cols)
-        present, charges = np.empty((n, k), dtype=bool), np.empty((n, k), dtype=bool)
-        mode = np.empty((n, k), dtype=np.int64)
-        t_ice, t_isg, t_erad = np.empty((n, k)), np.empty((n, k)), np.empty((n, k))
-        for j, c in enumerate(self._cols):  # each column broadcast over the intervals
-            present[:, j], mode[:, j], t_ice[:, j], t_isg[:, j], t_erad[:, j], charges[:, j] = (c[0], c[1], c[2],
-                                                                                                c[3], c[4], c[6])
-        self._arrays = (present, mode, t_ice, t_isg, t_erad)
-        self._charges = charges
-        self._isg_power = _point_function(veh.isg.electrical_power_w) if veh.isg is not None else None
-        self._ratio, self._gb = veh.isg_ratio, veh.gearbox
-        # row-major: interval by interval, in the order of preference; a mode that is not possible in the
-        # interval is never accepted
-        row, col = np.nonzero(present & problem.allowed[np.arange(n)[:, None], mode])
-        first = np.searchsorted(row, np.arange(n + 1))
-        eager = np.arange(row.size) - first[row] < EAGER
-        self._later = (row[~eager], col[~eager], np.searchsorted(row[~eager], np.arange(n + 1)).tolist())
-        #: per kept candidate, in order: mode, torques, electrical power, accepted, load-point-shift id (-1: none)
-        self.mode, self.t_ice, self.t_isg, self.t_erad, self.p_elec, self.accepted, self.shift = ([] for _ in range(7))
-        self._dep: list[list[float]] = []
-        kept_row = self._judge(row[eager], col[eager])
-        self.start = np.searchsorted(kept_row, np.arange(n + 1)).tolist()
-        return self
-
-    def ranges(self, i: int):
-        """Index ranges of interval ``i``'s kept candidates in the lists: the first ones, then (judged on the
-        first request) the rest."""
-        yield self.start[i], self.start[i + 1]
-        row, col, start = self._later
-        if start[i] < start[i + 1]:
-            a = len(self.mode)
-            self._judge(row[start[i]:start[i + 1]], col[start[i]:start[i + 1]])
-            yield a, len(self.mode)
-
-    def _judge(self, row, col):
-        """Judge candidates ``[row, col]`` with the shared physics, append the kept ones; returns their rows."""
-        problem = self._problem
-        _, mode, t_ice, t_isg, t_erad = self._arrays
-        m = mode[row, col]
-        ti, ts, te = t_ice[row, col], t_isg[row, col], t_erad[row, col]
-        op = operating_point(problem, row, m, ti, ts, te, fuel=False)
-        feasible = op.feasible()
-        dep = self._charges[row, col]
-        keep = feasible | dep
-        # what the load-point shift needs besides its rule: the mode's speeds, inertia and demand, the
-        # parts its ISG torque does not change (the ERAD's), and its engine and ISG limits
-        d = np.flatnonzero(dep)
-        rd, cd, md = row[d], col[d], m[d]
-        fields = ("t_crank", "w_isg", "isg_lo", "isg_hi", "t_drag", "t_max")
-        rule_data = {f: np.zeros(d.size) for f in fields}
-        standing = np.zeros(d.size, dtype=bool)
-        for j, c in enumerate(self._cols):
-            if c[5] is not None:
-                here = cd == j
-                for f in fields:
-                    rule_data[f][here] = getattr(c[5], f)[rd[here]]
-                standing[here] = c[5].standing
-        dep_cols = [rule_data[f] for f in fields] + [
-            standing, op.gear[d], op.slip[d], problem.tau_inertia_crank_nm[rd, md], op.omega_gbin_radps[d],
-            problem.p_inertia_gbin_w[rd, md], op.p_req_w[d], op.p_rear_w[d], op.p_erad_el_w[d],
-            op.p_shaft_inertia_w[d], feasible[d], ti[d], ts[d], op.p_elec_w[d]]
-        shift = np.full(row.size, -1)
-        shift[d] = len(self._dep) + np.arange(d.size)
-        self._dep += np.stack([np.asarray(a, dtype=float) for a in dep_cols], axis=1).tolist()
-        for lst, a in ((self.mode, m), (self.t_ice, ti), (self.t_isg, ts), (self.t_erad, te),
-                       (self.p_elec, op.p_elec_w), (self.accepted, feasible), (self.shift, shift)):
-            lst += a[keep].tolist()
-        return row[keep]
-
-    def charge(self, d: int, p_charge_w: float):
-        """Load-point-shift candidate ``d`` at the charge power ``p_charge_w`` [W]: (t_ice, t_isg, p_elec) or None.
-
-        The rule of :class:`_ChargeRule` and the checks of
-        :func:`operating_point` for this one engine mode (engine on, ERAD torque
-        0): the same compiled rules (:func:`emsbench.model.rules.crank_side_violated`),
-        on the front power computed in the same floating-point order.
-        """
-        (t_crank, w_isg, lo, hi, t_drag, t_max, standing, gear, slip, tau, w_gbin, p_j_gbin, p_req, p_rear,
-         p_erad_el, p_si, accepted_at_zero, t_ice_zero, t_isg_zero, p_elec_zero) = self._dep[d]
-        standing, slip, accepted_at_zero = standing > 0, slip > 0, accepted_at_zero > 0
-        ratio = self._ratio
-        if standing:
-            if not p_charge_w > 0:
-                return (t_ice_zero, t_isg_zero, p_elec_zero) if accepted_at_zero else None
-            t_isg = max(-p_charge_w / w_isg, lo)
-            t_ice = -ratio * t_isg
-        else:
-            t_isg = min(max(-p_charge_w / w_isg, lo), hi)
-            t_ice = t_crank - ratio * t_isg
-            if t_ice > t_max:
-                t_ice = t_max
-                t_isg = min(max((t_crank - t_max) / ratio, lo), hi)
-            elif t_ice < t_drag:
-                t_ice = t_drag
-                t_isg = min(max((t_crank - t_drag) / ratio, lo), hi)
-        t_clutch = t_ice + ratio * t_isg - tau
-        if gear > 0:
-            gb = self._gb
-            p_net = (t_clutch * w_gbin - p_j_gbin) - gb.spin_loss_nm * w_gbin
-            p_front = gb.efficiency * p_net if p_net >= 0.0 else p_net / gb.efficiency
-        else:
-            p_front = 0.0
-        if crank_side_violated((t_ice, t_drag, t_max), (t_isg, lo, hi), (t_clutch, gear == 0, slip),
-                               (p_req, p_req - p_front - p_rear, p_si)):
-            return None
-        return t_ice, t_isg, self._isg_power(w_isg, t_isg) + p_erad_el
-
-
-def _point_function(table):
-    """A map's value at one point as a float: its scalar form where it has one (``at``), else a call."""
-    at = getattr(table, "at", None)
-    return at if at is not None else (lambda x, y: float(table(x, y)))
+def _route_lists(problem: Problem) -> tuple[list, ...]:
+    """What ``solve``'s loop reads per interval and mode pair, as Python lists (a list is read faster than an
+    array element by element): engine starts, engine on, ERAD starts and stops (M, M), the ERAD's
+    synchronisation energies, speed [km/h], wheel power [kW] (of the ERAD-only mode, or all off), moving."""
+    m_ev = problem.mode_index(False, True, 0) if problem.vehicle.rear is not None else problem.initial_mode
+    return (problem.ice_start.tolist(), problem.ice_on.tolist(), problem.erad_start.tolist(),
+            problem.erad_stop.tolist(), problem.erad_start_energy_j.tolist(), problem.erad_stop_energy_j.tolist(),
+            (problem.speed_mps * 3.6).tolist(), (problem.p_req_w[:, m_ev] / 1e3).tolist(),
+            (problem.speed_mps > 0).tolist())
 
 
 @hookimpl

@@ -82,7 +82,7 @@ class Losses(NamedTuple):
 def close_demand(t_crank, shafts, losses):
     """ERAD torque [Nm] closing the demand, and feasibility, for crank torques ``t_crank`` (R, C) [Nm].
 
-    ``split._three_actuator_envelope``'s ``close`` before its power look-up, per row of the :class:`Shafts`
+    ``split_candidates.three_actuator_envelope``'s ``close`` before its power look-up, per row of the :class:`Shafts`
     ``shafts`` with the :class:`Losses` ``losses``:
     ``pfw = components.front_wheel_power_w`` (``t_clutch = t - tau_c``, ``t_clutch w_gb - pj_gb``, minus the
     spin loss ``spin w_gb``, the efficiency by direction), ``p_rear = p_req - pfw``, ``t_e =
@@ -133,7 +133,7 @@ def _close_row(t_crank, n, shafts, r, losses, fixed, t_out, good_out):
 
 @_jit
 def curve_power(lo, step, values, rows, torque, good):
-    """``split._MachineCurves.__call__`` at ``torque`` (R, C) in intervals ``rows`` (R,); +inf where not ``good``.
+    """``split_candidates._MachineCurves.__call__`` at ``torque`` (R, C) in intervals ``rows`` (R,); +inf where not ``good``.
 
     Same as ``x = (t - lo) / step``, ``j = clip(floor(x).astype(int64), 0, n - 2)``, ``f = clip(x - j, 0, 1)``
     (scalar bounds: numpy's fixed-bound loop), ``v0 + f (v1 - v0)``, then ``where(good, p, inf)``.  A NaN or out-of-range ``floor(x)`` converts to the

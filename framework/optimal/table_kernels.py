@@ -3,7 +3,7 @@
 
 For every interval of an ERAD-on in-gear mode and every engine torque, the
 envelope chooses the ISG torque with the least battery power (the ERAD
-closing the demand).  The numpy form (``split._three_actuator_envelope``
+closing the demand).  The numpy form (``split_candidates.three_actuator_envelope``
 before this module) made some thirty (rows, crank-torque lattice)
 temporaries per mode, the in-gear candidates some forty (rows, candidates)
 ones; here one row is done at a time in small buffers, and the results go
@@ -194,7 +194,7 @@ def in_gear(out, target, front, consts, isg, rear_e):
     the table's arrays ``out`` = (p_batt, t_ice, t_isg, t_erad, feasible), (N, M, n_ice + 1); ``target`` =
     (rows, m, aux_w, f_ice) as :func:`envelope`'s.
 
-    ``split._engine_in_gear_candidates``'s (rows, candidates) part, per candidate as numpy: engine torques
+    ``split_candidates.engine_in_gear_candidates``'s (rows, candidates) part, per candidate as numpy: engine torques
     ``t_drag + (t_max - t_drag) f_ice`` and the engine alone ``t_alone``; the ISG torque meeting the front
     demand ``(t_crank_req - t_ice) / ratio``, braking clipped to ``[i_lo, min((t_crank_zero - t_ice) / ratio,
     i_hi)]``, the slipping element's ``(tau_c - t_ice) / ratio``; feasible inside the ISG's limits (1e-9), the

@@ -1,7 +1,8 @@
 """Results: the tree and its files, the comparison policy, tables and figures.
 
 - :mod:`.tree`: :class:`RunResult`, the xarray DataTree of a study or a
-  solve, NetCDF reading and writing, the provenance attributes;
+  solve, the provenance attributes;
+- :mod:`.netcdf`: results.nc and the run files on disk, written atomically;
 - :mod:`.compare`: equivalent-fuel re-pricing, Δξ0, the gap to the optimum,
   ratios to the reference;
 - :mod:`.tables`: ``table.md`` and ``table.csv`` (rendering only);
@@ -20,24 +21,19 @@ from emsbench.results.compare import (
                                       root_dataset,
                                       sweep_dims,
 )
+from emsbench.results.netcdf import (check_output_dir, open_results, read_run, run_from_dataset, run_to_dataset,
+                                      write_results, write_run)
 from emsbench.results.tree import (
                                       METRIC_VARIABLES,
                                       OPTIONAL_METRIC_VARIABLES,
                                       STRING_METRICS,
                                       RunResult,
                                       build_tree,
-                                      check_output_dir,
                                       internals_datasets,
                                       metrics_table,
                                       netcdf_name_problem,
-                                      open_results,
                                       provenance_attrs,
-                                      read_run,
-                                      run_from_dataset,
-                                      run_to_dataset,
                                       vehicle_group,
-                                      write_results,
-                                      write_run,
 )
 
 __all__ = [

@@ -31,7 +31,7 @@ from emsbench.results.plotting import (
     plot_soc,
     plot_solution_split,
 )
-from emsbench.results.tree import open_results
+from emsbench.results.netcdf import open_results
 from emsbench.text import slug
 
 

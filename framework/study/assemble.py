@@ -35,7 +35,7 @@ from emsbench.results.figures import plot_results
 from emsbench.results.plotting import PlotReport
 from emsbench.results.report import REPORT_NAME, write_report
 from emsbench.results.tables import write_tables
-from emsbench.results.tree import DIGEST_ATTR, run_file_intact
+from emsbench.results.netcdf import DIGEST_ATTR, run_file_intact
 from emsbench.strategy import USABLE_STATUSES, Status
 from emsbench.study.plan import RunPoint, RunTask, Study, coords_key
 from emsbench.study.schema import STATUSES

@@ -106,25 +106,13 @@ def _run_study(study: Study, out: Path, executor, resume: bool, progress: bool, 
                 if isinstance(outcome, BaseException):  # the worker itself died, or the scheduler
                     outcome = _worker_died(task, outcome)
                 result = outcome.result
-                log_path = out / "logs" / f"{task.run_id}.log"
                 try:
-                    if outcome.log:
-                        log_path.write_text(outcome.log, encoding="utf-8")
-                    elif log_path.exists():
-                        log_path.unlink()
-                    write_run(result, run_file_path(out, task.run_id),
-                              {**file_attrs, "run_id": task.run_id, "inputs_hash": task.inputs_hash})
+                    _write_outcome(out, task, outcome, file_attrs)
                 except (OSError, WriteError) as exc:  # the output went away or filled up: stop, keep what is written
                     if interrupts.pending():  # the library's own error for a Ctrl-C that landed inside it
                         raise KeyboardInterrupt from None
-                    reason = exc.reason if isinstance(exc, WriteError) else exc.strerror or exc
-                    saved = len(computed) + len(reused)
                     lost = [t.run_id for t in todo if t.run_id not in set(computed)]
-                    named = ", ".join(lost[:3]) + (f" and {len(lost) - 3} more" if len(lost) > 3 else "")
-                    raise StudyWriteError(
-                        f"cannot write the run {task.run_id} into {out}: {reason}; {saved} of "
-                        f"{total} runs are saved in {out / 'runs'}; not saved: {named}; fix the folder and "
-                        f"continue with --resume -o {out}") from None
+                    raise _write_failed(exc, task, len(computed) + len(reused), total, lost, out) from None
                 computed.append(task.run_id)
                 kept.add(task.run_id, result)
                 if result.status in ("failed", "infeasible"):
@@ -153,6 +141,27 @@ def _run_study(study: Study, out: Path, executor, resume: bool, progress: bool, 
     finally:
         if bar is not None:
             bar.close()
+
+
+def _write_outcome(out: Path, task: RunTask, outcome: TaskOutcome, file_attrs: dict) -> None:
+    """The run's log (an earlier one removed if it has none) and its run file (``runs/<run-id>.nc``)."""
+    log_path = out / "logs" / f"{task.run_id}.log"
+    if outcome.log:
+        log_path.write_text(outcome.log, encoding="utf-8")
+    elif log_path.exists():
+        log_path.unlink()
+    write_run(outcome.result, run_file_path(out, task.run_id),
+              {**file_attrs, "run_id": task.run_id, "inputs_hash": task.inputs_hash})
+
+
+def _write_failed(exc: OSError | WriteError, task: RunTask, saved: int, total: int, lost: list[str],
+                  out: Path) -> StudyWriteError:
+    """The one line of a run file that could not be written: what is saved, what is not, how to go on."""
+    reason = exc.reason if isinstance(exc, WriteError) else exc.strerror or exc
+    named = ", ".join(lost[:3]) + (f" and {len(lost) - 3} more" if len(lost) > 3 else "")
+    return StudyWriteError(f"cannot write the run {task.run_id} into {out}: {reason}; {saved} of {total} runs are "
+                           f"saved in {out / 'runs'}; not saved: {named}; fix the folder and continue with "
+                           f"--resume -o {out}")
 
 
 def _interrupted(bar, computed: list[str], reused: list[str], total: int, out: Path):

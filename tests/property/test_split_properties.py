@@ -9,7 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from emsbench.model.powertrain import operating_point
-from emsbench.optimal.split import build_split_table, isg_lattice, minimise
+from emsbench.optimal.split import build_split_table, minimise
+from emsbench.optimal.split_candidates import isg_lattice
 from emsbench.vehicle import components as comp
 
 SOC_REF = 0.5

@@ -1,4 +1,4 @@
-"""The package's shape: no import cycle, modules of a readable size, the core names no strategy.
+"""The package's shape: no import cycle, modules and functions of a readable size, the core names no strategy.
 
 Imports are read from the source (``ast``), module-level and function-local
 alike, so a cycle hidden inside a function is found too.
@@ -14,7 +14,10 @@ import pytest
 import emsbench
 
 PACKAGE = Path(emsbench.__file__).resolve().parent
-MAX_LINES = 700
+MAX_LINES = 500
+MAX_FUNCTION_LINES = 80
+#: declarations, exempt from the function limit: their length is the list of what they declare
+DECLARATIONS = {"emsbench.cli.parser.build_parser"}
 #: Parts of the package that judge, compare and run: they must find strategies through the registry.
 CORE = ("study", "results", "model", "problem.py", "single.py", "executors.py")
 
@@ -79,9 +82,34 @@ def test_no_import_cycle():
             visit(n)
 
 
+def _sources() -> dict[str, Path]:
+    """Every module of the package and of the built-in plugins (``emsbench.plugins``), by name."""
+    from helpers import REPO_ROOT
+
+    plugins = {f"emsbench.plugins.{p.stem}": p for p in (REPO_ROOT / "plugins").glob("*.py") if p.stem != "__init__"}
+    return {**_modules(), **plugins}
+
+
 def test_modules_stay_readable():
-    long = {n: len(p.read_text().splitlines()) for n, p in _modules().items()}
+    long = {n: len(p.read_text().splitlines()) for n, p in _sources().items()}
     assert {n: k for n, k in long.items() if k > MAX_LINES} == {}
+
+
+def test_functions_stay_readable():
+    """No function over MAX_FUNCTION_LINES lines (docstring included), but for the declarations."""
+    long = {}
+    for name, path in _sources().items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                size = node.end_lineno - node.lineno + 1
+                if size > MAX_FUNCTION_LINES and f"{name}.{node.name}" not in DECLARATIONS:
+                    long[f"{name}.{node.name}"] = size
+    assert long == {}
+
+
+def f():\n{body}\n")
+    (node,) = [n for n in ast.walk(tree) if isinstance(n, ast.FunctionDef)]
+    assert node.end_lineno - node.lineno + 1 == MAX_FUNCTION_LINES + 1
 
 
 def test_the_core_names_no_builtin_strategy():

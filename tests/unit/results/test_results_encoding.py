@@ -15,7 +15,7 @@ from emsbench.executors import SerialExecutor
 from emsbench.model.evaluator import evaluate
 from emsbench.results import RunResult, build_tree, read_run, write_results, write_run
 from emsbench.results.encoding import pack_timeseries, read_flat_netcdf, unpack_timeseries, write_flat_netcdf
-from emsbench.results.tree import run_file_intact
+from emsbench.results.netcdf import run_file_intact
 from emsbench.study import load_study, run_study
 
 DISCRETE = ("mode", "gear", "ice_on", "erad_on")
