@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from emsbench.errors import InfeasibleError
-from emsbench.model import rules
+from emsbench.model import rule_arrays
 from emsbench.model.powertrain import operating_point, transition_battery
 from emsbench.optimal.split import SplitTable, build_split_table, minimise
 from emsbench.problem import Problem
@@ -286,7 +286,7 @@ def _step(problem: Problem, soc: float, pb: np.ndarray, e_ice_j, e_sync_j, t_syn
     bat = problem.vehicle.battery
     s = np.asarray(soc, dtype=float)
     state = (bat.ocv_v(s), bat.r_discharge_ohm(s), bat.r_charge_ohm(s), *comp.battery_power_limits_w(bat, s))
-    charge = rules.interval_charge_array(pb + e_ice_j / problem.dt_s, e_sync_j, t_sync_s, problem.dt_s, state,
+    charge = rule_arrays.interval_charge_array(pb + e_ice_j / problem.dt_s, e_sync_j, t_sync_s, problem.dt_s, state,
                                          bat.coulombic_efficiency)
     return soc - charge / bat.capacity_as
 

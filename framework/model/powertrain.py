@@ -16,14 +16,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from emsbench.model import powertrain_kernels, rules
+from emsbench.model import powertrain_kernels, rule_arrays, rules
 from emsbench.problem import Problem
 from emsbench.vehicle import components as comp
 
 
 def abs_tolerance_w(p_w):
     """Tolerance [W] of a power balance: :func:`emsbench.model.rules.power_tolerance_w` element by element."""
-    return rules.power_tolerance_array(p_w)
+    return rule_arrays.power_tolerance_array(p_w)
 
 
 @dataclass
@@ -75,6 +75,62 @@ class OperatingPoint:
         return ~bad
 
 
+def _commanded(p: Problem, idx, mode, t_ice, t_isg, t_erad, flag):
+    """The modes and torques as commanded, checked (mode in range and possible, no torque on a machine that is
+    off or absent, finite), and the torques of machines that are off set to zero."""
+    veh = p.vehicle
+    bad_mode = (mode < 0) | (mode >= p.n_modes)
+    flag(bad_mode, "mode index out of range", mode, p.n_modes - 1)
+    mode = np.where(bad_mode, p.initial_mode, mode)
+    t_ice, t_isg, t_erad = (np.array(t_ice, dtype=float), np.array(t_isg, dtype=float),
+                            np.array(t_erad, dtype=float))
+    ice_on, erad_on, gear = p.ice_on[mode], p.erad_on[mode], p.gear[mode]
+    isg_on = p.isg_on[mode]  # the engine runs, or a P2 machine drives through a gear with K0 open
+    flag(~p.allowed[idx, mode], "mode not possible at this speed or gear prescription", mode, -1)
+    flag(~ice_on & (t_ice != 0), "engine torque while the engine is off", t_ice, 0)
+    flag(~isg_on & (t_isg != 0), "ISG torque while the engine is off", t_isg, 0)
+    flag(~erad_on & (t_erad != 0), "ERAD torque while the ERAD is disconnected", t_erad, 0)
+    if veh.isg is None:
+        flag(t_isg != 0, "ISG torque on a vehicle without ISG", t_isg, 0)
+    if veh.rear is None:
+        flag(t_erad != 0, "ERAD torque on a vehicle without ERAD", t_erad, 0)
+    t_ice = np.where(ice_on, t_ice, 0.0)
+    t_isg = np.where(isg_on & (veh.isg is not None), t_isg, 0.0)
+    t_erad = np.where(erad_on & (veh.rear is not None), t_erad, 0.0)
+    for name, arr in (("engine", t_ice), ("ISG", t_isg), ("ERAD", t_erad)):
+        flag(~np.isfinite(arr), f"{name} torque not finite", arr, 0)
+    t_ice, t_isg, t_erad = (np.nan_to_num(a) for a in (t_ice, t_isg, t_erad))
+    return mode, t_ice, t_isg, t_erad, ice_on, erad_on, gear, isg_on
+
+
+def _machines(veh, isg_on, erad_on, t_isg, t_erad, w_isg, w_erad, p_j_erad, flag):
+    """The ISG's and the ERAD's torque limits checked, their electrical and shaft powers [W], the rear axle's
+    power at the wheels [W] (eq. 5.14-5.15)."""
+    shape = np.shape(t_isg)
+    if veh.isg is not None:
+        lo, hi = comp.machine_torque_limits_nm(veh.isg, w_isg)
+        above, below = rule_arrays.torque_outside_array(t_isg, lo, hi)
+        flag(isg_on & above, "ISG torque above its limit", t_isg, hi)
+        flag(isg_on & below, "ISG torque below its limit", t_isg, lo)
+        p_isg_el = np.where(isg_on, comp.machine_electrical_power_w(veh.isg, w_isg, t_isg), 0.0)
+    else:
+        p_isg_el = np.zeros(shape)
+    p_isg = t_isg * w_isg
+    if veh.rear is not None:
+        lo, hi = comp.machine_torque_limits_nm(veh.rear.machine, w_erad)
+        above, below = rule_arrays.torque_outside_array(t_erad, lo, hi)
+        flag(erad_on & above, "ERAD torque above its limit", t_erad, hi)
+        flag(erad_on & below, "ERAD torque below its limit", t_erad, lo)
+        p_erad_el = np.where(erad_on, comp.machine_electrical_power_w(veh.rear.machine, w_erad, t_erad), 0.0)
+        p_erad = t_erad * w_erad
+        p_rear = np.where(erad_on, comp.reduction_output_power_w(veh.rear, p_erad - p_j_erad), 0.0)
+    else:
+        p_erad_el = np.zeros(shape)
+        p_erad = np.zeros(shape)
+        p_rear = np.zeros(shape)
+    return p_isg_el, p_isg, p_erad_el, p_erad, p_rear
+
+
 def operating_point(problem: Problem, idx, mode, t_ice, t_isg, t_erad, fuel: bool = True) -> OperatingPoint:
     """Evaluate actuator torques in given modes and intervals (vectorised).
 
@@ -97,27 +153,7 @@ def operating_point(problem: Problem, idx, mode, t_ice, t_isg, t_erad, fuel: boo
     def flag(mask, name, value, limit):
         checks.append((np.asarray(mask, dtype=bool), name, value, limit))
 
-    bad_mode = (mode < 0) | (mode >= p.n_modes)
-    flag(bad_mode, "mode index out of range", mode, p.n_modes - 1)
-    mode = np.where(bad_mode, p.initial_mode, mode)
-    t_ice, t_isg, t_erad = (np.array(t_ice, dtype=float), np.array(t_isg, dtype=float),
-                            np.array(t_erad, dtype=float))
-    ice_on, erad_on, gear = p.ice_on[mode], p.erad_on[mode], p.gear[mode]
-    isg_on = p.isg_on[mode]  # the engine runs, or a P2 machine drives through a gear with K0 open
-    flag(~p.allowed[idx, mode], "mode not possible at this speed or gear prescription", mode, -1)
-    flag(~ice_on & (t_ice != 0), "engine torque while the engine is off", t_ice, 0)
-    flag(~isg_on & (t_isg != 0), "ISG torque while the engine is off", t_isg, 0)
-    flag(~erad_on & (t_erad != 0), "ERAD torque while the ERAD is disconnected", t_erad, 0)
-    if veh.isg is None:
-        flag(t_isg != 0, "ISG torque on a vehicle without ISG", t_isg, 0)
-    if veh.rear is None:
-        flag(t_erad != 0, "ERAD torque on a vehicle without ERAD", t_erad, 0)
-    t_ice = np.where(ice_on, t_ice, 0.0)
-    t_isg = np.where(isg_on & (veh.isg is not None), t_isg, 0.0)
-    t_erad = np.where(erad_on & (veh.rear is not None), t_erad, 0.0)
-    for name, arr in (("engine", t_ice), ("ISG", t_isg), ("ERAD", t_erad)):
-        flag(~np.isfinite(arr), f"{name} torque not finite", arr, 0)
-    t_ice, t_isg, t_erad = (np.nan_to_num(a) for a in (t_ice, t_isg, t_erad))
+    mode, t_ice, t_isg, t_erad, ice_on, erad_on, gear, isg_on = _commanded(p, idx, mode, t_ice, t_isg, t_erad, flag)
 
     w_crank = p.omega_crank_radps[idx, mode]
     w_gbin = p.omega_gbin_radps[idx, mode]
@@ -132,39 +168,20 @@ def operating_point(problem: Problem, idx, mode, t_ice, t_isg, t_erad, fuel: boo
     p_j_erad = np.where(erad_on, p.p_inertia_erad_w[idx], 0.0)
 
     t_min, t_max = comp.engine_torque_limits_nm(eng, w_crank)
-    above, below = rules.torque_outside_array(t_ice, t_min, t_max)
+    above, below = rule_arrays.torque_outside_array(t_ice, t_min, t_max)
     flag(ice_on & above, "engine torque above full load", t_ice, t_max)
     flag(ice_on & below, "engine torque below drag torque", t_ice, t_min)
     fuel_rate = (np.where(ice_on, comp.engine_fuel_rate_gps(eng, w_crank, t_ice), 0.0) if fuel
                  else np.full(mode.shape, np.nan))
     p_ice = t_ice * w_crank
-    if veh.isg is not None:
-        lo, hi = comp.machine_torque_limits_nm(veh.isg, w_isg)
-        above, below = rules.torque_outside_array(t_isg, lo, hi)
-        flag(isg_on & above, "ISG torque above its limit", t_isg, hi)
-        flag(isg_on & below, "ISG torque below its limit", t_isg, lo)
-        p_isg_el = np.where(isg_on, comp.machine_electrical_power_w(veh.isg, w_isg, t_isg), 0.0)
-    else:
-        p_isg_el = np.zeros(mode.shape)
-    p_isg = t_isg * w_isg
-    if veh.rear is not None:
-        lo, hi = comp.machine_torque_limits_nm(veh.rear.machine, w_erad)
-        above, below = rules.torque_outside_array(t_erad, lo, hi)
-        flag(erad_on & above, "ERAD torque above its limit", t_erad, hi)
-        flag(erad_on & below, "ERAD torque below its limit", t_erad, lo)
-        p_erad_el = np.where(erad_on, comp.machine_electrical_power_w(veh.rear.machine, w_erad, t_erad), 0.0)
-        p_erad = t_erad * w_erad
-        p_rear = np.where(erad_on, comp.reduction_output_power_w(veh.rear, p_erad - p_j_erad), 0.0)
-    else:
-        p_erad_el = np.zeros(mode.shape)
-        p_erad = np.zeros(mode.shape)
-        p_rear = np.zeros(mode.shape)
+    p_isg_el, p_isg, p_erad_el, p_erad, p_rear = _machines(veh, isg_on, erad_on, t_isg, t_erad, w_isg, w_erad,
+                                                           p_j_erad, flag)
 
     # torque the crankshaft passes on (to the launch element and gearbox) after its own inertia torque
     t_clutch = t_ice + veh.isg_ratio * t_isg - tau_crank
     in_gear = isg_on & (gear > 0)  # the crank side (or a P2 machine alone) drives the gearbox input
     neutral_on = ice_on & (gear == 0)
-    in_neutral, slip_back = rules.clutch_violations_array(t_clutch, neutral_on, slip)
+    in_neutral, slip_back = rule_arrays.clutch_violations_array(t_clutch, neutral_on, slip)
     flag(in_neutral, "net crank torque in neutral (nothing takes it)", t_clutch, 0)
     flag(slip_back, "negative crank torque through a slipping launch element", t_clutch, 0)
     p_gbin = np.where(in_gear, t_clutch * w_gbin - p_j_gbin, 0.0)  # into the gear mesh
@@ -176,7 +193,7 @@ def operating_point(problem: Problem, idx, mode, t_ice, t_isg, t_erad, fuel: boo
     p_brake = p_req - p_front - p_rear
     # the brakes take nothing of a positive demand, except what the decelerating shafts push to the
     # wheels beyond it (a launch element that slips passes no negative torque)
-    not_met, brakes_more, propels = rules.demand_violations_array(p_req, p_brake, p_shaft_inertia)
+    not_met, brakes_more, propels = rule_arrays.demand_violations_array(p_req, p_brake, p_shaft_inertia)
     flag(not_met, "wheel demand not met", p_front + p_rear, p_req)
     flag(brakes_more, "actuators brake more than demanded", p_front + p_rear, p_req)
     flag(propels, "actuators propel while braking", p_front + p_rear, 0)
@@ -233,7 +250,7 @@ def sync_stretch(e_sync_j, t_sync_s, p_base_w, p_lo_w, p_hi_w, dt_s):
     interval.  Every argument broadcasts; each entry must have a
     synchronisation (``t_sync_s > 0``).
     """
-    return rules.sync_stretch_array(e_sync_j, t_sync_s, p_base_w, p_lo_w, p_hi_w, dt_s)
+    return rule_arrays.sync_stretch_array(e_sync_j, t_sync_s, p_base_w, p_lo_w, p_hi_w, dt_s)
 
 
 def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | None = None,

@@ -25,7 +25,7 @@ import numpy as np
 from emsbench.errors import InfeasibleError
 from emsbench.model import rules
 from emsbench.model.powertrain import operating_point
-from emsbench.optimal import forward_kernels, split_kernels
+from emsbench.optimal import ecms_kernels, forward_kernels
 from emsbench.optimal.ddp import transition_costs
 from emsbench.optimal.planner import Plan, battery_bounds, planned_fuel_g
 from emsbench.optimal.split import SplitTable
@@ -107,7 +107,7 @@ class ExtendedPlanner:
             # per kind and mode, the candidate of least p_fuel + lam P_ech (5.16-5.18) with the evaluator's
             # sub-interval battery model (engine-start power over the interval, the ERAD synchronisation's
             # sub-interval, eq. 4.27-4.30) at the mode's interval-end SoC
-            split_kernels.extended_stage((self.admissible[i], t.p_batt_w[i], t.p_fuel_w[i]),
+            ecms_kernels.extended_stage((self.admissible[i], t.p_batt_w[i], t.p_fuel_w[i]),
                                          (extra_w, sync_w, tsync, bool(np.any(tsync > 0))),
                                          (bat.ocv_v(s_end), bat.r_discharge_ohm(s_end), bat.r_charge_ohm(s_end)),
                                          (ce, dt, float(lam), q_as), (best_k[i], h_min, dsoc))
@@ -177,8 +177,8 @@ def forward_ecms(problem: Problem, table: SplitTable, costate, modes: np.ndarray
     the lowest H dt plus the transition fuel it can see now (from the previous
     interval's mode) is taken; the transitions' battery energy is inside P_ech
     through the interval battery model
-    (:func:`~emsbench.optimal.split_kernels.ecms_step`, as
-    :func:`~emsbench.optimal.split_kernels.extended_stage`'s, here with the
+    (:func:`~emsbench.optimal.ecms_kernels.ecms_step`, as
+    :func:`~emsbench.optimal.ecms_kernels.extended_stage`'s, here with the
     battery's state at the interval's SoC from
     :class:`~emsbench.model.powertrain.ScalarBattery`'s plain-float formulas).
     Candidates that would leave the SoC window are never taken.  The loop is

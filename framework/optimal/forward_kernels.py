@@ -3,7 +3,7 @@
 :func:`emsbench.optimal.extended.forward_ecms` steps the SoC interval by
 interval: set the costate (given, or from the SoC error), evaluate the
 battery at the SoC reached, take the best candidate of the interval
-(:func:`~emsbench.optimal.split_kernels.ecms_step`), advance the SoC.  In
+(:func:`~emsbench.optimal.ecms_kernels.ecms_step`), advance the SoC.  In
 Python that cost some 20 us per interval around a 5 us kernel; here the
 whole route is one loop.  The battery is
 :class:`emsbench.model.powertrain.ScalarBattery`'s: the compiled rules of
@@ -20,7 +20,7 @@ import numpy as np
 
 from emsbench.compiled import _jit
 from emsbench.model.rules import battery_at
-from emsbench.optimal.split_kernels import ecms_step
+from emsbench.optimal.ecms_kernels import ecms_step
 
 
 @_jit

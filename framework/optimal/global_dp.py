@@ -72,7 +72,7 @@ from emsbench.model.powertrain import operating_point
 from emsbench.model.rules import interval_charge_array
 from emsbench.optimal import global_dp_kernels as kern
 from emsbench.optimal.extended import _transition_kinds, transition_battery
-from emsbench.optimal.global_dp_kernels import value_interp
+from emsbench.optimal.value_kernels import value_interp
 from emsbench.optimal.split import SplitTable
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions

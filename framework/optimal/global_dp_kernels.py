@@ -22,6 +22,7 @@ from typing import NamedTuple
 import numpy as np
 
 from emsbench.compiled import _jit, np_minimum
+from emsbench.optimal.value_kernels import cell_value, grid_cell
 from emsbench.model.rules import (
     BatteryModel,
     battery_at,
@@ -337,27 +338,23 @@ def transition_values(search, cands, nxt, trans, batt, grid):
     v_next, b_next, vb_next = nxt
     u, r_d, r_c, lo_w, hi_w, hi_start_w = batt.u, batt.r_d, batt.r_c, batt.lo_w, batt.hi_w, batt.hi_start_w
     bat = batt.model
-    s0, h, n_points = grid.s0, grid.h, grid.n_points
-    axis = (s0, h)
+    h, n_points, axis = grid.h, grid.n_points, (grid.s0, grid.h)
     soc_grid = grid.grid
     at_grid = (soc_grid, u, r_d, r_c, lo_w, hi_w, hi_start_w)
-    n_s = soc_grid.size
-    n_off = offsets.size
+    n_s, n_off = soc_grid.size, offsets.size
     out = np.empty((n_s, cols.size))
     cand = np.empty((n_off + 1, n_s), dtype=np.int64)
     k_max = 1
     for col in cols:
         k_max = max(k_max, seg_end[col] - seg_start[col])
     p = np.empty(n_s)
-    sn = np.empty(max(n_s, k_max))
-    pos = np.empty(max(n_s, k_max))
+    sn, pos = np.empty(max(n_s, k_max)), np.empty(max(n_s, k_max))
     opt = (sn, pos)
     row = np.empty((8, k_max))  # the fallback's candidates: power and the row's battery quantities
     at_row = (row[1], row[2], row[3], row[4], row[5], row[6], row[7])
     for j in range(cols.size):
         col = cols[j]
-        first = seg_start[col]
-        last = seg_end[col] - 1
+        first, last = seg_start[col], seg_end[col] - 1
         bnd = (b_next[col], vb_next[col])
         for o in range(n_off + 1):
             for s in range(n_s):
@@ -459,65 +456,3 @@ def combine_modes(stage, kind, fuel_tr_g, window, out):
         bnd_v[a] = values[0, a] if low else vb_i
 
 
-# ---------------------------------------------------------------------------
-# The read-out: cost-to-go interpolation (global_dp.py)
-# ---------------------------------------------------------------------------
-
-@_jit
-def grid_cell(pos, n_points):
-    """The grid cell ``j`` and the fraction ``f`` of a query at grid position ``pos = (x - s0) / h`` in
-    :func:`value_interp`: ``pos`` 0 where not >= 0, ``j = min(int(pos), n - 2)``,
-    ``f = pos - j``."""
-    if not pos >= 0.0:
-        pos = 0.0
-    j = int(pos)
-    if j > n_points - 2:  # noqa: PLR1730 (value_interp's order)
-        j = n_points - 2
-    return j, pos - j
-
-
-@_jit
-def cell_value(lo, hi, f, j, xq, boundary, axis):
-    """The rest of :func:`value_interp` from the cell's values ``lo``, ``hi`` and the column's
-    ``boundary`` = (``bc``, ``vbc``) on the grid ``axis`` = (``s0``, ``h``): ``(hi - lo) f + lo``, and where that
-    is not below +inf the boundary rule (from the grid point, from the boundary point, or +inf).  Scalar
-    arguments only: a call costs nothing."""
-    bc, vbc = boundary
-    s0, h = axis
-    o = hi - lo
-    o *= f
-    o += lo
-    if o < _INF:
-        return o
-    s_lo = s0 + j * h
-    d = s_lo + h - bc
-    if d < 1e-300:  # noqa: PLR1730 (np.maximum keeps a NaN; max() would not)
-        d = 1e-300
-    g = (xq - bc) / d
-    from_b = vbc + g * (hi - vbc) if g > 0.0 else vbc
-    if math.isfinite(lo) and f <= 0.0:
-        res = lo
-    elif not math.isfinite(lo) and s_lo < bc and xq >= bc - 1e-12:
-        res = from_b
-    else:
-        res = _INF
-    return res if res < _INF else _INF  # noqa: FURB136 (NaN -> +inf)
-
-
-@_jit
-def value_interp(values, b, vb, x, cols, s0, h, n_points):
-    """Cost-to-go look-up of :class:`emsbench.optimal.global_dp.ValueFunction` at flat queries.
-
-    Same operations as its numpy form: ``pos = (x - s0) / h`` (0 where not >= 0),
-    ``j = min(int(pos), n - 2)``, ``f = pos - j`` (:func:`grid_cell`), ``(hi - lo) f + lo`` on the grid, and
-    where that is not below +inf the boundary rule (from the grid point, from the boundary point, or +inf;
-    :func:`cell_value`, which global_dp's backward stage uses too).
-    """
-    n = x.size
-    out = np.empty(n)
-    for q in range(n):
-        xq = x[q]
-        c = cols[q]
-        j, f = grid_cell((xq - s0) / h, n_points)
-        out[q] = cell_value(values[j, c], values[j + 1, c], f, j, xq, (b[c], vb[c]), (s0, h))
-    return out

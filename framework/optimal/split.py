@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from emsbench.model import rules
-from emsbench.optimal import ddp_kernels, split_kernels
+from emsbench.optimal import ddp_kernels, ecms_kernels
 from emsbench.optimal.split_candidates import (
     FrontShafts,
     RearAxle,
@@ -127,7 +127,7 @@ class AdmissibleCandidates:
     :func:`minimise` of ``where(admissible, p_fuel, inf)`` and
     ``where(admissible, p_ech, 0)`` (the bisection calls it at every
     costate) reads every candidate; about half are inadmissible, so they are
-    left out once (:func:`~emsbench.optimal.split_kernels.hamiltonian_admissible`).
+    left out once (:func:`~emsbench.optimal.ecms_kernels.hamiltonian_admissible`).
     """
 
     def __init__(self, p_fuel_w: np.ndarray, p_ech_w: np.ndarray, admissible: np.ndarray) -> None:
@@ -139,7 +139,7 @@ class AdmissibleCandidates:
     def minimise(self, lam: float) -> Hamiltonian:
         """:func:`minimise` of the masked candidates at costate ``lam``, bit for bit."""
         n, m, k = self.shape
-        return Hamiltonian(*split_kernels.hamiltonian_admissible(self.p_fuel_w, self.p_ech_w, self.k_idx, self.start,
+        return Hamiltonian(*ecms_kernels.hamiltonian_admissible(self.p_fuel_w, self.p_ech_w, self.k_idx, self.start,
                                                                  n, m, k, float(lam)))
 
 

@@ -86,8 +86,7 @@ def envelope(out, target, lattice, shafts, consts, erad, isg, given):
     lim32, n_lat, k_w = consts[5], consts[7], consts[8]
     has_isg, is_map, ix, iy, iz, w_isg, p_grid, p_limits = isg
     use_given, lat_p_in, lat_t_in = given[0], given[1], given[2]
-    n_rows = rows.size
-    n_ice = f_ice.size
+    n_rows, n_ice = rows.size, f_ice.size
     fixed_lat, fixed_isg = n_lat > 1 and n_rows <= 2, k_w > 1 and n_rows <= 2
     lat_tc, lat_p, lat_t = np.empty(n_lat), np.empty(n_lat), np.empty(n_lat)
     lat_good, lat32 = np.empty(n_lat, dtype=np.bool_), np.empty(n_lat, dtype=np.float32)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from emsbench.model import rules
+from emsbench.model import rule_arrays, rules
 from emsbench.vehicle.params import Battery, Chassis, ElectricMachine, Engine, Gearbox, RearDrive
 
 # ---------------------------------------------------------------- chassis
@@ -212,7 +212,7 @@ def battery_current_a(battery: Battery, p_batt_w, soc):
     """
     p = np.asarray(p_batt_w, dtype=float)
     u, r = battery_ocv_r(battery, soc, p)
-    return rules.battery_current_array(p, u, r)
+    return rule_arrays.battery_current_array(p, u, r)
 
 
 def battery_terminal_power_w(battery: Battery, current_a, soc):
@@ -220,13 +220,13 @@ def battery_terminal_power_w(battery: Battery, current_a, soc):
     i = np.asarray(current_a, dtype=float)
     s = np.asarray(soc, dtype=float)
     r = np.where(i >= 0.0, battery.r_discharge_ohm(s), battery.r_charge_ohm(s))
-    return rules.terminal_power_array(i, battery.ocv_v(s), r)
+    return rule_arrays.terminal_power_array(i, battery.ocv_v(s), r)
 
 
 def battery_effective_current_a(battery: Battery, current_a):
     """Current [A] that changes the stored charge: coulombic efficiency on charge
     (:func:`emsbench.model.rules.effective_current_a`)."""
-    return rules.effective_current_array(current_a, battery.coulombic_efficiency)
+    return rule_arrays.effective_current_array(current_a, battery.coulombic_efficiency)
 
 
 def battery_chemical_power_w(battery: Battery, current_a, soc):
@@ -236,7 +236,7 @@ def battery_chemical_power_w(battery: Battery, current_a, soc):
     With a coulombic efficiency below one the charging current is weighted by
     it, so that P_ech = -dSoC/dt U_oc Q_0 holds in both directions.
     """
-    return rules.chemical_power_array(current_a, battery.ocv_v(np.asarray(soc, dtype=float)),
+    return rule_arrays.chemical_power_array(current_a, battery.ocv_v(np.asarray(soc, dtype=float)),
                                       battery.coulombic_efficiency)
 
 
@@ -249,7 +249,7 @@ def battery_power_limits_w(battery: Battery, soc):
     solution.
     """
     s = np.asarray(soc, dtype=float)
-    return rules.battery_power_limits_array(battery.ocv_v(s), battery.r_discharge_ohm(s), battery.r_charge_ohm(s),
+    return rule_arrays.battery_power_limits_array(battery.ocv_v(s), battery.r_discharge_ohm(s), battery.r_charge_ohm(s),
                                             rules.battery_limits(battery))
 
 

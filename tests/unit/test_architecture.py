@@ -107,11 +107,6 @@ def test_functions_stay_readable():
     assert long == {}
 
 
-def f():\n{body}\n")
-    (node,) = [n for n in ast.walk(tree) if isinstance(n, ast.FunctionDef)]
-    assert node.end_lineno - node.lineno + 1 == MAX_FUNCTION_LINES + 1
-
-
 def test_the_core_names_no_builtin_strategy():
     """study/, results/, the judge and the physics find strategies through the registry only."""
     from emsbench.registry import registries

@@ -11,9 +11,9 @@ import numpy as np
 import oracles as oracle
 import pytest
 
-from emsbench.model import lookup, rules
+from emsbench.model import lookup, rule_arrays, rules
 from emsbench.optimal import global_dp as gdp
-from emsbench.optimal import global_dp_kernels
+from emsbench.optimal import value_kernels
 from emsbench.optimal import global_dp_kernels as kern
 from emsbench.resolve import resolve_vehicle
 
@@ -58,7 +58,7 @@ def test_cost_to_go_is_value_interp():
     x = np.concatenate((rng.uniform(0.19, 0.81, 3000), grid, [np.nan, 0.0, -0.0, -1.0, 5.0, b[1], b[1] - 1e-13,
                                                               b[1] - 1e-11]))
     cols = rng.integers(0, 4, x.size)
-    want = global_dp_kernels.value_interp(values, b, vb, x, cols, s0, h, n)
+    want = value_kernels.value_interp(values, b, vb, x, cols, s0, h, n)
     got = np.empty(x.size)
     for q in range(x.size):
         j, f = kern.grid_cell((x[q] - s0) / h, n)
@@ -77,7 +77,7 @@ def test_charge_is_the_numpy_charge(battery):
     with np.errstate(invalid="ignore"):
         want = oracle.charge_as(p, u, r_d, r_c, dt, eta)
     got = [rules.charge_drawn_as(p[k], u[k], r_d[k], r_c[k], dt[k], eta) for k in range(p.size)]
-    assert _same(rules.charge_drawn_array(p, u, r_d, r_c, dt, eta), want)
+    assert _same(rule_arrays.charge_drawn_array(p, u, r_d, r_c, dt, eta), want)
     assert _same(got, want)
     assert np.isnan(want).any()  # beyond the cells is covered
 

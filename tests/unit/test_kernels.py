@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from emsbench import compiled
-from emsbench.model import rules, transitions
+from emsbench.model import rule_arrays, rules, transitions
 from emsbench.optimal import ddp_kernels, split_kernels
 from emsbench.optimal.global_dp import ValueFunction
 from emsbench.vehicle.maps import Map2D
@@ -209,7 +209,7 @@ def test_charge_kernel_is_the_numpy_form():
     with np.errstate(invalid="ignore"):
         cur = oracle.battery_current_from_ocv_a(p, u, np.where(p >= 0.0, r_d, r_c))
         want = oracle.battery_effective_current_a(bat, cur) * dt
-    got = rules.charge_drawn_array(p, u, r_d, r_c, dt, bat.coulombic_efficiency)
+    got = rule_arrays.charge_drawn_array(p, u, r_d, r_c, dt, bat.coulombic_efficiency)
     assert got.shape == want.shape and np.array_equal(got, want, equal_nan=True)
     assert np.isnan(want).any()  # the case beyond the cells is covered
 
@@ -299,16 +299,16 @@ def test_the_operating_points_checks_are_the_numpy_checks(data):
                                            for _ in range(7))
     lo, hi = np.minimum(lo, hi), np.maximum(lo, hi)
     neutral, slip = (np.array(data.draw(st.lists(st.booleans(), min_size=n, max_size=n))) for _ in range(2))
-    above, below = rules.torque_outside_array(t, lo, hi)
+    above, below = rule_arrays.torque_outside_array(t, lo, hi)
     assert np.array_equal(above, t > hi + 1e-6) and np.array_equal(below, t < lo - 1e-6)
-    in_neutral, slip_back = rules.clutch_violations_array(t_cl, neutral, slip)
+    in_neutral, slip_back = rule_arrays.clutch_violations_array(t_cl, neutral, slip)
     assert np.array_equal(in_neutral, neutral & (np.abs(t_cl) > 1e-6))
     assert np.array_equal(slip_back, slip & (t_cl < -1e-6))
     tol = 1e-3 + 1e-7 * np.abs(p_req)
     release = np.maximum(-p_si, 0.0)
     want = ((p_req >= 0) & ((p_brk > tol) | (p_brk < -release - tol)), (p_req < 0) & (p_brk > tol),
             (p_req < 0) & (p_brk < p_req - tol))
-    got = rules.demand_violations_array(p_req, p_brk, p_si)
+    got = rule_arrays.demand_violations_array(p_req, p_brk, p_si)
     assert all(np.array_equal(a, b) for a, b in zip(got, want))
     for k in range(n):
         t_isg, isg_lo, isg_hi = t[(k + 1) % n], lo[(k + 1) % n], hi[(k + 1) % n]

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from emsbench.optimal import ddp_kernels, split_kernels
+from emsbench.optimal import ddp_kernels, ecms_kernels, split_kernels
 from emsbench.vehicle import components as comp
 from emsbench.vehicle.params import Gearbox
 
@@ -187,7 +187,7 @@ class _Step:
 
     def __call__(self, i, prev, modes_try, with_transition_fuel, lam, soc, u, r_d, r_c, lo, hi):
         t = self.table
-        return split_kernels.ecms_step(
+        return ecms_kernels.ecms_step(
             (t.p_batt_w[i], t.feasible[i], t.p_fuel_w[i]), modes_try, (self.kind[prev], self.fuel_tr_j[i, prev]),
             with_transition_fuel, (lam, soc, u, r_d, r_c, lo, hi),
             (self.start_w, self.e_start_i[i], self.e_stop_i[i], self.t_sync_i[i], self.dt),
@@ -265,7 +265,7 @@ def test_extended_stage_is_the_numpy_stage(spa_t8, data):
     with np.errstate(invalid="ignore"):  # inf * 0 where a synchronisation time is 0, as in the numpy code
         want = _extended_stage_numpy(bat, adm, p_batt, p_fuel, extra_w, sync_w, tsync, s_end, dt, lam, q_as)
     got = (np.empty((8, m), dtype=np.int64), np.empty((8, m)), np.empty((8, m)))
-    split_kernels.extended_stage((adm, p_batt, p_fuel), (extra_w, sync_w, tsync, bool(np.any(tsync > 0))),
+    ecms_kernels.extended_stage((adm, p_batt, p_fuel), (extra_w, sync_w, tsync, bool(np.any(tsync > 0))),
                                  (bat.ocv_v(s_end), bat.r_discharge_ohm(s_end), bat.r_charge_ohm(s_end)),
                                  (float(bat.coulombic_efficiency), dt, lam, q_as), got)
     assert np.array_equal(got[0], want[0])
