@@ -69,7 +69,7 @@ from emsbench.errors import InfeasibleError, InputError
 from emsbench.limits import memory_limit_bytes
 from emsbench.model import rules
 from emsbench.model.powertrain import operating_point
-from emsbench.model.rules import interval_charge_array
+from emsbench.model.rule_arrays import interval_charge_array
 from emsbench.optimal import global_dp_kernels as kern
 from emsbench.optimal.extended import _transition_kinds, transition_battery
 from emsbench.optimal.value_kernels import value_interp
