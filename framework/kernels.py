@@ -36,10 +36,11 @@ def _njit(func):
     import numba
 
     inline = "always" if getattr(func, "_emsbench_inline", False) else "never"
+    extra = {"_nrt": False} if getattr(func, "_emsbench_noalloc", False) else {}
     try:
-        return numba.njit(cache=True, nogil=True, inline=inline)(func)
+        return numba.njit(cache=True, nogil=True, inline=inline, **extra)(func)
     except RuntimeError:  # no writable cache location: compile in each process
-        return numba.njit(cache=False, nogil=True, inline=inline)(func)
+        return numba.njit(cache=False, nogil=True, inline=inline, **extra)(func)
 
 
 class _Kernel:
@@ -101,6 +102,15 @@ def _jit_inline(func):
     loops call once per candidate (a call of a compiled function is not inlined otherwise, and its
     calling convention costs more than the rule)."""
     func._emsbench_inline = True
+    return _jit(func)
+
+
+def _jit_noalloc(func):
+    """:func:`_jit` without numba's reference counting (``_nrt=False``): for a loop that allocates nothing and
+    calls an inlined look-up with array arguments in every step (:mod:`emsbench.lookup`), where numba would
+    otherwise count a reference to each of those arrays at every call (an atomic operation each, several
+    times the look-up's cost).  Such a function must not create an array."""
+    func._emsbench_noalloc = True
     return _jit(func)
 
 

@@ -39,7 +39,7 @@ def clip_query(v, lo, hi):
     return v
 
 
-@_jit_inline
+@_jit
 def axis_cell(axis, v):
     """``clip(searchsorted(axis, v, side="right") - 1, 0, axis.size - 2)`` for a clipped query ``v`` (NaN: the
     last cell)."""
@@ -62,7 +62,7 @@ def axis_cell(axis, v):
     return i
 
 
-@_jit_inline
+@_jit
 def map_row(ax_x, xq):
     """First-axis cell ``i`` and fraction ``u = (x - x0) / (x1 - x0)`` of a bilinear query ``xq`` (clipped)."""
     x = clip_query(xq, ax_x[0], ax_x[ax_x.size - 1])
@@ -71,7 +71,7 @@ def map_row(ax_x, xq):
     return i, (x - x0) / (ax_x[i + 1] - x0)
 
 
-@_jit_inline
+@_jit
 def map_at_row(ax_y, z, i, u, yq):
     """The bilinear look-up at ``yq`` (clipped) in the first-axis cell ``i`` at fraction ``u`` (:func:`map_row`):
     ``w = (y - y0) / (y1 - y0)``, ``a = z00 + u (z10 - z00)``, ``b = z01 + u (z11 - z01)``, ``a + w (b - a)``."""
@@ -86,7 +86,7 @@ def map_at_row(ax_y, z, i, u, yq):
     return a + w * (b - a)
 
 
-@_jit_inline
+@_jit
 def map_at(ax_x, ax_y, z, xq, yq):
     """A :class:`~emsbench.vehicle.maps.Map2D` ``(ax_x, ax_y, z)`` at one point (both queries clipped):
     :func:`map_at_row` at :func:`map_row`."""

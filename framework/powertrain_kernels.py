@@ -19,7 +19,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from emsbench.kernels import _jit, np_maximum, np_minimum
+from emsbench.kernels import _jit, _jit_noalloc, np_maximum, np_minimum
 from emsbench.lookup import curve_cell_near, curve_value
 from emsbench.rules import (battery_current_dir, battery_power_limits, current_at, discriminant,
                             effective_current_a, sync_stretch)
@@ -36,14 +36,14 @@ class BatteryLoad(NamedTuple):
 
 
 @_jit
-def _charge(state, pb, sync, dt, bat):
+def _charge(state, pb, sync, dt, cells):
     """Charge [A s] drawn over an interval with the battery at ``state`` = (U_oc, R_dis, R_chg), and whether the
     cells fell short: ``battery_trajectory``'s ``charge_at`` (with ``sync_at``) for one interval of base power
-    ``pb`` [W] and ``sync`` = (has_sync, time [s], energy [J]) of its synchronisation; ``bat`` the
-    :class:`~emsbench.rules.BatteryModel` (its limits and coulombic efficiency)."""
+    ``pb`` [W] and ``sync`` = (has_sync, time [s], energy [J]) of its synchronisation; ``cells`` = (the
+    coulombic efficiency, the six limits of :func:`~emsbench.rules.battery_power_limits`)."""
     u, r_d, r_c = state
     has_sync, ts, e = sync
-    ce, limits = bat.coulombic_efficiency, bat.limits
+    ce, limits = cells
     if has_sync:  # sync_stretch at the battery's limits
         p_lo, p_hi = battery_power_limits(u, r_d, r_c, limits)
         ts, pk = sync_stretch(e, ts, pb, p_lo, p_hi, dt)
@@ -65,7 +65,7 @@ def _charge(state, pb, sync, dt, bat):
     return q, fail
 
 
-@_jit
+@_jit_noalloc
 def _sweep(soc, out, sequential, load, bat):
     """Charge of every interval at its start SoC ``soc[i]`` (``charge_at``) into ``out`` = (charge, fail);
     ``sequential``: ``soc[i + 1] = soc[i] - charge[i] / q_as`` as it goes (the sequential pass).
@@ -75,28 +75,28 @@ def _sweep(soc, out, sequential, load, bat):
     """
     charge, fail = out
     p_base, has_sync, t_sync, e_sync, dt = load
-    xs, ys, slopes, lens, q_as = bat.xs, bat.ys, bat.slopes, bat.lens, bat.capacity_as
+    q_as = bat.capacity_as
+    cells = (bat.coulombic_efficiency, bat.limits)
+    # each curve's rows taken once (a row view made per interval costs more than the interval's look-up)
+    x0, x1, x2 = bat.xs[0], bat.xs[1], bat.xs[2]
+    y0, y1, y2 = bat.ys[0], bat.ys[1], bat.ys[2]
+    d0, d1, d2 = bat.slopes[0], bat.slopes[1], bat.slopes[2]
+    n0, n1, n2 = bat.lens[0], bat.lens[1], bat.lens[2]
     n = p_base.size
     g0 = g1 = g2 = 0
-    state = np.empty(3)
     for i in range(n):
         s = soc[i]
-        for k in range(3):
-            if math.isnan(s):
-                state[k] = s
-                continue
-            m = lens[k]
-            g = curve_cell_near(xs[k], m, s, g0 if k == 0 else (g1 if k == 1 else g2))
-            state[k] = curve_value(xs[k], ys[k], slopes[k], m, g, s)
-            g = max(g, 0)
-            if k == 0:
-                g0 = g
-            elif k == 1:
-                g1 = g
-            else:
-                g2 = g
-        charge[i], fail[i] = _charge((state[0], state[1], state[2]), p_base[i], (has_sync[i], t_sync[i], e_sync[i]),
-                                     dt, bat)
+        if math.isnan(s):
+            u = r_d = r_c = s
+        else:
+            g0 = curve_cell_near(x0, n0, s, g0)
+            u = curve_value(x0, y0, d0, n0, g0, s)
+            g1 = curve_cell_near(x1, n1, s, g1)
+            r_d = curve_value(x1, y1, d1, n1, g1, s)
+            g2 = curve_cell_near(x2, n2, s, g2)
+            r_c = curve_value(x2, y2, d2, n2, g2, s)
+            g0, g1, g2 = max(g0, 0), max(g1, 0), max(g2, 0)
+        charge[i], fail[i] = _charge((u, r_d, r_c), p_base[i], (has_sync[i], t_sync[i], e_sync[i]), dt, cells)
         if sequential:
             soc[i + 1] = s - charge[i] / q_as
 

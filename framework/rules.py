@@ -36,11 +36,12 @@ Rules here (thesis equation numbers):
 from __future__ import annotations
 
 import math
+import weakref
 from typing import NamedTuple
 
 import numpy as np
 
-from emsbench.kernels import _jit, _jit_inline, np_maximum, np_minimum
+from emsbench.kernels import _jit, _jit_inline, _jit_noalloc, np_maximum, np_minimum
 from emsbench.lookup import curve_at, curve_cell, curve_slopes, curve_value
 
 
@@ -196,8 +197,19 @@ class BatteryModel(NamedTuple):
     coulombic_efficiency: float
 
 
+_MODELS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
 def battery_model(battery) -> BatteryModel:
-    """A :class:`emsbench.vehicle.params.Battery` as a :class:`BatteryModel`."""
+    """A :class:`emsbench.vehicle.params.Battery` as a :class:`BatteryModel` (made once per battery: a battery
+    is immutable)."""
+    model = _MODELS.get(battery)
+    if model is None:
+        model = _MODELS[battery] = _battery_model(battery)
+    return model
+
+
+def _battery_model(battery) -> BatteryModel:
     curves = (battery.ocv_v, battery.r_discharge_ohm, battery.r_charge_ohm)
     lens = np.array([c.x.size for c in curves], dtype=np.int64)
     xs, ys, slopes = (np.zeros((3, int(lens.max()))) for _ in range(3))
@@ -209,7 +221,7 @@ def battery_model(battery) -> BatteryModel:
                         float(battery.capacity_as), float(battery.coulombic_efficiency))
 
 
-@_jit_inline
+@_jit_noalloc
 def battery_state(xs, ys, slopes, lens, shared_axis, soc):
     """(U_oc [V], R_dis, R_chg [Ohm]) at ``soc``: ``np.interp`` of the three curves (rows of ``xs``, ``ys``,
     ``slopes``, ``lens`` points each; :func:`emsbench.lookup.curve_at`), one cell search for a shared axis."""
@@ -222,7 +234,7 @@ def battery_state(xs, ys, slopes, lens, shared_axis, soc):
             curve_at(xs[2], ys[2], slopes[2], lens[2], soc))
 
 
-@_jit_inline
+@_jit_noalloc
 def battery_at(bat, soc):
     """(U_oc [V], R_dis, R_chg [Ohm], minimum and maximum terminal power [W]) of the :class:`BatteryModel`
     ``bat`` at ``soc``: :func:`battery_state` and :func:`battery_power_limits`."""
