@@ -7,7 +7,9 @@ while they are imported, or while they look for optional parts), the exception i
 goes on as if nothing had been pressed (seen as a study that ran on after a Ctrl-C during its start).
 So after a Ctrl-C the handler that :func:`install` sets (``emsbench.cli.entry`` does) interrupts the main
 thread again every :data:`REPEAT_S` seconds until code that handles the interrupt calls
-:func:`acknowledge`: the study runner, the executors' clean-up, the command line's own handler.
+:func:`acknowledge`: the study runner, the executors' clean-up, the command line's own handler.  Where
+Python cannot raise it at all (a weakref callback, a ``__del__`` run by the garbage collector) it would
+print "Exception ignored in ..."; :func:`install` keeps that quiet, as the interrupt is raised again.
 
 Library use (``emsbench.solve``, ``run_study``) installs nothing: Python's own handler stays, and
 :func:`acknowledge` does nothing.
@@ -16,6 +18,7 @@ Library use (``emsbench.solve``, ``run_study``) installs nothing: Python's own h
 from __future__ import annotations
 
 import signal
+import sys
 import threading
 
 #: seconds between a Ctrl-C that no code has taken and the next KeyboardInterrupt
@@ -47,6 +50,17 @@ def install() -> None:
 
     handler.emsbench_handler = True
     signal.signal(signal.SIGINT, handler)
+    # a Ctrl-C that lands in code whose errors Python cannot raise (a weakref callback or a __del__ run by
+    # the garbage collector, e.g. while matplotlib draws) is "unraisable": Python would print it as
+    # "Exception ignored in ... KeyboardInterrupt" and go on. It is not lost (it is raised again, see
+    # above), so it is not printed either
+    default_hook = sys.unraisablehook
+
+    def unraisable(info) -> None:
+        if not isinstance(info.exc_value, KeyboardInterrupt):
+            default_hook(info)
+
+    sys.unraisablehook = unraisable
 
 
 def acknowledge() -> None:

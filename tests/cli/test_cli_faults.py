@@ -263,3 +263,36 @@ def test_a_ctrl_c_that_c_code_swallows_is_raised_again():
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 130 and proc.stderr == "emsbench: interrupted\n", proc.stderr
     assert time.monotonic() - started < 20
+
+
+def test_a_ctrl_c_in_a_callback_python_cannot_raise_from_is_one_line_and_130():
+    """A Ctrl-C that lands in a weakref callback (or a ``__del__``) run by the garbage collector cannot be
+    raised there: Python printed it as "Exception ignored in ... KeyboardInterrupt" and went on (seen in
+    scripts/stress_ctrl_c.py while the figures were drawn).  It is raised again, and nothing is printed
+    but the one line."""
+    script = textwrap.dedent("""
+        import os, signal, sys, time, weakref
+        from emsbench import cli
+
+        class Drawn:
+            pass
+
+        def command(args):
+            def callback(ref):  # the signal's handler raises here: unraisable
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.5)
+
+            drawn = Drawn()
+            ref = weakref.ref(drawn, callback)
+            del drawn  # the callback runs now
+            time.sleep(30)  # the command goes on
+            return 0
+
+        cli.cmd_list = command
+        sys.argv = ["emsbench", "list"]
+        cli.entry()
+    """)
+    started = time.monotonic()
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 130 and proc.stderr == "emsbench: interrupted\n", proc.stderr
+    assert time.monotonic() - started < 20
