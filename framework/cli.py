@@ -23,7 +23,7 @@ from typing import Any
 
 import yaml
 
-from emsbench import PROJECT_NAME, __version__, faults, interrupts
+from emsbench import PROJECT_NAME, __version__
 from emsbench.errors import EmsbenchError, InputError
 from emsbench.text import format_table
 
@@ -212,6 +212,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(study.summary(), file=sys.stderr)
     outcome = run_study(study, args.output, executor=executor, resume=args.resume,
                         progress=not args.no_progress)
+    from emsbench import faults, interrupts
+
     try:
         faults.point("summary")
         if outcome.lost:
@@ -232,6 +234,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def _study_complete(outcome) -> None:
     """A Ctrl-C while the summary of a finished study is printed: everything is saved."""
+    from emsbench import interrupts
     from emsbench.study.runner import StudyInterrupted
 
     interrupts.acknowledge()
@@ -545,6 +548,8 @@ def entry() -> None:
     After Ctrl-C the exit code is 130 however the interrupt landed; once :func:`main` has returned, the
     work is over and a Ctrl-C changes nothing (the program ends with main's code).
     """
+    from emsbench import faults, interrupts
+
     interrupts.install()  # a Ctrl-C is raised again until it is taken (emsbench.interrupts)
     code = None
     try:
@@ -637,6 +642,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt as exc:  # one line, whatever was running (a study adds what it saved)
         return _interrupted(exc)
     except Exception as exc:
+        from emsbench import interrupts
+
         if interrupts.pending():  # raised by C code in which a Ctrl-C landed (and which cleared it): the Ctrl-C
             return _interrupted(KeyboardInterrupt())
         if not isinstance(exc, EmsbenchError):
@@ -650,6 +657,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _interrupted(exc: KeyboardInterrupt) -> int:
     """Ctrl-C: exit code 130 and one line, with what a study says it saved."""
+    from emsbench import interrupts
+
     interrupts.acknowledge()
     detail = " ".join(str(exc).split())
     sep = " " if detail.startswith("while ") else "; "
