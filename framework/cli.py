@@ -563,7 +563,7 @@ def entry() -> None:
         if code is None:  # outside main's own handler (before its try, or as it returned): the one line here
             code = _interrupted(exc)
     interrupts.acknowledge()
-    if code == 130:
+    if code in (2, 130):  # interrupted, or stopped by an error: the process pool may have been torn down
         # a Ctrl-C that landed inside code an extension ran through the C API (e.g. during an import)
         # leaves CPython's "unhandled KeyboardInterrupt" flag set although it was handled, and the
         # interpreter would then end itself by SIGINT instead of 130; running any code that way
@@ -580,7 +580,8 @@ def entry() -> None:
 
         # the interrupted process pool's exit handler may wake its thread through a pipe the pool already
         # closed (OSError EBADF, EOFError); the interpreter would print that as "Exception ignored ...
-        # Traceback" although nothing is lost: after Ctrl-C such teardown errors are not shown
+        # Traceback" although nothing is lost: after Ctrl-C (or a study stopped by an error, which tears the
+        # pool down the same way) such teardown errors are not shown
         default_hook = sys.unraisablehook
 
         def _quiet_teardown(info) -> None:
@@ -600,7 +601,7 @@ def entry() -> None:
                     stream.flush()
                 except (OSError, ValueError):
                     pass
-            os._exit(130)
+            os._exit(code)
 
         watchdog = threading.Timer(SHUTDOWN_GRACE_S, _end)
         watchdog.daemon = True
