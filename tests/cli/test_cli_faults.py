@@ -163,6 +163,7 @@ def test_after_ctrl_c_a_thread_that_would_hang_the_shutdown_does_not_keep_the_pr
     code = textwrap.dedent("""
         import threading
         from emsbench import cli
+        from emsbench.cli import parser
         threading.Thread(target=threading.Event().wait).start()  # joined at shutdown, never ends
         cli.main = lambda argv=None: 130
         cli.entry()
@@ -178,6 +179,7 @@ def test_after_ctrl_c_the_pools_teardown_on_a_closed_pipe_prints_nothing():
     code = textwrap.dedent("""
         import threading
         from emsbench import cli
+        from emsbench.cli import parser
 
         def closed_pipe():
             raise OSError(9, "Bad file descriptor")
@@ -198,6 +200,7 @@ def test_a_ctrl_c_during_the_interpreters_exit_changes_nothing(code):
     script = textwrap.dedent(f"""
         import atexit, os, signal, time
         from emsbench import cli
+        from emsbench.cli import parser
 
         def ctrl_c_at_exit():
             os.kill(os.getpid(), signal.SIGINT)
@@ -245,6 +248,7 @@ def test_a_ctrl_c_that_c_code_swallows_is_raised_again():
     script = textwrap.dedent("""
         import os, signal, sys, time
         from emsbench import cli
+        from emsbench.cli import parser
 
         def swallowing_command(args):
             try:
@@ -255,7 +259,7 @@ def test_a_ctrl_c_that_c_code_swallows_is_raised_again():
             time.sleep(30)  # the command goes on
             return 0
 
-        cli.cmd_list = swallowing_command
+        parser.cmd_list = swallowing_command  # the parser binds each command's function
         sys.argv = ["emsbench", "list"]
         cli.entry()
     """)
@@ -273,6 +277,7 @@ def test_a_ctrl_c_in_a_callback_python_cannot_raise_from_is_one_line_and_130():
     script = textwrap.dedent("""
         import os, signal, sys, time, weakref
         from emsbench import cli
+        from emsbench.cli import parser
 
         class Drawn:
             pass
@@ -288,7 +293,7 @@ def test_a_ctrl_c_in_a_callback_python_cannot_raise_from_is_one_line_and_130():
             time.sleep(30)  # the command goes on
             return 0
 
-        cli.cmd_list = command
+        parser.cmd_list = command  # the parser binds each command's function
         sys.argv = ["emsbench", "list"]
         cli.entry()
     """)

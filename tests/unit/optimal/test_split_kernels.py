@@ -30,7 +30,7 @@ def _same(a, b):
 
 
 def _close_numpy(gearbox, rear, t_crank, w, lo, hi, pje, tc, pr, brk, sl, w_gb, pj_gb, tol):
-    """split._three_actuator_envelope's close() as numpy wrote it, before its power look-up."""
+    """split_candidates.three_actuator_envelope's close() as numpy wrote it, before its power look-up."""
     col = lambda a: a[:, None]  # noqa: E731
     w, lo, hi, pje, tc, pr, brk, sl = (col(a) for a in (w, lo, hi, pje, tc, pr, brk, sl))
     pfw = comp.front_wheel_power_w(gearbox, t_crank, col(w_gb), tc, col(pj_gb))
@@ -310,8 +310,8 @@ def test_envelope_argmin_keeps_the_first_minimum_in_rows_without_nan(data):
 
 
 def _envelope_numpy(p, rows, m, front, rear, p_req, n_ice, n_isg, p_elec_min_w):
-    """split._three_actuator_envelope as numpy wrote it (before its kernel), with numpy's clip and arg-min."""
-    from emsbench.optimal.split import _TOL_W, _linspace_rows, _machine_power_rows, isg_lattice
+    """split_candidates.three_actuator_envelope as numpy wrote it (before its kernel), with numpy's clip and arg-min."""
+    from emsbench.optimal.split_candidates import _TOL_W, _linspace_rows, _machine_power_rows, isg_lattice
     veh, r, n_rows = p.vehicle, p.vehicle.isg_ratio, rows.size
     t_drag, t_max, i_lo, i_hi = front.t_drag, front.t_max, front.i_lo, front.i_hi
     t_ice = _linspace_rows(t_drag, t_max, n_ice)
@@ -367,7 +367,7 @@ def envelope_problems():
     gear) and without an upstream machine; per problem its ERAD-on in-gear modes and both rear axles."""
     from helpers import make_problem, topology_vehicle
 
-    from emsbench.optimal.split import _RearAxle
+    from emsbench.optimal.split_candidates import RearAxle as _RearAxle
     from emsbench.vehicle import load_builtin_vehicle
     out = []
     for veh in (load_builtin_vehicle("spa_t8"), topology_vehicle("p0", "p4"), topology_vehicle("p2+k0", "p4"),
@@ -383,7 +383,8 @@ def envelope_problems():
 def test_envelope_kernel_is_the_numpy_envelope(envelope_problems, data):
     """The compiled envelope writes what the numpy envelope returned, for all or a few (numpy's clip loop differs
     with at most two rows) intervals of a mode, other grids and charge limits, with the curves or exact losses."""
-    from emsbench.optimal.split import _FrontShafts, _three_actuator_envelope
+    from emsbench.optimal.split_candidates import FrontShafts as _FrontShafts
+    from emsbench.optimal.split_candidates import three_actuator_envelope as _three_actuator_envelope
     p, modes, rears = data.draw(st.sampled_from(envelope_problems))
     m = data.draw(st.sampled_from(modes))
     allowed = np.flatnonzero(p.allowed[:, m])
@@ -407,9 +408,9 @@ def test_envelope_kernel_is_the_numpy_envelope(envelope_problems, data):
 
 
 def _in_gear_numpy(front, md, rear, p_req, n_ice):
-    """split._engine_in_gear_candidates as numpy wrote it (before its kernel): (t_ice, t_isg, machine power, ERAD
+    """split_candidates.engine_in_gear_candidates as numpy wrote it (before its kernel): (t_ice, t_isg, machine power, ERAD
     torque or None, feasible), (R, n_ice + 1)."""
-    from emsbench.optimal.split import _TOL_W, _linspace_rows
+    from emsbench.optimal.split_candidates import _TOL_W, _linspace_rows
     veh, rows = front.vehicle, front.rows
     r = veh.isg_ratio
     braking = p_req < 0
@@ -477,7 +478,8 @@ def _in_gear_numpy(front, md, rear, p_req, n_ice):
 def test_in_gear_kernel_is_the_numpy_candidates(envelope_problems, data):
     """The compiled engine-in-gear candidates (scenario 2, or 4 with the ERAD set by logic) are what numpy gave,
     for all or a few intervals of a mode, other grids, with a power-map ISG, a belt-driven one and none."""
-    from emsbench.optimal.split import _engine_in_gear_candidates, _FrontShafts
+    from emsbench.optimal.split_candidates import FrontShafts as _FrontShafts
+    from emsbench.optimal.split_candidates import engine_in_gear_candidates as _engine_in_gear_candidates
     p, _, rears = data.draw(st.sampled_from(envelope_problems))
     modes = [md for md in p.modes if md.gear != 0 and p.allowed[:, md.index].any()]
     md = data.draw(st.sampled_from(modes))
@@ -507,7 +509,8 @@ def test_in_gear_kernel_on_drawn_shafts(spa_t8, data):
     decelerating input pushing more than the demand), braking, standstill, signed zeros at the ISG's limits."""
     from types import SimpleNamespace
 
-    from emsbench.optimal.split import _engine_in_gear_candidates, _FrontShafts
+    from emsbench.optimal.split_candidates import FrontShafts as _FrontShafts
+    from emsbench.optimal.split_candidates import engine_in_gear_candidates as _engine_in_gear_candidates
     n_rows = data.draw(st.integers(1, 4))
 
     def drawn(values):
@@ -545,7 +548,7 @@ def test_engine_fuel_power_is_the_components_formula(spa_t8, data):
     t = _array(data.draw, (n, 2, k), st.one_of(st.floats(-80.0, 500.0), st.sampled_from([0.0, -0.0, -1e-12, 1e4])))
     lhv = eng.fuel_lhv_jpkg / 1000.0
     out = np.zeros((n, 2, k))
-    from emsbench.optimal.split import _fuel_power_w
+    from emsbench.optimal.split_candidates import fuel_power_w as _fuel_power_w
     _fuel_power_w(eng, w, rows, 1, t, out, lhv)
     assert _same(out[rows, 1], comp.engine_fuel_rate_gps(eng, w[:, None], t[rows, 1]) * lhv)
     assert not out[:, 0].any()
