@@ -13,10 +13,10 @@ Two invariants of the model (`transitions.shaft_kinetic_energy: charged`):
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from emsbench.cycles import resample
+from emsbench.cycles import Cycle, resample
 from emsbench.model.evaluator import evaluate
 from emsbench.optimal.planner import DdpPlanner
 from emsbench.optimal.split import build_split_table
@@ -80,6 +80,9 @@ def test_rest_to_rest_kinetic_energy_closes(cycle, seed, vehicle):
 @given(cycle=random_cycles(max_samples=30, allow_grade=False), which=st.sampled_from(INERTIAS),
        factor=st.sampled_from([1.5, 2.0, 4.0]), costate=st.floats(1.5, 4.0))
 @settings(max_examples=12)
+# once failed with 5e-6 SoC per step: global_dp's fuel fell by 0.021 g with 1.5 times the rear inertia
+@example(cycle=Cycle(name="blip", time_s=np.arange(6.0), speed_mps=np.array([0, 0, 0, 1.25, 0, 0.0]), source="test"),
+         which="rear.inertia_kgm2", factor=1.5, costate=2.0)
 def test_more_inertia_never_lowers_the_optimal_fuel(cycle, which, factor, costate):
     """global_dp's optimal fuel, and the optimal cost of ddp_ecms's mode DP at a fixed costate
     (fuel plus costate times electrochemical energy, transitions included), never fall when an
@@ -89,17 +92,18 @@ def test_more_inertia_never_lowers_the_optimal_fuel(cycle, which, factor, costat
     bigger = resolve_vehicle("spa_t8", {which: max(value * factor, value + 0.05)})
     cost = {}
     for label, veh in (("base", base), ("bigger", bigger)):
-        # a narrow window on a fine grid (5e-6 SoC, 0.2 kJ per step): on a route this short a
-        # coarse grid's interpolation error would be larger than the effect under test
-        problem = Problem(resample(cycle, 1.0), veh, Scenario(0.5, 0.5, soc_min=0.49, soc_max=0.51))
-        dec = make_strategy("global_dp", {"soc_points": 4001, "refine": 0}).solve(problem)
+        # a narrow window on a fine grid (4e-7 SoC, 16 J per step): the grid's interpolation blurs the
+        # optimum; measured against 20001 points on 40 random routes here, by at most 0.005 g (at 5e-6
+        # SoC per step, as this test once had, by up to 0.04 g: more than the tolerance below)
+        problem = Problem(resample(cycle, 1.0), veh, Scenario(0.5, 0.5, soc_min=0.498, soc_max=0.502))
+        dec = make_strategy("global_dp", {"soc_points": 10001, "refine": 0}).solve(problem)
         ev = evaluate(problem, dec)
         assert ev.ok, ev.message
         cost[label, "global_dp"] = ev.metrics["fuel_g"]
         table = build_split_table(problem)
         plan = DdpPlanner(problem, table, 0.5)(costate)
         cost[label, "ddp_ecms"] = plan.cost_j / (veh.engine.fuel_lhv_jpkg / 1000.0)
-    # the DP's grid blurs the optimum by a few milligrams: well below what free kinetic energy gave
+    # the DP's grid blurs the optimum by a few milligrams (above): well below what free kinetic energy gave
     # (UDDS: -29 g for doubled engine, ISG and gearbox inertia)
     for strategy in ("global_dp", "ddp_ecms"):
         assert cost["bigger", strategy] >= cost["base", strategy] - 0.01 - 1e-3 * cost["base", strategy], \
