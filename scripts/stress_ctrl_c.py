@@ -1,6 +1,6 @@
 """Ctrl-C at uniformly random moments of a whole study's life, many times over: the stress test of issue 24.
 
-Not part of the test suite (it takes long).  It runs a study once without interruption and times it,
+Not part of the test suite (it takes long).  It runs a study twice without interruption and times the quicker run,
 then, in each trial, starts the same study in a fresh folder (the real command line, a subprocess),
 sends SIGINT after a delay drawn uniformly between 0 and a little more than that time (so that the
 start, the runs, the assembly, the tables, the figures, the report and the interpreter's exit all get
@@ -95,15 +95,22 @@ def main(argv: list[str] | None = None) -> int:
     name = "stress" if not args.study else _study_name(study)
 
     started = time.monotonic()
-    ref = subprocess.run(_command(study, work / "reference", args.workers), capture_output=True, text=True)
-    life_s = time.monotonic() - started
-    if ref.returncode != 0:
-        print(f"the uninterrupted study failed (exit {ref.returncode}):\n{ref.stderr}", file=sys.stderr)
-        return 1
+    lives_s = []
+    for copy in ("reference", "reference-2"):  # the first may fill caches: the second is the life to cover
+        begun = time.monotonic()
+        ref = subprocess.run(_command(study, work / copy, args.workers), capture_output=True, text=True)
+        lives_s.append(time.monotonic() - begun)
+        if ref.returncode != 0:
+            print(f"the uninterrupted study failed (exit {ref.returncode}):\n{ref.stderr}", file=sys.stderr)
+            return 1
     expected = _numbers(work / "reference" / "results.nc")
+    if not _same(expected, _numbers(work / "reference-2" / "results.nc")):
+        print("two uninterrupted runs of the study gave different numbers", file=sys.stderr)
+        return 1
+    life_s = min(lives_s)
     n_runs = len(_run_files(work / "reference"))
-    print(f"uninterrupted: {life_s:.1f} s, {n_runs} runs; SIGINT after U(0, {OVERSHOOT * life_s:.1f} s)",
-          flush=True)
+    print(f"uninterrupted: {lives_s[0]:.1f} s, then {lives_s[1]:.1f} s, {n_runs} runs; "
+          f"SIGINT after U(0, {OVERSHOOT * life_s:.1f} s)", flush=True)
 
     rng = random.Random(args.seed)
     counts: collections.Counter[str] = collections.Counter()
