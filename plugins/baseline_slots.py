@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from emsbench.model.powertrain import operating_point
-from emsbench.model.rules import crank_side_violated
+from emsbench.model.rules import crank_side_violated, gearbox_output_w
 from emsbench.problem import Problem
 
 #: candidates per interval and group judged up front; the loop rarely needs more (the rest are judged on demand)
@@ -183,8 +183,7 @@ class Slots:
         t_clutch = t_ice + ratio * t_isg - tau
         if gear > 0:
             gb = self._gb
-            p_net = (t_clutch * w_gbin - p_j_gbin) - gb.spin_loss_nm * w_gbin
-            p_front = gb.efficiency * p_net if p_net >= 0.0 else p_net / gb.efficiency
+            p_front = gearbox_output_w(gb.efficiency, t_clutch * w_gbin - p_j_gbin, gb.spin_loss_nm * w_gbin)
         else:
             p_front = 0.0
         if crank_side_violated((t_ice, t_drag, t_max), (t_isg, lo, hi), (t_clutch, gear == 0, slip),

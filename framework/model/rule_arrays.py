@@ -8,8 +8,9 @@ import numpy as np
 
 from emsbench.compiled import _jit
 from emsbench.model.rules import (battery_current_a, battery_power_limits, charge_drawn_as, chemical_power_w,
-                                  clutch_violations, demand_violations, effective_current_a, interval_charge_as,
-                                  power_tolerance_w, sync_stretch, terminal_power_w, torque_outside_nm)
+                                  clutch_violations, demand_violations, directional, effective_current_a,
+                                  gearbox_output_w, interval_charge_as, power_tolerance_w, sync_stretch,
+                                  table_electric_w, terminal_power_w, torque_outside_nm)
 
 
 @_jit
@@ -84,6 +85,24 @@ def _clutch_flat(t_clutch_nm, neutral, slip, out):
 def _demand_flat(p_req_w, p_brake_w, p_shaft_inertia_w, out):
     for k in range(p_req_w.size):
         out[0, k], out[1, k], out[2, k] = demand_violations(p_req_w[k], p_brake_w[k], p_shaft_inertia_w[k])
+
+
+@_jit
+def _directional_flat(efficiency, x, forward, out):
+    for k in range(out.size):
+        out[k] = directional(efficiency[k], x[k], forward)
+
+
+@_jit
+def _gearbox_flat(efficiency, p_in_w, spin_w, out):
+    for k in range(out.size):
+        out[k] = gearbox_output_w(efficiency, p_in_w[k], spin_w[k])
+
+
+@_jit
+def _table_electric_flat(t_nm, w_radps, eta, out):
+    for k in range(out.size):
+        out[k] = table_electric_w(t_nm[k], w_radps[k], eta[k])
 
 
 def _flat(*arrays):
@@ -192,3 +211,21 @@ def battery_power_limits_array(u_v, r_dis_ohm, r_chg_ohm, limits: np.ndarray):
     hi = np.empty(u.size)
     _limits_flat(u, r_d, r_c, limits, lo, hi)
     return _shaped(lo, shape), _shaped(hi, shape)
+
+
+def directional_array(efficiency, x, forward: bool):
+    """:func:`directional` element by element (efficiency and ``x`` broadcast; a float for scalars)."""
+    return _apply(_directional_flat, (efficiency, x), bool(forward))
+
+
+def gearbox_output_array(efficiency: float, p_in_w, spin_w):
+    """:func:`gearbox_output_w` element by element (the powers broadcast; a float for scalars)."""
+    flat, shape = _flat(p_in_w, spin_w)
+    out = np.empty(flat[0].size)
+    _gearbox_flat(float(efficiency), *flat, out)
+    return _shaped(out, shape)
+
+
+def table_electric_array(t_nm, w_radps, eta):
+    """:func:`table_electric_w` element by element, every argument broadcast."""
+    return _apply(_table_electric_flat, (t_nm, w_radps, eta))

@@ -1,4 +1,5 @@
-"""The battery's physics rules, each written once, as compiled scalar functions (numba).
+"""The physics rules of the battery and of the drivetrain's losses, each written once, as compiled scalar
+functions (numba).
 
 Every loop of the package that needs one of these rules calls the function here: the compiled kernels
 call it directly (numba inlines it), numpy code calls it through the compiled loops at the bottom of this
@@ -30,7 +31,10 @@ Rules here (thesis equation numbers):
   the maximum-power point);
 - :func:`transition_energy_j`, the battery energy of a mode change (5.6-5.9);
 - :func:`sync_stretch`, an ERAD synchronisation's time and peak power at the battery's limits (5.6, 5.9),
-  and :func:`interval_charge_as`, the charge drawn over an interval with it (4.27-4.30).
+  and :func:`interval_charge_as`, the charge drawn over an interval with it (4.27-4.30);
+- the drivetrain's losses: :func:`directional`, an efficiency applied in the direction the power flows (a
+  gear mesh, the rear reduction, a belt; 5.12-5.15), :func:`gearbox_output_w`, the gearbox with its spin
+  loss (5.12-5.13), and :func:`table_electric_w`, a machine's electrical power from an efficiency table.
 """
 
 from __future__ import annotations
@@ -335,3 +339,36 @@ def transition_energy_table(ice_start, erad_start, erad_stop, e_ice_start_j, e_s
                 out[k, a, b] = transition_energy_j(ice_start[a, b], erad_start[a, b], erad_stop[a, b],
                                                    e_ice_start_j, es, et)
     return out
+
+
+# ---------------------------------------------------------------- the drivetrain's losses
+
+
+@_jit_inline
+def directional(efficiency, x, forward):
+    """``x`` through a stage of ``efficiency`` in the direction it flows (eq. 5.12-5.15).
+
+    ``forward``: what comes out for ``x`` put in, ``efficiency x`` when ``x >= 0`` and ``x / efficiency``
+    when it flows back (numpy: ``np.where(x >= 0, efficiency * x, x / efficiency)``); else what must go in
+    for ``x`` out (``np.where(x >= 0, x / efficiency, efficiency * x)``).  ``x`` is a power [W] or, for a
+    belt, a torque [Nm].
+    """
+    if x >= 0.0:
+        return efficiency * x if forward else np.true_divide(x, efficiency)
+    return np.true_divide(x, efficiency) if forward else efficiency * x
+
+
+@_jit_inline
+def gearbox_output_w(efficiency, p_in_w, spin_w):
+    """Wheel-side power [W] of the gearbox for input power ``p_in_w``, eq. 5.12-5.13: the spin loss ``spin_w``
+    (``spin_loss_nm * omega_in``) taken at the input first, then :func:`directional`."""
+    return directional(efficiency, p_in_w - spin_w, True)
+
+
+@_jit_inline
+def table_electric_w(t_nm, w_radps, eta):
+    """A machine's electrical power [W] at torque ``t_nm`` and speed ``w_radps`` with efficiency ``eta``
+    (DPM's machine model): ``T w / eta`` motoring (``T >= 0``, the torque's sign: at standstill the power is
+    zero either way), ``T w eta`` generating."""
+    p_mech_w = t_nm * w_radps
+    return np.true_divide(p_mech_w, eta) if t_nm >= 0.0 else p_mech_w * eta

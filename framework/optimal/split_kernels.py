@@ -22,6 +22,7 @@ import numpy as np
 
 from emsbench.compiled import _jit, np_maximum, np_minimum
 from emsbench.model.lookup import map_at_row, map_row
+from emsbench.model.rules import directional, gearbox_output_w
 
 
 @_jit
@@ -42,14 +43,6 @@ def _clip_fixed(v, lo, hi):
     if v < lo:  # noqa: PLR1730 (the value itself at a tie, as numpy's loop)
         v = lo
     return hi if v > hi else v  # noqa: FURB136
-
-
-@_jit
-def _directional(eff, p, forward):
-    """``components._directional_output_w`` (``forward``) or ``_directional_input_w`` of one power [W]."""
-    if p >= 0.0:
-        return eff * p if forward else p / eff
-    return p / eff if forward else eff * p
 
 
 class Shafts(NamedTuple):
@@ -114,9 +107,9 @@ def _close_row(t_crank, n, shafts, r, losses, fixed, t_out, good_out):
     safe = w if w > 0 else 1.0
     for c in range(n):
         t = t_crank[c]
-        pfw = _directional(gb_eff, ((t - tc) * wg - pjg) - spin, True)
+        pfw = gearbox_output_w(gb_eff, (t - tc) * wg - pjg, spin)
         p_rear = pr - pfw
-        t_e = (_directional(red_eff, p_rear, False) + pje) / safe if w > 0 else 0.0
+        t_e = (directional(red_eff, p_rear, False) + pje) / safe if w > 0 else 0.0
         if brk:
             t_e = np_maximum(t_e, lo)
         good = (t_e <= hi + 1e-9) and (t_e >= lo - 1e-9) and ((w > 0) or (abs(p_rear) <= tol_w))
@@ -124,7 +117,7 @@ def _close_row(t_crank, n, shafts, r, losses, fixed, t_out, good_out):
             good = False
         t_e = _clip_fixed(t_e, lo, hi) if fixed else _clip(t_e, lo, hi)
         if brk:
-            p_tot = pfw + _directional(red_eff, t_e * w - pje, True)
+            p_tot = pfw + directional(red_eff, t_e * w - pje, True)
             good = good and (p_tot >= pr - tol_w) and (p_tot <= tol_w)
         t_out[c] = t_e
         good_out[c] = good

@@ -24,14 +24,13 @@ import numpy as np
 
 from emsbench.compiled import _jit, np_minimum
 from emsbench.model.lookup import map_at_row, map_row
-from emsbench.model.rules import power_tolerance_w
+from emsbench.model.rules import gearbox_output_w, power_tolerance_w
 from emsbench.optimal.split_kernels import (
     _argmin_row,
     _clip,
     _clip_fixed,
     _close_row,
     _curve_row,
-    _directional,
 )
 
 
@@ -233,7 +232,7 @@ def in_gear(out, target, front, consts, isg, rear_e):
                     t_isg = (tc - t_ice) / ratio
             t_crank = t_ice + ratio * t_isg
             good = (t_isg >= lo - 1e-9) and (t_isg <= hi + 1e-9) and (not slip[r] or t_crank - tc >= -1e-9)
-            pfw = _directional(gb_eff, ((t_crank - tc) * wg - pj_gb[r]) - spin, True)
+            pfw = gearbox_output_w(gb_eff, (t_crank - tc) * wg - pj_gb[r], spin)
             if brk[r]:
                 good = good and (pfw >= pf_r - tol_w) and (pfw <= tol_w)
             elif surplus[r]:

@@ -120,29 +120,19 @@ def machine_torque_limits_nm(machine: ElectricMachine, omega_radps):
 # ---------------------------------------------------------------- transmissions
 
 
-def _directional_output_w(efficiency: float, p_in_w):
-    p = np.asarray(p_in_w, dtype=float)
-    return np.where(p >= 0.0, efficiency * p, p / efficiency)
-
-
-def _directional_input_w(efficiency: float, p_out_w):
-    p = np.asarray(p_out_w, dtype=float)
-    return np.where(p >= 0.0, p / efficiency, efficiency * p)
-
-
 def gearbox_output_power_w(gearbox: Gearbox, p_in_w, omega_in_radps):
     """Front-wheel power [W] from gearbox input power, eq. 5.12-5.13, direction-aware.
 
     The spin loss ``spin_loss_nm * omega_in`` is taken at the input first;
     then the efficiency applies in the direction the power flows.
     """
-    p_net = np.asarray(p_in_w, dtype=float) - gearbox.spin_loss_nm * np.asarray(omega_in_radps)
-    return _directional_output_w(gearbox.efficiency, p_net)
+    return rule_arrays.gearbox_output_array(gearbox.efficiency, p_in_w,
+                                            gearbox.spin_loss_nm * np.asarray(omega_in_radps, dtype=float))
 
 
 def gearbox_input_power_w(gearbox: Gearbox, p_out_w, omega_in_radps):
     """Inverse of :func:`gearbox_output_power_w`: input power for a wheel power."""
-    return (_directional_input_w(gearbox.efficiency, p_out_w)
+    return (rule_arrays.directional_array(gearbox.efficiency, p_out_w, False)
             + gearbox.spin_loss_nm * np.asarray(omega_in_radps, dtype=float))
 
 
@@ -184,12 +174,12 @@ def erad_torque_for_rear_power_nm(rear: RearDrive, p_rear_w, omega_erad_radps, p
 
 def reduction_output_power_w(rear: RearDrive, p_in_w):
     """Rear-wheel power [W] from ERAD shaft power through the EGB, eq. 5.14-5.15."""
-    return _directional_output_w(rear.reduction_efficiency, p_in_w)
+    return rule_arrays.directional_array(rear.reduction_efficiency, p_in_w, True)
 
 
 def reduction_input_power_w(rear: RearDrive, p_out_w):
     """Inverse of :func:`reduction_output_power_w`."""
-    return _directional_input_w(rear.reduction_efficiency, p_out_w)
+    return rule_arrays.directional_array(rear.reduction_efficiency, p_out_w, False)
 
 
 # ---------------------------------------------------------------- battery

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from emsbench.model import rule_arrays, rules
 from emsbench.vehicle.maps import Map1D, Map2D
 
 
@@ -112,15 +113,11 @@ class EfficiencyTable:
     def __call__(self, omega_radps, torque_nm):
         w = np.asarray(omega_radps, dtype=float)
         t = np.asarray(torque_nm, dtype=float)
-        eta = self.eta(w, np.abs(t))
-        p_mech = t * w
-        return np.where(t >= 0.0, p_mech / eta, p_mech * eta)
+        return rule_arrays.table_electric_array(t, w, self.eta(w, np.abs(t)))
 
     def at(self, omega_radps: float, torque_nm: float) -> float:
-        """:meth:`__call__` at one point, in plain floats (same formula and order)."""
-        eta = self.eta.at(omega_radps, abs(torque_nm))
-        p_mech = torque_nm * omega_radps
-        return p_mech / eta if torque_nm >= 0.0 else p_mech * eta
+        """:meth:`__call__` at one point, in plain floats (the same rule)."""
+        return rules.table_electric_w(torque_nm, omega_radps, self.eta.at(omega_radps, abs(torque_nm)))
 
 
 class BeltDriven:
@@ -138,14 +135,11 @@ class BeltDriven:
         self.efficiency = float(efficiency)
 
     def __call__(self, omega_radps, torque_nm):
-        t = np.asarray(torque_nm, dtype=float)
-        t_machine = np.where(t >= 0.0, t / self.efficiency, t * self.efficiency)
-        return self.inner(omega_radps, t_machine)
+        return self.inner(omega_radps, rule_arrays.directional_array(self.efficiency, torque_nm, False))
 
     def at(self, omega_radps: float, torque_nm: float) -> float:
-        """:meth:`__call__` at one point, in plain floats (same formula and order)."""
-        t = torque_nm / self.efficiency if torque_nm >= 0.0 else torque_nm * self.efficiency
-        return self.inner.at(omega_radps, t)
+        """:meth:`__call__` at one point, in plain floats (the same rule)."""
+        return self.inner.at(omega_radps, rules.directional(self.efficiency, torque_nm, False))
 
 
 @dataclass(frozen=True, eq=False)
