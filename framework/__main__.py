@@ -19,7 +19,7 @@ def run() -> None:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # ending now: a second Ctrl-C changes nothing
         interrupts.acknowledge()
         print("emsbench: interrupted", file=sys.stderr, flush=True)
-        sys.exit(130)
+        interrupts.end_process(130)
     entry()
 
 

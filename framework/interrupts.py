@@ -17,6 +17,8 @@ Library use (``emsbench.solve``, ``run_study``) installs nothing: Python's own h
 
 from __future__ import annotations
 
+import atexit
+import os
 import signal
 import sys
 import threading
@@ -79,3 +81,28 @@ def pending() -> bool:
     ``ValueError: Invalid affine transformation matrix``), and is to be handled as the interrupt."""
     with _lock:
         return _waiting is not None and not _waiting.is_set()
+
+
+def end_process(code: int) -> None:
+    """End the process with ``code`` after an interrupt or an error: what the interpreter's shutdown does up
+    to its exit handlers, then ``os._exit``.
+
+    The shutdown joins the threads that are not daemons and runs threading's exit hooks (the process pool's,
+    which stops its workers) and the ``atexit`` handlers (multiprocessing's, logging's), as it would; then,
+    instead of the interpreter's own finalisation, the streams are flushed and the process ends.  That last
+    stage is where a daemon thread still running (this module's Ctrl-C repeater, a pool's queue feeder) can
+    crash the process ("Fatal Python error: PyThreadState_Get ... Python runtime state: finalizing", seen
+    once in 200 interrupted studies of scripts/stress_ctrl_c.py, after the one line, as exit -6); it frees
+    nothing that a study keeps, which is written and closed by then.
+    """
+    try:
+        threading._shutdown()  # the interpreter's first step of its shutdown (CPython's and PyPy's)
+    except Exception:  # noqa: BLE001 - on the way out: the exit handlers and the exit still come
+        pass
+    atexit._run_exitfuncs()  # errors are reported as the interpreter would (sys.unraisablehook)
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError, AttributeError):
+            pass
+    os._exit(code)

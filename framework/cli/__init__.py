@@ -94,6 +94,7 @@ def entry() -> None:
         watchdog = threading.Timer(SHUTDOWN_GRACE_S, _end)
         watchdog.daemon = True
         watchdog.start()
+        interrupts.end_process(code)  # the exit handlers, then the end, without the interpreter's finalisation
     # the interpreter's shutdown collects garbage several times over every object the imports made (numba's
     # and LLVM's, scipy's, xarray's): about 1 s after a solve. Frozen objects are left to the process's end
     # instead; exit handlers, thread joins, flushes and freeing by reference count happen as before

@@ -301,3 +301,46 @@ def test_a_ctrl_c_in_a_callback_python_cannot_raise_from_is_one_line_and_130():
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 130 and proc.stderr == "emsbench: interrupted\n", proc.stderr
     assert time.monotonic() - started < 20
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the C library's exit handlers through ctypes")
+@pytest.mark.parametrize("code", [1, 2, 130])
+def test_an_interrupted_or_failed_command_ends_after_the_exit_handlers_without_the_finalisation(code):
+    """After Ctrl-C (or an error, or a lost worker) the program runs threading's exit hooks (the process
+    pool's) and the atexit handlers, as the interpreter's shutdown would, then ends with its code by
+    ``os._exit``: the interpreter's finalisation, where a daemon thread still running crashed the process
+    once in scripts/stress_ctrl_c.py (after the one line: "Fatal Python error: PyThreadState_Get ... Python
+    runtime state: finalizing", exit -6), never comes.  The C library's exit handlers run only in that
+    finalisation's ``exit()``, so one registered there marks it: ``abort`` would end the process by SIGABRT."""
+    script = textwrap.dedent(f"""
+        import atexit, ctypes, sys, threading
+        from emsbench import cli
+        from emsbench.cli import parser
+
+        threading._register_atexit(lambda: sys.stderr.write("threading's exit hooks ran\\n"))
+        atexit.register(lambda: sys.stderr.write("exit handlers ran\\n"))
+        libc = ctypes.CDLL(None)
+        libc.__cxa_atexit(ctypes.cast(libc.abort, ctypes.c_void_p), None, None)  # run by exit(), at the end
+        cli.main = lambda argv=None: {code}
+        cli.entry()
+    """)
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == code, proc.stderr
+    assert proc.stderr == "threading's exit hooks ran\nexit handlers ran\n"
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the C library's exit handlers through ctypes")
+def test_the_finalisation_marker_of_the_test_above_works():
+    """A command that succeeds ends through the interpreter's finalisation: there the marker aborts."""
+    script = textwrap.dedent("""
+        import ctypes
+        from emsbench import cli
+        from emsbench.cli import parser
+
+        libc = ctypes.CDLL(None)
+        libc.__cxa_atexit(ctypes.cast(libc.abort, ctypes.c_void_p), None, None)
+        cli.main = lambda argv=None: 0
+        cli.entry()
+    """)
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == -6, (proc.returncode, proc.stderr)
