@@ -71,9 +71,19 @@ def run_study(study: Study, out_dir: str | os.PathLike | None = None, *, executo
         return _run_study(study, out, executor, resume, progress, stream)
 
 
+def _remove_if_empty(folders: list[Path]) -> None:
+    """Remove each of the folders that holds nothing (one that holds a file stays)."""
+    for folder in folders:
+        try:
+            folder.rmdir()
+        except OSError:
+            pass
+
+
 def _run_study(study: Study, out: Path, executor, resume: bool, progress: bool, stream) -> StudyOutcome:
-    (out / "runs").mkdir(parents=True, exist_ok=True)
-    (out / "logs").mkdir(parents=True, exist_ok=True)
+    made = [d for d in (out / "runs", out / "logs") if not d.exists()]  # removed again if the study fails empty
+    for folder in made:
+        folder.mkdir(parents=True, exist_ok=True)
     executor = executor if executor is not None else LocalExecutor()
     file_attrs = {"study_name": study.name, "emsbench_version": __version__}
     computed: list[str] = []
@@ -133,6 +143,7 @@ def _run_study(study: Study, out: Path, executor, resume: bool, progress: bool, 
         raise
     except Exception:
         if not interrupts.pending():
+            _remove_if_empty(made)  # e.g. a scheduler that cannot be reached: no empty folders left behind
             raise
         # an error raised for a Ctrl-C that landed in a library's C code: the interrupt
         _interrupted(bar, computed, reused, total, out)

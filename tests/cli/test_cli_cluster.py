@@ -355,3 +355,5 @@ def test_a_bad_scheduler_address_is_refused_at_once(tmp_path, kind):
     assert line.startswith(f"emsbench: error: '{address}': ") and "scheduler" in line, proc.stderr
     assert elapsed_s < REFUSED_WITHIN_S, elapsed_s
     assert not list((tmp_path / "out").glob("runs/*.nc"))
+    # nothing half made is left: no empty runs/ or logs/ folder (the lock's file may stay, as after any study)
+    assert not (tmp_path / "out" / "runs").exists() and not (tmp_path / "out" / "logs").exists()
