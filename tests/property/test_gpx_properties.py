@@ -7,9 +7,11 @@ import datetime as dt
 
 import numpy as np
 from gpx_synth import distance_at, gpx_text, lay_road, speed_along
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 
+from emsbench.cycles import Cycle
 from emsbench.cycles.gpx import track_to_cycle
+from emsbench.cycles.track import STANDSTILL_SPEED_MPS
 from emsbench.testing import cycles
 
 
@@ -20,16 +22,28 @@ def _laid(cyc):
     return t, lat, lon, ele
 
 
+#: a cycle that creeps at the standstill speed for 11 s (5.5 m): the reader takes it for standing (seen once in
+#: CI, 4.54 m short, when the tolerance counted creeping only at stops and starts)
+_CREEP = np.array([0.0] * 22 + [1.0] + [1.5] * 22 + [0.5] * 12 + [1.5, 2.5] + [5.0] * 12 + [6.0] * 32
+                  + [3.5, 1.0, 0.0, 0.0])
+
+
 @settings(max_examples=25)
 @given(cycles(max_samples=150, allow_grade=False))
+@example(Cycle("creep", np.arange(_CREEP.size, dtype=float), _CREEP, source="test"))
 def test_any_drivable_cycle_gives_back_its_distance(cyc):
     assume(cyc.n_samples >= 20 and cyc.distance_m > 300)
     t, lat, lon, ele = _laid(cyc)
     out = track_to_cycle(t, lat, lon, ele, name="x", source="x.gpx").cycle
     # within 0.5 %, plus 1 m at each end of the track (the smoothing window's edge; these cycles jump
-    # by up to 2.5 m/s within a second) and 0.5 m for each stop or start (creeping below the standstill speed)
-    stops = np.sum((cyc.speed_mps[1:] > 0) != (cyc.speed_mps[:-1] > 0))
-    assert abs(out.distance_m - cyc.distance_m) <= 0.005 * cyc.distance_m + 2.0 + 0.5 * stops
+    # by up to 2.5 m/s within a second) and 0.5 m for each stop or start (creeping below the standstill speed),
+    # and the whole distance covered at up to twice the standstill speed, which the reader may take for
+    # standing (a filtered speed below it is GPS drift)
+    v = cyc.speed_mps
+    stops = np.sum((v[1:] > 0) != (v[:-1] > 0))
+    slow = (v > 0) & (v <= 2 * STANDSTILL_SPEED_MPS)
+    creep_m = float(np.sum(np.where(slow, v, 0.0)[:-1] * np.diff(cyc.time_s)))
+    assert abs(out.distance_m - cyc.distance_m) <= 0.005 * cyc.distance_m + 2.0 + 0.5 * stops + creep_m
     assert np.all(out.speed_mps >= 0) and out.duration_s == cyc.duration_s
 
 
