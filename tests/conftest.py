@@ -1,4 +1,9 @@
-"""Shared fixtures and the hypothesis profiles (``ci`` is used when CI is set); helpers live in helpers.py."""
+"""Shared fixtures and the hypothesis profiles; helpers live in helpers.py.
+
+The property tests draw the same examples in every run (profile ``ci``, derandomised), so that a run of the
+test command passes or fails the same way on every machine; ``EMSBENCH_HYPOTHESIS_PROFILE=dev`` draws new
+examples in each run, to look for new counterexamples (make any that is found an ``@example``).
+"""
 
 from __future__ import annotations
 
@@ -16,7 +21,7 @@ from hypothesis import HealthCheck, settings
 settings.register_profile("ci", deadline=None, suppress_health_check=[HealthCheck.too_slow],
                           derandomize=True)
 settings.register_profile("dev", deadline=None, suppress_health_check=[HealthCheck.too_slow])
-settings.load_profile("ci" if os.environ.get("CI") else "dev")
+settings.load_profile(os.environ.get("EMSBENCH_HYPOTHESIS_PROFILE", "ci"))
 
 
 @pytest.fixture(scope="session")
