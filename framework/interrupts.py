@@ -92,7 +92,7 @@ def end_process(code: int) -> None:
     instead of the interpreter's own finalisation, the streams are flushed and the process ends.  That last
     stage is where a daemon thread still running (this module's Ctrl-C repeater, a pool's queue feeder) can
     crash the process ("Fatal Python error: PyThreadState_Get ... Python runtime state: finalizing", seen
-    once in 200 interrupted studies of scripts/stress_ctrl_c.py, after the one line, as exit -6); it frees
+    once in 136 interrupted studies of scripts/stress_ctrl_c.py, after the one line, as exit -6); it frees
     nothing that a study keeps, which is written and closed by then.
     """
     try:
@@ -100,6 +100,11 @@ def end_process(code: int) -> None:
     except Exception:  # noqa: BLE001 - on the way out: the exit handlers and the exit still come
         pass
     atexit._run_exitfuncs()  # errors are reported as the interpreter would (sys.unraisablehook)
+    exit_now(code)
+
+
+def exit_now(code: int) -> None:
+    """Flush the standard streams and end the process with ``code`` at once (``os._exit``)."""
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()

@@ -84,12 +84,7 @@ def entry() -> None:
                 util._run_finalizers(0)
             except Exception:  # noqa: BLE001 - best effort on the way out
                 pass
-            for stream in (sys.stdout, sys.stderr):
-                try:
-                    stream.flush()
-                except (OSError, ValueError):
-                    pass
-            os._exit(code)
+            interrupts.exit_now(code)
 
         watchdog = threading.Timer(SHUTDOWN_GRACE_S, _end)
         watchdog.daemon = True

@@ -94,7 +94,7 @@ def _directional_flat(efficiency, x, forward, out):
 
 
 @_jit
-def _gearbox_flat(efficiency, p_in_w, spin_w, out):
+def _gearbox_flat(p_in_w, spin_w, efficiency, out):
     for k in range(out.size):
         out[k] = gearbox_output_w(efficiency, p_in_w[k], spin_w[k])
 
@@ -220,10 +220,7 @@ def directional_array(efficiency, x, forward: bool):
 
 def gearbox_output_array(efficiency: float, p_in_w, spin_w):
     """:func:`gearbox_output_w` element by element (the powers broadcast; a float for scalars)."""
-    flat, shape = _flat(p_in_w, spin_w)
-    out = np.empty(flat[0].size)
-    _gearbox_flat(float(efficiency), *flat, out)
-    return _shaped(out, shape)
+    return _apply(_gearbox_flat, (p_in_w, spin_w), float(efficiency))
 
 
 def table_electric_array(t_nm, w_radps, eta):
