@@ -15,6 +15,15 @@ by ``band_margin`` on both sides, and solves again.  The narrower window is a
 restriction of the problem, so the refined solution is feasible; it is kept
 only when its SoC stays clear of the band's artificial edges (else the band
 is widened and tried again) and its fuel is not higher.
+
+The engine's warm-up (a scenario's ``soak``): the block's temperature is a
+second state on ``temperature_points`` grid points, the SoC grid
+``thermal_soc_points`` (:mod:`emsbench.optimal.global_dp_thermal`).  The warm
+plan on ``soc_points`` is solved too, and of the two plans the one the judge
+charges less (fuel, or the objective's total cost) is returned: the finer SoC
+grid of the warm plan can be worth more than the temperature on a car whose
+warm-up planning saves little.  Both costs are in the run's internals
+(``temperature_plan_cost``, ``warm_plan_cost``, ``plans_with_temperature``).
 """
 
 from __future__ import annotations
@@ -25,7 +34,7 @@ import sys
 from contextlib import contextmanager
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from emsbench import hookimpl
 # the optimisers are imported where used, so that loading the plugin (emsbench list) does not import them
@@ -43,6 +52,25 @@ class GlobalDpOptions(SplitGridOptions):
                         "the SoC band the solution used (0 = the window's grid only)")
     band_margin: float = Field(0.02, gt=0, le=0.5, description="SoC added below and above the used band in a "
                                "refinement pass (doubled when the solution touches the band's edge)")
+    temperature_points: int = Field(31, ge=0, le=401, description="engine temperature grid points where the "
+                                    "scenario has a soak: the engine's warm-up as a second state (0: plan with the "
+                                    "warm engine, the judge charging the cold engine's fuel; else at least 3)")
+    thermal_soc_points: int = Field(201, ge=11, le=20001, description="SoC grid points with the engine's "
+                                    "temperature as a state (in place of soc_points)")
+
+    @field_validator("temperature_points")
+    @classmethod
+    def _some_points(cls, v: int) -> int:
+        if v in (1, 2):
+            raise ValueError("temperature_points must be 0 (the warm engine) or at least 3")
+        return v
+
+    def grid_points(self, problem: Problem) -> tuple[int, int]:
+        """The SoC and temperature grid points of a problem: (``thermal_soc_points``, ``temperature_points``) with a
+        soak and a temperature grid, else (``soc_points``, 0)."""
+        if self.temperature_points and problem.scenario.engine_start_c(problem.vehicle) is not None:
+            return self.thermal_soc_points, self.temperature_points
+        return self.soc_points, 0
 
 
 def _with_window(problem: Problem, lo: float, hi: float) -> Problem:
@@ -53,13 +81,14 @@ def _with_window(problem: Problem, lo: float, hi: float) -> Problem:
 
 @contextmanager
 def _progress(total_intervals: int, passes: int):
-    """A progress bar on stderr for an interactive ``emsbench solve`` (main process and a terminal only:
-    study workers and tests stay quiet, the study runner shows its own bar)."""
+    """A progress bar on stderr for an interactive ``emsbench solve`` over ``passes`` backward passes of every
+    interval (main process and a terminal only: study workers and tests stay quiet, the study runner shows its
+    own bar)."""
     if not (sys.stderr.isatty() and multiprocessing.current_process().name == "MainProcess"):
         yield None
         return
     from tqdm import tqdm
-    bar = tqdm(total=total_intervals * (1 + passes), desc="global_dp backward pass", unit="interval",
+    bar = tqdm(total=total_intervals * passes, desc="global_dp backward pass", unit="interval",
                file=sys.stderr, leave=False)
     try:
         yield lambda done, n: bar.update(1)
@@ -86,42 +115,28 @@ class GlobalDp(Strategy):
         o = self.options
         p = problem
         table, build = build_table(p, o)
-        with _progress(p.n_intervals, o.refine) as progress:
+        passes = (1 + o.refine) * (2 if o.grid_points(p)[1] else 1)
+        with _progress(p.n_intervals, passes) as progress:
             return self._solve(p, table, build, progress)
 
     def _solve(self, p: Problem, table, build: float, progress) -> Decisions:
-        from emsbench.optimal.global_dp import solve_global
-
         o = self.options
-        sol = solve_global(p, table, o.soc_points, progress=progress)
-        passes = [(p.soc_min, p.soc_max, sol.fuel_g, True)]
-        backward = sol.backward_time_s
-        margin = o.band_margin
-        done = 0
-        while done < o.refine:
-            soc = sol.decisions.planned_soc
-            lo = max(p.soc_min, float(soc.min()) - margin)
-            hi = min(p.soc_max, float(soc.max()) + margin)
-            if lo <= p.soc_min and hi >= p.soc_max:
-                break  # the band is the window
-            cand = solve_global(_with_window(p, lo, hi), table, o.soc_points, progress=progress)
-            backward += cand.backward_time_s
-            s = cand.decisions.planned_soc
-            step = (hi - lo) / (o.soc_points - 1)
-            touches = (lo > p.soc_min and s.min() < lo + step) or (hi < p.soc_max and s.max() > hi - step)
-            better = cand.fuel_g <= sol.fuel_g + 1e-9
-            passes.append((lo, hi, cand.fuel_g, bool(better and not touches)))
-            if touches:
-                margin *= 2.0  # the band's edge was binding: not the window's optimum, widen
-                continue
-            done += 1
-            if better:
-                sol = cand
-            else:
-                break
+        soc_points, temp_points = o.grid_points(p)
+        sol, passes, backward = self._refined(p, table, (soc_points, temp_points), progress)
+        info: dict = {}
+        if temp_points:  # with the engine's temperature: the better, judged cold, of that plan and the warm one's
+            warm, warm_passes, warm_backward = self._refined(p, table, (o.soc_points, 0), progress)
+            backward += warm_backward
+            costs = [_judged_cost(p, s.decisions) for s in (sol, warm)]
+            info = {"temperature_points": temp_points, "temperature_grid_min_c": float(sol.grid_c[0]),
+                    "temperature_grid_max_c": float(sol.grid_c[-1]), "temperature_plan_cost": costs[0],
+                    "warm_plan_cost": costs[1], "plans_with_temperature": int(costs[0] <= costs[1])}
+            if costs[1] < costs[0]:
+                sol, passes, soc_points = warm, warm_passes, o.soc_points
         dec = sol.decisions
+        dec.info.update(info)
         dec.info.update({
-            "soc_points": o.soc_points,
+            "soc_points": soc_points,
             "soc_grid_step": float(sol.grid[1] - sol.grid[0]),
             "soc_grid_min": float(sol.grid[0]),
             "soc_grid_max": float(sol.grid[-1]),
@@ -136,6 +151,51 @@ class GlobalDp(Strategy):
             "readout_recoveries": sol.recoveries,
         })
         return dec
+
+    def _refined(self, p: Problem, table, points: tuple[int, int], progress):
+        """The solve over the window and its band-refinement passes (module docstring) on ``points`` = (SoC,
+        temperature) grid points: (the solution kept, the passes (band, fuel, kept), the backward time [s])."""
+        from emsbench.optimal.global_dp import solve_global
+
+        o = self.options
+        soc_points, temp_points = points
+        sol = solve_global(p, table, soc_points, progress=progress, temp_points=temp_points)
+        passes = [(p.soc_min, p.soc_max, sol.fuel_g, True)]
+        backward = sol.backward_time_s
+        margin = o.band_margin
+        done = 0
+        while done < o.refine:
+            soc = sol.decisions.planned_soc
+            lo = max(p.soc_min, float(soc.min()) - margin)
+            hi = min(p.soc_max, float(soc.max()) + margin)
+            if lo <= p.soc_min and hi >= p.soc_max:
+                break  # the band is the window
+            cand = solve_global(_with_window(p, lo, hi), table, soc_points, progress=progress,
+                                temp_points=temp_points)
+            backward += cand.backward_time_s
+            s = cand.decisions.planned_soc
+            step = (hi - lo) / (soc_points - 1)
+            touches = (lo > p.soc_min and s.min() < lo + step) or (hi < p.soc_max and s.max() > hi - step)
+            better = cand.fuel_g <= sol.fuel_g + 1e-9
+            passes.append((lo, hi, cand.fuel_g, bool(better and not touches)))
+            if touches:
+                margin *= 2.0  # the band's edge was binding: not the window's optimum, widen
+                continue
+            done += 1
+            if better:
+                sol = cand
+            else:
+                break
+        return sol, passes, backward
+
+
+def _judged_cost(problem: Problem, decisions: Decisions) -> float:
+    """A plan's cost as the judge charges it: its fuel [g] (the cold engine's), or with the scenario's objective
+    its total cost."""
+    from emsbench.model.evaluator import evaluate
+
+    metrics = evaluate(problem, decisions).metrics
+    return float(metrics["total_cost"] if problem.scenario.objective is not None else metrics["fuel_g"])
 
 
 @hookimpl

@@ -1,7 +1,8 @@
 # Cold and hot starts: the first-generation Prius (prius_hev, whose engine has FASTSim's lumped warm-up model,
 # engine.thermal in its file) on FTP-75 (three bags, the 10-minute key-off soak before the hot bag) and WLTC
-# class 3b, from a cold soak at 24 degC and warm. The strategies plan with the warm fuel map; the judge charges
-# the cold engine's fuel. Charge sustaining at 0.6. About a minute on 2 cores.
+# class 3b, from a cold soak at 24 degC and warm. The strategies plan with the warm fuel map, global_dp with the
+# engine's temperature as a second state of its DP; the judge charges every plan the cold engine's fuel. Charge
+# sustaining at 0.6. About six minutes on 2 cores.
 #   emsbench run studies/cold_start.yaml
 name: cold_start
 description: >

@@ -1,7 +1,9 @@
 # Fuel against tailpipe NOx: a price of NOx swept from 0 to 1 EUR per gram (fuel 1.80 EUR/L) on prius_hev (its
 # engine has ADVISOR's engine-out maps and catalyst, engine.emissions), cold starts at 24 degC on FTP-75 and WLTC
 # class 3b, charge sustaining at 0.6. The optimisers price the NOx of each candidate through the warm catalyst;
-# the judge reports the tailpipe NOx of the cold start. About two minutes on 2 cores.
+# the judge reports the tailpipe NOx of the cold start. global_dp plans with the warm engine here (temperature_points:
+# 0): with the engine's temperature as a state it gains 0.02 % of fuel on these cycles (studies/cold_start.yaml) for
+# about ten times the time. About two minutes on 2 cores.
 #   emsbench run studies/fuel_nox.yaml
 name: fuel_nox
 description: >
@@ -14,7 +16,7 @@ strategies:
   baseline_cdcs:
   ecms:
   aecms:
-  global_dp:
+  global_dp: {options: {temperature_points: 0}}
 reference: ddp_ecms
 cycles: [ftp75, wltc_class3b]
 scenarios:

@@ -80,16 +80,28 @@ class BenchCase:
     evaluate: bool = False  # time solve plus the evaluator's judgement (a forward simulation's full cost)
     fastsim: bool = False  # report the ratio to FASTSim on the same cycle without a target (an informative case)
     battery_price_per_kwh: float = 0.0  # a study objective's battery price (fuel 1.80, electricity 0.30 per kWh)
+    soak: str | None = None  # the engine's warm-up (a vehicle with engine.thermal), at 24 degC ambient
 
     @property
     def label(self) -> str:
-        return case_label(self.strategy, self.cycle, self.vehicle, self.options.get("soc_points", 1001),
-                          _split_grid(self.options), self.battery_price_per_kwh)
+        return case_label(self.strategy, self.cycle, self.vehicle, self.soc_points, _split_grid(self.options),
+                          self.battery_price_per_kwh, self.warm_up)
+
+    @property
+    def soc_points(self) -> int:
+        """The SoC grid's points (global_dp's ``thermal_soc_points`` with a soak)."""
+        return self.options.get("thermal_soc_points", 201) if self.soak else self.options.get("soc_points", 1001)
+
+    @property
+    def warm_up(self) -> str | None:
+        """``x<temperature points>:<soak>`` with a soak (global_dp's temperature grid), else None."""
+        return f"x{self.options.get('temperature_points', 31)}:{self.soak}" if self.soak else None
 
     def scenario(self) -> Scenario:
-        """The case's charge-sustaining scenario, with the objective of its battery price."""
+        """The case's charge-sustaining scenario, with the objective of its battery price and its soak."""
         objective = Objective(1.8, 0.3, self.battery_price_per_kwh) if self.battery_price_per_kwh > 0 else None
-        return Scenario(self.soc, self.soc, self.soc_min, self.soc_max, objective=objective)
+        return Scenario(self.soc, self.soc, self.soc_min, self.soc_max, objective=objective, soak=self.soak,
+                        ambient_c=24.0)
 
 
 def _split_grid(options: dict) -> str | None:
@@ -100,11 +112,12 @@ def _split_grid(options: dict) -> str | None:
 
 
 def case_label(strategy: str, cycle: str, vehicle: str = "spa_t8", soc_points: int = 1001,
-               split_grid: str | None = None, battery_price_per_kwh: float = 0.0) -> str:
-    """``strategy/cycle[/vehicle][@points][:split<n>x<m>][:wear<price>]``: a case's name in the bench's table and
-    for ``--case``."""
+               split_grid: str | None = None, battery_price_per_kwh: float = 0.0, warm_up: str | None = None) -> str:
+    """``strategy/cycle[/vehicle][@points][x<temperature points>:<soak>][:split<n>x<m>][:wear<price>]``: a case's
+    name in the bench's table and for ``--case``."""
     return (f"{strategy}/{cycle}" + ("" if vehicle == "spa_t8" else f"/{vehicle}")
-            + ("" if soc_points == 1001 else f"@{soc_points}") + (f":split{split_grid}" if split_grid else "")
+            + ("" if soc_points == 1001 and not warm_up else f"@{soc_points}") + (warm_up or "")
+            + (f":split{split_grid}" if split_grid else "")
             + (f":wear{battery_price_per_kwh:g}" if battery_price_per_kwh > 0 else ""))
 
 
@@ -131,6 +144,11 @@ BENCH_CASES: list[BenchCase] = [
     # the battery's wear priced (issue 26): global_dp's exact wear stage cost against the same case without it
     BenchCase("global_dp", "wltc_class3b", options={"soc_points": 2001, "refine": 0}, vehicle="shev_rex", repeat=1,
               battery_price_per_kwh=1500.0),
+    # the engine's temperature as a second state (issue 27): WLTC class 3b from a cold soak at 201 SoC points and
+    # a growing temperature grid (target: 31 points in under 2 minutes and 4 GiB)
+    *(BenchCase("global_dp", "wltc_class3b", options={"temperature_points": pts, "refine": 0}, vehicle="prius_hev",
+                soc=0.6, soak="cold", repeat=1, targets={"median_s": 120.0, "peak_mib": 4096.0} if pts == 31 else {})
+      for pts in (11, 21, 31, 41)),
     # forward strategies, solve + evaluate, against FASTSim's forward simulation of the same cycle
     *(BenchCase(s, c, evaluate=True, targets={"ratio_to_fastsim": 1.0})
       for s in ("baseline_cdcs", "aecms", "ddp_ecms_replay") for c in ("udds", "hwfet")),
@@ -205,6 +223,8 @@ def run_case(case: BenchCase, repeat: int = 5) -> dict[str, Any]:
         record["split_grid"] = _split_grid(case.options)
     if case.battery_price_per_kwh > 0:
         record["battery_price_per_kwh"] = case.battery_price_per_kwh
+    if case.warm_up:
+        record["warm_up"] = case.warm_up
     if case.fastsim:
         record["compare_fastsim"] = True
     for key, limit in case.targets.items():
@@ -343,7 +363,7 @@ def format_records(records: list[dict[str, Any]]) -> str:
         met = [k[len("meets_"):] + ("" if v else " MISSED") for k, v in r.items() if k.startswith("meets_")]
         step = r["step_median_s"]
         case = case_label(r["strategy"], r["cycle"], r.get("vehicle", "spa_t8"), r.get("soc_points", 1001),
-                          r.get("split_grid"), r.get("battery_price_per_kwh", 0.0))
+                          r.get("split_grid"), r.get("battery_price_per_kwh", 0.0), r.get("warm_up"))
         if r.get("timed") == "solve+evaluate":
             case += " (+eval)"
         targets = ", ".join(f"{m} ok" if "MISSED" not in m else m for m in met)

@@ -4,9 +4,9 @@ The block and its coolant are one lumped heat capacity (FASTSim 3.1's
 ``FuelConverterThermal``): a share of the fuel power that is not brake work
 heats it, it loses heat to ambient through a conductance that the thermostat
 and the radiator raise, and its temperature scales the fuel of the warm
-fuel map by :func:`~emsbench.model.rules.cold_fuel_factor`.  Each interval
+fuel map by :func:`~emsbench.model.heat_rules.cold_fuel_factor`.  Each interval
 is solved exactly for its heat and the conductance at its start
-(:func:`~emsbench.model.rules.lumped_step`); the fuel, hence the heat, of an
+(:func:`~emsbench.model.heat_rules.lumped_step`); the fuel, hence the heat, of an
 interval is that of its start temperature.  A test procedure with a key-off
 soak (FTP-75's ten minutes before its hot bag) cools the engine with no heat
 in the soak's seconds.
@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from emsbench.compiled import _jit
-from emsbench.model.rules import cold_fuel_factor, engine_conductance_wpk, engine_heat_w, lumped_step
+from emsbench.model.heat_rules import engine_heat_w, engine_interval, engine_key_off, lumped_step
 
 #: Key-off soaks of the test procedures, by route name: (the time [s] the engine is switched off, its length [s]).
 #: FTP-75 (40 CFR 86.135-12(a)): the hot-start bag follows the cold-start test by 10 minutes.
@@ -57,20 +57,16 @@ class WarmUp:
 def _warm_up(fuel_warm_gps, p_brake_w, soak_s, start, thermal, out):
     """The engine's temperature forward over the intervals (:class:`WarmUp`): ``start`` = (block temperature,
     ambient [degC], dt [s], LHV [J/g], heat capacity [J/K]); ``soak_s`` the key-off seconds after each interval;
-    ``out`` = (temp_c, factor, heat_j, lost_j)."""
+    ``out`` = (temp_c, factor, heat_j, lost_j).  Each interval is
+    :func:`~emsbench.model.heat_rules.engine_interval`, then :func:`~emsbench.model.heat_rules.engine_key_off`."""
     temp_c, factor, heat_j, lost_j = out
     t, ambient_c, dt, lhv_jpg, capacity = start
-    share = thermal[4]
+    warm_up = (ambient_c, dt, lhv_jpg, capacity)
     temp_c[0] = t
     for k in range(fuel_warm_gps.size):
-        factor[k] = cold_fuel_factor(t, thermal)
-        q_w = engine_heat_w(fuel_warm_gps[k] * factor[k] * lhv_jpg, p_brake_w[k], share)
-        t, lost = lumped_step(t, q_w, ambient_c, engine_conductance_wpk(t, thermal), capacity, dt)
+        t, factor[k], q_w, lost = engine_interval(t, fuel_warm_gps[k], p_brake_w[k], warm_up, thermal)
         heat_j[k] = q_w * dt
-        for _ in range(int(round(soak_s[k] / dt))):  # key off: no heat, the conductance of each second's start
-            t, cooled = lumped_step(t, 0.0, ambient_c, engine_conductance_wpk(t, thermal), capacity, dt)
-            lost += cooled
-        lost_j[k] = lost
+        t, lost_j[k] = engine_key_off(t, soak_s[k], lost, warm_up, thermal)
         temp_c[k + 1] = t
 
 
@@ -142,7 +138,7 @@ class Emissions:
 def _catalyst(exhaust, soak_s, start, out):
     """The catalyst's temperature forward over the intervals into ``out`` (N+1,): ``exhaust`` = (fuel power, brake
     power [W], the exhaust's heat share, its heat flow per kelvin [W/K]) per interval, the exhaust's heat
-    (:func:`~emsbench.model.rules.engine_heat_w`) heating the catalyst and the gas leaving at its temperature,
+    (:func:`~emsbench.model.heat_rules.engine_heat_w`) heating the catalyst and the gas leaving at its temperature,
     cooled through its conductance; ``start`` = (temperature, ambient [degC], dt [s], conductance [W/K], heat
     capacity [J/K]); ``soak_s`` the key-off seconds after each interval."""
     p_fuel_w, p_brake_w, share, exhaust_wpk = exhaust
@@ -159,7 +155,7 @@ def _catalyst(exhaust, soak_s, start, out):
 def tailpipe_emissions(problem, op, fuel_gps: np.ndarray) -> Emissions | None:
     """The run's emissions (None without ``engine.emissions`` or without a ``soak``): the warm engine's engine-out
     maps where the engine burns fuel, the exhaust heating the catalyst (``exhaust_heat_share`` of the fuel power
-    not turned into work, linear in speed from idle to full speed: :func:`~emsbench.model.rules.engine_heat_w`;
+    not turned into work, linear in speed from idle to full speed: :func:`~emsbench.model.heat_rules.engine_heat_w`;
     the gas, fuel x (1 + air-fuel ratio), leaves at the catalyst's temperature), and the tailpipe's."""
     veh, scen = problem.vehicle, problem.scenario
     em = veh.engine.emissions if veh.engine is not None else None

@@ -60,10 +60,14 @@ Computation
     :mod:`emsbench.optimal.global_dp_transitions`) that keeps only running minima;
     its floating-point operations are those of the numpy form it replaced,
     in the same order, so the results are bit-identical.
+The engine's temperature
+    With a scenario's soak, optionally a second state:
+    :mod:`emsbench.optimal.global_dp_thermal` (``solve_global(..., temp_points=)``).
 """
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -74,12 +78,12 @@ from emsbench.compiled import nan_to_num
 from emsbench.errors import InfeasibleError, InputError
 from emsbench.limits import memory_limit_bytes
 from emsbench.model import rule_arrays, rules
-from emsbench.model.powertrain import operating_point
 from emsbench.model.rule_arrays import interval_charge_array
 from emsbench.optimal import global_dp_kernels as kern
 from emsbench.optimal import global_dp_transitions as trk
 from emsbench.optimal.extended import _transition_kinds, transition_battery
-from emsbench.optimal.split import SplitTable
+from emsbench.optimal.global_dp_kernels import wear_fuel_g
+from emsbench.optimal.split import SplitTable, pareto_mask, table_operating_point
 from emsbench.optimal.value_kernels import value_interp
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions
@@ -87,36 +91,6 @@ from emsbench.vehicle import components as comp
 from emsbench.vehicle.params import BatteryWear
 
 _INF = np.inf
-
-
-def pareto_mask(p_batt_w: np.ndarray, fuel: np.ndarray, feasible: np.ndarray, p_lo_strict_w: np.ndarray,
-                dominators_from_w: float = -np.inf) -> np.ndarray:
-    """(N, M, K) candidates not dominated in (battery power, fuel) within their (interval, mode).
-
-    A candidate is dropped when another of the same (interval, mode) has no
-    more battery power and strictly less fuel, and that other one is
-    admissible wherever the dropped one is: its battery power is at or above
-    ``p_lo_strict_w[i]``, the tightest charging limit over the SoC window
-    (all candidates are under the same discharge limit), and at or above
-    ``dominators_from_w`` (0 where wear is priced: a discharging candidate of
-    less power draws less current from every SoC, so it wears the cells
-    less, if the wear grows with the current; a charging one may wear them
-    more).
-    """
-    pb = np.where(feasible, p_batt_w, _INF)
-    pf = np.where(feasible, fuel, _INF)
-    order = np.lexsort((pf, pb), axis=-1)
-    pb_s = np.take_along_axis(pb, order, axis=2)
-    pf_s = np.take_along_axis(pf, order, axis=2)
-    can_dominate = (pb_s >= np.asarray(p_lo_strict_w).reshape(-1, 1, 1)) & (pb_s >= dominators_from_w)
-    running = np.minimum.accumulate(np.where(can_dominate, pf_s, _INF), axis=2)
-    before = np.concatenate([np.full(running.shape[:2] + (1,), _INF), running[:, :, :-1]], axis=2)
-    # equal battery power: the lexsort puts the cheapest first, the rest are dominated
-    margin = 1e-9 * np.maximum(1.0, np.abs(np.where(np.isfinite(before), before, 0.0)))
-    keep_s = np.isfinite(pb_s) & (~np.isfinite(before) | (pf_s < before - margin))
-    keep = np.zeros_like(keep_s)
-    np.put_along_axis(keep, order, keep_s, axis=2)
-    return keep
 
 
 def exact_candidates(problem: Problem, table: SplitTable) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -127,8 +101,7 @@ def exact_candidates(problem: Problem, table: SplitTable) -> tuple[np.ndarray, n
     evaluator's :func:`~emsbench.model.powertrain.operating_point` instead, so its
     SoC trajectory is the evaluator's.
     """
-    i, m, k = np.nonzero(table.feasible)
-    op = operating_point(problem, i, m, table.t_ice_nm[i, m, k], table.t_isg_nm[i, m, k], table.t_erad_nm[i, m, k])
+    i, m, k, op = table_operating_point(problem, table, table.feasible)
     p_batt = np.full(table.shape, np.nan)
     fuel = np.full(table.shape, np.nan)
     feasible = np.zeros(table.shape, dtype=bool)
@@ -150,14 +123,6 @@ def wear_cost(problem: Problem) -> kern.WearCost:
     params = wear.rule_parameters(bat.capacity_ah)
     return kern.WearCost(float(weight), float(bat.coulombic_efficiency), float(wear.cells_in_parallel), params,
                          _wear_grows_with_current(problem, params, float(wear.cells_in_parallel)))
-
-
-def wear_fuel_g(wear: kern.WearCost, charge_as, dt_s: float) -> np.ndarray:
-    """The wear of intervals of ``dt_s`` [s] that draw ``charge_as`` [A s], in fuel [g]: the rule of the compiled
-    stage (:func:`emsbench.optimal.global_dp_kernels.wear_g`) element by element."""
-    loss = rule_arrays.interval_wear_of_charge_array(np.asarray(charge_as, dtype=float) / dt_s, dt_s,
-                                                     wear.coulombic_efficiency, wear.n_parallel, wear.params)
-    return wear.weight_g_per_pct * np.asarray(loss, dtype=float)
 
 
 def _wear_grows_with_current(problem: Problem, params: tuple, n_parallel: float) -> bool:
@@ -237,56 +202,77 @@ class GlobalSolution:
     decisions: Decisions
     value_g: float  # DP cost-to-go at the initial state [g]
     grid: np.ndarray  # the SoC grid
-    values_g: np.ndarray  # (N+1, S, M) cost-to-go [g] on the grid per previous mode
-    boundary_soc: np.ndarray  # (N+1, M) lowest SoC from which the target is reachable, per previous mode
-    boundary_value_g: np.ndarray  # (N+1, M) cost-to-go at the boundary [g]
+    values_g: np.ndarray  # (N+1, [T,] S, M) cost-to-go [g] on the grid per [grid temperature and] previous mode
+    boundary_soc: np.ndarray  # (N+1, [T,] M) lowest SoC from which the target is reachable, per previous mode
+    boundary_value_g: np.ndarray  # (N+1, [T,] M) cost-to-go at the boundary [g]
     backward_time_s: float
     forward_time_s: float
     recoveries: int  # read-out steps where no option had a finite cost-to-go (max charge taken)
     fuel_g: float  # fuel of the read-out [g] (candidates and transitions, the evaluator's figures)
+    grid_c: np.ndarray | None = None  # the engine's temperature grid [degC] (with the temperature as a state)
 
 
 def solve_global(problem: Problem, table: SplitTable, soc_points: int,
                  progress: Callable[[int, int], None] | None = None,
-                 transition_neighbours: int | None = 2) -> GlobalSolution:
+                 transition_neighbours: int | None = 2, temp_points: int = 0) -> GlobalSolution:
     """Global optimum of fuel with the final SoC at or above the target (module docstring).
 
     ``transition_neighbours``: with a mode change, the backward pass evaluates
     the no-transition optimum and this many candidates either side of it (and
     every candidate where none of those is feasible); ``None``: every
-    candidate everywhere (exact, slower).
+    candidate everywhere (exact, slower).  ``temp_points`` > 1 with a
+    scenario's soak: the engine's temperature as a second state on that many
+    grid points (:mod:`emsbench.optimal.global_dp_thermal`); 0: the warm engine.
     """
-    check_memory(problem, soc_points)
-    dp = _GlobalDP(problem, table, soc_points, transition_neighbours)
+    thermal = temp_points > 1 and problem.scenario.engine_start_c(problem.vehicle) is not None
+    if thermal:
+        check_memory(problem, soc_points, temp_points, int(table.feasible.sum(axis=(1, 2)).max()))
+    else:
+        check_memory(problem, soc_points)
+    dp = _GlobalDP(problem, table, soc_points, transition_neighbours, prune=not thermal)
     t0 = time.perf_counter()
-    values, bnd, bnd_v = dp.backward(progress)
+    if thermal:
+        from emsbench.optimal import global_dp_thermal as th
+
+        state = th.thermal_state(problem, table, dp.feasible, temp_points)
+        values, bnd, bnd_v = th.backward(dp, state, progress)
+    else:
+        values, bnd, bnd_v = dp.backward(progress)
     t_back = time.perf_counter() - t0
     t1 = time.perf_counter()
-    v0, dec, recoveries, fuel_total_g = dp.read_out(values, bnd, bnd_v)
+    v0, dec, recoveries, fuel_total_g = th.read_out(dp, state, values, bnd, bnd_v) if thermal else \
+        dp.read_out(values, bnd, bnd_v)
     t_fwd = time.perf_counter() - t1
-    return GlobalSolution(dec, v0, dp.grid, values, bnd, bnd_v, t_back, t_fwd, recoveries, fuel_total_g)
+    return GlobalSolution(dec, v0, dp.grid, values, bnd, bnd_v, t_back, t_fwd, recoveries, fuel_total_g,
+                          state.grid_c if thermal else None)
 
 
-def memory_estimate_bytes(n_intervals: int, n_modes: int, soc_points: int) -> int:
-    """Memory [B] of the backward pass: the cost-to-go (N+1, S, M) and one stage's working arrays.
+def memory_estimate_bytes(n_intervals: int, n_modes: int, soc_points: int, temp_points: int = 1,
+                          n_candidates: int = 0) -> int:
+    """Memory [B] of the backward pass: the cost-to-go (N+1, [T,] S, M) and one stage's working arrays.
 
     Per stage: the value per transition kind (8, S, M), G0 and its arg-min (S, M) each, one kind's values
     (S, at most M), and the kernels' buffers along the grid (under 16 S); 8 bytes each (the arrays per
-    candidate, a few kB, aside).
+    candidate, a few kB, aside).  With the engine's temperature (``temp_points`` T > 1) a stage per core at
+    once, each with its candidates' columns of cost-to-go (S, ``n_candidates``).
     """
-    return 8 * ((n_intervals + 1) * soc_points * n_modes + 11 * soc_points * n_modes + 16 * soc_points)
+    stages = 1 if temp_points <= 1 else len(os.sched_getaffinity(0))
+    per_stage = 11 * soc_points * n_modes + 16 * soc_points + (soc_points * n_candidates if temp_points > 1 else 0)
+    return 8 * ((n_intervals + 1) * temp_points * soc_points * n_modes + stages * per_stage)
 
 
-def check_memory(problem: Problem, soc_points: int) -> None:
+def check_memory(problem: Problem, soc_points: int, temp_points: int = 1, n_candidates: int = 0) -> None:
     """Refuse a grid whose backward pass would not fit: more than ``EMSBENCH_MAX_MEMORY_GIB`` (default:
     three quarters of the machine's memory), before any of it is allocated."""
-    need = memory_estimate_bytes(problem.n_intervals, problem.n_modes, soc_points)
+    need = memory_estimate_bytes(problem.n_intervals, problem.n_modes, soc_points, temp_points, n_candidates)
     limit = memory_limit_bytes()
     if limit is not None and need > limit:
+        temps = f"{temp_points} temperature points x " if temp_points > 1 else ""
         raise InputError(f"global_dp needs about {need / 2 ** 30:.1f} GiB for {problem.n_intervals} intervals x "
-                         f"{soc_points} SoC points x {problem.n_modes} modes, above the limit of "
-                         f"{limit / 2 ** 30:.1f} GiB; fewer soc_points or a larger dt_s fit, "
-                         "EMSBENCH_MAX_MEMORY_GIB raises the limit on purpose", field="soc_points")
+                         f"{soc_points} SoC points x {temps}{problem.n_modes} modes, above the limit of "
+                         f"{limit / 2 ** 30:.1f} GiB; fewer soc_points{' or temperature_points' if temps else ''} "
+                         "or a larger dt_s fit, EMSBENCH_MAX_MEMORY_GIB raises the limit on purpose",
+                         field="temperature_points" if temps else "soc_points")
 
 
 @dataclass
@@ -301,9 +287,10 @@ class _Stage:
 class _GlobalDP:
     """The backward pass and the read-out of :func:`solve_global` over one problem."""
 
-    _EPS = 1e-12
+    EPS = 1e-12
 
-    def __init__(self, problem: Problem, table: SplitTable, soc_points: int, transition_neighbours: int | None):
+    def __init__(self, problem: Problem, table: SplitTable, soc_points: int, transition_neighbours: int | None,
+                 prune: bool = True):
         self.offsets = np.array([] if transition_neighbours is None else [
             d for k in range(1, transition_neighbours + 1) for d in (-k, k)], dtype=np.int64)
         self.exhaustive = transition_neighbours is None
@@ -328,7 +315,7 @@ class _GlobalDP:
         self.p_batt_all, fuel_gps, self.feasible = exact_candidates(p, table)
         self.wear = wear_cost(p)
         self.keep = pareto_mask(self.p_batt_all, fuel_gps, self.feasible, np.full(self.n, float(np.max(lo_w))),
-                                _dominators_from_w(self.wear))
+                                _dominators_from_w(self.wear)) if prune else self.feasible
         self.fuel_g_all = fuel_gps * self.dt
         self.rows = np.arange(self.m)
         self.e_ice_dt = float(self.e_ice_j / self.dt)
@@ -337,7 +324,7 @@ class _GlobalDP:
         self.batt = kern.GridBattery(rules.battery_model(bat), u, r_d, r_c, lo_w, hi_w, self.hi_start_w, self.lo_max,
                                      self.hi_start_min, self.e_ice_dt, self.wear)
         self.dp_grid = kern.DpGrid(self.grid, float(self.soc_min), float(self.step), soc_points, float(self.soc_min),
-                                   float(self.soc_max), self._EPS, float(self.dt))
+                                   float(self.soc_max), self.EPS, float(self.dt))
 
     # ------------------------------------------------------------ backward pass
     def backward(self, progress):
@@ -349,23 +336,26 @@ class _GlobalDP:
         values[n] = np.where(self.grid >= self.target - 1e-12, 0.0, _INF)[:, None]
         bnd[n], bnd_v[n] = self.target, 0.0
         for i in range(n - 1, -1, -1):
-            st = self._stage(i, values[i + 1], bnd[i + 1], bnd_v[i + 1])
+            mi, ki = self.candidate_index(i)
+            st = self.stage(i, kern.Candidates(mi, self.p_batt_all[i, mi, ki], self.fuel_g_all[i, mi, ki], mi),
+                             kern.NextValue(values[i + 1], bnd[i + 1], bnd_v[i + 1]))
             # V[s, prev] = min over mode of transition fuel + G_kind(prev, mode)[s, mode], and the boundary
             kern.combine_modes((st.g_kind, st.kind_b, st.kind_vb), self.kind, self.fuel_tr_g[i],
-                               (float(self.soc_min), self._EPS), (values[i], bnd[i], bnd_v[i]))
+                               (float(self.soc_min), self.EPS), (values[i], bnd[i], bnd_v[i]))
             if progress is not None:
                 progress(n - i, n)
         return values, bnd, bnd_v
 
-    def _stage(self, i: int, v_next, b_next, vb_next) -> _Stage:
-        """Interval `i`'s value per (transition kind, grid SoC, mode) from the next cost-to-go."""
-        soc_points, m = self.soc_points, self.m
-        mi, ki = np.nonzero(self.keep[i])  # candidates sorted by mode
-        pb = self.p_batt_all[i, mi, ki]
-        fuel = self.fuel_g_all[i, mi, ki]
-        cands, nxt = kern.Candidates(mi, pb, fuel), kern.NextValue(v_next, b_next, vb_next)
+    def candidate_index(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """Interval `i`'s kept candidates sorted by mode: their mode and index in the table."""
+        return np.nonzero(self.keep[i])
+
+    def stage(self, i: int, cands: kern.Candidates, nxt: kern.NextValue) -> _Stage:
+        """Interval `i`'s value per (transition kind, grid SoC, mode) from the next cost-to-go (``nxt``, its
+        column of each candidate ``cands.vcol``)."""
+        soc_points, m, mi = self.soc_points, self.m, cands.mi
         g0, b0, vb0, kstar, cb, seg_start, seg_end = self._without_transition(cands, nxt)
-        low = b0 < self.soc_min + self._EPS  # not binding: the grid's lowest point is feasible
+        low = b0 < self.soc_min + self.EPS  # not binding: the grid's lowest point is feasible
         b0 = np.where(low, self.soc_min, b0)
         vb0 = np.where(low, g0[0], vb0)
         # --- with a transition from the previous mode: its battery power inside the interval's current.
@@ -414,7 +404,7 @@ class _GlobalDP:
         or two), with the most-charging candidate at the boundary, so every state above the
         transition's boundary keeps a feasible option.
         """
-        soc_min, eps = self.soc_min, self._EPS
+        soc_min, eps = self.soc_min, self.EPS
         trans = trk.TransitionBattery(*(float(q) for q in transition_battery(self.p, i, np.array(kd))))
         # boundary: the most-charging candidate of the next boundary, inverted with the transition
         kb, kvb = np.empty(cols.size), np.empty(cols.size)
@@ -433,17 +423,30 @@ class _GlobalDP:
     # ------------------------------------------------------------ forward read-out
     def read_out(self, values, bnd, bnd_v):
         """Forward on the actual SoC: (value at the start [g], decisions, recoveries, fuel [g])."""
-        p, bat, dt, q_as, vf = self.p, self.bat, self.dt, self.q_as, self.vf
+        vf = self.vf
+        v0 = float(vf(values[0], bnd[0], bnd_v[0], np.array([self.p.scenario.soc_initial]),
+                      np.array([self.p.initial_mode]))[0])
+
+        def step(i, opt):
+            mi, ki, s_next, charge = opt
+            stage = self.fuel_g_all[i, mi, ki]
+            if self.wear.weight_g_per_pct > 0.0:  # the wear's exact stage cost at the actual SoC
+                stage = stage + wear_fuel_g(self.wear, charge, self.dt)
+            return stage, vf(values[i + 1], bnd[i + 1], bnd_v[i + 1], s_next, mi), None
+
+        return (v0, *self.forward(v0, step))
+
+    def forward(self, v0: float, step) -> tuple[Decisions, int, float]:
+        """The read-out's loop (:meth:`read_out`): in every interval the option of least stage cost plus cost-to-go
+        from ``step(i, (mi, ki, next SoC clipped to the window, charge [A s]))`` = (stage [g], cost-to-go [g],
+        ``on_choice``: None or a callable of the chosen option's index); (decisions, recoveries, fuel [g])."""
+        p, bat, dt, q_as = self.p, self.bat, self.dt, self.q_as
         n, e_ice_j, soc_min, soc_max = self.n, self.e_ice_j, self.soc_min, self.soc_max
-        fuel_tr_g, fuel_g_all, kind = self.fuel_tr_g, self.fuel_g_all, self.kind
-        soc = p.scenario.soc_initial
-        prev = p.initial_mode
-        v0 = float(vf(values[0], bnd[0], bnd_v[0], np.array([soc]), np.array([prev]))[0])
+        soc, prev = p.scenario.soc_initial, p.initial_mode
         if not np.isfinite(v0):
             raise InfeasibleError(f"global_dp: the final SoC {self.target:g} cannot be reached from the initial "
                                   f"SoC {soc:g} within the window [{soc_min:g}, {soc_max:g}]")
-        modes = np.empty(n, dtype=np.int64)
-        ks = np.empty(n, dtype=np.int64)
+        modes, ks = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
         planned = np.empty(n + 1)
         planned[0] = soc
         recoveries = 0
@@ -451,17 +454,14 @@ class _GlobalDP:
         for i in range(n):
             mi, ki = np.nonzero(self.feasible[i])
             pb = self.p_batt_all[i, mi, ki]
-            extra, sync, tsy = transition_battery(p, i, kind[prev, mi])
+            extra, sync, tsy = transition_battery(p, i, self.kind[prev, mi])
             at = _battery_at(bat, soc)
             adm = (pb >= at[3]) & (pb <= at[4] - e_ice_j / dt)
             charge, okc = interval_charge_as(bat, np.where(adm, pb, 0.0), extra, sync, tsy, dt, soc, at)
             s_next = soc - charge / q_as
             ok = adm & okc & (s_next >= soc_min) & (s_next <= soc_max)
-            cost = vf(values[i + 1], bnd[i + 1], bnd_v[i + 1], np.clip(s_next, soc_min, soc_max), mi)
-            stage = fuel_g_all[i, mi, ki]
-            if self.wear.weight_g_per_pct > 0.0:  # the wear's exact stage cost at the actual SoC
-                stage = stage + wear_fuel_g(self.wear, charge, dt)
-            cost = np.where(ok, cost + stage + fuel_tr_g[i, prev, mi], _INF)
+            stage, cost, on_choice = step(i, (mi, ki, np.clip(s_next, soc_min, soc_max), charge))
+            cost = np.where(ok, cost + stage + self.fuel_tr_g[i, prev, mi], _INF)
             c = int(np.argmin(cost))
             if not np.isfinite(cost[c]):
                 if not ok.any():
@@ -469,8 +469,10 @@ class _GlobalDP:
                                           f"(t = {p.grid.time_s[i]:g} s, SoC {soc:.5f})")
                 recoveries += 1  # off the grid's reach by round-off: charge as hard as possible
                 c = int(np.argmax(np.where(ok, s_next, -_INF)))
+            if on_choice is not None:
+                on_choice(c)
             modes[i], ks[i] = mi[c], ki[c]
-            fuel_total_g += float(stage[c] + fuel_tr_g[i, prev, mi[c]])
+            fuel_total_g += float(stage[c] + self.fuel_tr_g[i, prev, mi[c]])
             soc = float(s_next[c])
             planned[i + 1] = soc
             prev = int(mi[c])
@@ -478,4 +480,4 @@ class _GlobalDP:
         t = self.table
         dec = Decisions(modes, t.t_ice_nm[idx, modes, ks], t.t_isg_nm[idx, modes, ks],
                         t.t_erad_nm[idx, modes, ks], planned_soc=planned)
-        return v0, dec, recoveries, fuel_total_g
+        return dec, recoveries, fuel_total_g

@@ -26,7 +26,7 @@ from typing import NamedTuple
 import numpy as np
 
 from emsbench.compiled import _jit
-from emsbench.optimal.value_kernels import cell_value, grid_cell
+from emsbench.model import rule_arrays
 from emsbench.model.rules import (
     BatteryModel,
     battery_at,
@@ -36,6 +36,7 @@ from emsbench.model.rules import (
     interval_charge_as,
     interval_wear_of_charge_pct,
 )
+from emsbench.optimal.value_kernels import cell_value, grid_cell
 
 _INF = np.inf
 
@@ -91,12 +92,22 @@ def wear_g(q_as, dt, wear):
                                                                wear.n_parallel, wear.params)
 
 
+def wear_fuel_g(wear: WearCost, charge_as, dt_s: float) -> np.ndarray:
+    """The wear of intervals of ``dt_s`` [s] that draw ``charge_as`` [A s], in fuel [g]: the rule of the compiled
+    stage (:func:`wear_g`) element by element, for numpy callers (the read-outs)."""
+    loss = rule_arrays.interval_wear_of_charge_array(np.asarray(charge_as, dtype=float) / dt_s, dt_s,
+                                                     wear.coulombic_efficiency, wear.n_parallel, wear.params)
+    return wear.weight_g_per_pct * np.asarray(loss, dtype=float)
+
+
 class Candidates(NamedTuple):
     """One interval's kept candidates, sorted by mode."""
 
     mi: np.ndarray  #: the mode of each
     pb: np.ndarray  #: its battery power [W]
     fuel: np.ndarray  #: its fuel [g]
+    vcol: np.ndarray  #: the column of its cost-to-go in the :class:`NextValue`: its mode (with the engine's
+    #: temperature as a state, its own column: the next value at the temperature it leads to)
 
 
 class NextValue(NamedTuple):
@@ -159,7 +170,7 @@ def no_transition_boundary(cands, nxt, batt, grid, out):
     vb_next`` and ``cb`` its index where ``s`` is finite, else +inf and -1.  ``cands``: the
     :class:`Candidates`; ``nxt``: the :class:`NextValue`; ``batt``: the :class:`GridBattery`.
     """
-    mi, pb, fuel = cands
+    mi, pb, fuel, vcol = cands
     _, b_next, vb_next = nxt
     b0, vb0, cb = out
     bat, e_ice_dt, dt = batt.model, batt.e_ice_dt, grid.dt_s
@@ -171,14 +182,14 @@ def no_transition_boundary(cands, nxt, batt, grid, out):
             col = mi[c - 1]
             fin = math.isfinite(best_s)
             b0[col] = best_s
-            vb0[col] = fuel[best_c] + vb_next[col] if fin else _INF
+            vb0[col] = fuel[best_c] + vb_next[vcol[best_c]] if fin else _INF
             if fin and batt.wear.weight_g_per_pct > 0.0:  # the charge from the boundary to the next one
-                vb0[col] += wear_g((best_s - b_next[col]) * bat.capacity_as, dt, batt.wear)
+                vb0[col] += wear_g((best_s - b_next[vcol[best_c]]) * bat.capacity_as, dt, batt.wear)
             cb[col] = best_c if fin else -1
             best_c = -1
         if c == mi.size:
             break
-        bt = b_next[mi[c]]
+        bt = b_next[vcol[c]]
         s_st = invert(bt, pb[c], none, bat, dt)
         ok = admissible_at(s_st, pb[c], bat, e_ice_dt, grid) and math.isfinite(bt)
         s_key = s_st if ok else _INF
@@ -270,7 +281,7 @@ def _candidate_rows(cand, cands, nxt, batt, grid, work, out, rnd):
     G0's (the least wear per block of ``_BLOCK`` rows: at its least current there, where the wear grows with the
     current).  ``cand`` = (its index, discharging, its SoC coefficient), ``work`` = (next SoC, grid position,
     the current's denominator per row, the least wear per block, the rows near the window's edges)."""
-    mi, pb, fuel = cands
+    mi, pb, fuel, vcol = cands
     v_next, b_next, vb_next = nxt
     g0, kstar = out
     c, dis_c, cc = cand
@@ -298,7 +309,8 @@ def _candidate_rows(cand, cands, nxt, batt, grid, work, out, rnd):
                     den_max = max(den_max, den_s[s])
                 if den_max > 0.0:
                     least_g[blk] = wear_g(effective_current_a(np.true_divide(2.0 * p, den_max), eta) * dt, dt, wear)
-    fc, bnd = fuel[c], (b_next[col], vb_next[col])
+    vc = vcol[c]
+    fc, bnd = fuel[c], (b_next[vc], vb_next[vc])
     for s in range(n_s):
         sn = sn_s[s]
         if math.isnan(sn):
@@ -310,7 +322,7 @@ def _candidate_rows(cand, cands, nxt, batt, grid, work, out, rnd):
         if rnd == 1 and c == kstar[s, col]:
             continue
         jj, f = grid_cell(pos_s[s], n_points)
-        val = cell_value(v_next[jj, col], v_next[jj + 1, col], f, jj, sn, bnd, (s0, h)) + fc
+        val = cell_value(v_next[jj, vc], v_next[jj + 1, vc], f, jj, sn, bnd, (s0, h)) + fc
         if rnd == 0:
             if val < g0[s, col]:
                 g0[s, col] = val

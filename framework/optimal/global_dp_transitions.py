@@ -48,7 +48,7 @@ def transition_boundary(cols, cb, cands, nxt, trans, batt, grid, out):
     (``trans``, a :class:`TransitionBattery`): ``s = invert(b_next, pb[cb])`` where ``cb >= 0``,
     ``admissible_at(s)`` and ``b_next`` finite, then ``fuel[cb] + vb_next``; +inf elsewhere.
     """
-    _, pb, fuel = cands
+    _, pb, fuel, vcol = cands
     _, b_next, vb_next = nxt
     kind_b, kind_vb = out
     bat, e_ice_dt, dt = batt.model, batt.e_ice_dt, grid.dt_s
@@ -56,11 +56,11 @@ def transition_boundary(cols, cb, cands, nxt, trans, batt, grid, out):
         col = cols[j]
         c = cb[col]
         ci = c if c >= 0 else 0
-        b_end = b_next[col]
+        b_end = b_next[vcol[ci]]
         s_b = invert(b_end, pb[ci], trans, bat, dt)
         ok = (c >= 0 and admissible_at(s_b, pb[ci], bat, e_ice_dt, grid) and math.isfinite(b_end))
         kind_b[j] = s_b if ok else _INF
-        kind_vb[j] = fuel[ci] + vb_next[col] if ok else _INF
+        kind_vb[j] = fuel[ci] + vb_next[vcol[ci]] if ok else _INF
         if ok and batt.wear.weight_g_per_pct > 0.0:  # the charge from the boundary to the next one
             kind_vb[j] += wear_g((s_b - b_end) * bat.capacity_as, dt, batt.wear)
 
@@ -122,7 +122,7 @@ def transition_values(search, cands, nxt, trans, batt, grid):
     candidate of the mode.  The options of one offset are evaluated for all rows at once (vectorised).
     """
     cols, kstar, seg_start, seg_end, kind_b, offsets, exhaustive = search
-    _, pb, fuel = cands
+    _, pb, fuel, vcol = cands
     v_next, b_next, vb_next = nxt
     u, r_d, r_c, lo_w, hi_w, hi_start_w = batt.u, batt.r_d, batt.r_c, batt.lo_w, batt.hi_w, batt.hi_start_w
     bat = batt.model
@@ -144,7 +144,6 @@ def transition_values(search, cands, nxt, trans, batt, grid):
     for j in range(cols.size):
         col = cols[j]
         first, last = seg_start[col], seg_end[col] - 1
-        bnd = (b_next[col], vb_next[col])
         for o in range(n_off + 1):
             for s in range(n_s):
                 ks = kstar[s, col]
@@ -160,7 +159,9 @@ def transition_values(search, cands, nxt, trans, batt, grid):
                 v = _INF
                 if c >= 0 and not math.isnan(sn[s]):
                     jj, f = grid_cell(pos[s], n_points)
-                    v = cell_value(v_next[jj, col], v_next[jj + 1, col], f, jj, sn[s], bnd, axis) + fuel[c]
+                    vc = vcol[c]
+                    v = cell_value(v_next[jj, vc], v_next[jj + 1, vc], f, jj, sn[s], (b_next[vc], vb_next[vc]), axis) \
+                        + fuel[c]
                     if priced:
                         v += wear_g(charge[s], dt, wear)
                 if o == 0:
@@ -178,17 +179,16 @@ def _every_candidate(where, cands, nxt, trans, batt, grid, work):
     """:func:`transition_values`'s fallback: on the rows at or above ``above`` whose value is +inf (every row if
     ``exhaustive``), the minimum over every candidate of the mode; ``where`` = (column index, mode, first and last
     candidate, above, exhaustive), ``work`` = (the values, the candidates' row buffer, the options' buffers)."""
-    j, col, first, last, above, exhaustive = where
+    j, _, first, last, above, exhaustive = where
     out, row, opt = work
     sn, pos, charge = opt
-    pb, fuel = cands.pb, cands.fuel
+    pb, fuel, vcol = cands.pb, cands.fuel, cands.vcol
     v_next, b_next, vb_next = nxt
     u, r_d, r_c, lo_w, hi_w, hi_start_w = batt.u, batt.r_d, batt.r_c, batt.lo_w, batt.hi_w, batt.hi_start_w
     soc_grid, n_points, axis, dt = grid.grid, grid.n_points, (grid.s0, grid.h), grid.dt_s
     wear = batt.wear
     priced = wear.weight_g_per_pct > 0.0
     at_row = (row[1], row[2], row[3], row[4], row[5], row[6], row[7])
-    bnd = (b_next[col], vb_next[col])
     n_k = last - first + 1
     for s in range(soc_grid.size):
         g = out[s, j]
@@ -206,7 +206,9 @@ def _every_candidate(where, cands, nxt, trans, batt, grid, work):
             for k in range(n_k):
                 if not math.isnan(sn[k]):
                     jj, f = grid_cell(pos[k], n_points)
-                    v = cell_value(v_next[jj, col], v_next[jj + 1, col], f, jj, sn[k], bnd, axis) + fuel[first + k]
+                    vc = vcol[first + k]
+                    v = cell_value(v_next[jj, vc], v_next[jj + 1, vc], f, jj, sn[k], (b_next[vc], vb_next[vc]), axis) \
+                        + fuel[first + k]
                     if priced:
                         v += wear_g(charge[k], dt, wear)
                     g = np_minimum(g, v)

@@ -235,3 +235,41 @@ def _priced(p: Problem, table: SplitTable) -> SplitTable:
     return table
 
 
+def pareto_mask(p_batt_w: np.ndarray, fuel: np.ndarray, feasible: np.ndarray, p_lo_strict_w: np.ndarray,
+                dominators_from_w: float = -np.inf) -> np.ndarray:
+    """(N, M, K) candidates not dominated in (battery power, fuel) within their (interval, mode).
+
+    A candidate is dropped when another of the same (interval, mode) has no
+    more battery power and strictly less fuel, and that other one is
+    admissible wherever the dropped one is: its battery power is at or above
+    ``p_lo_strict_w[i]``, the tightest charging limit over the SoC window
+    (all candidates are under the same discharge limit), and at or above
+    ``dominators_from_w`` (0 where wear is priced: a discharging candidate of
+    less power draws less current from every SoC, so it wears the cells
+    less, if the wear grows with the current; a charging one may wear them
+    more).
+    """
+    pb = np.where(feasible, p_batt_w, _INF)
+    pf = np.where(feasible, fuel, _INF)
+    order = np.lexsort((pf, pb), axis=-1)
+    pb_s = np.take_along_axis(pb, order, axis=2)
+    pf_s = np.take_along_axis(pf, order, axis=2)
+    can_dominate = (pb_s >= np.asarray(p_lo_strict_w).reshape(-1, 1, 1)) & (pb_s >= dominators_from_w)
+    running = np.minimum.accumulate(np.where(can_dominate, pf_s, _INF), axis=2)
+    before = np.concatenate([np.full(running.shape[:2] + (1,), _INF), running[:, :, :-1]], axis=2)
+    # equal battery power: the lexsort puts the cheapest first, the rest are dominated
+    margin = 1e-9 * np.maximum(1.0, np.abs(np.where(np.isfinite(before), before, 0.0)))
+    keep_s = np.isfinite(pb_s) & (~np.isfinite(before) | (pf_s < before - margin))
+    keep = np.zeros_like(keep_s)
+    np.put_along_axis(keep, order, keep_s, axis=2)
+    return keep
+
+
+def table_operating_point(problem: Problem, table: SplitTable, where: np.ndarray):
+    """The evaluator's operating point (:func:`~emsbench.model.powertrain.operating_point`) of the table's
+    candidates ``where`` (an (N, M, K) mask): their indices (interval, mode, candidate) and the point."""
+    from emsbench.model.powertrain import operating_point
+
+    i, m, k = np.nonzero(where)
+    return i, m, k, operating_point(problem, i, m, table.t_ice_nm[i, m, k], table.t_isg_nm[i, m, k],
+                                    table.t_erad_nm[i, m, k])

@@ -238,6 +238,18 @@ def _clip(text: str, width: int) -> str:
     return text if len(text) <= width else text[: width - 1] + "~"
 
 
+def _warm_up_note(tree, optimum: str) -> str:
+    """The table's note on a study with the engine's warm-up: whether its optimum planned with the engine's
+    temperature as a state (``temperature_points`` in its internals) or warm like the others."""
+    for node in tree.subtree:
+        ds = node.ds
+        if node.path.startswith("/internals/") and "temperature_points" in ds and optimum in ds["strategy"].values:
+            points = ds["temperature_points"].sel(strategy=optimum).values
+            if np.any(np.nan_to_num(points) > 0):
+                return f"warm-up: {optimum} keeps the better of its plans with and without the engine's temperature"
+    return "warm-up: all plan warm, the judge charges the cold engine: the gap is to the warm optimum"
+
+
 def summary_table(tree, width: int = 100, max_rows: int = SUMMARY_ROWS) -> str:
     """The results at a glance, for the terminal: one row per cycle, scenario, sweep point and strategy.
 
@@ -288,8 +300,8 @@ def summary_table(tree, width: int = 100, max_rows: int = SUMMARY_ROWS) -> str:
     notes = [f"eq. fuel: SoC-corrected; x ref: equivalent fuel relative to the reference strategy, {ref}"]
     if gap:
         notes.append(f"gap: equivalent fuel above the global optimum's fuel, {ds.attrs.get('optimum_strategy', '')}")
-        if "cold_fuel_g" in ds:  # a scenario's soak: every strategy plans warm, the judge charges the cold engine
-            notes.append("warm-up: all plan warm, the judge charges the cold engine: the gap is to the warm optimum")
+        if "cold_fuel_g" in ds:  # a scenario's soak: the judge charges the cold engine
+            notes.append(_warm_up_note(tree, str(ds.attrs.get("optimum_strategy", ""))))
     if sweeps:
         notes.append("sweep: " + " / ".join(sweeps))
     if len(frame) > max_rows:

@@ -64,7 +64,7 @@ class Engine:
 class EngineThermal:
     """The engine's block and coolant as one lumped heat capacity, and the fuel of a cold engine (``engine.thermal``;
     FASTSim 3.1's ``FuelConverterThermal``, its stopped-vehicle convection at any speed): see
-    :func:`~emsbench.model.rules.lumped_step` and :func:`~emsbench.model.rules.cold_fuel_factor`."""
+    :func:`~emsbench.model.heat_rules.lumped_step` and :func:`~emsbench.model.heat_rules.cold_fuel_factor`."""
 
     heat_capacity_jpk: float
     convection_length_m: float  #: the block's size for its area to ambient, pi L^2 / 4
@@ -84,7 +84,7 @@ class EngineThermal:
         return self.thermostat_opens_c + self.thermostat_span_c
 
     def rule_parameters(self) -> tuple:
-        """The parameter tuple of the warm-up rules (:func:`~emsbench.model.rules.cold_fuel_factor`)."""
+        """The parameter tuple of the warm-up rules (:func:`~emsbench.model.heat_rules.cold_fuel_factor`)."""
         return (float(self.heat_capacity_jpk), float(self.convection_length_m), float(self.htc_wpm2k),
                 float(self.radiator_effectiveness), float(self.heat_share_to_block), float(self.thermostat_opens_c),
                 float(self.thermostat_span_c), float(self.efficiency_offset_c), float(self.efficiency_lag_c),

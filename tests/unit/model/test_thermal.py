@@ -16,7 +16,7 @@ from scipy.integrate import solve_ivp
 
 import emsbench
 from emsbench.model.evaluator import evaluate
-from emsbench.model.rules import cold_fuel_factor, engine_conductance_wpk, lumped_step
+from emsbench.model.heat_rules import cold_fuel_factor, engine_conductance_wpk, lumped_step
 from emsbench.optimal.split import build_split_table
 from emsbench.problem import Scenario
 from emsbench.resolve import make_strategy, resolve_cycle, resolve_vehicle
@@ -229,14 +229,20 @@ def test_bad_emission_data_is_refused_with_file_line_and_key(tmp_path, edit, key
     assert name in msg and key in msg and words in msg and "line" in msg, msg
 
 
-def test_a_cold_studys_table_says_its_optimum_plans_warm(tmp_path):
-    """With a soak the gap column compares with global_dp, which plans warm like the others: the table says so."""
+@pytest.mark.parametrize("points, words", [
+    (0, "the gap is to the warm optimum"),
+    (5, "global_dp keeps the better of its plans with and without the engine's temperature"),
+])
+def test_a_cold_studys_table_says_how_its_optimum_planned(tmp_path, points, words):
+    """With a soak the gap column compares with global_dp: planning warm like the others (temperature_points 0)
+    or with the engine's temperature as a state; the table says which."""
     from emsbench.results.tables import summary_table
 
     study = {"name": "cold", "vehicle": "prius_hev", "cycles": ["nedc"],
-             "strategies": {"ddp_ecms": None, "global_dp": {"options": {"soc_points": 201, "refine": 0}}},
+             "strategies": {"ddp_ecms": None, "global_dp": {"options": {
+                 "soc_points": 201, "refine": 0, "temperature_points": points, "thermal_soc_points": 101}}},
              "scenarios": {"cold": {"soc_initial": 0.6, "soc_final": 0.6, "soak": "cold"}},
              "outputs": {"plots": False, "tables": False, "timeseries": False}}
     tree = emsbench.run_study(study, output=tmp_path / "out", progress=False)
     text = summary_table(tree)
-    assert "gap:" in text and "the gap is to the warm optimum" in text
+    assert "gap:" in text and words in text, text

@@ -1,0 +1,103 @@
+"""The heat rules: the engine's warm-up (``engine.thermal``) and the lumped heat capacity of the engine block and
+the catalyst, each written once, as compiled scalar functions (numba) that the judge's loops
+(:mod:`emsbench.model.thermal`) and ``global_dp``'s temperature state
+(:mod:`emsbench.optimal.global_dp_thermal`) call, as :mod:`emsbench.model.rules` for the battery and the
+drivetrain.
+
+Rules here: :func:`thermostat_open_share` and :func:`engine_conductance_wpk`, the block's loss to ambient;
+:func:`temperature_efficiency` and :func:`cold_fuel_factor`, a cold engine's fuel over its warm map's;
+:func:`engine_heat_w`, the heat of combustion that is not brake work; :func:`lumped_step`, one interval of a
+lumped heat capacity solved exactly; :func:`engine_interval` and :func:`engine_key_off`, one interval of the
+block and a key-off soak.
+"""
+
+from __future__ import annotations
+
+import math
+
+from emsbench.compiled import _jit_inline
+
+
+@_jit_inline
+def thermostat_open_share(temp_c, opens_c, span_c):
+    """How far the thermostat is open (0 to 1) at coolant temperature ``temp_c`` [degC]: closed up to ``opens_c``,
+    fully open from ``opens_c + span_c``, linear between (FASTSim 3.1's ``tstat_interp``)."""
+    x = (temp_c - opens_c) / span_c
+    return 0.0 if x <= 0.0 else (1.0 if x >= 1.0 else x)
+
+
+@_jit_inline
+def temperature_efficiency(temp_c, offset_c, lag_c, minimum):
+    """The engine's efficiency coefficient at block temperature ``temp_c`` [degC]: ``max(minimum, 1 - exp(-(T -
+    offset) / lag))`` (FASTSim 3.1's ``FCTempEffModelExponential``, its temperatures in kelvin: the offset here
+    in degC)."""
+    return max(minimum, 1.0 - math.exp(-(temp_c - offset_c) / lag_c))
+
+
+@_jit_inline
+def cold_fuel_factor(temp_c, thermal):
+    """The fuel of a cold engine over its warm fuel map's at block temperature ``temp_c`` [degC]: the efficiency
+    coefficient when warm (the thermostat fully open) over the coefficient at ``temp_c``, at least 1 (the map is
+    the warm engine's).  ``thermal``: :meth:`EngineThermal.rule_parameters`."""
+    _, _, _, _, _, opens_c, span_c, offset_c, lag_c, minimum = thermal
+    warm = temperature_efficiency(opens_c + span_c, offset_c, lag_c, minimum)
+    return max(1.0, warm / temperature_efficiency(temp_c, offset_c, lag_c, minimum))
+
+
+@_jit_inline
+def engine_heat_w(p_fuel_w, p_brake_w, share):
+    """Heat [W] into the engine's block and coolant: ``share`` of the fuel power that is not brake work (FASTSim
+    3.1's ``max_frac_from_comb``; the rest leaves with the exhaust)."""
+    return share * max(p_fuel_w - p_brake_w, 0.0)
+
+
+@_jit_inline
+def engine_conductance_wpk(temp_c, thermal):
+    """The block's heat conductance to ambient [W/K] at ``temp_c``: ``h (pi L^2 / 4) (1 + f eps)`` with ``f`` the
+    thermostat's opening and ``eps`` the radiator's effectiveness (FASTSim 3.1's stopped-vehicle convection at any
+    speed)."""
+    _, length_m, htc_wpm2k, radiator, _, opens_c, span_c, _, _, _ = thermal
+    area_m2 = math.pi * length_m * length_m / 4.0
+    return htc_wpm2k * area_m2 * (1.0 + thermostat_open_share(temp_c, opens_c, span_c) * radiator)
+
+
+@_jit_inline
+def lumped_step(temp_c, heat_w, ambient_c, conductance_wpk, capacity_jpk, dt_s):
+    """One interval of a lumped heat capacity ``C dT/dt = Q - G (T - T_amb)`` with ``Q`` and ``G`` constant over
+    it, solved exactly: ``(T_end, heat lost [J])``, ``T_end = T_inf + (T - T_inf) exp(-G dt / C)`` with ``T_inf =
+    T_amb + Q / G``, the loss ``G`` times the integral of ``T - T_amb`` (no loss where ``G`` is 0)."""
+    if not conductance_wpk > 0.0:
+        return temp_c + heat_w * dt_s / capacity_jpk, 0.0
+    t_inf = ambient_c + heat_w / conductance_wpk
+    decay = math.exp(-conductance_wpk * dt_s / capacity_jpk)
+    t_end = t_inf + (temp_c - t_inf) * decay
+    lost_j = heat_w * dt_s + (temp_c - t_inf) * (1.0 - decay) * capacity_jpk
+    return t_end, lost_j
+
+
+@_jit_inline
+def engine_interval(temp_c, fuel_warm_gps, p_brake_w, warm_up, thermal):
+    """One interval of the engine's warm-up from block temperature ``temp_c`` [degC]: ``(T_end, fuel factor, heat
+    into the block [W], heat lost [J])``.  The factor (:func:`cold_fuel_factor`) and the conductance are those of
+    the interval's start; the heat is the cold engine's fuel (``fuel_warm_gps`` [g/s] of the warm map times the
+    factor) less the brake power ``p_brake_w`` [W] (:func:`engine_heat_w`), solved by :func:`lumped_step`.
+    ``warm_up`` = (ambient [degC], dt [s], LHV [J/g], heat capacity [J/K]); ``thermal``:
+    :meth:`EngineThermal.rule_parameters`."""
+    ambient_c, dt_s, lhv_jpg, capacity_jpk = warm_up
+    factor = cold_fuel_factor(temp_c, thermal)
+    q_w = engine_heat_w(fuel_warm_gps * factor * lhv_jpg, p_brake_w, thermal[4])
+    t_end, lost_j = lumped_step(temp_c, q_w, ambient_c, engine_conductance_wpk(temp_c, thermal), capacity_jpk, dt_s)
+    return t_end, factor, q_w, lost_j
+
+
+@_jit_inline
+def engine_key_off(temp_c, soak_s, lost_j, warm_up, thermal):
+    """A key-off soak of ``soak_s`` [s] after an interval: the block cools with no heat, a :func:`lumped_step` of
+    ``dt`` per step with the conductance of the step's start; ``(T_end, lost_j + the heat lost [J])``; ``warm_up``
+    as :func:`engine_interval`'s."""
+    ambient_c, dt_s, _, capacity_jpk = warm_up
+    for _ in range(int(round(soak_s / dt_s))):
+        temp_c, cooled = lumped_step(temp_c, 0.0, ambient_c, engine_conductance_wpk(temp_c, thermal), capacity_jpk,
+                                     dt_s)
+        lost_j += cooled
+    return temp_c, lost_j
