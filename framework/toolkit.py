@@ -38,8 +38,8 @@ import numpy as np
 
 from emsbench.errors import InfeasibleError
 from emsbench.model import rule_arrays
-from emsbench.model.powertrain import operating_point, transition_battery
-from emsbench.optimal.split import SplitTable, build_split_table, minimise
+from emsbench.model.powertrain import transition_battery
+from emsbench.optimal.split import SplitTable, build_split_table, minimise, table_operating_point
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions
 from emsbench.vehicle import components as comp
@@ -204,11 +204,10 @@ def _with_exact_powers(problem: Problem, table: SplitTable) -> SplitTable:
     start = 0
     while start < feasible.shape[0]:
         stop = max(start + 1, int(np.searchsorted(counts, counts[start] + _CHUNK_CANDIDATES)))
-        i, m, k = np.nonzero(feasible[start:stop])
-        i += start
+        rows = np.zeros(feasible.shape, dtype=bool)
+        rows[start:stop] = feasible[start:stop]
         start = stop
-        op = operating_point(problem, i, m, table.t_ice_nm[i, m, k], table.t_isg_nm[i, m, k],
-                             table.t_erad_nm[i, m, k])
+        i, m, k, op = table_operating_point(problem, table, rows)
         p_batt[i, m, k] = veh.aux_power_w + op.p_elec_w
         # a study's battery and NOx prices: the candidate's wear and tailpipe NOx in fuel power, as the split table
         # prices them
