@@ -116,6 +116,13 @@ def candidate_columns(nxt, mi, t_next, axis, out):
             v_out[s, c] = _mix(values[j, s, m], values[j + 1, s, m], f)
 
 
+@_jit
+def mix_values(lo, hi, f, out):
+    """:func:`_mix` element by element into ``out``: the cost-to-go between two grid temperatures."""
+    for q in range(lo.size):
+        out[q] = _mix(lo[q], hi[q], f[q])
+
+
 @dataclass
 class ThermalState:
     """The engine's temperature of :func:`solve_thermal`: its grid and the candidates' engine figures."""
@@ -132,6 +139,12 @@ class ThermalState:
     def axis(self) -> tuple[float, float, int]:
         return float(self.grid_c[0]), float(self.grid_c[1] - self.grid_c[0]), int(self.grid_c.size)
 
+    def stage_parts_g(self, dp, i: int, mi, ki) -> tuple[np.ndarray, np.ndarray]:
+        """Interval ``i``'s candidates' warm fuel [g] and the rest of their stage cost [g] (a priced NOx's fuel):
+        :func:`stage_g`'s parts."""
+        warm_g = self.fuel_warm_gps[i, mi, ki] * dp.dt
+        return warm_g, dp.fuel_g_all[i, mi, ki] - warm_g
+
     def next_c(self, i: int, mi, ki, temps_c) -> tuple[np.ndarray, np.ndarray]:
         """The candidates' end temperatures (T, K) and the fuel factors (T,) of interval ``i`` from ``temps_c``."""
         temps = np.ascontiguousarray(temps_c, dtype=float)
@@ -140,6 +153,13 @@ class ThermalState:
                           np.ascontiguousarray(self.p_brake_w[i, mi, ki]), float(self.soak_s[i]), self.warm_up,
                           self.thermal, out)
         return out
+
+
+def stage_g(parts: tuple[np.ndarray, np.ndarray], factor: float) -> np.ndarray:
+    """The candidates' stage cost [g] at a block temperature of fuel factor ``factor``: the warm fuel times the
+    factor plus the rest (:meth:`ThermalState.stage_parts_g`)."""
+    warm_g, rest_g = parts
+    return warm_g * factor + rest_g
 
 
 def thermal_state(problem: Problem, table: SplitTable, feasible: np.ndarray, temp_points: int) -> ThermalState:
@@ -179,17 +199,15 @@ def backward(dp, state: ThermalState, progress: Callable[[int, int], None] | Non
     with ThreadPoolExecutor(max_workers=len(os.sched_getaffinity(0))) as pool:
         for i in range(n - 1, -1, -1):
             mi, ki = dp.candidate_index(i)
-            pb, nox_g = dp.p_batt_all[i, mi, ki], dp.fuel_g_all[i, mi, ki] - state.fuel_warm_gps[i, mi, ki] * dp.dt
-            warm_g = state.fuel_warm_gps[i, mi, ki] * dp.dt
+            pb, parts = dp.p_batt_all[i, mi, ki], state.stage_parts_g(dp, i, mi, ki)
             t_next, factor = state.next_c(i, mi, ki, state.grid_c)
             nxt = (values[i + 1], bnd[i + 1], bnd_v[i + 1])
             cols = np.arange(mi.size)
 
-            def one(j, i=i, mi=mi, pb=pb, warm_g=warm_g, nox_g=nox_g, t_next=t_next, factor=factor, nxt=nxt,
-                    cols=cols):
+            def one(j, i=i, mi=mi, pb=pb, parts=parts, t_next=t_next, factor=factor, nxt=nxt, cols=cols):
                 out = (np.empty((n_s, mi.size)), np.empty(mi.size), np.empty(mi.size))
                 candidate_columns(nxt, mi, t_next[j], axis, out)
-                st = dp.stage(i, kern.Candidates(mi, pb, warm_g * factor[j] + nox_g, cols), kern.NextValue(*out))
+                st = dp.stage(i, kern.Candidates(mi, pb, stage_g(parts, factor[j]), cols), kern.NextValue(*out))
                 kern.combine_modes((st.g_kind, st.kind_b, st.kind_vb), dp.kind, dp.fuel_tr_g[i],
                                    (float(dp.soc_min), dp.EPS), (values[i, j], bnd[i, j], bnd_v[i, j]))
 
@@ -216,15 +234,14 @@ def read_out(dp, state: ThermalState, values, bnd, bnd_v):
             lo[at] = vf(values[i, jj], bnd[i, jj], bnd_v[i, jj], np.broadcast_to(soc, j.shape)[at], mi[at])
             hi[at] = vf(values[i, jj + 1], bnd[i, jj + 1], bnd_v[i, jj + 1], np.broadcast_to(soc, j.shape)[at],
                         mi[at])
-        both = np.isfinite(lo) & np.isfinite(hi)
-        with np.errstate(invalid="ignore"):  # _mix's rule: +inf where either is, exactly lo at f = 0
-            return np.where(f > 0.0, np.where(both, lo + f * (hi - lo), _INF), lo)
+        out = np.empty(j.size)
+        mix_values(lo, hi, f, out)
+        return out
 
     def step(i, opt):
         mi, ki, s_next, charge = opt
         t_next, factor = state.next_c(i, mi, ki, temp[-1:])
-        stage = (state.fuel_warm_gps[i, mi, ki] * factor[0] * dp.dt
-                 + dp.fuel_g_all[i, mi, ki] - state.fuel_warm_gps[i, mi, ki] * dp.dt)
+        stage = stage_g(state.stage_parts_g(dp, i, mi, ki), float(factor[0]))
         if dp.wear.weight_g_per_pct > 0.0:
             stage = stage + kern.wear_fuel_g(dp.wear, charge, dp.dt)
         return stage, value(i + 1, s_next, mi, t_next[0]), lambda c: temp.append(float(t_next[0, c]))
