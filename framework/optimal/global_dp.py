@@ -434,15 +434,23 @@ class _GlobalDP:
                 stage = stage + wear_fuel_g(self.wear, charge, self.dt)
             return stage, vf(values[i + 1], bnd[i + 1], bnd_v[i + 1], s_next, mi), None
 
-        return (v0, *self.forward(v0, step))
+        return (v0, *self.forward((v0, float(bnd[0][self.p.initial_mode])), step))
 
-    def forward(self, v0: float, step) -> tuple[Decisions, int, float]:
+    def forward(self, start: tuple[float, float], step) -> tuple[Decisions, int, float]:
         """The read-out's loop (:meth:`read_out`): in every interval the option of least stage cost plus cost-to-go
         from ``step(i, (mi, ki, next SoC clipped to the window, charge [A s]))`` = (stage [g], cost-to-go [g],
-        ``on_choice``: None or a callable of the chosen option's index); (decisions, recoveries, fuel [g])."""
+        ``on_choice``: None or a callable of the chosen option's index); (decisions, recoveries, fuel [g]).
+        ``start`` = (the cost-to-go at the initial state, the boundary SoC there)."""
         p, bat, dt, q_as = self.p, self.bat, self.dt, self.q_as
         n, e_ice_j, soc_min, soc_max = self.n, self.e_ice_j, self.soc_min, self.soc_max
         soc, prev = p.scenario.soc_initial, p.initial_mode
+        v0, boundary = start
+        if not np.isfinite(v0) and soc >= boundary:  # the target is reachable: the grid's top has eroded
+            raise InfeasibleError(
+                f"global_dp: no state of the {self.soc_points}-point SoC grid at the initial SoC {soc:g} keeps a "
+                f"finite cost, though the final SoC {self.target:g} can be reached from it (from {boundary:.4g} up): "
+                "on a coarse grid the window's top, where every option charges, erodes by a grid cell per charging "
+                "interval; more soc_points fit")
         if not np.isfinite(v0):
             raise InfeasibleError(f"global_dp: the final SoC {self.target:g} cannot be reached from the initial "
                                   f"SoC {soc:g} within the window [{soc_min:g}, {soc_max:g}]")

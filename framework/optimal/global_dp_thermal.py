@@ -247,6 +247,6 @@ def read_out(dp, state: ThermalState, values, bnd, bnd_v):
         return stage, value(i + 1, s_next, mi, t_next[0]), lambda c: temp.append(float(t_next[0, c]))
 
     v0 = float(value(0, np.array([dp.p.scenario.soc_initial]), np.array([dp.p.initial_mode]), state.start_c)[0])
-    dec, recoveries, fuel_g = dp.forward(v0, step)
+    dec, recoveries, fuel_g = dp.forward((v0, float(bnd[0, 0, dp.p.initial_mode])), step)
     dec.info["planned_engine_temp_c"] = np.array(temp)
     return v0, dec, recoveries, fuel_g

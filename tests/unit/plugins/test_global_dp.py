@@ -70,6 +70,19 @@ def test_unreachable_target_fails_with_a_message(spa_t8):
     assert res.status == "failed" and "0.6" in res.message
 
 
+def test_a_grid_too_coarse_for_the_route_says_so_not_that_the_target_is_unreachable():
+    """The series car on UDDS, charge sustaining: at 201 SoC points the window's top erodes (regenerative
+    braking charges in every option) down past the initial SoC, though the target is reachable from it; the
+    error names the grid, and 501 points solve it."""
+    from emsbench.resolve import resolve_vehicle
+
+    p = make_problem(resolve_vehicle("shev_rex"), "udds", 0.5)
+    with pytest.raises(InfeasibleError, match="more soc_points fit") as exc:
+        make_strategy("global_dp", {"soc_points": 201, "refine": 0}).solve(p)
+    assert "can be reached" in str(exc.value) and "201-point" in str(exc.value)
+    assert make_strategy("global_dp", {"soc_points": 501, "refine": 0}).solve(p).mode.size == p.n_intervals
+
+
 def test_studies_get_the_gap_to_the_optimum(tmp_path):
     study_file = tmp_path / "gap.yaml"
     study_file.write_text(textwrap.dedent("""\
