@@ -124,6 +124,7 @@ class GlobalDp(Strategy):
         soc_points, temp_points = o.grid_points(p)
         sol, passes, backward = self._refined(p, table, (soc_points, temp_points), progress)
         info: dict = {}
+        message = ""
         if temp_points:  # with the engine's temperature: the better, judged cold, of that plan and the warm one's
             warm, warm_passes, warm_backward = self._refined(p, table, (o.soc_points, 0), progress)
             backward += warm_backward
@@ -133,7 +134,12 @@ class GlobalDp(Strategy):
                     "warm_plan_cost": costs[1], "plans_with_temperature": int(costs[0] <= costs[1])}
             if costs[1] < costs[0]:
                 sol, passes, soc_points = warm, warm_passes, o.soc_points
+            unit = "" if p.scenario.objective is not None else " g"
+            plans = ["the plan with the engine's temperature", "the warm plan"]
+            a, b = (0, 1) if costs[0] <= costs[1] else (1, 0)
+            message = f"kept {plans[a]}: {costs[a]:.3f}{unit} judged cold, {plans[b]} {costs[b]:.3f}{unit}"
         dec = sol.decisions
+        dec.message = message or dec.message
         dec.info.update(info)
         dec.info.update({
             "soc_points": soc_points,

@@ -185,3 +185,4 @@ def test_the_strategy_keeps_the_better_plan_judged_cold(cold_udds):
         assert evaluate(problem, dec).metrics["fuel_g"] == min(costs)
         assert dec.info["plans_with_temperature"] == int(costs[0] <= costs[1])
         assert dec.info["soc_points"] == (101 if costs[0] <= costs[1] else soc_points)
+        assert dec.message.startswith("kept the ") and f"{min(costs):.3f} g judged cold" in dec.message
