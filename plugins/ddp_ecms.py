@@ -13,9 +13,10 @@ matching of the planned xi_0.
 
 from __future__ import annotations
 
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from emsbench import hookimpl
+from emsbench.errors import InputError
 # the optimisers are imported in solve, so that loading the plugin (emsbench list) does not import them
 from emsbench.optimal.options import CostateSearchOptions, build_table, record_search, search_settings
 from emsbench.problem import Problem
@@ -29,6 +30,16 @@ class DdpEcmsOptions(CostateSearchOptions):
                                 "enforced exactly by a dwell counter in the DP state (0 = off, as in the thesis)")
     min_gear_dwell_s: float = Field(0.0, ge=0, le=600, description="driveability: shortest time an engaged gear "
                                     "is held [s], enforced exactly (0 = off, as in the thesis)")
+    temperature_points: int = Field(0, ge=0, le=401, description="with a scenario's soak: the engine block's "
+                                    "temperature as a state of the mode DP on this many grid points, the split "
+                                    "warm (0: plan warm, as in the thesis; else at least 3; not with dwell times)")
+
+    @field_validator("temperature_points")
+    @classmethod
+    def _some_points(cls, v: int) -> int:
+        if v in (1, 2):
+            raise ValueError("temperature_points must be 0 (plan warm) or at least 3")
+        return v
 
 
 class DdpEcms(Strategy):
@@ -46,8 +57,17 @@ class DdpEcms(Strategy):
         o = self.options
         table, build = build_table(problem, o)
 
+        warm_up = o.temperature_points and problem.scenario.engine_start_c(problem.vehicle) is not None
+        if warm_up and (o.min_ice_on_s or o.min_gear_dwell_s):
+            raise InputError("ddp_ecms: temperature_points and the dwell times (min_ice_on_s, min_gear_dwell_s) "
+                             "cannot be combined; set one of them to 0", field="temperature_points")
+
         def make_planner(sub: Problem, start: int, stop: int) -> DdpPlanner:
             soc_ref = 0.5 * (sub.scenario.soc_initial + sub.scenario.soc_final)
+            if warm_up and start == 0 and stop == problem.n_intervals:  # the whole route: its start temperature
+                from emsbench.optimal.planner_thermal import TemperatureDdpPlanner
+
+                return TemperatureDdpPlanner(sub, table.segment(start, stop), soc_ref, o.temperature_points)
             return DdpPlanner(sub, table.segment(start, stop), soc_ref, min_ice_on_s=o.min_ice_on_s,
                               min_gear_dwell_s=o.min_gear_dwell_s)
 

@@ -91,7 +91,7 @@ def temperature_cells(temps_c, axis, out):
 
 
 @_jit_inline
-def _mix(lo, hi, f):
+def mix(lo, hi, f):
     """Linear interpolation of two values, +inf where either is (exactly ``lo`` at ``f = 0``)."""
     if not f > 0.0:
         return lo
@@ -111,16 +111,16 @@ def candidate_columns(nxt, mi, t_next, axis, out):
         j, f = temperature_cell(t_next[c], axis)
         m = mi[c]
         b_out[c] = bnd[j, m]  # the same at every temperature
-        vb_out[c] = _mix(bnd_v[j, m], bnd_v[j + 1, m], f)
+        vb_out[c] = mix(bnd_v[j, m], bnd_v[j + 1, m], f)
         for s in range(values.shape[1]):
-            v_out[s, c] = _mix(values[j, s, m], values[j + 1, s, m], f)
+            v_out[s, c] = mix(values[j, s, m], values[j + 1, s, m], f)
 
 
 @_jit
 def mix_values(lo, hi, f, out):
-    """:func:`_mix` element by element into ``out``: the cost-to-go between two grid temperatures."""
+    """:func:`mix` element by element into ``out``: the cost-to-go between two grid temperatures."""
     for q in range(lo.size):
-        out[q] = _mix(lo[q], hi[q], f[q])
+        out[q] = mix(lo[q], hi[q], f[q])
 
 
 @dataclass

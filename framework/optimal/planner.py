@@ -132,7 +132,6 @@ class DdpPlanner:
 
     def __call__(self, lam: float) -> Plan:
         p = self.problem
-        veh = p.vehicle
         n, dt = p.n_intervals, p.dt_s
         ham = self._candidates.minimise(lam)
         if self.min_ice_on or self.min_gear:
@@ -146,8 +145,14 @@ class DdpPlanner:
                      f"(t = {p.grid.time_s[int(bad[0])]:g} s)") if bad.size else ""
             raise InfeasibleError(f"no feasible mode sequence at costate {lam:g}{where}")
         idx = np.arange(n)
-        modes = path.modes
-        k = ham.best[idx, modes]
+        return self.plan(lam, path.modes, ham.best[idx, path.modes], path.cost_j)
+
+    def plan(self, lam: float, modes: np.ndarray, k: np.ndarray, cost_j: float) -> Plan:
+        """The :class:`Plan` of a mode sequence and its candidates ``k`` at costate ``lam`` (DP cost ``cost_j``)."""
+        p = self.problem
+        veh = p.vehicle
+        n, dt = p.n_intervals, p.dt_s
+        idx = np.arange(n)
         t = self.table
         dec = Decisions(modes, t.t_ice_nm[idx, modes, k], t.t_isg_nm[idx, modes, k],
                         t.t_erad_nm[idx, modes, k], costate=float(lam))
@@ -166,7 +171,7 @@ class DdpPlanner:
         planned[:-1] = p.scenario.soc_final - np.cumsum(dsoc[::-1])[::-1]
         dec.planned_soc = planned
         fuel_map = op.fuel_rate_gps
-        return Plan(float(lam), dec, p_elec, planned, planned_fuel_g(p, modes, fuel_map), path.cost_j, fuel_map)
+        return Plan(float(lam), dec, p_elec, planned, planned_fuel_g(p, modes, fuel_map), cost_j, fuel_map)
 
 
 def planned_fuel_g(problem: Problem, modes: np.ndarray, fuel_map_gps: np.ndarray) -> float:
