@@ -20,7 +20,7 @@ The engine's warm-up (a scenario's ``soak``): the block's temperature is a
 second state on ``temperature_points`` grid points, the SoC grid
 ``thermal_soc_points`` (:mod:`emsbench.optimal.global_dp_thermal`).  The warm
 plan on ``soc_points`` is solved too, and of the two plans the one the judge
-charges less (fuel, or the objective's total cost) is returned: the finer SoC
+charges less (its fuel, with a study's prices plus its wear and NOx in fuel) is returned: the finer SoC
 grid of the warm plan can be worth more than the temperature on a car whose
 warm-up planning saves little.  Both costs are in the run's internals
 (``temperature_plan_cost``, ``warm_plan_cost``, ``plans_with_temperature``).
@@ -134,10 +134,9 @@ class GlobalDp(Strategy):
                     "warm_plan_cost": costs[1], "plans_with_temperature": int(costs[0] <= costs[1])}
             if costs[1] < costs[0]:
                 sol, passes, soc_points = warm, warm_passes, o.soc_points
-            unit = "" if p.scenario.objective is not None else " g"
             plans = ["the plan with the engine's temperature", "the warm plan"]
             a, b = (0, 1) if costs[0] <= costs[1] else (1, 0)
-            message = f"kept {plans[a]}: {costs[a]:.3f}{unit} judged cold, {plans[b]} {costs[b]:.3f}{unit}"
+            message = f"kept {plans[a]}: {costs[a]:.3f} g judged cold, {plans[b]} {costs[b]:.3f} g"
         dec = sol.decisions
         dec.message = message or dec.message
         dec.info.update(info)
@@ -196,12 +195,20 @@ class GlobalDp(Strategy):
 
 
 def _judged_cost(problem: Problem, decisions: Decisions) -> float:
-    """A plan's cost as the judge charges it: its fuel [g] (the cold engine's), or with the scenario's objective
-    its total cost."""
+    """A plan's cost as the judge charges it, in the DP's terms [g]: its fuel (the cold engine's) plus, where a
+    study prices them, its capacity loss and its tailpipe NOx at the scenario's fuel per percent and per gram (at
+    prices of 0, its fuel alone, as without an objective)."""
     from emsbench.model.evaluator import evaluate
 
     metrics = evaluate(problem, decisions).metrics
-    return float(metrics["total_cost"] if problem.scenario.objective is not None else metrics["fuel_g"])
+    scen, veh = problem.scenario, problem.vehicle
+    cost = metrics["fuel_g"]
+    wear_g, nox_g = scen.wear_weight_g_per_pct(veh), scen.nox_weight_g_per_g(veh)
+    if wear_g != 0.0:
+        cost += wear_g * metrics["capacity_loss_pct"]
+    if nox_g != 0.0:
+        cost += nox_g * metrics["nox_tailpipe_g"]
+    return float(cost)
 
 
 @hookimpl

@@ -7,6 +7,9 @@ the boundary SoC does not depend on the temperature; without a soak nothing chan
 
 from __future__ import annotations
 
+import copy
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -186,3 +189,26 @@ def test_the_strategy_keeps_the_better_plan_judged_cold(cold_udds):
         assert dec.info["plans_with_temperature"] == int(costs[0] <= costs[1])
         assert dec.info["soc_points"] == (101 if costs[0] <= costs[1] else soc_points)
         assert dec.message.startswith("kept the ") and f"{min(costs):.3f} g judged cold" in dec.message
+
+
+def test_at_prices_of_zero_the_plan_with_the_temperature_is_the_unpriced_one(cold_udds):
+    """A study's objective with a NOx and a battery price of 0: global_dp's choice between its two plans is by
+    fuel alone, so its decisions are those without an objective, bit for bit; a NOx price is charged in its
+    choice (the message's costs are fuel plus the tailpipe NOx in fuel)."""
+    from emsbench.problem import Objective
+
+    problem, _, _, _ = cold_udds
+    options = {"soc_points": 101, "thermal_soc_points": 101, "refine": 0, "temperature_points": 7}
+    plain = make_strategy("global_dp", options).solve(problem)
+    priced = copy.copy(problem)
+    priced.scenario = dataclasses.replace(problem.scenario, objective=Objective(1.8, 0.3, 0.0, "EUR", 0.0))
+    zero = make_strategy("global_dp", options).solve(priced)
+    for key in ("mode", "t_ice_nm", "t_isg_nm", "t_erad_nm"):
+        assert np.array_equal(getattr(zero, key), getattr(plain, key))
+    assert zero.info["temperature_plan_cost"] == plain.info["temperature_plan_cost"]
+    priced.scenario = dataclasses.replace(problem.scenario, objective=Objective(1.8, 0.3, 0.0, "EUR", 1.0))
+    dear = make_strategy("global_dp", options).solve(priced)
+    ev = evaluate(priced, dear)
+    weight = priced.scenario.nox_weight_g_per_g(priced.vehicle)
+    assert min(dear.info["temperature_plan_cost"], dear.info["warm_plan_cost"]) == pytest.approx(
+        ev.metrics["fuel_g"] + weight * ev.metrics["nox_tailpipe_g"], rel=1e-12)

@@ -172,8 +172,9 @@ def _solve_nox_priced(price: float, strategy: str):
     return dec, evaluate(problem, dec)
 
 
-#: a coarse optimum: the test compares the optimum with itself at other prices
-_QUICK = {"global_dp": {"soc_points": 501, "refine": 0}}
+#: a coarse optimum: the test compares the optimum with itself at other prices (planning warm: the engine's
+#: temperature as a state is tested in tests/unit/optimal/test_global_dp_thermal.py, with a NOx price there too)
+_QUICK = {"global_dp": {"soc_points": 501, "refine": 0, "temperature_points": 0}}
 
 
 @pytest.mark.parametrize("strategy", ["ddp_ecms", "global_dp"])
