@@ -13,12 +13,18 @@ matching of the planned xi_0.
 
 from __future__ import annotations
 
-from pydantic import Field, field_validator
+from pydantic import Field
 
 from emsbench import hookimpl
 from emsbench.errors import InputError
 # the optimisers are imported in solve, so that loading the plugin (emsbench list) does not import them
-from emsbench.optimal.options import CostateSearchOptions, build_table, record_search, search_settings
+from emsbench.optimal.options import (
+    CostateSearchOptions,
+    TemperaturePoints,
+    build_table,
+    record_search,
+    search_settings,
+)
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions, Strategy
 
@@ -30,16 +36,10 @@ class DdpEcmsOptions(CostateSearchOptions):
                                 "enforced exactly by a dwell counter in the DP state (0 = off, as in the thesis)")
     min_gear_dwell_s: float = Field(0.0, ge=0, le=600, description="driveability: shortest time an engaged gear "
                                     "is held [s], enforced exactly (0 = off, as in the thesis)")
-    temperature_points: int = Field(0, ge=0, le=401, description="with a scenario's soak: the engine block's "
-                                    "temperature as a state of the mode DP on this many grid points, the split "
-                                    "warm (0: plan warm, as in the thesis; else at least 3; not with dwell times)")
-
-    @field_validator("temperature_points")
-    @classmethod
-    def _some_points(cls, v: int) -> int:
-        if v in (1, 2):
-            raise ValueError("temperature_points must be 0 (plan warm) or at least 3")
-        return v
+    temperature_points: TemperaturePoints = Field(
+        0, ge=0, le=401, description="with a scenario's soak: the engine block's temperature as a state of the mode "
+        "DP on this many grid points, the split warm (0: plan warm, as in the thesis; else at least 3; not with dwell "
+        "times)")
 
 
 class DdpEcms(Strategy):

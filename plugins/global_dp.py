@@ -34,11 +34,11 @@ import sys
 from contextlib import contextmanager
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field
 
 from emsbench import hookimpl
 # the optimisers are imported where used, so that loading the plugin (emsbench list) does not import them
-from emsbench.optimal.options import SplitGridOptions, build_table
+from emsbench.optimal.options import SplitGridOptions, TemperaturePoints, build_table
 from emsbench.problem import Problem
 from emsbench.strategy import Decisions, Strategy
 
@@ -52,18 +52,12 @@ class GlobalDpOptions(SplitGridOptions):
                         "the SoC band the solution used (0 = the window's grid only)")
     band_margin: float = Field(0.02, gt=0, le=0.5, description="SoC added below and above the used band in a "
                                "refinement pass (doubled when the solution touches the band's edge)")
-    temperature_points: int = Field(31, ge=0, le=401, description="engine temperature grid points where the "
-                                    "scenario has a soak: the engine's warm-up as a second state (0: plan with the "
-                                    "warm engine, the judge charging the cold engine's fuel; else at least 3)")
+    temperature_points: TemperaturePoints = Field(
+        31, ge=0, le=401, description="engine temperature grid points where the scenario has a soak: the engine's "
+        "warm-up as a second state (0: plan with the warm engine, the judge charging the cold engine's fuel; else at "
+        "least 3)")
     thermal_soc_points: int = Field(201, ge=11, le=20001, description="SoC grid points with the engine's "
                                     "temperature as a state (in place of soc_points)")
-
-    @field_validator("temperature_points")
-    @classmethod
-    def _some_points(cls, v: int) -> int:
-        if v in (1, 2):
-            raise ValueError("temperature_points must be 0 (the warm engine) or at least 3")
-        return v
 
     def grid_points(self, problem: Problem) -> tuple[int, int]:
         """The SoC and temperature grid points of a problem: (``thermal_soc_points``, ``temperature_points``) with a

@@ -13,16 +13,27 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Annotated, Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import AfterValidator, Field
 
 from emsbench.strategy import Decisions, StrategyOptions
 
 if TYPE_CHECKING:  # pragma: no cover
     from emsbench.optimal.search import SearchSettings
     from emsbench.optimal.split import SplitTable
+
+
+def _temperature_points(v: int) -> int:
+    """A temperature grid's points: 0 (plan warm) or at least 3."""
+    if v in (1, 2):
+        raise ValueError("temperature_points must be 0 (plan warm) or at least 3")
+    return v
+
+
+#: the points of an optimiser's engine-temperature grid (a scenario's soak): 0 plans warm, else at least 3
+TemperaturePoints = Annotated[int, AfterValidator(_temperature_points)]
 
 
 class SplitGridOptions(StrategyOptions):

@@ -27,7 +27,6 @@ from emsbench.errors import InfeasibleError
 from emsbench.model.heat_rules import cold_fuel_factor, engine_interval, engine_key_off
 from emsbench.optimal.global_dp_thermal import mix, temperature_cell, thermal_state
 from emsbench.optimal.planner import DdpPlanner, Plan
-from emsbench.optimal.split import table_operating_point
 
 
 @_jit
@@ -80,11 +79,8 @@ class TemperatureDdpPlanner(DdpPlanner):
 
     def __init__(self, problem, table, soc_ref: float, temp_points: int, **kwargs) -> None:
         super().__init__(problem, table, soc_ref, **kwargs)
-        i, m, k, op = table_operating_point(problem, table, table.feasible)
-        self.engine = (np.zeros(table.shape), np.zeros(table.shape))
-        self.engine[0][i, m, k] = op.fuel_rate_gps
-        self.engine[1][i, m, k] = np.where(op.ice_on, op.p_ice_w, 0.0)  # the judge's brake power
         self.state = thermal_state(problem, table, table.feasible, temp_points)
+        self.engine = (self.state.fuel_warm_gps, self.state.p_brake_w)  # the candidates' warm fuel, brake power
         self.lhv_jpg = problem.vehicle.engine.fuel_lhv_jpkg / 1000.0
         self.factors = np.array([cold_fuel_factor(float(t), self.state.thermal) for t in self.state.grid_c])
 
