@@ -67,6 +67,13 @@ class Scenario:
         """The catalyst's temperature at the start [degC]: as the block's, warm at ``catalyst.warm_c``."""
         return self._start_c(lambda: vehicle.engine.emissions.catalyst_warm_c)
 
+    def battery_start_c(self, vehicle: Vehicle) -> float | None:
+        """The cells' temperature at the start [degC] (None without ``battery.thermal`` or a soak): as the
+        block's, at the fan's temperature ``fan_on_c`` when ``hot``."""
+        if vehicle.battery.thermal is None:
+            return None
+        return self._start_c(lambda: vehicle.battery.thermal.warm_c)
+
     def _start_c(self, warm_c) -> float | None:
         """A soaked part's start temperature: ambient when ``cold``, ``warm_c()`` when ``hot``, else the soak's."""
         if self.soak is None:
@@ -138,6 +145,13 @@ class Scenario:
         if not (np.isfinite(start_c) and -273.15 < start_c <= thermal.max_temperature_c):
             raise InputError(f"the engine's start temperature {start_c:g} degC is outside the model's range "
                              f"(-273.15, {thermal.max_temperature_c:g}] degC", field="soak")
+        cells = vehicle.battery.thermal
+        start_c = self.battery_start_c(vehicle)
+        if cells is not None and not (np.isfinite(start_c)
+                                      and cells.min_temperature_c <= start_c <= cells.max_temperature_c):
+            raise InputError(f"the battery's start temperature {start_c:g} degC is outside its model's range "
+                             f"[{cells.min_temperature_c:g}, {cells.max_temperature_c:g}] degC (battery.thermal in "
+                             f"vehicle '{vehicle.name}')", field="soak")
         if self.ambient_c > thermal.max_temperature_c:
             raise InputError(f"ambient_c = {self.ambient_c:g} degC is above the engine model's range "
                              f"({thermal.max_temperature_c:g} degC)", field="ambient_c")
@@ -230,6 +244,9 @@ class Problem:
     def __init__(self, grid: QuasiStaticGrid, vehicle: Vehicle, scenario: Scenario) -> None:
         scenario.validate(vehicle)
         self.grid = grid
+        start_c = scenario.battery_start_c(vehicle)
+        if start_c is not None:  # the cells' resistance at their start temperature (battery.thermal, a soak)
+            vehicle = dataclasses.replace(vehicle, battery=vehicle.battery.at_temperature(start_c))
         self.vehicle = vehicle
         self.scenario = scenario
         self.soc_min, self.soc_max = scenario.window(vehicle)
@@ -281,7 +298,7 @@ class Problem:
 
     # ------------------------------------------------------------ helpers
     def segment(self, start: int, stop: int, soc_initial: float, soc_final: float,
-                initial_mode: int | None = None) -> "Problem":
+                initial_mode: int | None = None) -> Problem:
         """The sub-problem of intervals ``start:stop`` with its own SoC boundary values.
 
         Used by the solution split (thesis 5.7).  ``initial_mode`` is the mode

@@ -150,3 +150,17 @@ def vehicle_with_wear(name: str, cells_in_parallel: int, temperature_c: float = 
     tree["battery"]["wear"] = {"model": "wang2011", "cells_in_parallel": cells_in_parallel,
                                "temperature_c": temperature_c}
     return vehicle_from_tree(tree, path.parent, source=f"{name} with wear")
+
+
+def without_cell_temperature(name: str = "prius_hev"):
+    """A shipped vehicle without its ``battery.thermal`` section: the engine's warm-up alone, for the tests of the
+    optimisers' engine temperature (the cells' model holds -10 to 50 degC, which drawn soaks leave, and from
+    -7 degC its cold pack cannot carry FTP-75's hardest accelerations)."""
+    import yaml
+
+    from emsbench.vehicle.loader import builtin_vehicle_path, vehicle_from_tree
+
+    path = Path(builtin_vehicle_path(name))
+    tree = yaml.safe_load(path.read_text())
+    tree["battery"].pop("thermal")
+    return vehicle_from_tree(tree, path.parent, source=f"{name} without battery.thermal")

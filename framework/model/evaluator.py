@@ -63,6 +63,8 @@ WARM_UP_TIMESERIES_VARIABLES = {
     "engine_temp_c": ("degC", "the engine block's temperature at the interval's start (engine.thermal)"),
     "cold_fuel_factor": ("1", "the engine's fuel over its warm fuel map's (engine.thermal)"),
     "catalyst_temp_c": ("degC", "the catalyst's temperature at the interval's start (engine.emissions)"),
+    "battery_temp_c": ("degC", "the cells' temperature at the interval's start (battery.thermal)"),
+    "resistance_factor": ("1", "the cells' resistance over the table's at their temperature (battery.thermal)"),
 }
 
 #: Time series of a vehicle whose battery models its wear (``battery.wear``).
@@ -166,6 +168,9 @@ def evaluate(problem: Problem, decisions: Decisions, *, equivalence_factor: floa
     violations = check_limits(p, op, bt, soc_tolerance)
     if warm is not None:
         violations += warm_up_violations(p, warm)
+    if bt.cells is not None:
+        violations += cell_temperature_violations(p, bt)
+        violations.sort(key=lambda v: v.interval)
     fuel_g = float(np.sum(op.fuel_rate_gps + bt.transition_fuel_g / p.dt_s) * p.dt_s)
     ledger = energy_ledger(p, op, bt, fuel_g)
     metrics = run_metrics(p, bt, ledger, fuel_g, decisions.costate, equivalence_factor)
@@ -185,6 +190,8 @@ def evaluate(problem: Problem, decisions: Decisions, *, equivalence_factor: floa
         ledger["wear_capacity_loss_pct"] = metrics_wear["capacity_loss_pct"]
         units, long_name = WEAR_TIMESERIES_VARIABLES["capacity_loss_pct"]
         ds["capacity_loss_pct"] = ("time", loss, {"units": units, "long_name": long_name})
+    if bt.cells is not None:
+        _book_cells(p, bt, (metrics, ledger, ds))
     if warm is not None:
         emissions = tailpipe_emissions(p, op, op.fuel_rate_gps)
         _book_warm_up(p, (warm, emissions), fuel_warm_gps, op.fuel_rate_gps + bt.transition_fuel_g / p.dt_s,
@@ -203,6 +210,33 @@ def warm_up_violations(problem: Problem, warm: WarmUp) -> list[Violation]:
     t_max = problem.vehicle.engine.thermal.max_temperature_c
     return [Violation(int(i), "engine temperature above the model's range", float(warm.temp_c[i + 1]), t_max)
             for i in np.flatnonzero(warm.temp_c[1:] > t_max)]
+
+
+def cell_temperature_violations(problem: Problem, bt: BatteryTrajectory) -> list[Violation]:
+    """The intervals whose cells end outside their model's range (``battery.thermal``'s min and max)."""
+    cells = problem.vehicle.battery.thermal
+    t_end = bt.cells.temp_c[1:]
+    out = [Violation(int(i), "battery temperature above its model's range", float(t_end[i]), cells.max_temperature_c)
+           for i in np.flatnonzero(t_end > cells.max_temperature_c)]
+    return out + [Violation(int(i), "battery temperature below its model's range", float(t_end[i]),
+                            cells.min_temperature_c) for i in np.flatnonzero(t_end < cells.min_temperature_c)]
+
+
+def _book_cells(problem: Problem, bt: BatteryTrajectory, books) -> None:
+    """The cells' temperature in the run's metrics (start, end, range), its heat ledger (the battery's loss in,
+    stored, to ambient and the residual) and its time series (the temperature and the resistance factor)."""
+    metrics, ledger, ds = books
+    cells, capacity = bt.cells, problem.vehicle.battery.thermal.heat_capacity_jpk
+    metrics.update({"battery_temp_initial_c": float(cells.temp_c[0]), "battery_temp_final_c": float(cells.temp_c[-1]),
+                    "battery_temp_min_c": float(np.min(cells.temp_c)),
+                    "battery_temp_max_c": float(np.max(cells.temp_c))})
+    heat_in, lost = float(np.sum(cells.heat_j)), float(np.sum(cells.lost_j))
+    stored = float(capacity * (cells.temp_c[-1] - cells.temp_c[0]))
+    ledger.update({"heat_battery_j": heat_in, "heat_battery_stored_j": stored, "heat_battery_to_ambient_j": lost,
+                   "heat_battery_residual_j": heat_in - stored - lost})
+    for name, values in (("battery_temp_c", cells.temp_c[:-1]), ("resistance_factor", cells.factor)):
+        units, long_name = WARM_UP_TIMESERIES_VARIABLES[name]
+        ds[name] = ("time", np.asarray(values, dtype=float), {"units": units, "long_name": long_name})
 
 
 def _book_warm_up(problem: Problem, states: tuple[WarmUp, Emissions | None], fuel_warm_gps, fuel_total_gps,
@@ -240,16 +274,21 @@ def _book_warm_up(problem: Problem, states: tuple[WarmUp, Emissions | None], fue
 
 def battery_wear(problem: Problem, bt: BatteryTrajectory) -> tuple[np.ndarray, dict[str, float]] | None:
     """The cells' wear of a run (None without ``battery.wear``): the capacity loss [%] per interval
-    (:func:`emsbench.model.rules.interval_wear_of_charge_pct` at the interval's mean current) and the metrics: its
+    (:func:`emsbench.model.rules.interval_wear_of_charge_pct` at the interval's mean current, with
+    ``battery.thermal`` at the cells' temperature) and the metrics: its
     sum ``capacity_loss_pct``, the pack's Ah throughput and its equivalent full cycles (throughput over twice
     the capacity: a charge and a discharge)."""
     bat = problem.vehicle.battery
     if bat.wear is None:
         return None
     i_eff = np.asarray(bt.i_eff_mean_a, dtype=float)
-    loss = rule_arrays.interval_wear_of_charge_array(i_eff, problem.dt_s, bat.coulombic_efficiency,
-                                                     bat.wear.cells_in_parallel,
-                                                     bat.wear.rule_parameters(bat.capacity_ah))
+    wear = bat.wear.rule_parameters(bat.capacity_ah)
+    if bt.cells is None:
+        loss = rule_arrays.interval_wear_of_charge_array(i_eff, problem.dt_s, bat.coulombic_efficiency,
+                                                         bat.wear.cells_in_parallel, wear)
+    else:  # at the cells' temperature of each interval's start (battery.thermal)
+        loss = rule_arrays.interval_wear_at_array(i_eff, bt.cells.temp_c[:-1] + 273.15, problem.dt_s,
+                                                  bat.coulombic_efficiency, bat.wear.cells_in_parallel, wear)
     i_pack = np.asarray(rule_arrays.terminal_current_array(i_eff, bat.coulombic_efficiency), dtype=float)
     ah = float(np.sum(np.abs(i_pack)) * problem.dt_s / 3600.0)
     return np.asarray(loss, dtype=float), {"capacity_loss_pct": float(np.sum(loss)), "ah_throughput_ah": ah,
@@ -320,7 +359,7 @@ def energy_ledger(problem: Problem, op: OperatingPoint, bt: BatteryTrajectory, f
         "loss_slip_j": float(np.sum(op.p_slip_w) * dt),
         "loss_gearbox_j": float(np.sum(op.p_gbin_w - op.p_front_w) * dt),
         "loss_egb_j": float(np.sum(op.p_egb_in_w - op.p_rear_w) * dt),
-        "loss_battery_j": float(np.sum(bt.chem_j - bt.p_batt_mean_w * dt)),
+        "loss_battery_j": float(np.sum(rule_arrays.battery_loss_array(bt.chem_j, bt.p_batt_mean_w * dt))),
         "aux_j": float(veh.aux_power_w * n * dt),
         "transition_j": float(np.sum(bt.transition_fuel_g) * lhv_jpg + np.sum(bt.e_ice_start_j) + np.sum(bt.e_sync_j)),
         "brake_j": float(-np.sum(np.minimum(op.p_brake_raw_w, 0.0)) * dt),

@@ -8,7 +8,8 @@ Rules here: :func:`thermostat_open_share` and :func:`engine_conductance_wpk`, th
 :func:`temperature_efficiency` and :func:`cold_fuel_factor`, a cold engine's fuel over its warm map's;
 :func:`engine_heat_w`, the heat of combustion that is not brake work; :func:`lumped_step`, one interval of a
 lumped heat capacity solved exactly; :func:`engine_interval` and :func:`engine_key_off`, one interval of the
-block and a key-off soak.
+block and a key-off soak; for the battery's cells (``battery.thermal``) :func:`resistance_temperature_factor`,
+:func:`battery_conductance_wpk`, :func:`battery_interval` and :func:`battery_key_off`.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ def thermostat_open_share(temp_c, opens_c, span_c):
     """How far the thermostat is open (0 to 1) at coolant temperature ``temp_c`` [degC]: closed up to ``opens_c``,
     fully open from ``opens_c + span_c``, linear between (FASTSim 3.1's ``tstat_interp``)."""
     x = (temp_c - opens_c) / span_c
-    return 0.0 if x <= 0.0 else (1.0 if x >= 1.0 else x)
+    return 0.0 if x <= 0.0 else (min(1.0, x))
 
 
 @_jit_inline
@@ -98,6 +99,50 @@ def engine_key_off(temp_c, soak_s, lost_j, warm_up, thermal):
     ambient_c, dt_s, _, capacity_jpk = warm_up
     for _ in range(int(round(soak_s / dt_s))):
         temp_c, cooled = lumped_step(temp_c, 0.0, ambient_c, engine_conductance_wpk(temp_c, thermal), capacity_jpk,
+                                     dt_s)
+        lost_j += cooled
+    return temp_c, lost_j
+
+
+@_jit_inline
+def resistance_temperature_factor(temp_c, inv_t, ln_factor):
+    """The cells' resistance at ``temp_c`` [degC] over the battery table's (``battery.thermal.resistance_factor``):
+    Arrhenius between the given points, ``ln f`` linear in ``1 / T`` [1/K] (``inv_t`` decreasing, ``ln_factor``
+    the factors' logarithms), and the end segments' law beyond them (an activation energy per segment, as a
+    cell's ohmic and charge-transfer resistances follow)."""
+    x = 1.0 / (temp_c + 273.15)
+    n = inv_t.size
+    k = 0
+    while k < n - 2 and x < inv_t[k + 1]:
+        k += 1
+    w = (x - inv_t[k]) / (inv_t[k + 1] - inv_t[k])
+    return math.exp(ln_factor[k] + w * (ln_factor[k + 1] - ln_factor[k]))
+
+
+@_jit_inline
+def battery_conductance_wpk(temp_c, key_on, cell):
+    """The cells' conductance to ambient [W/K] at ``temp_c``: the fan's above ``fan_on_c`` while driving
+    (``key_on``), else still air's (ADVISOR 2003's ``ess_th_res_on`` and ``ess_th_res_off``).  ``cell``:
+    :meth:`BatteryThermal.rule_parameters`."""
+    _, still_wpk, fan_wpk, fan_on_c, _, _ = cell
+    return fan_wpk if key_on and temp_c > fan_on_c else still_wpk
+
+
+@_jit_inline
+def battery_interval(temp_c, heat_w, ambient_c, dt_s, cell):
+    """One interval of the cells from ``temp_c`` [degC] with the battery's loss ``heat_w`` [W] in them:
+    :func:`lumped_step` with the conductance of the interval's start (:func:`battery_conductance_wpk`, key on);
+    ``(T_end, heat lost [J])``."""
+    capacity_jpk = cell[0]
+    return lumped_step(temp_c, heat_w, ambient_c, battery_conductance_wpk(temp_c, True, cell), capacity_jpk, dt_s)
+
+
+@_jit_inline
+def battery_key_off(temp_c, soak_s, lost_j, ambient_c, dt_s, cell):
+    """A key-off soak of ``soak_s`` [s] after an interval: the cells cool in still air with no heat, a
+    :func:`lumped_step` of ``dt_s`` per step; ``(T_end, lost_j + the heat lost [J])``."""
+    for _ in range(int(round(soak_s / dt_s))):
+        temp_c, cooled = lumped_step(temp_c, 0.0, ambient_c, battery_conductance_wpk(temp_c, False, cell), cell[0],
                                      dt_s)
         lost_j += cooled
     return temp_c, lost_j

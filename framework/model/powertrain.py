@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from emsbench.model import powertrain_kernels, rule_arrays, rules
+from emsbench.model.thermal import key_off_soaks_s
 from emsbench.problem import Problem
 from emsbench.vehicle import components as comp
 
@@ -289,6 +290,8 @@ class BatteryTrajectory:
     cap_fail: np.ndarray
     prev_mode: np.ndarray  # mode of the interval before each one (the initial mode first)
     shaft_fuel_g: np.ndarray  # the part of transition_fuel_g that pays for shaft kinetic energy
+    #: the cells' temperature (battery.thermal with a soak; None: the table's resistances throughout)
+    cells: powertrain_kernels.CellTemperatures | None = None
 
 
 def transition_battery(p: Problem, prev, mode, interval):
@@ -365,13 +368,15 @@ def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | No
 
     sync_idx = np.flatnonzero(has_sync)
 
-    def sync_at(s):
-        """Synchronisation time and power at SoC ``s``: where the battery cannot deliver (or take)
-        the rotor's energy within the ERAD's own synchronisation time, the synchronisation takes
-        as long as the battery's power limit needs, at most the interval."""
+    def sync_at(s, factor=None):
+        """Synchronisation time and power at SoC ``s`` (the resistances times ``factor``, the cells'
+        temperature's): where the battery cannot deliver (or take) the rotor's energy within the ERAD's own
+        synchronisation time, the synchronisation takes as long as the battery's power limit needs, at most
+        the interval."""
         if not sync_idx.size:
             return t_sync, p_peak, t_rest
-        p_lo_s, p_hi_s = comp.battery_power_limits_w(bat, s[sync_idx])
+        p_lo_s, p_hi_s = comp.battery_power_limits_w(bat, s[sync_idx],
+                                                     None if factor is None else factor[sync_idx])
         ts = t_sync.copy()
         pk = p_peak.copy()
         ts[sync_idx], pk[sync_idx] = sync_stretch(e_sync[sync_idx], t_sync[sync_idx], p_base[sync_idx],
@@ -384,14 +389,29 @@ def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | No
     load = powertrain_kernels.BatteryLoad(np.ascontiguousarray(p_base, dtype=float), has_sync,
                                           np.ascontiguousarray(t_sync, dtype=float),
                                           np.ascontiguousarray(e_sync, dtype=float), float(dt))
-    soc, charge, fail = powertrain_kernels.soc_trajectory(load, float(s0), soc, rules.battery_model(bat))
-    t_sync, p_peak, _ = sync_at(soc[:-1])
+    soc, charge, fail, cells = _soc_and_cells(p, load, s0, soc, soc_initial is None)
+    factor = None if cells is None else cells.factor
+    t_sync, p_peak, _ = sync_at(soc[:-1], factor)
     p_sync = np.where(has_sync, p_peak - p_base, 0.0)
     chem = bat.ocv_v(soc[:-1]) * charge
-    p_lo, p_hi = comp.battery_power_limits_w(bat, soc[:-1])
+    p_lo, p_hi = comp.battery_power_limits_w(bat, soc[:-1], factor)
     p_mean = p_base + p_sync * t_sync / dt
     return BatteryTrajectory(ice_start, erad_start, erad_stop, gear_shift, trans_fuel_g, e_ice_start, e_sync,
-                             t_sync, p_base, soc, charge / dt, p_mean, chem, p_lo, p_hi, fail, prev, shaft_fuel_g)
+                             t_sync, p_base, soc, charge / dt, p_mean, chem, p_lo, p_hi, fail, prev, shaft_fuel_g,
+                             cells)
+
+
+def _soc_and_cells(problem: Problem, load, s0: float, soc_guess, from_start: bool):
+    """SoC (N+1,), charge [A s] (N,), cap failures (N,) and the cells' temperatures (None without them) of
+    :func:`battery_trajectory`: the fixed point over the horizon, or, where the cells warm (``battery.thermal``,
+    a soak, the run from the scenario's start), interval by interval with the resistances at their temperature."""
+    bat = problem.vehicle.battery
+    start_c = problem.scenario.battery_start_c(problem.vehicle) if from_start else None
+    if start_c is None:
+        return (*powertrain_kernels.soc_trajectory(load, float(s0), soc_guess, rules.battery_model(bat)), None)
+    return powertrain_kernels.soc_temperature_trajectory(
+        load, float(s0), key_off_soaks_s(problem), (float(start_c), float(problem.scenario.ambient_c)),
+        rules.battery_model(bat), bat.thermal.rule_parameters())
 
 
 class ScalarBattery:

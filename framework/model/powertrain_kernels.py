@@ -19,10 +19,18 @@ from typing import NamedTuple
 
 import numpy as np
 
-from emsbench.compiled import _jit, _jit_noalloc, np_maximum, np_minimum
+from emsbench.compiled import _jit, _jit_inline, _jit_noalloc, np_maximum, np_minimum
+from emsbench.model.heat_rules import battery_interval, battery_key_off, resistance_temperature_factor
 from emsbench.model.lookup import curve_cell_near, curve_value
-from emsbench.model.rules import (battery_current_dir, battery_power_limits, current_at, discriminant,
-                                  effective_current_a, sync_stretch)
+from emsbench.model.rules import (
+    battery_current_dir,
+    battery_loss_j,
+    battery_power_limits,
+    current_at,
+    discriminant,
+    effective_current_a,
+    sync_stretch,
+)
 
 
 class BatteryLoad(NamedTuple):
@@ -65,38 +73,47 @@ def _charge(state, pb, sync, dt, cells):
     return q, fail
 
 
+@_jit_inline
+def _rows(bat):
+    """The three curves' rows of a :class:`~emsbench.model.rules.BatteryModel` (U_oc, R_dis, R_chg), taken once (a
+    row view made per interval costs more than the interval's look-up)."""
+    return ((bat.xs[0], bat.xs[1], bat.xs[2]), (bat.ys[0], bat.ys[1], bat.ys[2]),
+            (bat.slopes[0], bat.slopes[1], bat.slopes[2]), (bat.lens[0], bat.lens[1], bat.lens[2]))
+
+
+@_jit_inline
+def _state_near(rows, s, g):
+    """``((U_oc, R_dis, R_chg), cells)`` at SoC ``s``: ``np.interp`` of the three curves
+    (:func:`emsbench.model.lookup.curve_value`), each in the cell walked from ``g``, the previous interval's
+    (:func:`emsbench.model.lookup.curve_cell_near`: the SoC moves little); NaN at a NaN SoC, ``g`` kept."""
+    (x0, x1, x2), (y0, y1, y2), (d0, d1, d2), (n0, n1, n2) = rows
+    if math.isnan(s):
+        return (s, s, s), g
+    g0, g1, g2 = g
+    g0 = curve_cell_near(x0, n0, s, g0)
+    u = curve_value(x0, y0, d0, n0, g0, s)
+    g1 = curve_cell_near(x1, n1, s, g1)
+    r_d = curve_value(x1, y1, d1, n1, g1, s)
+    g2 = curve_cell_near(x2, n2, s, g2)
+    r_c = curve_value(x2, y2, d2, n2, g2, s)
+    return (u, r_d, r_c), (max(g0, 0), max(g1, 0), max(g2, 0))
+
+
 @_jit_noalloc
 def _sweep(soc, out, sequential, load, bat):
     """Charge of every interval at its start SoC ``soc[i]`` (``charge_at``) into ``out`` = (charge, fail);
-    ``sequential``: ``soc[i + 1] = soc[i] - charge[i] / q_as`` as it goes (the sequential pass).
-
-    U_oc, R_dis and R_chg are ``np.interp`` of their curves (:func:`emsbench.model.lookup.curve_value`), each in the
-    cell walked from the previous interval's (:func:`emsbench.model.lookup.curve_cell_near`: the SoC moves little).
-    """
+    ``sequential``: ``soc[i + 1] = soc[i] - charge[i] / q_as`` as it goes (the sequential pass).  The battery's
+    state is :func:`_state_near`'s."""
     charge, fail = out
     p_base, has_sync, t_sync, e_sync, dt = load
     q_as = bat.capacity_as
     cells = (bat.coulombic_efficiency, bat.limits)
-    # each curve's rows taken once (a row view made per interval costs more than the interval's look-up)
-    x0, x1, x2 = bat.xs[0], bat.xs[1], bat.xs[2]
-    y0, y1, y2 = bat.ys[0], bat.ys[1], bat.ys[2]
-    d0, d1, d2 = bat.slopes[0], bat.slopes[1], bat.slopes[2]
-    n0, n1, n2 = bat.lens[0], bat.lens[1], bat.lens[2]
-    n = p_base.size
-    g0 = g1 = g2 = 0
-    for i in range(n):
+    rows = _rows(bat)
+    g = (0, 0, 0)
+    for i in range(p_base.size):
         s = soc[i]
-        if math.isnan(s):
-            u = r_d = r_c = s
-        else:
-            g0 = curve_cell_near(x0, n0, s, g0)
-            u = curve_value(x0, y0, d0, n0, g0, s)
-            g1 = curve_cell_near(x1, n1, s, g1)
-            r_d = curve_value(x1, y1, d1, n1, g1, s)
-            g2 = curve_cell_near(x2, n2, s, g2)
-            r_c = curve_value(x2, y2, d2, n2, g2, s)
-            g0, g1, g2 = max(g0, 0), max(g1, 0), max(g2, 0)
-        charge[i], fail[i] = _charge((u, r_d, r_c), p_base[i], (has_sync[i], t_sync[i], e_sync[i]), dt, cells)
+        state, g = _state_near(rows, s, g)
+        charge[i], fail[i] = _charge(state, p_base[i], (has_sync[i], t_sync[i], e_sync[i]), dt, cells)
         if sequential:
             soc[i + 1] = s - charge[i] / q_as
 
@@ -143,3 +160,51 @@ def soc_trajectory(load, s0, soc_guess, bat):
         cum = charge[i] if i == 0 else cum + charge[i]
         soc[i + 1] = s0 - cum / q_as
     return soc, charge, fail
+
+
+class CellTemperatures(NamedTuple):
+    """The cells' temperature over a run (:func:`soc_temperature_trajectory`, ``battery.thermal``)."""
+
+    temp_c: np.ndarray  #: (N+1,) at the intervals' boundaries [degC] (after a key-off soak)
+    factor: np.ndarray  #: (N,) the resistances over the table's, at each interval's start temperature
+    heat_j: np.ndarray  #: (N,) the battery's loss in the cells [J] (:func:`~emsbench.model.rules.battery_loss_j`)
+    lost_j: np.ndarray  #: (N,) heat to ambient [J], a soak after the interval included
+
+
+@_jit
+def soc_temperature_trajectory(load, s0, soak_s, start, bat, cell):
+    """SoC (N+1,), charge [A s] (N,), cap failures (N,) and the :class:`CellTemperatures` of a run whose cells warm
+    (``battery.thermal``): interval by interval, the battery's state at the interval-start SoC with both
+    resistances times :func:`~emsbench.model.heat_rules.resistance_temperature_factor` at the interval-start
+    temperature, the charge of :func:`_charge`, the loss (the chemical energy ``U_oc q`` less the terminal energy,
+    the base power's and the synchronisation's) heating the cells over the interval
+    (:func:`~emsbench.model.heat_rules.battery_interval`), then a key-off soak's cooling
+    (:func:`~emsbench.model.heat_rules.battery_key_off`, ``soak_s`` after each interval).  ``start`` = (the cells'
+    temperature, ambient [degC]); ``cell``: :meth:`BatteryThermal.rule_parameters`."""
+    p_base, has_sync, t_sync, e_sync, dt = load
+    t, ambient_c = start
+    inv_t, ln_factor = cell[4], cell[5]
+    q_as = bat.capacity_as
+    cells = (bat.coulombic_efficiency, bat.limits)
+    rows = _rows(bat)
+    n = p_base.size
+    soc = np.empty(n + 1)
+    charge = np.empty(n)
+    fail = np.zeros(n, dtype=np.bool_)
+    temps = CellTemperatures(np.empty(n + 1), np.empty(n), np.empty(n), np.empty(n))
+    soc[0] = s0
+    temps.temp_c[0] = t
+    g = (0, 0, 0)
+    for i in range(n):
+        s = soc[i]
+        (u, r_d, r_c), g = _state_near(rows, s, g)
+        f = resistance_temperature_factor(t, inv_t, ln_factor)
+        charge[i], fail[i] = _charge((u, f * r_d, f * r_c), p_base[i], (has_sync[i], t_sync[i], e_sync[i]), dt,
+                                     cells)
+        soc[i + 1] = s - charge[i] / q_as
+        terminal_j = p_base[i] * dt + (e_sync[i] if has_sync[i] else 0.0)
+        heat_j = battery_loss_j(u * charge[i], terminal_j)
+        t, lost_j = battery_interval(t, heat_j / dt, ambient_c, dt, cell)
+        t, lost_j = battery_key_off(t, soak_s[i], lost_j, ambient_c, dt, cell)
+        temps.factor[i], temps.heat_j[i], temps.lost_j[i], temps.temp_c[i + 1] = f, heat_j, lost_j, t
+    return soc, charge, fail, temps

@@ -10,6 +10,7 @@ from emsbench.compiled import _jit
 from emsbench.model.rules import (
     battery_current_a,
     battery_current_dir,
+    battery_loss_j,
     battery_power_limits,
     charge_drawn_as,
     chemical_power_w,
@@ -19,12 +20,13 @@ from emsbench.model.rules import (
     effective_current_a,
     gearbox_output_w,
     interval_charge_as,
+    interval_wear_at_pct,
     interval_wear_of_charge_pct,
     interval_wear_pct,
-    terminal_current_a,
     power_tolerance_w,
     sync_stretch,
     table_electric_w,
+    terminal_current_a,
     terminal_power_w,
     torque_outside_nm,
 )
@@ -52,6 +54,12 @@ def _effective_flat(i_a, coulombic_efficiency, out):
 def _chemical_flat(i_a, u_v, coulombic_efficiency, out):
     for k in range(out.size):
         out[k] = chemical_power_w(i_a[k], u_v[k], coulombic_efficiency)
+
+
+@_jit
+def _loss_flat(chemical_j, terminal_j, out):
+    for k in range(out.size):
+        out[k] = battery_loss_j(chemical_j[k], terminal_j[k])
 
 
 @_jit
@@ -193,6 +201,11 @@ def chemical_power_array(i_a, u_v, coulombic_efficiency: float):
     return _apply(_chemical_flat, (i_a, u_v), float(coulombic_efficiency))
 
 
+def battery_loss_array(chemical_j, terminal_j):
+    """:func:`battery_loss_j` element by element."""
+    return _apply(_loss_flat, (chemical_j, terminal_j))
+
+
 def terminal_power_array(i_a, u_v, r_ohm):
     """:func:`terminal_power_w` element by element, every argument broadcast."""
     return _apply(_terminal_flat, (i_a, u_v, r_ohm))
@@ -271,6 +284,18 @@ def _terminal_current_flat(i_eff_a, coulombic_efficiency, out):
 def terminal_current_array(i_eff_a, coulombic_efficiency: float):
     """:func:`terminal_current_a` element by element."""
     return _apply(_terminal_current_flat, (i_eff_a,), float(coulombic_efficiency))
+
+
+@_jit
+def _wear_at_flat(i_eff_a, temp_k, dt_s, coulombic_efficiency, n_parallel, wear, out):
+    for k in range(out.size):
+        out[k] = interval_wear_at_pct(i_eff_a[k], temp_k[k], dt_s, coulombic_efficiency, n_parallel, wear)
+
+
+def interval_wear_at_array(i_eff_a, temp_k, dt_s: float, coulombic_efficiency: float, n_parallel: float, wear):
+    """:func:`interval_wear_at_pct` element by element: each interval's wear at its cells' temperature."""
+    return _apply(_wear_at_flat, (i_eff_a, temp_k), float(dt_s), float(coulombic_efficiency), float(n_parallel),
+                  wear)
 
 
 def interval_wear_of_charge_array(i_eff_a, dt_s: float, coulombic_efficiency: float, n_parallel: float, wear):

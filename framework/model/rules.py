@@ -169,6 +169,14 @@ def chemical_power_w(i_a, u_v, coulombic_efficiency):
 
 
 @_jit_inline
+def battery_loss_j(chemical_j, terminal_j):
+    """The battery's loss [J] over an interval, the heat in its cells: the electrochemical energy drawn
+    (``U_oc`` times the charge, eq. 4.27 and 5.18) less the terminal energy (negative on charge: the charge
+    stored is less than the energy put in)."""
+    return chemical_j - terminal_j
+
+
+@_jit_inline
 def terminal_power_w(i_a, u_v, r_ohm):
     """Terminal power [W] at current ``i_a`` [A]: ``i (u - i r)``, eq. 4.29."""
     return i_a * (u_v - i_a * r_ohm)
@@ -430,6 +438,15 @@ def interval_wear_of_charge_pct(i_eff_a, dt_s, coulombic_efficiency, n_parallel,
     share of the terminal current (``i_eff / eta`` on charge, over ``n_parallel`` strings).  The judge's wear of
     an interval and the global optimum's wear stage cost."""
     return interval_wear_pct(terminal_current_a(i_eff_a, coulombic_efficiency) / n_parallel, dt_s, wear)
+
+
+@_jit_inline
+def interval_wear_at_pct(i_eff_a, temp_k, dt_s, coulombic_efficiency, n_parallel, wear):
+    """:func:`interval_wear_of_charge_pct` with the cells at ``temp_k`` [K] (``battery.thermal``) instead of the
+    wear model's constant temperature: the judge's wear of an interval at its start temperature."""
+    at = (wear[0], wear[1], wear[2], temp_k, wear[4], wear[5], wear[6], wear[7], wear[8], wear[9], wear[10],
+          wear[11], wear[12])
+    return interval_wear_of_charge_pct(i_eff_a, dt_s, coulombic_efficiency, n_parallel, at)
 
 
 @_jit_inline

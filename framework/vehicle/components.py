@@ -236,17 +236,20 @@ def battery_chemical_power_w(battery: Battery, current_a, soc):
                                       battery.coulombic_efficiency)
 
 
-def battery_power_limits_w(battery: Battery, soc):
+def battery_power_limits_w(battery: Battery, soc, resistance_factor=None):
     """(minimum, maximum) terminal power [W] at ``soc``, all limits combined
     (:func:`emsbench.model.rules.battery_power_limits`).
 
     Combines the power limits, the current limits, the terminal-voltage window
     and the maximum-power point U_oc / (2 R_i) beyond which eq. 4.30 has no
-    solution.
+    solution.  ``resistance_factor`` (broadcast with ``soc``) scales both
+    resistances: the cells' temperature's (``battery.thermal``).
     """
     s = np.asarray(soc, dtype=float)
-    return rule_arrays.battery_power_limits_array(battery.ocv_v(s), battery.r_discharge_ohm(s), battery.r_charge_ohm(s),
-                                            rules.battery_limits(battery))
+    r_d, r_c = battery.r_discharge_ohm(s), battery.r_charge_ohm(s)
+    if resistance_factor is not None:
+        r_d, r_c = resistance_factor * r_d, resistance_factor * r_c
+    return rule_arrays.battery_power_limits_array(battery.ocv_v(s), r_d, r_c, rules.battery_limits(battery))
 
 
 def battery_pack_energy_kwh(battery: Battery) -> float:

@@ -67,7 +67,7 @@ from emsbench.vehicle.params import (
     Vehicle,
 )
 from emsbench.vehicle.schema import Context
-from emsbench.vehicle.state_loader import battery_wear, engine_emissions, engine_thermal
+from emsbench.vehicle.state_loader import battery_thermal, battery_wear, engine_emissions, engine_thermal
 from emsbench.yamltree import read_yaml_tree
 
 RADPS_PER_RPM = math.pi / 30.0
@@ -325,7 +325,8 @@ def _battery(ctx: Context, b: dict) -> Battery:
         if bad.size:
             raise t.error(f"values must be > 0, got {curve.y[bad[0]]:g}", bad[0], ckey)
     return Battery(ocv_v=ocv, r_discharge_ohm=r_dis, r_charge_ohm=r_chg, wear=battery_wear(ctx, b["wear"]),
-                   **{k: v for k, v in b.items() if k not in ("table", "wear")})
+                   thermal=battery_thermal(ctx, b["thermal"]),
+                   **{k: v for k, v in b.items() if k not in ("table", "wear", "thermal")})
 
 
 def _vehicle(tree: Any, ctx: Context, source: str) -> Vehicle:

@@ -271,6 +271,37 @@ class BatteryWear:
 
 
 @dataclass(frozen=True, eq=False)
+class BatteryThermal:
+    """The cells as one lumped heat capacity (``battery.thermal``; ADVISOR 2003's ``ess`` thermal model, used with
+    a scenario's ``soak``): the battery's loss heats them, a conductance to ambient cools them (larger with the
+    cooling fan on, above ``fan_on_c`` while driving), and their temperature scales both resistances by
+    :func:`~emsbench.model.heat_rules.resistance_temperature_factor` (1 at the temperature of the battery's table).
+    """
+
+    heat_capacity_jpk: float  #: the pack's
+    conductance_wpk: float  #: to ambient, the fan off (and key off)
+    fan_conductance_wpk: float  #: to ambient with the fan on
+    fan_on_c: float  #: the fan runs above this temperature while driving; a ``hot`` soak starts here
+    factor_temperatures_c: tuple[float, ...]  #: increasing
+    resistance_factors: tuple[float, ...]  #: R(T) over the table's R, at those temperatures
+    min_temperature_c: float  #: the model's valid range: outside it the judge reports a violation
+    max_temperature_c: float
+
+    @property
+    def warm_c(self) -> float:
+        """The cells' temperature after a ``hot`` soak [degC]: where the fan holds them while driving."""
+        return self.fan_on_c
+
+    def rule_parameters(self) -> tuple:
+        """The parameter tuple of the cell rules (:func:`~emsbench.model.heat_rules.battery_interval`): heat
+        capacity, the two conductances, the fan's temperature, 1/T [1/K] of the factor's points (decreasing) and
+        the factors' logarithms."""
+        inv_t = 1.0 / (np.asarray(self.factor_temperatures_c, dtype=float) + 273.15)
+        return (float(self.heat_capacity_jpk), float(self.conductance_wpk), float(self.fan_conductance_wpk),
+                float(self.fan_on_c), inv_t, np.log(np.asarray(self.resistance_factors, dtype=float)))
+
+
+@dataclass(frozen=True, eq=False)
 class Battery:
     """Thevenin battery model (thesis eq. 4.24-4.30), SoC-dependent.
 
@@ -293,11 +324,27 @@ class Battery:
     soc_max: float
     #: the cells' capacity fade (None: not modelled)
     wear: BatteryWear | None = None
+    #: the cells' temperature and its resistance (``battery.thermal``, with a scenario's soak); None: not modelled
+    thermal: BatteryThermal | None = None
 
     @property
     def capacity_as(self) -> float:
         """Capacity [A s]."""
         return self.capacity_ah * 3600.0
+
+    def at_temperature(self, temp_c: float) -> Battery:
+        """This battery with its cells at ``temp_c`` [degC] (``battery.thermal``): both resistance curves times
+        the factor there (:func:`~emsbench.model.heat_rules.resistance_temperature_factor`), and the thermal
+        model's factors over it, so that the resistance at any temperature is unchanged.  A problem's battery
+        (:class:`~emsbench.problem.Problem`): what the optimisers plan with."""
+        from dataclasses import replace
+
+        from emsbench.model.heat_rules import resistance_temperature_factor
+
+        f0 = float(resistance_temperature_factor(float(temp_c), *self.thermal.rule_parameters()[4:]))
+        thermal = replace(self.thermal, resistance_factors=tuple(f / f0 for f in self.thermal.resistance_factors))
+        return replace(self, r_discharge_ohm=self.r_discharge_ohm.scaled(factor_y=f0),
+                       r_charge_ohm=self.r_charge_ohm.scaled(factor_y=f0), thermal=thermal)
 
 
 @dataclass(frozen=True, eq=False)

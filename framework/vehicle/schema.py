@@ -304,6 +304,18 @@ VEHICLE = Section({
             "reference_cell_ah": Number(lo=0.0, lo_open=True, optional=True, default=2.0),
             "life_ah": Number(lo=0.0, lo_open=True, optional=True),
         }, optional=True),
+        "thermal": Section({
+            "heat_capacity_jpk": POSITIVE,
+            "conductance_wpk": NON_NEGATIVE,
+            "fan_conductance_wpk": NON_NEGATIVE,
+            "fan_on_c": CELSIUS,
+            "resistance_factor": Section({
+                "temperature_c": NumberList(CELSIUS),
+                "factor": NumberList(POSITIVE),
+            }),
+            "min_temperature_c": CELSIUS,
+            "max_temperature_c": CELSIUS,
+        }, optional=True),
     }),
     "auxiliary": Section({"power_w": NON_NEGATIVE}),
     "transitions": Section({

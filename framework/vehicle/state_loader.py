@@ -1,12 +1,21 @@
-"""The vehicle file's sections of the slow states: the battery's ageing (``battery.wear``), the engine's warm-up
-(``engine.thermal``) and its emissions with the catalyst (``engine.emissions``), checked beyond their schema."""
+"""The vehicle file's sections of the slow states: the battery's ageing (``battery.wear``) and its cells'
+temperature (``battery.thermal``), the engine's warm-up (``engine.thermal``) and its emissions with the catalyst
+(``engine.emissions``), checked beyond their schema."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from emsbench.vehicle.map_files import MapFile
-from emsbench.vehicle.params import SPECIES, WANG_C_RATES, WANG_FACTORS, BatteryWear, EngineEmissions, EngineThermal
+from emsbench.vehicle.params import (
+    SPECIES,
+    WANG_C_RATES,
+    WANG_FACTORS,
+    BatteryThermal,
+    BatteryWear,
+    EngineEmissions,
+    EngineThermal,
+)
 from emsbench.vehicle.schema import Context
 
 
@@ -37,6 +46,39 @@ def battery_wear(ctx: Context, w: dict | None) -> BatteryWear | None:
     return BatteryWear(model=w["model"], cells_in_parallel=w["cells_in_parallel"],
                        temperature_k=w["temperature_c"] + 273.15, end_of_life_loss_pct=w["end_of_life_loss_pct"],
                        **extra)
+
+
+def battery_thermal(ctx: Context, t: dict | None) -> BatteryThermal | None:
+    """``battery.thermal``: None without the section; the resistance factor's temperatures strictly increasing and
+    its factors never rising as the cells warm (one per temperature, at least two), the fan's conductance at least
+    the still air's, a valid range that holds the fan's temperature."""
+    if t is None:
+        return None
+    key = "battery.thermal"
+    temps, factors = t["resistance_factor"]["temperature_c"], t["resistance_factor"]["factor"]
+    if len(temps) < 2:
+        ctx.error(f"{key}.resistance_factor.temperature_c", f"needs at least two temperatures; got {len(temps)}")
+    if len(factors) != len(temps):
+        ctx.error(f"{key}.resistance_factor.factor", f"needs one factor per temperature ({len(temps)}); got "
+                                                     f"{len(factors)}")
+    for i in range(1, len(temps)):
+        if temps[i] <= temps[i - 1]:
+            ctx.error(f"{key}.resistance_factor.temperature_c[{i}]",
+                      f"temperatures must increase strictly; {temps[i]:g} follows {temps[i - 1]:g}")
+        if factors[i] > factors[i - 1]:
+            ctx.error(f"{key}.resistance_factor.factor[{i}]",
+                      f"the resistance must not rise as the cells warm: {factors[i]:g} follows {factors[i - 1]:g}")
+    if t["fan_conductance_wpk"] < t["conductance_wpk"]:
+        ctx.error(f"{key}.fan_conductance_wpk", "the fan cannot cool less than still air: "
+                                                f"{t['fan_conductance_wpk']:g} is below conductance_wpk "
+                                                f"{t['conductance_wpk']:g}")
+    lo, hi = t["min_temperature_c"], t["max_temperature_c"]
+    if not lo < t["fan_on_c"] < hi:
+        ctx.error(f"{key}.max_temperature_c" if t["fan_on_c"] >= hi else f"{key}.min_temperature_c",
+                  f"the valid range [{lo:g}, {hi:g}] degC must hold the fan's temperature fan_on_c = "
+                  f"{t['fan_on_c']:g} degC")
+    return BatteryThermal(t["heat_capacity_jpk"], t["conductance_wpk"], t["fan_conductance_wpk"], t["fan_on_c"],
+                          tuple(float(x) for x in temps), tuple(float(x) for x in factors), float(lo), float(hi))
 
 
 def engine_thermal(ctx: Context, t: dict | None) -> EngineThermal | None:

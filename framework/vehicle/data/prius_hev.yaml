@@ -77,6 +77,16 @@ battery:
   voltage_max_v: 360                # ORIGINAL ADVISOR_NIMH6 ess_max_volts 9 V x 40
   soc_min: 0.4                      # ESTIMATE: a hybrid's narrow window around ADVISOR's 0.45-0.75 (PTC_PRIUS_JPN)
   soc_max: 0.8                      # ESTIMATE
+  thermal:                          # the cells' temperature (a scenario's soak); ADVISOR 2003's lumped ess model, 40 modules
+    heat_capacity_jpk: 31933        # DERIVED ADVISOR_NIMH6 40 x ess_module_mass 0.998 kg x ess_mod_cp 800 J/kgK
+    conductance_wpk: 6.041          # DERIVED ADVISOR_NIMH6 40 / ess_th_res_off 6.621 K/W (still air, 4 W/m2K)
+    fan_conductance_wpk: 34.78      # DERIVED ADVISOR_NIMH6 40 / ess_th_res_on 1.150 K/W (0.01 kg/s of air a module)
+    fan_on_c: 35                    # ORIGINAL ADVISOR_NIMH6 ess_set_tmp
+    resistance_factor:              # DERIVED ADVISOR_NIMH7_RC NREL HPPC tests, mean Rt over SoC 0.4-0.8, over its value at 25 degC
+      temperature_c: [1, 26, 40]
+      factor: [1.9918, 0.9740, 0.7617]
+    min_temperature_c: -10          # ESTIMATE: the Arrhenius law extrapolated 11 K below the coldest test
+    max_temperature_c: 50           # ESTIMATE: 10 K above the warmest test
 auxiliary:
   power_w: 300                      # ESTIMATE: without air conditioning, as on the EPA test (ADVISOR's 700 W includes A/C)
 transitions:

@@ -12,6 +12,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from helpers import without_cell_temperature
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -22,7 +23,7 @@ from emsbench.optimal import global_dp_thermal as th
 from emsbench.optimal.global_dp import _GlobalDP, solve_global
 from emsbench.optimal.split import build_split_table
 from emsbench.problem import Scenario
-from emsbench.resolve import make_strategy, resolve_cycle, resolve_vehicle
+from emsbench.resolve import make_strategy, resolve_cycle
 from emsbench.single import build_problem
 
 SOC_POINTS = 201
@@ -30,7 +31,8 @@ SOC_POINTS = 201
 
 @pytest.fixture(scope="module")
 def prius():
-    return resolve_vehicle("prius_hev")
+    """The engine's warm-up alone (:func:`helpers.without_cell_temperature`)."""
+    return without_cell_temperature("prius_hev")
 
 
 def _piece(vehicle, cycle, start, length, soak, ambient_c=24.0, window=None):

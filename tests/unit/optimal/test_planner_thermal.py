@@ -9,17 +9,19 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import without_cell_temperature
 
 from emsbench.errors import InputError
 from emsbench.model.evaluator import evaluate
 from emsbench.problem import Scenario
-from emsbench.resolve import make_strategy, resolve_cycle, resolve_vehicle
+from emsbench.resolve import make_strategy, resolve_cycle
 from emsbench.single import build_problem
 
 
 @pytest.fixture(scope="module")
 def prius():
-    return resolve_vehicle("prius_hev")
+    """The engine's warm-up alone (:func:`helpers.without_cell_temperature`)."""
+    return without_cell_temperature("prius_hev")
 
 
 def _judged(problem, options):
