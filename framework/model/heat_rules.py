@@ -9,7 +9,7 @@ Rules here: :func:`thermostat_open_share` and :func:`engine_conductance_wpk`, th
 :func:`engine_heat_w`, the heat of combustion that is not brake work; :func:`lumped_step`, one interval of a
 lumped heat capacity solved exactly; :func:`engine_interval` and :func:`engine_key_off`, one interval of the
 block and a key-off soak; for the battery's cells (``battery.thermal``) :func:`resistance_temperature_factor`,
-:func:`battery_conductance_wpk`, :func:`battery_interval` and :func:`battery_key_off`.
+:func:`battery_conductance_wpk`, :func:`battery_interval`, :func:`battery_key_off` and :func:`battery_cells_step`.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 
 from emsbench.compiled import _jit_inline
+from emsbench.model.rules import battery_loss_j
 
 
 @_jit_inline
@@ -146,3 +147,18 @@ def battery_key_off(temp_c, soak_s, lost_j, ambient_c, dt_s, cell):
                                      dt_s)
         lost_j += cooled
     return temp_c, lost_j
+
+
+@_jit_inline
+def battery_cells_step(temp_c, u_v, charge_as, terminal_j, soak_s, warm_up, cell):
+    """One interval of the cells (``battery.thermal``) that drew ``charge_as`` [A s] at open-circuit voltage
+    ``u_v`` and terminal energy ``terminal_j`` [J]: the battery's loss (:func:`~emsbench.model.rules.battery_loss_j`)
+    heats them over the interval (:func:`battery_interval`), then a key-off soak of ``soak_s`` [s] cools them
+    (:func:`battery_key_off`); ``(T_end, heat [J], heat lost [J])``.  ``warm_up`` = (ambient [degC], dt [s]).  The
+    judge's step (:func:`~emsbench.model.powertrain_kernels.soc_temperature_trajectory`) and ``global_dp``'s
+    read-out's."""
+    ambient_c, dt_s = warm_up
+    heat_j = battery_loss_j(u_v * charge_as, terminal_j)
+    t, lost_j = battery_interval(temp_c, heat_j / dt_s, ambient_c, dt_s, cell)
+    t, lost_j = battery_key_off(t, soak_s, lost_j, ambient_c, dt_s, cell)
+    return t, heat_j, lost_j

@@ -20,7 +20,7 @@ from typing import NamedTuple
 import numpy as np
 
 from emsbench.compiled import _jit, _jit_inline, _jit_noalloc, np_maximum, np_minimum
-from emsbench.model.heat_rules import battery_interval, battery_key_off, resistance_temperature_factor
+from emsbench.model.heat_rules import battery_cells_step, resistance_temperature_factor
 from emsbench.model.lookup import curve_cell_near, curve_value
 from emsbench.model.rules import (
     battery_current_dir,
@@ -203,8 +203,6 @@ def soc_temperature_trajectory(load, s0, soak_s, start, bat, cell):
                                      cells)
         soc[i + 1] = s - charge[i] / q_as
         terminal_j = p_base[i] * dt + (e_sync[i] if has_sync[i] else 0.0)
-        heat_j = battery_loss_j(u * charge[i], terminal_j)
-        t, lost_j = battery_interval(t, heat_j / dt, ambient_c, dt, cell)
-        t, lost_j = battery_key_off(t, soak_s[i], lost_j, ambient_c, dt, cell)
+        t, heat_j, lost_j = battery_cells_step(t, u, charge[i], terminal_j, soak_s[i], (ambient_c, dt), cell)
         temps.factor[i], temps.heat_j[i], temps.lost_j[i], temps.temp_c[i + 1] = f, heat_j, lost_j, t
     return soc, charge, fail, temps

@@ -78,7 +78,9 @@ from emsbench.compiled import nan_to_num
 from emsbench.errors import InfeasibleError, InputError
 from emsbench.limits import memory_limit_bytes
 from emsbench.model import rule_arrays, rules
+from emsbench.model.heat_rules import battery_cells_step, resistance_temperature_factor
 from emsbench.model.rule_arrays import interval_charge_array
+from emsbench.model.thermal import key_off_soaks_s
 from emsbench.optimal import global_dp_kernels as kern
 from emsbench.optimal import global_dp_transitions as trk
 from emsbench.optimal.extended import _transition_kinds, transition_battery
@@ -164,10 +166,42 @@ def interval_charge_as(bat, p_w, extra_w, e_sync_j, t_sync_s, dt, soc, at=None):
     return nan_to_num(q, nan=0.0), np.isfinite(q)
 
 
-def _battery_at(bat, soc) -> tuple:
+def _battery_at(bat, soc, resistance_factor=None) -> tuple:
+    """(U_oc, R_dis, R_chg, the power limits) at ``soc``, both resistances times ``resistance_factor`` (the cells'
+    temperature's) where given."""
     s = np.asarray(soc, dtype=float)
-    lo, hi = comp.battery_power_limits_w(bat, s)
-    return bat.ocv_v(s), bat.r_discharge_ohm(s), bat.r_charge_ohm(s), lo, hi
+    lo, hi = comp.battery_power_limits_w(bat, s, resistance_factor)
+    r_d, r_c = bat.r_discharge_ohm(s), bat.r_charge_ohm(s)
+    if resistance_factor is not None:
+        r_d, r_c = resistance_factor * r_d, resistance_factor * r_c
+    return bat.ocv_v(s), r_d, r_c, lo, hi
+
+
+class _Cells:
+    """The cells' temperature along the read-out (``battery.thermal`` with a soak), stepped as the judge steps it
+    (:func:`~emsbench.model.heat_rules.battery_cells_step`): the DP's values are those of the pack at its start
+    temperature (the problem's battery), the read-out charges each interval the resistance of its temperature,
+    so that the plan's SoC and limits are the judge's."""
+
+    def __init__(self, problem: Problem, start_c: float) -> None:
+        self.temp_c = float(start_c)
+        self.cell = problem.vehicle.battery.thermal.rule_parameters()
+        self.soak_s = key_off_soaks_s(problem)
+        self.warm_up = (float(problem.scenario.ambient_c), float(problem.dt_s))
+
+    @classmethod
+    def of(cls, problem: Problem) -> _Cells | None:
+        start_c = problem.scenario.battery_start_c(problem.vehicle)
+        return None if start_c is None else cls(problem, start_c)
+
+    def factor(self) -> float:
+        """The resistances over the problem's battery's at the cells' temperature now."""
+        return float(resistance_temperature_factor(self.temp_c, self.cell[4], self.cell[5]))
+
+    def advance(self, i: int, u_v: float, charge_as: float, terminal_j: float) -> None:
+        """Past interval ``i``, which drew ``charge_as`` at ``u_v`` and ``terminal_j``."""
+        self.temp_c = float(battery_cells_step(self.temp_c, u_v, charge_as, terminal_j, float(self.soak_s[i]),
+                                               self.warm_up, self.cell)[0])
 
 
 class ValueFunction:
@@ -440,7 +474,8 @@ class _GlobalDP:
         """The read-out's loop (:meth:`read_out`): in every interval the option of least stage cost plus cost-to-go
         from ``step(i, (mi, ki, next SoC clipped to the window, charge [A s]))`` = (stage [g], cost-to-go [g],
         ``on_choice``: None or a callable of the chosen option's index); (decisions, recoveries, fuel [g]).
-        ``start`` = (the cost-to-go at the initial state, the boundary SoC there)."""
+        ``start`` = (the cost-to-go at the initial state, the boundary SoC there).  Where the cells have a
+        temperature (:class:`_Cells`) each interval's charge and limits are those of its temperature."""
         p, bat, dt, q_as = self.p, self.bat, self.dt, self.q_as
         n, e_ice_j, soc_min, soc_max = self.n, self.e_ice_j, self.soc_min, self.soc_max
         soc, prev = p.scenario.soc_initial, p.initial_mode
@@ -459,11 +494,12 @@ class _GlobalDP:
         planned[0] = soc
         recoveries = 0
         fuel_total_g = 0.0
+        cells = _Cells.of(p)
         for i in range(n):
             mi, ki = np.nonzero(self.feasible[i])
             pb = self.p_batt_all[i, mi, ki]
             extra, sync, tsy = transition_battery(p, i, self.kind[prev, mi])
-            at = _battery_at(bat, soc)
+            at = _battery_at(bat, soc, None if cells is None else cells.factor())
             adm = (pb >= at[3]) & (pb <= at[4] - e_ice_j / dt)
             charge, okc = interval_charge_as(bat, np.where(adm, pb, 0.0), extra, sync, tsy, dt, soc, at)
             s_next = soc - charge / q_as
@@ -480,6 +516,9 @@ class _GlobalDP:
             if on_choice is not None:
                 on_choice(c)
             modes[i], ks[i] = mi[c], ki[c]
+            if cells is not None:
+                terminal_j = (pb[c] + np.broadcast_to(extra, pb.shape)[c]) * dt + np.broadcast_to(sync, pb.shape)[c]
+                cells.advance(i, float(np.broadcast_to(at[0], pb.shape)[c]), float(charge[c]), float(terminal_j))
             fuel_total_g += float(stage[c] + self.fuel_tr_g[i, prev, mi[c]])
             soc = float(s_next[c])
             planned[i + 1] = soc

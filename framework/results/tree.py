@@ -68,6 +68,11 @@ OPTIONAL_METRIC_VARIABLES: dict[str, tuple[str, str]] = {
     "cold_fuel_g": ("g", "the cold engine's fuel above its warm fuel map's (engine.thermal)"),
     "engine_temp_final_c": ("degC", "the engine block's temperature at the end"),
     "engine_temp_max_c": ("degC", "the engine block's highest temperature"),
+    # and a battery whose cells have a temperature (battery.thermal)
+    "battery_temp_initial_c": ("degC", "the cells' temperature at the start (battery.thermal)"),
+    "battery_temp_final_c": ("degC", "the cells' temperature at the end"),
+    "battery_temp_min_c": ("degC", "the cells' lowest temperature"),
+    "battery_temp_max_c": ("degC", "the cells' highest temperature"),
     # and a route with a test procedure's bags (FTP-75)
     **{f"bag{b}_fuel_g": ("g", f"fuel of bag {b} of the test procedure") for b in (1, 2, 3)},
     **{f"bag{b}_distance_km": ("km", f"distance of bag {b} of the test procedure") for b in (1, 2, 3)},
@@ -86,7 +91,8 @@ OPTIONAL_METRIC_VARIABLES: dict[str, tuple[str, str]] = {
 #: the optional metrics a run reports itself (the others the results compute)
 RUN_OPTIONAL_METRICS = ("capacity_loss_pct", "ah_throughput_ah", "equivalent_full_cycles", "fuel_cost",
                         "electricity_cost", "wear_cost", "nox_cost", "total_cost", "cold_fuel_g", "engine_temp_final_c",
-                        "engine_temp_max_c", *(f"bag{b}_{q}" for b in (1, 2, 3) for q in ("fuel_g", "distance_km")),
+                        "engine_temp_max_c", "battery_temp_initial_c", "battery_temp_final_c", "battery_temp_min_c",
+                        "battery_temp_max_c", *(f"bag{b}_{q}" for b in (1, 2, 3) for q in ("fuel_g", "distance_km")),
                         "ftp_weighted_l_per_100km",
                         *(f"{sp}_{q}" for sp in SPECIES for q in ("engine_out_g", "tailpipe_g", "tailpipe_gpkm")),
                         "catalyst_temp_max_c", *(f"bag{b}_{sp}_tailpipe_g" for b in (1, 2, 3) for sp in SPECIES),

@@ -131,7 +131,7 @@ def test_the_optimisers_plan_with_the_resistance_at_the_start_temperature(prius)
             resistance_temperature_factor(t_c, *th0.rule_parameters()[4:]), rel=1e-13)
     lo_c, hi_c = comp.battery_power_limits_w(cold.vehicle.battery, 0.6)
     lo_w, hi_w = comp.battery_power_limits_w(prius.battery, 0.6)
-    assert hi_c < 0.5 * hi_w and lo_c > lo_w  # about 5.8 kW instead of 13 kW of discharge
+    assert hi_c < 0.5 * hi_w and lo_c > lo_w  # about 6.0 kW instead of 15.4 kW of discharge
 
 
 def test_a_factor_of_one_is_the_battery_without_a_temperature(prius, plan_24c):
@@ -186,6 +186,18 @@ def test_the_wear_is_the_rules_at_the_cells_temperature(prius, plan_24c):
     at_25 = rules.interval_wear_of_charge_pct
     constant = sum(at_25(i, 1.0, bat.coulombic_efficiency, 1.0, wear) for i in i_eff)
     assert ev.metrics["capacity_loss_pct"] > constant * 1.02  # the cells run warmer than 25 degC for most of UDDS
+
+
+def test_global_dps_read_out_steps_the_cells_as_the_judge(prius):
+    """global_dp's values are those of the pack at its start temperature; its read-out charges each interval the
+    resistance of the cells' temperature then, so the SoC it plans is the judge's and ends at the target."""
+    problem = build_problem(resolve_cycle("udds"), prius, Scenario(0.6, 0.6, soak="cold", ambient_c=15.0))
+    dec = make_strategy("global_dp", {"temperature_points": 0, "soc_points": 401, "refine": 0}).solve(problem)
+    ev = evaluate(problem, dec)
+    assert ev.ok and ev.metrics["battery_temp_final_c"] > 20.0
+    judged = np.append(ev.timeseries["soc"].values, ev.metrics["soc_final"])
+    np.testing.assert_allclose(dec.planned_soc, judged, rtol=0, atol=1e-9)
+    assert 0.6 - 1e-9 <= ev.metrics["soc_final"] <= 0.6 + 0.002
 
 
 @pytest.mark.parametrize("edit, key, words", [
