@@ -24,6 +24,11 @@ charges less (its fuel, with a study's prices plus its wear and NOx in fuel) is 
 grid of the warm plan can be worth more than the temperature on a car whose
 warm-up planning saves little.  Both costs are in the run's internals
 (``temperature_plan_cost``, ``warm_plan_cost``, ``plans_with_temperature``).
+
+``temperature_state: catalyst`` (with a study's NOx price): the catalyst's
+temperature is the second state instead, each candidate's NOx priced through
+the conversion at the catalyst's temperature: when to run the engine to light
+the catalyst (:class:`emsbench.optimal.global_dp_thermal.CatalystState`).
 """
 
 from __future__ import annotations
@@ -34,6 +39,8 @@ import sys
 from contextlib import contextmanager
 
 import numpy as np
+from typing import Literal
+
 from pydantic import Field
 
 from emsbench import hookimpl
@@ -58,6 +65,10 @@ class GlobalDpOptions(SplitGridOptions):
         "least 3)")
     thermal_soc_points: int = Field(201, ge=11, le=20001, description="SoC grid points with the engine's "
                                     "temperature as a state (in place of soc_points)")
+    temperature_state: Literal["engine", "catalyst"] = Field(
+        "engine", description="the temperature that is the second state with a soak: the engine block's, or the "
+        "catalyst's (with a NOx price: each candidate's NOx through the conversion at the catalyst's temperature, "
+        "when to run the engine to light it)")
 
     def grid_points(self, problem: Problem) -> tuple[int, int]:
         """The SoC and temperature grid points of a problem: (``thermal_soc_points``, ``temperature_points``) with a
@@ -108,6 +119,12 @@ class GlobalDp(Strategy):
     def solve(self, problem: Problem) -> Decisions:
         o = self.options
         p = problem
+        if o.temperature_state == "catalyst" and o.grid_points(p)[1] and not p.scenario.nox_weight_g_per_g(p.vehicle):
+            from emsbench.errors import InputError
+
+            raise InputError("temperature_state: catalyst plans the catalyst's light-off for the tailpipe NOx's "
+                             "price: the scenario needs a soak and an objective with nox_price_per_g above 0",
+                             field="temperature_state")
         table, build = build_table(p, o)
         passes = (1 + o.refine) * (2 if o.grid_points(p)[1] else 1)
         with _progress(p.n_intervals, passes) as progress:
@@ -119,16 +136,17 @@ class GlobalDp(Strategy):
         sol, passes, backward = self._refined(p, table, (soc_points, temp_points), progress)
         info: dict = {}
         message = ""
-        if temp_points:  # with the engine's temperature: the better, judged cold, of that plan and the warm one's
+        if temp_points:  # with the temperature: the better, judged cold, of that plan and the warm one's
             warm, warm_passes, warm_backward = self._refined(p, table, (o.soc_points, 0), progress)
             backward += warm_backward
             costs = [_judged_cost(p, s.decisions) for s in (sol, warm)]
-            info = {"temperature_points": temp_points, "temperature_grid_min_c": float(sol.grid_c[0]),
+            info = {"temperature_points": temp_points, "catalyst_state": int(o.temperature_state == "catalyst"),
+                    "temperature_grid_min_c": float(sol.grid_c[0]),
                     "temperature_grid_max_c": float(sol.grid_c[-1]), "temperature_plan_cost": costs[0],
                     "warm_plan_cost": costs[1], "plans_with_temperature": int(costs[0] <= costs[1])}
             if costs[1] < costs[0]:
                 sol, passes, soc_points = warm, warm_passes, o.soc_points
-            plans = ["the plan with the engine's temperature", "the warm plan"]
+            plans = [f"the plan with the {o.temperature_state}'s temperature", "the warm plan"]
             a, b = (0, 1) if costs[0] <= costs[1] else (1, 0)
             message = f"kept {plans[a]}: {costs[a]:.3f} g judged cold, {plans[b]} {costs[b]:.3f} g"
         dec = sol.decisions
@@ -158,7 +176,8 @@ class GlobalDp(Strategy):
 
         o = self.options
         soc_points, temp_points = points
-        sol = solve_global(p, table, soc_points, progress=progress, temp_points=temp_points)
+        sol = solve_global(p, table, soc_points, progress=progress, temp_points=temp_points,
+                           temp_state=o.temperature_state)
         passes = [(p.soc_min, p.soc_max, sol.fuel_g, True)]
         backward = sol.backward_time_s
         margin = o.band_margin
@@ -170,7 +189,7 @@ class GlobalDp(Strategy):
             if lo <= p.soc_min and hi >= p.soc_max:
                 break  # the band is the window
             cand = solve_global(_with_window(p, lo, hi), table, soc_points, progress=progress,
-                                temp_points=temp_points)
+                                temp_points=temp_points, temp_state=o.temperature_state)
             backward += cand.backward_time_s
             s = cand.decisions.planned_soc
             step = (hi - lo) / (soc_points - 1)

@@ -2,8 +2,9 @@
 # engine has ADVISOR's engine-out maps and catalyst, engine.emissions), cold starts at 24 degC on FTP-75 and WLTC
 # class 3b, charge sustaining at 0.6. The optimisers price the NOx of each candidate through the warm catalyst;
 # the judge reports the tailpipe NOx of the cold start. global_dp plans with the warm engine here (temperature_points:
-# 0): with the engine's temperature as a state it gains 0.02 % of fuel on these cycles (studies/cold_start.yaml) for
-# about ten times the time. About two minutes on 2 cores.
+# 0): with the engine's temperature as a state it gains 0.01-0.05 % of fuel on these cycles (studies/cold_start.yaml)
+# for about ten times the time; studies/catalyst_light_off.yaml plans with the catalyst's temperature. About two
+# minutes on 2 cores.
 #   emsbench run studies/fuel_nox.yaml
 name: fuel_nox
 description: >

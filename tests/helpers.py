@@ -164,3 +164,23 @@ def without_cell_temperature(name: str = "prius_hev"):
     tree = yaml.safe_load(path.read_text())
     tree["battery"].pop("thermal")
     return vehicle_from_tree(tree, path.parent, source=f"{name} without battery.thermal")
+
+
+def refusal_of_edited_vehicle(tmp_path, name: str, edit) -> tuple[Path, str]:
+    """A shipped vehicle's file with ``edit(tree)`` applied, written to ``tmp_path`` beside its maps (``'.nan'``
+    written as YAML's NaN) and loaded: (the file, the message of the InputError it must raise)."""
+    import pytest
+    import yaml
+
+    import emsbench
+    from emsbench.vehicle.loader import builtin_vehicle_path, load_vehicle
+
+    data = Path(builtin_vehicle_path(name)).parent
+    tree = yaml.safe_load((data / f"{name}.yaml").read_text())
+    edit(tree)
+    path = tmp_path / "car.yaml"
+    path.write_text(yaml.safe_dump(tree, sort_keys=False).replace("'.nan'", ".nan"))
+    (tmp_path / "maps").symlink_to(data / "maps")
+    with pytest.raises(emsbench.InputError) as exc:
+        load_vehicle(path)
+    return path, str(exc.value)

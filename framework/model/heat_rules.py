@@ -9,7 +9,8 @@ Rules here: :func:`thermostat_open_share` and :func:`engine_conductance_wpk`, th
 :func:`engine_heat_w`, the heat of combustion that is not brake work; :func:`lumped_step`, one interval of a
 lumped heat capacity solved exactly; :func:`engine_interval` and :func:`engine_key_off`, one interval of the
 block and a key-off soak; for the battery's cells (``battery.thermal``) :func:`resistance_temperature_factor`,
-:func:`battery_conductance_wpk`, :func:`battery_interval`, :func:`battery_key_off` and :func:`battery_cells_step`.
+:func:`battery_conductance_wpk`, :func:`battery_interval`, :func:`battery_key_off` and :func:`battery_cells_step`;
+for the catalyst (``engine.emissions``) :func:`catalyst_interval`.
 """
 
 from __future__ import annotations
@@ -162,3 +163,19 @@ def battery_cells_step(temp_c, u_v, charge_as, terminal_j, soak_s, warm_up, cell
     t, lost_j = battery_interval(temp_c, heat_j / dt_s, ambient_c, dt_s, cell)
     t, lost_j = battery_key_off(t, soak_s, lost_j, ambient_c, dt_s, cell)
     return t, heat_j, lost_j
+
+
+@_jit_inline
+def catalyst_interval(temp_c, exhaust, soak_s, cat):
+    """One interval of the catalyst from ``temp_c`` [degC], then a key-off soak of ``soak_s`` [s]: its end
+    temperature.  ``exhaust`` = (fuel power, brake power [W], the exhaust's heat share, its heat flow per kelvin
+    [W/K]): the exhaust's heat (:func:`engine_heat_w`) heats the catalyst and the gas leaves at its temperature,
+    cooled through its conductance (:func:`lumped_step`); in the soak, no exhaust.  ``cat`` = (ambient [degC], dt
+    [s], conductance [W/K], heat capacity [J/K])."""
+    p_fuel_w, p_brake_w, share, exhaust_wpk = exhaust
+    ambient_c, dt_s, g_wpk, capacity_jpk = cat
+    t, _ = lumped_step(temp_c, engine_heat_w(p_fuel_w, p_brake_w, share), ambient_c, g_wpk + exhaust_wpk,
+                       capacity_jpk, dt_s)
+    for _ in range(int(round(soak_s / dt_s))):
+        t, _ = lumped_step(t, 0.0, ambient_c, g_wpk, capacity_jpk, dt_s)
+    return t

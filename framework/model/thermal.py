@@ -22,7 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from emsbench.compiled import _jit
-from emsbench.model.heat_rules import engine_heat_w, engine_interval, engine_key_off, lumped_step
+from emsbench.model.heat_rules import (battery_cells_step, catalyst_interval, engine_interval, engine_key_off,
+                                       resistance_temperature_factor)
 
 #: Key-off soaks of the test procedures, by route name: (the time [s] the engine is switched off, its length [s]).
 #: FTP-75 (40 CFR 86.135-12(a)): the hot-start bag follows the cold-start test by 10 minutes.
@@ -137,19 +138,29 @@ class Emissions:
 @_jit
 def _catalyst(exhaust, soak_s, start, out):
     """The catalyst's temperature forward over the intervals into ``out`` (N+1,): ``exhaust`` = (fuel power, brake
-    power [W], the exhaust's heat share, its heat flow per kelvin [W/K]) per interval, the exhaust's heat
-    (:func:`~emsbench.model.heat_rules.engine_heat_w`) heating the catalyst and the gas leaving at its temperature,
-    cooled through its conductance; ``start`` = (temperature, ambient [degC], dt [s], conductance [W/K], heat
-    capacity [J/K]); ``soak_s`` the key-off seconds after each interval."""
+    power [W], the exhaust's heat share, its heat flow per kelvin [W/K]) per interval, each interval
+    :func:`~emsbench.model.heat_rules.catalyst_interval`; ``start`` = (temperature, ambient [degC], dt [s],
+    conductance [W/K], heat capacity [J/K]); ``soak_s`` the key-off seconds after each interval."""
     p_fuel_w, p_brake_w, share, exhaust_wpk = exhaust
     t, ambient_c, dt, g_wpk, capacity = start
+    cat = (ambient_c, dt, g_wpk, capacity)
     out[0] = t
     for k in range(p_fuel_w.size):
-        heat_w = engine_heat_w(p_fuel_w[k], p_brake_w[k], share[k])
-        t, _ = lumped_step(t, heat_w, ambient_c, g_wpk + exhaust_wpk[k], capacity, dt)
-        for _ in range(int(round(soak_s[k] / dt))):  # key off: no exhaust
-            t, _ = lumped_step(t, 0.0, ambient_c, g_wpk, capacity, dt)
+        t = catalyst_interval(t, (p_fuel_w[k], p_brake_w[k], share[k], exhaust_wpk[k]), soak_s[k], cat)
         out[k + 1] = t
+
+
+def exhaust_of(engine, burning, fuel_gps, p_ice_w, omega_radps) -> tuple:
+    """The exhaust that heats the catalyst (:func:`~emsbench.model.heat_rules.catalyst_interval`'s ``exhaust``)
+    where the engine burns ``fuel_gps`` [g/s] at ``p_ice_w`` [W] and ``omega_radps``: the fuel power, the brake
+    power, the exhaust's share of the heat (``exhaust_heat_share``, linear in speed from idle to full speed) and
+    the gas's heat flow per kelvin, fuel x (1 + air-fuel ratio) x c_p; zeros where it does not burn.  Arrays of
+    the arguments' broadcast shape."""
+    em = engine.emissions
+    share = np.where(burning, np.interp(omega_radps, [engine.idle_speed_radps, engine.max_speed_radps],
+                                        em.exhaust_heat_share), 0.0)
+    return (np.asarray(fuel_gps) * (engine.fuel_lhv_jpkg / 1000.0), np.where(burning, p_ice_w, 0.0), share,
+            np.where(burning, np.asarray(fuel_gps) * (1.0 + em.air_fuel_ratio) * em.exhaust_cp_jpgk, 0.0))
 
 
 def tailpipe_emissions(problem, op, fuel_gps: np.ndarray) -> Emissions | None:
@@ -161,17 +172,41 @@ def tailpipe_emissions(problem, op, fuel_gps: np.ndarray) -> Emissions | None:
     em = veh.engine.emissions if veh.engine is not None else None
     if em is None or scen.soak is None:
         return None
-    eng = veh.engine
     burning = np.asarray(op.ice_on, dtype=bool) & (np.asarray(fuel_gps) > 0)
     w, t = np.asarray(op.omega_crank_radps, dtype=float), np.asarray(op.t_ice_nm, dtype=float)
     engine_out = {sp: em.engine_out(sp, w, t, burning) for sp in em.engine_out_gps}
-    share = np.where(burning, np.interp(w, [eng.idle_speed_radps, eng.max_speed_radps], em.exhaust_heat_share), 0.0)
-    exhaust = tuple(np.ascontiguousarray(x, dtype=float) for x in (
-        fuel_gps * (eng.fuel_lhv_jpkg / 1000.0), np.where(burning, op.p_ice_w, 0.0), share,
-        np.where(burning, fuel_gps * (1.0 + em.air_fuel_ratio) * em.exhaust_cp_jpgk, 0.0)))
+    exhaust = tuple(np.ascontiguousarray(x, dtype=float) for x in exhaust_of(veh.engine, burning, fuel_gps, op.p_ice_w,
+                                                                            w))
     start_c = scen.catalyst_start_c(veh)
     temp = np.empty(problem.n_intervals + 1)
     _catalyst(exhaust, key_off_soaks_s(problem), (float(start_c), float(scen.ambient_c), float(problem.dt_s),
                                                   em.catalyst_conductance_wpk, em.catalyst_heat_capacity_jpk), temp)
     tailpipe = {sp: engine_out[sp] * (1.0 - em.conversion[sp](temp[:-1])) for sp in engine_out}
     return Emissions(temp, engine_out, tailpipe)
+
+
+class CellsAlong:
+    """The cells' temperature along a forward pass (``battery.thermal`` with a soak), stepped as the judge steps it
+    (:func:`~emsbench.model.heat_rules.battery_cells_step`): ``global_dp``'s read-out charges each interval the
+    resistance of the cells' temperature then (:meth:`factor`, over the problem's battery's), so that its plan's
+    SoC and limits are the judge's."""
+
+    def __init__(self, problem, start_c: float) -> None:
+        self.temp_c = float(start_c)
+        self.cell = problem.vehicle.battery.thermal.rule_parameters()
+        self.soak_s = key_off_soaks_s(problem)
+        self.warm_up = (float(problem.scenario.ambient_c), float(problem.dt_s))
+
+    @classmethod
+    def of(cls, problem) -> CellsAlong | None:
+        start_c = problem.scenario.battery_start_c(problem.vehicle)
+        return None if start_c is None else cls(problem, start_c)
+
+    def factor(self) -> float:
+        """The resistances over the problem's battery's at the cells' temperature now."""
+        return float(resistance_temperature_factor(self.temp_c, self.cell[4], self.cell[5]))
+
+    def advance(self, i: int, u_v: float, charge_as: float, terminal_j: float) -> None:
+        """Past interval ``i``, which drew ``charge_as`` at ``u_v`` and ``terminal_j``."""
+        self.temp_c = float(battery_cells_step(self.temp_c, u_v, charge_as, terminal_j, float(self.soak_s[i]),
+                                               self.warm_up, self.cell)[0])

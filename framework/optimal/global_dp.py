@@ -78,9 +78,8 @@ from emsbench.compiled import nan_to_num
 from emsbench.errors import InfeasibleError, InputError
 from emsbench.limits import memory_limit_bytes
 from emsbench.model import rule_arrays, rules
-from emsbench.model.heat_rules import battery_cells_step, resistance_temperature_factor
 from emsbench.model.rule_arrays import interval_charge_array
-from emsbench.model.thermal import key_off_soaks_s
+from emsbench.model.thermal import CellsAlong
 from emsbench.optimal import global_dp_kernels as kern
 from emsbench.optimal import global_dp_transitions as trk
 from emsbench.optimal.extended import _transition_kinds, transition_battery
@@ -157,51 +156,13 @@ def interval_charge_as(bat, p_w, extra_w, e_sync_j, t_sync_s, dt, soc, at=None):
     synchronisation power, the synchronisation is stretched to the limit, at
     most the interval (:func:`emsbench.model.rules.interval_charge_as`).
     Battery quantities at ``soc``, the interval-start SoC (or ``at``: their
-    values there from :func:`_battery_at`); all arguments broadcast.
+    values there from :func:`~emsbench.vehicle.components.battery_state_at`); all arguments broadcast.
     """
     s = np.asarray(soc, dtype=float)
     base = np.asarray(p_w, dtype=float) + extra_w
-    q = interval_charge_array(base, e_sync_j, t_sync_s, dt, _battery_at(bat, s) if at is None else at,
+    q = interval_charge_array(base, e_sync_j, t_sync_s, dt, comp.battery_state_at(bat, s) if at is None else at,
                               bat.coulombic_efficiency)
     return nan_to_num(q, nan=0.0), np.isfinite(q)
-
-
-def _battery_at(bat, soc, resistance_factor=None) -> tuple:
-    """(U_oc, R_dis, R_chg, the power limits) at ``soc``, both resistances times ``resistance_factor`` (the cells'
-    temperature's) where given."""
-    s = np.asarray(soc, dtype=float)
-    lo, hi = comp.battery_power_limits_w(bat, s, resistance_factor)
-    r_d, r_c = bat.r_discharge_ohm(s), bat.r_charge_ohm(s)
-    if resistance_factor is not None:
-        r_d, r_c = resistance_factor * r_d, resistance_factor * r_c
-    return bat.ocv_v(s), r_d, r_c, lo, hi
-
-
-class _Cells:
-    """The cells' temperature along the read-out (``battery.thermal`` with a soak), stepped as the judge steps it
-    (:func:`~emsbench.model.heat_rules.battery_cells_step`): the DP's values are those of the pack at its start
-    temperature (the problem's battery), the read-out charges each interval the resistance of its temperature,
-    so that the plan's SoC and limits are the judge's."""
-
-    def __init__(self, problem: Problem, start_c: float) -> None:
-        self.temp_c = float(start_c)
-        self.cell = problem.vehicle.battery.thermal.rule_parameters()
-        self.soak_s = key_off_soaks_s(problem)
-        self.warm_up = (float(problem.scenario.ambient_c), float(problem.dt_s))
-
-    @classmethod
-    def of(cls, problem: Problem) -> _Cells | None:
-        start_c = problem.scenario.battery_start_c(problem.vehicle)
-        return None if start_c is None else cls(problem, start_c)
-
-    def factor(self) -> float:
-        """The resistances over the problem's battery's at the cells' temperature now."""
-        return float(resistance_temperature_factor(self.temp_c, self.cell[4], self.cell[5]))
-
-    def advance(self, i: int, u_v: float, charge_as: float, terminal_j: float) -> None:
-        """Past interval ``i``, which drew ``charge_as`` at ``u_v`` and ``terminal_j``."""
-        self.temp_c = float(battery_cells_step(self.temp_c, u_v, charge_as, terminal_j, float(self.soak_s[i]),
-                                               self.warm_up, self.cell)[0])
 
 
 class ValueFunction:
@@ -248,7 +209,8 @@ class GlobalSolution:
 
 def solve_global(problem: Problem, table: SplitTable, soc_points: int,
                  progress: Callable[[int, int], None] | None = None,
-                 transition_neighbours: int | None = 2, temp_points: int = 0) -> GlobalSolution:
+                 transition_neighbours: int | None = 2, temp_points: int = 0,
+                 temp_state: str = "engine") -> GlobalSolution:
     """Global optimum of fuel with the final SoC at or above the target (module docstring).
 
     ``transition_neighbours``: with a mode change, the backward pass evaluates
@@ -256,7 +218,8 @@ def solve_global(problem: Problem, table: SplitTable, soc_points: int,
     every candidate where none of those is feasible); ``None``: every
     candidate everywhere (exact, slower).  ``temp_points`` > 1 with a
     scenario's soak: the engine's temperature as a second state on that many
-    grid points (:mod:`emsbench.optimal.global_dp_thermal`); 0: the warm engine.
+    grid points (:mod:`emsbench.optimal.global_dp_thermal`); 0: the warm engine.  ``temp_state``:
+    ``"engine"`` (the block's temperature) or ``"catalyst"`` (the catalyst's, with a NOx price).
     """
     thermal = temp_points > 1 and problem.scenario.engine_start_c(problem.vehicle) is not None
     if thermal:
@@ -268,7 +231,8 @@ def solve_global(problem: Problem, table: SplitTable, soc_points: int,
     if thermal:
         from emsbench.optimal import global_dp_thermal as th
 
-        state = th.thermal_state(problem, table, dp.feasible, temp_points)
+        build = th.catalyst_state if temp_state == "catalyst" else th.thermal_state
+        state = build(problem, table, dp.feasible, temp_points)
         values, bnd, bnd_v = th.backward(dp, state, progress)
     else:
         values, bnd, bnd_v = dp.backward(progress)
@@ -340,7 +304,7 @@ class _GlobalDP:
         self.step = (self.soc_max - self.soc_min) / (soc_points - 1)
         self.vf = ValueFunction(self.soc_min, self.step, soc_points)
         self.grid = self.vf.grid
-        self.grid_at_flat = _battery_at(bat, self.grid)
+        self.grid_at_flat = comp.battery_state_at(bat, self.grid)
         lo_w, hi_w = self.grid_at_flat[3], self.grid_at_flat[4]
         self.lo_max, self.hi_start_min = float(np.max(lo_w)), float(np.min(hi_w - self.e_ice_j / self.dt))
         self.hi_start_w = hi_w - self.e_ice_j / self.dt  # the forward_ecms rule: room for an engine start
@@ -475,7 +439,8 @@ class _GlobalDP:
         from ``step(i, (mi, ki, next SoC clipped to the window, charge [A s]))`` = (stage [g], cost-to-go [g],
         ``on_choice``: None or a callable of the chosen option's index); (decisions, recoveries, fuel [g]).
         ``start`` = (the cost-to-go at the initial state, the boundary SoC there).  Where the cells have a
-        temperature (:class:`_Cells`) each interval's charge and limits are those of its temperature."""
+        temperature (:class:`~emsbench.model.thermal.CellsAlong`) each interval's charge and limits are those of
+        its temperature."""
         p, bat, dt, q_as = self.p, self.bat, self.dt, self.q_as
         n, e_ice_j, soc_min, soc_max = self.n, self.e_ice_j, self.soc_min, self.soc_max
         soc, prev = p.scenario.soc_initial, p.initial_mode
@@ -494,12 +459,12 @@ class _GlobalDP:
         planned[0] = soc
         recoveries = 0
         fuel_total_g = 0.0
-        cells = _Cells.of(p)
+        cells = CellsAlong.of(p)
         for i in range(n):
             mi, ki = np.nonzero(self.feasible[i])
             pb = self.p_batt_all[i, mi, ki]
             extra, sync, tsy = transition_battery(p, i, self.kind[prev, mi])
-            at = _battery_at(bat, soc, None if cells is None else cells.factor())
+            at = comp.battery_state_at(bat, soc, None if cells is None else cells.factor())
             adm = (pb >= at[3]) & (pb <= at[4] - e_ice_j / dt)
             charge, okc = interval_charge_as(bat, np.where(adm, pb, 0.0), extra, sync, tsy, dt, soc, at)
             s_next = soc - charge / q_as

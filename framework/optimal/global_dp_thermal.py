@@ -33,6 +33,16 @@ Computation
 Read-out
     Forward on the actual SoC and the actual temperature (the judge's), the
     cost-to-go interpolated in both.
+
+The catalyst's temperature instead (``temperature_state: catalyst``, with a
+NOx price): the same machinery with the catalyst's rule
+(:func:`emsbench.model.heat_rules.catalyst_interval`) as the dynamics, heated
+by each candidate's exhaust on the warm engine's fuel, and each candidate's
+priced NOx through the conversion at the interval's start temperature
+(:class:`CatalystState`): when to run the engine to light the catalyst.  The
+fuel is the warm engine's in the backward pass; the read-out follows the
+judge, the block's temperature too (the cold engine's exhaust heats the
+catalyst more).
 """
 
 from __future__ import annotations
@@ -45,8 +55,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from emsbench.compiled import _INF, _jit, _jit_inline
-from emsbench.model.heat_rules import engine_interval, engine_key_off
-from emsbench.model.thermal import key_off_soaks_s
+from emsbench.model.heat_rules import catalyst_interval, cold_fuel_factor, engine_interval, engine_key_off
+from emsbench.model.lookup import curve_at, curve_slopes
+from emsbench.model.thermal import exhaust_of, key_off_soaks_s
 from emsbench.optimal import global_dp_kernels as kern
 from emsbench.optimal.split import SplitTable, table_operating_point
 from emsbench.problem import Problem
@@ -155,6 +166,123 @@ class ThermalState:
         return out
 
 
+    #: what :func:`read_out` reports of the state: the planned temperature's name
+    planned_key = "planned_engine_temp_c"
+
+    def begin_read_out(self) -> None:
+        self.planned = [self.start_c]
+
+    def read_step(self, i: int, mi, ki):
+        """The read-out's interval ``i``: each candidate's end temperature (K,), the stage's factor, and the
+        callable that takes the chosen candidate's."""
+        t_next, factor = self.next_c(i, mi, ki, self.planned[-1:])
+        return t_next[0], float(factor[0]), lambda c: self.planned.append(float(t_next[0, c]))
+
+
+@_jit
+def next_catalyst_temperatures(temps_c, exhaust, fuel_factor, soak_s, cat, conversion, out):
+    """Each candidate's catalyst temperature at the interval's end
+    (:func:`~emsbench.model.heat_rules.catalyst_interval`) from each start temperature ``temps_c`` (T,), its fuel
+    power and exhaust flow times ``fuel_factor``, and the share of the NOx that passes there, 1 - conversion:
+    ``out`` = ((T, K) temperatures, (T,) shares)."""
+    t_end, passing = out
+    p_fuel_w, p_brake_w, share, exhaust_wpk = exhaust
+    xs, ys, slopes, n = conversion
+    for j in range(temps_c.size):
+        passing[j] = 1.0 - curve_at(xs, ys, slopes, n, temps_c[j])
+        for c in range(p_fuel_w.size):
+            t_end[j, c] = catalyst_interval(temps_c[j], (p_fuel_w[c] * fuel_factor, p_brake_w[c], share[c],
+                                                         exhaust_wpk[c] * fuel_factor), soak_s, cat)
+
+
+@dataclass
+class CatalystState:
+    """The catalyst's temperature as :func:`backward`'s state (``temperature_state: catalyst``): its grid, the
+    candidates' exhaust and priced NOx, and the engine's :class:`ThermalState` for the read-out."""
+
+    grid_c: np.ndarray  #: (T,) the temperature grid [degC]
+    start_c: float  #: the catalyst's temperature at the start
+    exhaust: tuple  #: (N, M, K) each: :func:`~emsbench.model.thermal.exhaust_of` of the warm engine's fuel
+    nox_g: np.ndarray  #: (N, M, K) each candidate's engine-out NOx, priced in fuel [g]
+    soak_s: np.ndarray  #: (N,) the key-off seconds after each interval
+    cat: tuple  #: (ambient [degC], dt [s], conductance [W/K], heat capacity [J/K])
+    conversion: tuple  #: the NOx conversion curve over temperature: (xs, ys, slopes, n)
+    warm_passing: float  #: 1 - the conversion at ``warm_c``: the NOx term of the warm problem's stage cost
+    engine: ThermalState  #: the block, for the read-out's exhaust (its grid unused)
+    planned_key = "planned_catalyst_temp_c"
+
+    @property
+    def axis(self) -> tuple[float, float, int]:
+        return float(self.grid_c[0]), float(self.grid_c[1] - self.grid_c[0]), int(self.grid_c.size)
+
+    def stage_parts_g(self, dp, i: int, mi, ki) -> tuple[np.ndarray, np.ndarray]:
+        """Interval ``i``'s candidates' priced engine-out NOx [g] and the rest of their stage cost [g]: the stage
+        at a catalyst temperature is ``NOx x (1 - conversion) + rest`` (:func:`stage_g`)."""
+        nox = self.nox_g[i, mi, ki]
+        return nox, dp.fuel_g_all[i, mi, ki] - nox * self.warm_passing
+
+    def next_c(self, i: int, mi, ki, temps_c, fuel_factor: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+        """The candidates' end temperatures (T, K) and the NOx's passing shares (T,) of interval ``i`` from
+        ``temps_c``, the engine's fuel times ``fuel_factor``."""
+        temps = np.ascontiguousarray(temps_c, dtype=float)
+        out = (np.empty((temps.size, mi.size)), np.ones(temps.size))
+        exhaust = tuple(np.ascontiguousarray(x[i, mi, ki]) for x in self.exhaust)
+        next_catalyst_temperatures(temps, exhaust, float(fuel_factor), float(self.soak_s[i]), self.cat,
+                                   self.conversion, out)
+        return out
+
+    def begin_read_out(self) -> None:
+        self.planned = [self.start_c]
+        self.block_c = self.engine.start_c
+
+    def read_step(self, i: int, mi, ki):
+        """As :meth:`ThermalState.read_step`, the exhaust of the cold engine (the judge's): the block's temperature
+        followed too."""
+        factor = float(cold_fuel_factor(self.block_c, self.engine.thermal))
+        t_next, passing = self.next_c(i, mi, ki, [self.planned[-1]], factor)
+
+        def choose(c):
+            self.planned.append(float(t_next[0, c]))
+            self.block_c = float(self.engine.next_c(i, mi[c:c + 1], ki[c:c + 1], [self.block_c])[0][0, 0])
+
+        return t_next[0], float(passing[0]), choose
+
+
+def catalyst_state(problem: Problem, table: SplitTable, feasible: np.ndarray, temp_points: int) -> CatalystState:
+    """The catalyst's temperature grid, from the colder of its start and ambient to the hottest it can reach (the
+    most exhaust heat in every interval, the engine's fuel at its coldest factor), and the candidates' exhaust
+    and priced NOx of a problem with a soak and a NOx price."""
+    veh, scen = problem.vehicle, problem.scenario
+    eng, em = veh.engine, veh.engine.emissions
+    engine = thermal_state(problem, table, feasible, 0)
+    i, m, k, op = table_operating_point(problem, table, feasible)
+    burning = np.asarray(op.ice_on, dtype=bool) & (np.asarray(op.fuel_rate_gps) > 0)
+    parts = exhaust_of(eng, burning, op.fuel_rate_gps, op.p_ice_w, op.omega_crank_radps)
+    exhaust = tuple(np.zeros(table.shape) for _ in parts)
+    for full, part in zip(exhaust, parts, strict=True):
+        full[i, m, k] = part
+    nox = np.zeros(table.shape)
+    nox[i, m, k] = (scen.nox_weight_g_per_g(veh) * em.engine_out("nox", op.omega_crank_radps, op.t_ice_nm, burning)
+                    * problem.dt_s)
+    curve = em.conversion["nox"]
+    xs, ys = np.asarray(curve.x, dtype=float), np.asarray(curve.y, dtype=float)
+    start_c = float(scen.catalyst_start_c(veh))
+    state = CatalystState(np.array([0.0, 1.0]), start_c, exhaust, nox, key_off_soaks_s(problem),
+                          (float(scen.ambient_c), float(problem.dt_s), float(em.catalyst_conductance_wpk),
+                           float(em.catalyst_heat_capacity_jpk)), (xs, ys, curve_slopes(xs, ys), int(xs.size)),
+                          float(1.0 - curve(em.catalyst_warm_c)), engine)
+    lo = min(start_c, float(scen.ambient_c))
+    coldest = float(cold_fuel_factor(min(engine.start_c, float(scen.ambient_c)), engine.thermal))
+    hi = t = start_c
+    for n in range(problem.n_intervals):
+        mi, ki = np.nonzero(feasible[n])
+        if mi.size:
+            t = float(np.max(state.next_c(n, mi, ki, [t], coldest)[0]))
+        hi = max(hi, t)
+    state.grid_c = np.linspace(lo, max(hi, lo + 1.0), temp_points)
+    return state
+
+
 def stage_g(parts: tuple[np.ndarray, np.ndarray], factor: float) -> np.ndarray:
     """The candidates' stage cost [g] at a block temperature of fuel factor ``factor``: the warm fuel times the
     factor plus the rest (:meth:`ThermalState.stage_parts_g`)."""
@@ -163,7 +291,8 @@ def stage_g(parts: tuple[np.ndarray, np.ndarray], factor: float) -> np.ndarray:
 
 
 def thermal_state(problem: Problem, table: SplitTable, feasible: np.ndarray, temp_points: int) -> ThermalState:
-    """The temperature grid and the candidates' warm fuel and brake power of a problem with a soak."""
+    """The temperature grid and the candidates' warm fuel and brake power of a problem with a soak (no grid with
+    ``temp_points`` 0)."""
     veh, scen = problem.vehicle, problem.scenario
     th = veh.engine.thermal
     i, m, k, op = table_operating_point(problem, table, feasible)
@@ -175,6 +304,8 @@ def thermal_state(problem: Problem, table: SplitTable, feasible: np.ndarray, tem
     state = ThermalState(np.array([0.0, 1.0]), start_c, fuel, brake, key_off_soaks_s(problem),
                          (float(scen.ambient_c), float(problem.dt_s), float(veh.engine.fuel_lhv_jpkg / 1000.0),
                           float(th.heat_capacity_jpk)), th.rule_parameters())
+    if temp_points == 0:  # the block's figures only (the catalyst's read-out)
+        return state
     lo = min(start_c, float(scen.ambient_c))
     hi = t = start_c
     for n in range(problem.n_intervals):  # the most heat in every interval: the highest reachable temperature
@@ -187,7 +318,7 @@ def thermal_state(problem: Problem, table: SplitTable, feasible: np.ndarray, tem
     return state
 
 
-def backward(dp, state: ThermalState, progress: Callable[[int, int], None] | None):
+def backward(dp, state: ThermalState | CatalystState, progress: Callable[[int, int], None] | None):
     """Cost-to-go (N+1, T, S, M), boundary SoC (N+1, T, M) and its value (N+1, T, M) of ``dp`` (a
     :class:`~emsbench.optimal.global_dp._GlobalDP` with every feasible candidate kept) with the temperature."""
     n, m, n_s, n_t = dp.n, dp.m, dp.soc_points, state.grid_c.size
@@ -217,10 +348,10 @@ def backward(dp, state: ThermalState, progress: Callable[[int, int], None] | Non
     return values, bnd, bnd_v
 
 
-def read_out(dp, state: ThermalState, values, bnd, bnd_v):
+def read_out(dp, state: ThermalState | CatalystState, values, bnd, bnd_v):
     """Forward on the actual SoC and temperature: (value at the start [g], decisions, recoveries, fuel [g])."""
     axis, vf = state.axis, dp.vf
-    temp = [state.start_c]
+    state.begin_read_out()
 
     def value(i, soc, mi, temps_c):
         """The cost-to-go of interval ``i`` at SoC ``soc`` and temperatures ``temps_c`` in modes ``mi``."""
@@ -240,13 +371,13 @@ def read_out(dp, state: ThermalState, values, bnd, bnd_v):
 
     def step(i, opt):
         mi, ki, s_next, charge = opt
-        t_next, factor = state.next_c(i, mi, ki, temp[-1:])
-        stage = stage_g(state.stage_parts_g(dp, i, mi, ki), float(factor[0]))
+        t_next, factor, choose = state.read_step(i, mi, ki)
+        stage = stage_g(state.stage_parts_g(dp, i, mi, ki), factor)
         if dp.wear.weight_g_per_pct > 0.0:
             stage = stage + kern.wear_fuel_g(dp.wear, charge, dp.dt)
-        return stage, value(i + 1, s_next, mi, t_next[0]), lambda c: temp.append(float(t_next[0, c]))
+        return stage, value(i + 1, s_next, mi, t_next), choose
 
     v0 = float(value(0, np.array([dp.p.scenario.soc_initial]), np.array([dp.p.initial_mode]), state.start_c)[0])
     dec, recoveries, fuel_g = dp.forward((v0, float(bnd[0, 0, dp.p.initial_mode])), step)
-    dec.info["planned_engine_temp_c"] = np.array(temp)
+    dec.info[state.planned_key] = np.array(state.planned)
     return v0, dec, recoveries, fuel_g

@@ -173,7 +173,8 @@ def gap_markdown(tree) -> str:
     strategies = [s for s in map(str, ds["strategy"].values) if s != optimum]
     blocks = [f"Equivalent fuel above the fuel of the global optimum ({optimum} on its SoC grid), in %; "
               "the last row is the optimum's fuel in g.  The optimum ends at or above the SoC target and gets "
-              "no credit for a surplus (it keeps charge only where using it would not save fuel)."]
+              "no credit for a surplus (it keeps charge only where using it would not save fuel)."
+              + (f"  {_priced_note(ds).capitalize()}." if _priced_note(ds) else "")]
     for keys, sub in frame.groupby(["scenario", *sweeps], sort=False):
         keys = keys if isinstance(keys, tuple) else (keys,)
         present = [c for c in cycles if (sub["cycle"] == c).any()]
@@ -238,15 +239,29 @@ def _clip(text: str, width: int) -> str:
     return text if len(text) <= width else text[: width - 1] + "~"
 
 
+def _priced_note(ds) -> str:
+    """A note where the objective prices NOx or wear ("" otherwise): the optimum minimises that cost, not the fuel,
+    so a strategy may burn less fuel than it (a negative gap) and pay more."""
+    priced = [name for name in ("nox_cost", "wear_cost") if name in ds and np.any(np.nan_to_num(ds[name].values) > 0)]
+    if not priced:
+        return ""
+    what = " and ".join({"nox_cost": "NOx", "wear_cost": "wear"}[n] for n in priced)
+    return f"priced: the optimum minimises fuel plus priced {what} (total_cost); a gap below 0 can cost more"
+
+
 def _warm_up_note(tree, optimum: str) -> str:
-    """The table's note on a study with the engine's warm-up: whether its optimum planned with the engine's
-    temperature as a state (``temperature_points`` in its internals) or warm like the others."""
+    """The table's note on a study with the engine's warm-up: whether its optimum planned with the engine's (or the
+    catalyst's) temperature as a state (``temperature_points``, ``catalyst_state`` in its internals) or warm like
+    the others."""
     for node in tree.subtree:
         ds = node.ds
         if node.path.startswith("/internals/") and "temperature_points" in ds and optimum in ds["strategy"].values:
             points = ds["temperature_points"].sel(strategy=optimum).values
             if np.any(np.nan_to_num(points) > 0):
-                return f"warm-up: {optimum} keeps the better of its plans with and without the engine's temperature"
+                catalyst = "catalyst_state" in ds and np.any(
+                    np.nan_to_num(ds["catalyst_state"].sel(strategy=optimum).values) > 0)
+                part = "catalyst" if catalyst else "engine"
+                return f"warm-up: {optimum} keeps the better of its plans with and without the {part}'s temperature"
     return "warm-up: all plan warm, the judge charges the cold engine: the gap is to the warm optimum"
 
 
@@ -302,6 +317,8 @@ def summary_table(tree, width: int = 100, max_rows: int = SUMMARY_ROWS) -> str:
         notes.append(f"gap: equivalent fuel above the global optimum's fuel, {ds.attrs.get('optimum_strategy', '')}")
         if "cold_fuel_g" in ds:  # a scenario's soak: the judge charges the cold engine
             notes.append(_warm_up_note(tree, str(ds.attrs.get("optimum_strategy", ""))))
+        if _priced_note(ds):
+            notes.append(_priced_note(ds))
     if sweeps:
         notes.append("sweep: " + " / ".join(sweeps))
     if len(frame) > max_rows:

@@ -252,6 +252,17 @@ def battery_power_limits_w(battery: Battery, soc, resistance_factor=None):
     return rule_arrays.battery_power_limits_array(battery.ocv_v(s), r_d, r_c, rules.battery_limits(battery))
 
 
+def battery_state_at(battery: Battery, soc, resistance_factor=None) -> tuple:
+    """(U_oc, R_dis, R_chg, the power limits) at ``soc``, both resistances times ``resistance_factor`` (the cells'
+    temperature's) where given: the battery's state as :func:`emsbench.model.rules.interval_charge_as` takes it."""
+    s = np.asarray(soc, dtype=float)
+    lo, hi = battery_power_limits_w(battery, s, resistance_factor)
+    r_d, r_c = battery.r_discharge_ohm(s), battery.r_charge_ohm(s)
+    if resistance_factor is not None:
+        r_d, r_c = resistance_factor * r_d, resistance_factor * r_c
+    return battery.ocv_v(s), r_d, r_c, lo, hi
+
+
 def battery_pack_energy_kwh(battery: Battery) -> float:
     """The pack's energy [kWh]: its capacity times its mean open-circuit voltage over SoC 0..1 (what a price per
     kWh of pack counts)."""

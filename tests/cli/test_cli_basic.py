@@ -147,16 +147,19 @@ def test_python_dash_m_emsbench_help():
 
 
 def test_solve_with_a_cold_soak_writes_the_warm_up(capsys, tmp_path):
-    """``--soak cold --ambient-c``: the run's results carry the cold engine's fuel and the block's temperature;
-    a car without engine.thermal is refused with one line naming soak."""
+    """``--soak cold --ambient-c``: the run's results carry the cold engine's fuel, the block's and the cells'
+    temperatures; a car without engine.thermal is refused with one line naming soak.  (16 degC: below 14 degC
+    prius_hev's cold pack cannot drive UDDS, docs/validation/cold-start.md.)"""
     import xarray as xr
 
     code, out, _ = run(capsys, "solve", "--strategy", "ecms", "--cycle", "udds", "--vehicle", "prius_hev",
-                       "--soc-initial", "0.6", "--soak", "cold", "--ambient-c", "10", "-o", str(tmp_path))
+                       "--soc-initial", "0.6", "--soak", "cold", "--ambient-c", "16", "-o", str(tmp_path))
     assert code == 0 and "ok" in out
     tree = xr.open_datatree(tmp_path / "results.nc")
     assert float(tree["cold_fuel_g"].values.ravel()[0]) > 0
     temp = tree["timeseries/udds"]["engine_temp_c"].values.ravel()
-    assert temp[0] == 10.0 and temp.max() > 80.0
+    assert temp[0] == 16.0 and temp.max() > 80.0
+    assert float(tree["battery_temp_initial_c"].values.ravel()[0]) == 16.0
+    assert float(tree["battery_temp_final_c"].values.ravel()[0]) > 20.0
     code, _, err = run(capsys, "solve", "--strategy", "ecms", "--cycle", "udds", "--soak", "cold")
     assert code == 2 and "no engine.thermal" in error_line(err) and "soak" in error_line(err)

@@ -16,6 +16,7 @@ from emsbench.optimal import global_dp as gdp
 from emsbench.optimal import value_kernels
 from emsbench.optimal import global_dp_kernels as kern
 from emsbench.resolve import resolve_vehicle
+from emsbench.vehicle import components as comp
 
 _SPECIAL = np.array([np.nan, np.inf, -np.inf, 0.0, -0.0, 1.0, -1.0, 1e300])
 
@@ -86,7 +87,7 @@ def test_interval_charge_is_the_numpy_model(battery):
     """With and without an ERAD synchronisation, stretched where the battery's limit cannot take it."""
     rng = np.random.default_rng(7)
     soc = rng.uniform(0.1, 1.0, 400)
-    at = gdp._battery_at(battery, soc)
+    at = comp.battery_state_at(battery, soc)
     p = rng.uniform(-1.2e5, 2.5e5, soc.size)
     p[:5] = at[4][:5]  # at the limit: no room for a synchronisation
     dt = 1.0
@@ -105,7 +106,7 @@ def test_interval_charge_is_the_numpy_model(battery):
 
 def test_battery_at_is_the_numpy_battery(battery):
     x = np.concatenate((np.linspace(0.0, 1.0, 1001), battery.ocv_v.x, [0.0, 1.0, -0.0]))
-    want = gdp._battery_at(battery, x)
+    want = comp.battery_state_at(battery, x)
     model = rules.battery_model(battery)
     got = np.array([rules.battery_at(model, v) for v in x]).T
     for k in range(5):

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from helpers import refusal_of_edited_vehicle
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -27,7 +28,7 @@ from emsbench.problem import Scenario
 from emsbench.resolve import make_strategy, resolve_cycle, resolve_vehicle
 from emsbench.single import build_problem
 from emsbench.vehicle import components as comp
-from emsbench.vehicle.loader import builtin_vehicle_path, load_vehicle, vehicle_from_tree
+from emsbench.vehicle.loader import builtin_vehicle_path, vehicle_from_tree
 
 DATA = Path(builtin_vehicle_path("prius_hev")).parent
 
@@ -217,14 +218,7 @@ def test_global_dps_read_out_steps_the_cells_as_the_judge(prius):
     (lambda t: t.update(coolant="air"), "battery.thermal.coolant", "unknown key"),
 ])
 def test_a_bad_cell_model_is_refused_with_file_line_and_key(tmp_path, edit, key, words):
-    tree = yaml.safe_load((DATA / "prius_hev.yaml").read_text())
-    edit(tree["battery"]["thermal"])
-    path = tmp_path / "car.yaml"
-    path.write_text(yaml.safe_dump(tree, sort_keys=False).replace("'.nan'", ".nan"))
-    (tmp_path / "maps").symlink_to(DATA / "maps")
-    with pytest.raises(emsbench.InputError) as exc:
-        load_vehicle(path)
-    msg = str(exc.value)
+    path, msg = refusal_of_edited_vehicle(tmp_path, "prius_hev", lambda tree: edit(tree["battery"]["thermal"]))
     assert str(path) in msg and key in msg and words in msg and "line" in msg, msg
 
 

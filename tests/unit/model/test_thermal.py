@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from helpers import random_feasible_decisions
+from helpers import random_feasible_decisions, refusal_of_edited_vehicle
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
@@ -139,18 +139,14 @@ def test_a_colder_engine_never_burns_less_and_stays_in_range(prius, start, seed,
     ({"coolant_l": 5.0}, "engine.thermal.coolant_l", "unknown key"),
 ])
 def test_a_bad_thermal_model_is_refused_with_file_line_and_key(tmp_path, change, key, words):
-    tree = yaml.safe_load((DATA / "prius_hev.yaml").read_text())
-    for k, v in change.items():
-        if v is None:
-            del tree["engine"]["thermal"][k]
-        else:
-            tree["engine"]["thermal"][k] = v
-    path = tmp_path / "car.yaml"
-    path.write_text(yaml.safe_dump(tree, sort_keys=False).replace("'.nan'", ".nan"))
-    (tmp_path / "maps").symlink_to(DATA / "maps")
-    with pytest.raises(emsbench.InputError) as exc:
-        load_vehicle(path)
-    msg = str(exc.value)
+    def edit(tree):
+        for k, v in change.items():
+            if v is None:
+                del tree["engine"]["thermal"][k]
+            else:
+                tree["engine"]["thermal"][k] = v
+
+    path, msg = refusal_of_edited_vehicle(tmp_path, "prius_hev", edit)
     assert str(path) in msg and key in msg and words in msg and "line" in msg, msg
 
 
