@@ -60,7 +60,9 @@ class Scenario:
     ambient_c: float = 22.0
 
     def engine_start_c(self, vehicle: Vehicle) -> float | None:
-        """The engine's block temperature at the start [degC] (None without a warm-up model)."""
+        """The engine's block temperature at the start [degC] (None without a soak or without ``engine.thermal``)."""
+        if vehicle.engine is None or vehicle.engine.thermal is None:
+            return None
         return self._start_c(lambda: vehicle.engine.thermal.warm_c)
 
     def catalyst_start_c(self, vehicle: Vehicle) -> float | None:
@@ -115,9 +117,9 @@ class Scenario:
         if vehicle.engine is None or vehicle.engine.emissions is None:
             raise InputError(f"nox_price_per_g prices the tailpipe NOx, but vehicle '{vehicle.name}' has no "
                              "engine.emissions section in its file", field="objective.nox_price_per_g")
-        if self.soak is None:
+        if self.soak is None or vehicle.engine.thermal is None:
             raise InputError("nox_price_per_g prices the tailpipe NOx, which the judge reports with the engine's "
-                             "warm-up: the scenario needs a soak", field="soak")
+                             "warm-up: the scenario needs a soak and the vehicle engine.thermal", field="soak")
         if self.objective.fuel_price_per_l <= 0:
             raise InputError("with a NOx price the optimisers trade NOx against fuel: fuel_price_per_l must be above 0",
                              field="objective.fuel_price_per_l")
@@ -133,16 +135,17 @@ class Scenario:
         if self.soak is None:
             return
         thermal = vehicle.engine.thermal if vehicle.engine is not None else None
-        if thermal is None:
-            raise InputError(f"soak models the engine's warm-up, but vehicle '{vehicle.name}' has no engine.thermal "
-                             "section in its file", field="soak")
+        if thermal is None and vehicle.battery.thermal is None:
+            raise InputError(f"soak models the engine's warm-up and the battery's temperature, but vehicle "
+                             f"'{vehicle.name}' has no engine.thermal and no battery.thermal section in its file",
+                             field="soak")
         if isinstance(self.soak, str) and self.soak not in ("cold", "hot"):
             raise InputError(f"soak must be 'cold', 'hot' or a temperature in degC; got {self.soak!r}", field="soak")
         if not (np.isfinite(self.ambient_c) and self.ambient_c > -273.15):
             raise InputError(f"ambient_c = {self.ambient_c} must be a temperature above absolute zero (-273.15 degC)",
                              field="ambient_c")
         start_c = self.engine_start_c(vehicle)
-        if not (np.isfinite(start_c) and -273.15 < start_c <= thermal.max_temperature_c):
+        if thermal is not None and not (np.isfinite(start_c) and -273.15 < start_c <= thermal.max_temperature_c):
             raise InputError(f"the engine's start temperature {start_c:g} degC is outside the model's range "
                              f"(-273.15, {thermal.max_temperature_c:g}] degC", field="soak")
         cells = vehicle.battery.thermal
@@ -152,7 +155,7 @@ class Scenario:
             raise InputError(f"the battery's start temperature {start_c:g} degC is outside its model's range "
                              f"[{cells.min_temperature_c:g}, {cells.max_temperature_c:g}] degC (battery.thermal in "
                              f"vehicle '{vehicle.name}')", field="soak")
-        if self.ambient_c > thermal.max_temperature_c:
+        if thermal is not None and self.ambient_c > thermal.max_temperature_c:
             raise InputError(f"ambient_c = {self.ambient_c:g} degC is above the engine model's range "
                              f"({thermal.max_temperature_c:g} degC)", field="ambient_c")
 

@@ -201,6 +201,22 @@ def test_global_dps_read_out_steps_the_cells_as_the_judge(prius):
     assert 0.6 - 1e-9 <= ev.metrics["soc_final"] <= 0.6 + 0.002
 
 
+def test_a_car_without_an_engine_model_warms_its_cells_alone(prius):
+    """A soak with battery.thermal and no engine.thermal (shev_rex, its LFP pack given prius_hev's cell model as a
+    fixture): the judge warms the cells and wears them at their temperature; the engine is warm (no cold fuel)."""
+    tree = yaml.safe_load((DATA / "shev_rex.yaml").read_text())
+    tree["battery"]["thermal"] = yaml.safe_load((DATA / "prius_hev.yaml").read_text())["battery"]["thermal"]
+    car = vehicle_from_tree(tree, DATA, source="shev_rex with prius_hev's battery.thermal")
+    assert car.engine.thermal is None and car.battery.wear is not None
+    problem = build_problem(resolve_cycle("udds"), car, Scenario(0.5, 0.5, soak="cold", ambient_c=20.0))
+    ev = evaluate(problem, make_strategy("ddp_ecms").solve(problem))
+    assert ev.ok and "cold_fuel_g" not in ev.metrics and "engine_temp_c" not in ev.timeseries
+    assert ev.metrics["battery_temp_initial_c"] == 20.0 and ev.metrics["battery_temp_final_c"] > 20.5
+    warm = evaluate(build_problem(resolve_cycle("udds"), car, Scenario(0.5, 0.5)), ev.decisions)
+    # the cells warm above the wear model's constant 20 degC: Wang et al.'s Arrhenius term wears them more
+    assert ev.metrics["capacity_loss_pct"] > warm.metrics["capacity_loss_pct"]
+
+
 @pytest.mark.parametrize("edit, key, words", [
     (lambda t: t.update(heat_capacity_jpk=0.0), "battery.thermal.heat_capacity_jpk", "must be a number > 0"),
     (lambda t: t["resistance_factor"].update(factor=[1.9, 1.0, 1.2]), "battery.thermal.resistance_factor.factor[2]",
