@@ -254,8 +254,8 @@ def catalyst_state(problem: Problem, table: SplitTable, feasible: np.ndarray, te
     and priced NOx of a problem with a soak and a NOx price."""
     veh, scen = problem.vehicle, problem.scenario
     eng, em = veh.engine, veh.engine.emissions
-    engine = thermal_state(problem, table, feasible, 0)
-    i, m, k, op = table_operating_point(problem, table, feasible)
+    i, m, k, op = at = table_operating_point(problem, table, feasible)
+    engine = thermal_state(problem, table, feasible, 0, at)
     burning = np.asarray(op.ice_on, dtype=bool) & (np.asarray(op.fuel_rate_gps) > 0)
     parts = exhaust_of(eng, burning, op.fuel_rate_gps, op.p_ice_w, op.omega_crank_radps)
     exhaust = tuple(np.zeros(table.shape) for _ in parts)
@@ -290,12 +290,14 @@ def stage_g(parts: tuple[np.ndarray, np.ndarray], factor: float) -> np.ndarray:
     return warm_g * factor + rest_g
 
 
-def thermal_state(problem: Problem, table: SplitTable, feasible: np.ndarray, temp_points: int) -> ThermalState:
+def thermal_state(problem: Problem, table: SplitTable, feasible: np.ndarray, temp_points: int,
+                  at: tuple | None = None) -> ThermalState:
     """The temperature grid and the candidates' warm fuel and brake power of a problem with a soak (no grid with
-    ``temp_points`` 0)."""
+    ``temp_points`` 0); ``at``: the candidates' :func:`~emsbench.optimal.split.table_operating_point` where the
+    caller has it."""
     veh, scen = problem.vehicle, problem.scenario
     th = veh.engine.thermal
-    i, m, k, op = table_operating_point(problem, table, feasible)
+    i, m, k, op = table_operating_point(problem, table, feasible) if at is None else at
     fuel = np.zeros(table.shape)
     brake = np.zeros(table.shape)
     fuel[i, m, k] = op.fuel_rate_gps

@@ -171,10 +171,11 @@ def gap_markdown(tree) -> str:
     cycles = [str(c) for c in ds["cycle"].values]
     optimum = str(ds.attrs.get("optimum_strategy", ""))
     strategies = [s for s in map(str, ds["strategy"].values) if s != optimum]
+    priced = _priced_note(ds)
     blocks = [f"Equivalent fuel above the fuel of the global optimum ({optimum} on its SoC grid), in %; "
               "the last row is the optimum's fuel in g.  The optimum ends at or above the SoC target and gets "
               "no credit for a surplus (it keeps charge only where using it would not save fuel)."
-              + (f"  {_priced_note(ds).capitalize()}." if _priced_note(ds) else "")]
+              + (f"  {priced.capitalize()}." if priced else "")]
     for keys, sub in frame.groupby(["scenario", *sweeps], sort=False):
         keys = keys if isinstance(keys, tuple) else (keys,)
         present = [c for c in cycles if (sub["cycle"] == c).any()]
@@ -317,8 +318,9 @@ def summary_table(tree, width: int = 100, max_rows: int = SUMMARY_ROWS) -> str:
         notes.append(f"gap: equivalent fuel above the global optimum's fuel, {ds.attrs.get('optimum_strategy', '')}")
         if "cold_fuel_g" in ds:  # a scenario's soak: the judge charges the cold engine
             notes.append(_warm_up_note(tree, str(ds.attrs.get("optimum_strategy", ""))))
-        if _priced_note(ds):
-            notes.append(_priced_note(ds))
+        priced = _priced_note(ds)
+        if priced:
+            notes.append(priced)
     if sweeps:
         notes.append("sweep: " + " / ".join(sweeps))
     if len(frame) > max_rows:

@@ -245,22 +245,19 @@ def battery_power_limits_w(battery: Battery, soc, resistance_factor=None):
     solution.  ``resistance_factor`` (broadcast with ``soc``) scales both
     resistances: the cells' temperature's (``battery.thermal``).
     """
-    s = np.asarray(soc, dtype=float)
-    r_d, r_c = battery.r_discharge_ohm(s), battery.r_charge_ohm(s)
-    if resistance_factor is not None:
-        r_d, r_c = resistance_factor * r_d, resistance_factor * r_c
-    return rule_arrays.battery_power_limits_array(battery.ocv_v(s), r_d, r_c, rules.battery_limits(battery))
+    return battery_state_at(battery, soc, resistance_factor)[3:]
 
 
 def battery_state_at(battery: Battery, soc, resistance_factor=None) -> tuple:
-    """(U_oc, R_dis, R_chg, the power limits) at ``soc``, both resistances times ``resistance_factor`` (the cells'
-    temperature's) where given: the battery's state as :func:`emsbench.model.rules.interval_charge_as` takes it."""
+    """(U_oc, R_dis, R_chg, the power limits of :func:`battery_power_limits_w`) at ``soc``, both resistances times
+    ``resistance_factor`` (the cells' temperature's) where given: the battery's state as
+    :func:`emsbench.model.rules.interval_charge_as` takes it."""
     s = np.asarray(soc, dtype=float)
-    lo, hi = battery_power_limits_w(battery, s, resistance_factor)
-    r_d, r_c = battery.r_discharge_ohm(s), battery.r_charge_ohm(s)
+    u, r_d, r_c = battery.ocv_v(s), battery.r_discharge_ohm(s), battery.r_charge_ohm(s)
     if resistance_factor is not None:
         r_d, r_c = resistance_factor * r_d, resistance_factor * r_c
-    return battery.ocv_v(s), r_d, r_c, lo, hi
+    lo, hi = rule_arrays.battery_power_limits_array(u, r_d, r_c, rules.battery_limits(battery))
+    return u, r_d, r_c, lo, hi
 
 
 def battery_pack_energy_kwh(battery: Battery) -> float:
