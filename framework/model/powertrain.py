@@ -356,8 +356,7 @@ def battery_trajectory(problem: Problem, mode, p_elec_w, soc_initial: float | No
     erad_stop = p.erad_stop[prev, mode]
     downshift_gears, gear_shift = p.shift_sequence(mode, init)
     shaft_fuel_g = p.shaft_fuel_g[np.arange(n), prev, mode]
-    trans_fuel_g = (ice_start * veh.transitions.ice_start_fuel_g
-                    + downshift_gears * veh.transitions.downshift_fuel_g_per_gear + shaft_fuel_g)
+    trans_fuel_g = rule_arrays.transition_fuel_array(ice_start, downshift_gears, shaft_fuel_g, veh.transitions)
     e_ice_start, e_sync, t_sync = transition_battery(p, prev, mode, np.arange(n))
     has_sync = t_sync > 0
     p_sync = np.where(has_sync, e_sync / np.where(has_sync, t_sync, 1.0), 0.0)

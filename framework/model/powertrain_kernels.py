@@ -44,7 +44,7 @@ class BatteryLoad(NamedTuple):
 
 
 @_jit
-def _charge(state, pb, sync, dt, cells):
+def interval_charge(state, pb, sync, dt, cells):
     """Charge [A s] drawn over an interval with the battery at ``state`` = (U_oc, R_dis, R_chg), and whether the
     cells fell short: ``battery_trajectory``'s ``charge_at`` (with ``sync_at``) for one interval of base power
     ``pb`` [W] and ``sync`` = (has_sync, time [s], energy [J]) of its synchronisation; ``cells`` = (the
@@ -113,7 +113,7 @@ def _sweep(soc, out, sequential, load, bat):
     for i in range(p_base.size):
         s = soc[i]
         state, g = _state_near(rows, s, g)
-        charge[i], fail[i] = _charge(state, p_base[i], (has_sync[i], t_sync[i], e_sync[i]), dt, cells)
+        charge[i], fail[i] = interval_charge(state, p_base[i], (has_sync[i], t_sync[i], e_sync[i]), dt, cells)
         if sequential:
             soc[i + 1] = s - charge[i] / q_as
 
@@ -176,7 +176,7 @@ def soc_temperature_trajectory(load, s0, soak_s, start, bat, cell):
     """SoC (N+1,), charge [A s] (N,), cap failures (N,) and the :class:`CellTemperatures` of a run whose cells warm
     (``battery.thermal``): interval by interval, the battery's state at the interval-start SoC with both
     resistances times :func:`~emsbench.model.heat_rules.resistance_temperature_factor` at the interval-start
-    temperature, the charge of :func:`_charge`, the loss (the chemical energy ``U_oc q`` less the terminal energy,
+    temperature, the charge of :func:`interval_charge`, the loss (the chemical energy ``U_oc q`` less the terminal energy,
     the base power's and the synchronisation's) heating the cells over the interval
     (:func:`~emsbench.model.heat_rules.battery_interval`), then a key-off soak's cooling
     (:func:`~emsbench.model.heat_rules.battery_key_off`, ``soak_s`` after each interval).  ``start`` = (the cells'
@@ -199,7 +199,7 @@ def soc_temperature_trajectory(load, s0, soak_s, start, bat, cell):
         s = soc[i]
         (u, r_d, r_c), g = _state_near(rows, s, g)
         f = resistance_temperature_factor(t, inv_t, ln_factor)
-        charge[i], fail[i] = _charge((u, f * r_d, f * r_c), p_base[i], (has_sync[i], t_sync[i], e_sync[i]), dt,
+        charge[i], fail[i] = interval_charge((u, f * r_d, f * r_c), p_base[i], (has_sync[i], t_sync[i], e_sync[i]), dt,
                                      cells)
         soc[i + 1] = s - charge[i] / q_as
         terminal_j = p_base[i] * dt + (e_sync[i] if has_sync[i] else 0.0)

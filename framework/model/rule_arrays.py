@@ -29,6 +29,7 @@ from emsbench.model.rules import (
     terminal_current_a,
     terminal_power_w,
     torque_outside_nm,
+    transition_fuel_g,
 )
 
 
@@ -60,6 +61,13 @@ def _chemical_flat(i_a, u_v, coulombic_efficiency, out):
 def _loss_flat(chemical_j, terminal_j, out):
     for k in range(out.size):
         out[k] = battery_loss_j(chemical_j[k], terminal_j[k])
+
+
+@_jit
+def _transition_fuel_flat(ice_start, downshift_gears, shaft_fuel_g, ice_start_fuel_g, downshift_fuel_g_per_gear, out):
+    for k in range(out.size):
+        out[k] = transition_fuel_g(ice_start[k], downshift_gears[k], shaft_fuel_g[k], ice_start_fuel_g,
+                                   downshift_fuel_g_per_gear)
 
 
 @_jit
@@ -209,6 +217,13 @@ def battery_loss_array(chemical_j, terminal_j):
 def terminal_power_array(i_a, u_v, r_ohm):
     """:func:`terminal_power_w` element by element, every argument broadcast."""
     return _apply(_terminal_flat, (i_a, u_v, r_ohm))
+
+
+def transition_fuel_array(ice_start, downshift_gears, shaft_fuel_g, transitions):
+    """:func:`transition_fuel_g` element by element, the first three arguments broadcast; ``transitions``: the
+    vehicle's :class:`~emsbench.vehicle.params.Transitions` (the start's and the downshift's fuel)."""
+    return _apply(_transition_fuel_flat, (ice_start, downshift_gears, shaft_fuel_g),
+                  float(transitions.ice_start_fuel_g), float(transitions.downshift_fuel_g_per_gear))
 
 
 def charge_drawn_array(p_w, u_v, r_dis_ohm, r_chg_ohm, dt_s, coulombic_efficiency: float):

@@ -64,6 +64,14 @@ def power_tolerance_w(p_w):
     return POWER_TOL_ABS_W + POWER_TOL_REL * abs(p_w)
 
 
+@_jit_inline
+def transition_fuel_g(ice_start, downshift_gears, shaft_fuel_g, ice_start_fuel_g, downshift_fuel_g_per_gear):
+    """The fuel [g] of a mode change (thesis 5.4): the engine start's fixed fuel where it starts (``ice_start``
+    1, else 0), the downshift fuel per gear stepped down from the last engaged gear, and the fuel for the
+    front shafts' kinetic energy ``shaft_fuel_g`` (:meth:`emsbench.problem.Problem.shaft_energy_charged_j`)."""
+    return ice_start * ice_start_fuel_g + downshift_gears * downshift_fuel_g_per_gear + shaft_fuel_g
+
+
 #: a torque's tolerance [Nm] in the operating point's checks (limits, the clutch)
 TORQUE_TOL_NM = 1e-6
 

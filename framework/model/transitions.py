@@ -10,7 +10,7 @@ import dataclasses
 
 import numpy as np
 
-from emsbench.compiled import _jit
+from emsbench.compiled import _jit, _jit_inline
 from emsbench.model.kinematics import Kinematics, ModeSet
 from emsbench.model.parts import Part, fixed, per_interval
 from emsbench.vehicle import components as comp
@@ -119,14 +119,28 @@ def shaft_energy_charged_j(vehicle: Vehicle, ms: ModeSet, kin: Kinematics, bound
     return np.maximum(crank, 0.0) + np.maximum(gbin, 0.0)
 
 
+@_jit_inline
+def gear_walk(gear, standing, last, prev_gear):
+    """One interval of the walk over the gears (:func:`shift_sequence`): ``(downshift gears, gear shift, the last
+    engaged gear after it)`` of an interval in ``gear`` (0: none) after the last engaged gear ``last`` and the
+    previous interval's gear ``prev_gear``.  A stop (``standing``) right after an interval outside a gear resets
+    the last engaged gear; an interval in gear counts a shift from it and the gears stepped down."""
+    if prev_gear == 0 and standing:
+        last = 0
+    down = 0
+    shift = False
+    if gear > 0:
+        if last > 0:
+            down = max(last - gear, 0)
+            shift = last != gear
+        last = gear
+    return down, shift, last
+
+
 @_jit
 def shift_sequence(gears, standing, last):
-    """``Problem.shift_sequence``'s walk over the intervals' gears (N,) from the last engaged gear ``last``.
-
-    A stop (``standing``) right after an interval outside a gear resets the
-    last engaged gear; an interval in gear counts a shift from the last
-    engaged gear and the gears stepped down.  Returns (downshift gears,
-    gear shift), (N,) each.
+    """``Problem.shift_sequence``'s walk over the intervals' gears (N,) from the last engaged gear ``last``
+    (:func:`gear_walk` interval by interval).  Returns (downshift gears, gear shift), (N,) each.
     """
     n = gears.size
     down = np.zeros(n, dtype=np.int64)
@@ -134,12 +148,6 @@ def shift_sequence(gears, standing, last):
     prev_gear = last
     for k in range(n):
         g = gears[k]
-        if prev_gear == 0 and standing[k]:
-            last = 0
-        if g > 0:
-            if last > 0:
-                down[k] = max(last - g, 0)
-                shift[k] = last != g
-            last = g
+        down[k], shift[k], last = gear_walk(g, standing[k], last, prev_gear)
         prev_gear = g
     return down, shift
