@@ -243,6 +243,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
         return _bench_growth(args)
     if args.startup:
         return _bench_startup(args)
+    if args.env:
+        return _bench_env(args)
     cases = BENCH_CASES
     if args.case:
         known = {c.label: c for c in BENCH_CASES}
@@ -266,6 +268,25 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print()
         print(format_convergence(conv))
         records = records + conv
+    if args.json:
+        print(f"written: {write_json(records, args.json)}")
+    return 0
+
+
+def _bench_env(args: argparse.Namespace) -> int:
+    """``emsbench bench --env [N]``: see :mod:`emsbench.bench.env`."""
+    from emsbench.bench.run import write_json
+
+    try:
+        from emsbench.bench.env import format_env_bench, run_env_bench
+
+        records = run_env_bench(args.env, args.repeat, progress=lambda msg: print(msg, file=sys.stderr))
+    except ModuleNotFoundError as exc:
+        if exc.name != "gymnasium":
+            raise
+        raise InputError("the environment's benchmark needs Gymnasium: pip install 'emsbench[rl]'",
+                         field="--env") from None
+    print(format_env_bench(records))
     if args.json:
         print(f"written: {write_json(records, args.json)}")
     return 0

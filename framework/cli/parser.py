@@ -193,6 +193,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--growth", type=_multiples, nargs="?", const=(1, 2, 4, 8), metavar="K,...",
                    help="instead: ddp_ecms and global_dp (1001 SoC points) on wltc_class3b*k for each k "
                         "(default 1,2,4,8), each in a fresh process: time, peak memory, growth per interval")
+    p.add_argument("--env", type=_argument(count, "environment copies"), nargs="?", const=2, metavar="N",
+                   help="instead: the learning environment emsbench/PHEV-v0 (the extra emsbench[rl]) on "
+                        "wltc_class3b: an episode per action interface, and N vectorised copies (default 2)")
     p.set_defaults(func=cmd_bench)
     return parser
 

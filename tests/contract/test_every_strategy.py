@@ -17,6 +17,7 @@ import pytest
 
 from emsbench.cycles import load_builtin_cycle, resample
 from emsbench.errors import InputError
+from emsbench.gym.policies import shipped_policies
 from emsbench.problem import Problem, Scenario
 from emsbench.registry import registries
 from emsbench.testing import check_strategy, check_strategy_class
@@ -52,6 +53,10 @@ def test_solves_a_short_route_the_evaluator_accepts(name, short_problem):
     cls = registries().strategies.get(name)
     if short_problem.vehicle.rear is None and name in ("erad_start_logic", "erad_start_torque_logic"):
         with pytest.raises(InputError, match="has no ERAD"):  # an ERAD logic on a car without one says why
+            check_strategy(cls, short_problem)
+        return
+    if name == "policy" and f"reference_{short_problem.vehicle.name}" not in shipped_policies():
+        with pytest.raises(InputError, match="no reference agent is shipped for vehicle"):  # and says so
             check_strategy(cls, short_problem)
         return
     result = check_strategy(cls, short_problem)
