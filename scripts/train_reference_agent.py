@@ -2,7 +2,7 @@
 
 Not run by the test suite (it takes minutes and needs the extra): ``pip install -e ".[rl]"``, then
 
-    python scripts/train_reference_agent.py --steps 300000 --seed 1
+    python scripts/train_reference_agent.py            # --steps 1600000 --seed 2: the shipped agent
 
 The agent: Stable-Baselines3's PPO (an actor and a critic of two hidden layers of 64, tanh) on
 ``emsbench/PHEV-v0`` with the ``costate`` action (21 costates from 1.5 to 4.5): in each interval it picks a
@@ -119,8 +119,8 @@ def main() -> None:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--vehicle", default="spa_t8")
-    ap.add_argument("--steps", type=int, default=300_000)
-    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--steps", type=int, default=1_600_000)
+    ap.add_argument("--seed", type=int, default=2)
     ap.add_argument("--envs", type=int, default=4)
     ap.add_argument("--equivalence-factor", type=float, default=3.0)
     ap.add_argument("--soc-weight", type=float, default=10.0, help="the quadratic SoC term's weight [g per %%^2]")

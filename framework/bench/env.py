@@ -2,8 +2,8 @@
 
 On ``spa_t8`` (20 modes x 42 candidates) and WLTC class 3b (1800 intervals), charge sustaining at 0.5:
 
-- ``setup_s``: the first reset, which builds the route's problem and judges its split table's candidates
-  (once per route and environment; later resets reuse them);
+- ``setup_s``: making the environment and its first reset, which build the route's problem and judge its
+  split table's candidates (once per route and environment; later resets reuse them);
 - per action interface, one environment driving whole episodes (``discrete``: a uniformly random action
   from the mask; ``continuous``: uniform random numbers; ``costate``: a random costate): ``episode_s``,
   the median over ``repeat`` episodes, and ``steps_per_s``;
@@ -53,8 +53,8 @@ def run_env_bench(num_envs: int = 2, repeat: int = 5, progress=None, cycle: Any 
     for kind in ("discrete", "continuous", "costate"):
         if progress is not None:
             progress(f"bench: environment, {kind} actions x{repeat} ...")
-        env = gymnasium.make(emsbench.gym.ENV_ID, vehicle=VEHICLE, cycles=cycle, action=kind).unwrapped
         t0 = time.perf_counter()
+        env = gymnasium.make(emsbench.gym.ENV_ID, vehicle=VEHICLE, cycles=cycle, action=kind).unwrapped
         env.reset(seed=0)
         setup = time.perf_counter() - t0
         _episode(env, rng, kind)  # the kernels compiled (or loaded from the cache) outside the figures
@@ -87,7 +87,7 @@ def run_env_bench(num_envs: int = 2, repeat: int = 5, progress=None, cycle: Any 
 
 def format_env_bench(records: list[dict[str, Any]]) -> str:
     """Plain-text table of the environment's records."""
-    head = ["environment", "copies", "steps", "first reset [s]", "episode [s]", "steps/s"]
+    head = ["environment", "copies", "steps", "make + reset [s]", "episode [s]", "steps/s"]
     rows = []
     for r in records:
         name = f"{r['action']} actions" + (f", {r['vectorisation']} vector" if r.get("vectorisation") else "")

@@ -102,6 +102,9 @@ class EmsEnv(gymnasium.Env):
         return self.drive.episode
 
     def reset(self, *, seed: int | None = None, options: Mapping | None = None):
+        """Start an episode: a route drawn with the seed (``options={"cycle": name}`` names one), its window
+        where ``window_s`` is set; returns the first observation and the info (``action_mask``, ``cycle``,
+        ``start``, ``stop``, ``soc``)."""
         super().reset(seed=seed)
         unknown = set(options or {}) - {"cycle"}
         if unknown:
@@ -116,6 +119,9 @@ class EmsEnv(gymnasium.Env):
         return self._observation(), self._info(repaired=False, fuel_g=0.0)
 
     def step(self, action):
+        """Drive the interval with ``action``: returns the observation, the reward (minus the interval's fuel
+        [g], the SoC's price at the end), whether the episode ended (the route's end or a dead end), False
+        (never truncated) and the info (``fuel_g``, ``repaired``, the next interval's ``action_mask``)."""
         if not self._started or self.episode.done:
             raise RuntimeError("call reset() before step(): the episode is over or has not begun")
         ep = self.episode

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -83,6 +84,8 @@ def load_policy_file(path) -> MlpPolicy:
     p = Path(path)
     if not p.is_file():
         raise InputError("policy file not found", source=str(p))
+    if not zipfile.is_zipfile(p):
+        raise InputError("not an emsbench policy file (not an .npz archive)", source=str(p))
     try:
         with np.load(p, allow_pickle=False) as data:
             header = json.loads(str(data["header"]))
@@ -91,8 +94,8 @@ def load_policy_file(path) -> MlpPolicy:
             biases = [np.asarray(data[f"b{k}"], dtype=float) for k in range(n)]
             mean, scale = np.asarray(data["obs_mean"], dtype=float), np.asarray(data["obs_scale"], dtype=float)
     except Exception as exc:  # noqa: BLE001 - any unreadable content is the same one-line refusal
-        raise InputError(f"not an emsbench policy file ({type(exc).__name__}: {' '.join(str(exc).split())[:120]})",
-                         source=str(p)) from None
+        why = f"no {str(exc.args[0]).split()[0]} in it" if isinstance(exc, KeyError) else type(exc).__name__
+        raise InputError(f"not an emsbench policy file ({why})", source=str(p)) from None
     problems = _header_problems(header, weights, biases, mean, scale)
     if problems:
         raise InputError(f"not an emsbench policy file ({problems})", source=str(p))
