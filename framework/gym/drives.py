@@ -3,6 +3,7 @@ problem, judged candidates and observation features built once, on first use."""
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -15,7 +16,9 @@ from emsbench.gym.episode import Episode, JudgedCandidates, judged_candidates
 from emsbench.problem import Problem
 
 #: the scenario's keys
-SCENARIO_KEYS = ("soc_initial", "soc_final", "soc_min", "soc_max")
+SCENARIO_KEYS = ("soc_initial", "soc_final", "soc_min", "soc_max", "objective")
+#: the objective's prices (a study's ``objective``; a NOx price needs a soak, which the environment does not run)
+OBJECTIVE_KEYS = ("fuel_price_per_l", "electricity_price_per_kwh", "battery_price_per_kwh")
 
 
 def check_choice(value: Any, allowed: Sequence[str], field: str) -> str:
@@ -45,8 +48,29 @@ def scenario_of(spec: Mapping | None):
     for key in spec:
         if key not in SCENARIO_KEYS:
             raise InputError(f"unknown key; known: {', '.join(SCENARIO_KEYS)}", field=f"scenario.{key}")
-    values = {k: soc_fraction(spec.get(k), f"scenario.{k}") for k in SCENARIO_KEYS}
-    return solve_scenario(values["soc_initial"], values["soc_final"], values["soc_min"], values["soc_max"])
+    values = {k: soc_fraction(spec.get(k), f"scenario.{k}") for k in SCENARIO_KEYS[:4]}
+    scenario = solve_scenario(values["soc_initial"], values["soc_final"], values["soc_min"], values["soc_max"])
+    if spec.get("objective") is None:
+        return scenario
+    return dataclasses.replace(scenario, objective=_objective(spec["objective"]))
+
+
+def _objective(spec):
+    """The :class:`~emsbench.problem.Objective` of a scenario's ``objective`` mapping of prices (each >= 0)."""
+    from emsbench.problem import Objective
+
+    if not isinstance(spec, Mapping):
+        raise InputError(f"expected a mapping of {', '.join(OBJECTIVE_KEYS)}; got {type(spec).__name__}",
+                         field="scenario.objective")
+    prices = {}
+    for key, value in spec.items():
+        where = f"scenario.objective.{key}"
+        if key not in OBJECTIVE_KEYS:
+            raise InputError(f"unknown price; known: {', '.join(OBJECTIVE_KEYS)}", field=where)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value) or value < 0:
+            raise InputError(f"expected a price >= 0; got {value!r}", field=where)
+        prices[key] = float(value)
+    return Objective(**prices)
 
 
 @dataclass

@@ -34,7 +34,13 @@ class EmsEnv(gymnasium.Env):
         one, drawn uniformly with the environment's seed (``reset(options={"cycle": name})`` picks one).
     scenario
         The SoC of the runs: a mapping of ``soc_initial`` (default 0.5), ``soc_final`` (default: the
-        initial, charge sustaining), ``soc_min``, ``soc_max`` (default: the battery's window).
+        initial, charge sustaining), ``soc_min``, ``soc_max`` (default: the battery's window) and an
+        ``objective`` of prices (``fuel_price_per_l``, ``electricity_price_per_kwh``,
+        ``battery_price_per_kwh``, as a study's) for ``reward="cost"``.
+    reward
+        ``"fuel"``: minus each interval's fuel [g], and at the end minus the judge's price of ending off the
+        SoC target; ``"cost"``: minus each interval's cost under the objective (its fuel, the chemical energy
+        it draws and its capacity loss, priced; the judge's ``total_cost`` summed), no end term.
     action
         ``"discrete"`` (mode x split candidate), ``"continuous"`` (two numbers in [0, 1]) or ``"costate"``
         (an index into ``costates``): :mod:`emsbench.gym.observe`.
@@ -59,21 +65,23 @@ class EmsEnv(gymnasium.Env):
         The costate that prices ending off the SoC target in the last reward (default: the vehicle's, as
         :func:`~emsbench.model.evaluator.evaluate`).
     dead_end_g
-        The penalty [g] of an interval no control can drive from the SoC reached: the episode ends there.
+        The penalty of an interval no control can drive from the SoC reached, in the reward's unit ([g], or
+        the currency of the prices with ``reward="cost"``): the episode ends there.
     """
 
     metadata: ClassVar[dict] = {"render_modes": []}
 
     def __init__(self, vehicle: Any = "spa_t8", cycles: Any = "udds", *, scenario: Mapping | None = None,
-                 action: str = "discrete", invalid_action: str = "raise", costates: Sequence[float] | None = None,
-                 window_s: Sequence[float] | None = None, preview_s: float = 0.0, preview_step_s: float = 1.0,
-                 dt_s: float = 1.0,
+                 action: str = "discrete", invalid_action: str = "raise", reward: str = "fuel",
+                 costates: Sequence[float] | None = None, window_s: Sequence[float] | None = None,
+                 preview_s: float = 0.0, preview_step_s: float = 1.0, dt_s: float = 1.0,
                  split: Sequence[int] = (41, 41, 41), equivalence_factor: float | None = None,
                  dead_end_g: float = 1000.0, render_mode: str | None = None):
         if render_mode is not None:
             raise InputError(f"no render modes; got {render_mode!r}", field="render_mode")
         self.action_kind = check_choice(action, observe.ACTIONS, "action")
         self.invalid_action = check_choice(invalid_action, ("raise", "repair"), "invalid_action")
+        self.reward_kind = check_choice(reward, ("fuel", "cost"), "reward")
         self.drives = Drives(vehicle, cycles, scenario=scenario, dt_s=dt_s, split=split, preview=(preview_s,
                                                                                                    preview_step_s))
         self.costates = costate_grid(costates) if self.action_kind == "costate" else None
@@ -81,6 +89,8 @@ class EmsEnv(gymnasium.Env):
         self.window_s = _window(window_s)
         self.equivalence_factor = None if equivalence_factor is None else _positive(equivalence_factor,
                                                                                     "equivalence_factor")
+        if self.reward_kind == "cost" and self.drives.scenario.objective is None:
+            raise InputError("a cost reward needs prices: give the scenario an objective", field="reward")
         first = self.drives.get(0)
         self.observation_names = first.names
         low, high = observe.observation_bounds(first.problem, *self.drives.preview)
@@ -129,10 +139,10 @@ class EmsEnv(gymnasium.Env):
             return self._dead_end()
         mode, k, repaired = self._choice(action)
         fuel = ep.step(mode, k)
-        reward = -fuel
+        reward = -ep.last_cost if self.reward_kind == "cost" else -fuel
         terminated = ep.done
         if terminated:
-            reward -= ep.soc_term_g(self.equivalence_factor)
+            reward -= ep.soc_term_g(self.equivalence_factor) if self.reward_kind == "fuel" else 0.0
         elif not ep.accepted.any():
             obs, penalty, _, _, info = self._dead_end()
             info.update(fuel_g=fuel, repaired=repaired)
@@ -160,10 +170,10 @@ class EmsEnv(gymnasium.Env):
 
     def _dead_end(self):
         ep = self.episode
-        reward = -self.dead_end_g - ep.soc_term_g(self.equivalence_factor)
+        reward = -self.dead_end_g - (ep.soc_term_g(self.equivalence_factor) if self.reward_kind == "fuel" else 0.0)
         info = self._info(repaired=False, fuel_g=0.0)
         info["dead_end"] = str(ep.dead_end())
-        ep.stop()
+        ep.halt()
         return self._observation(), float(reward), True, False, info
 
     def _observation(self) -> np.ndarray:
@@ -171,8 +181,8 @@ class EmsEnv(gymnasium.Env):
 
     def _info(self, *, repaired: bool, fuel_g: float) -> dict:
         ep = self.episode
-        return {"action_mask": ep.accepted.ravel().copy(), "interval": ep.interval, "soc": ep.soc,
-                "fuel_g": fuel_g, "repaired": repaired, "cycle": self.drive.name, "start": ep.start, "stop": ep.stop}
+        return {"action_mask": ep.accepted.ravel().copy(), "interval": ep.interval, "soc": ep.soc, "fuel_g": fuel_g,
+                "repaired": repaired, "cycle": self.drive.name, "start": ep.start, "stop": ep.stop}
 
 
 def _positive(value, field: str, zero: bool = False) -> float:

@@ -25,6 +25,7 @@ from emsbench.gym import kernels
 from emsbench.model import rules
 from emsbench.model.evaluator import equivalent_fuel_g
 from emsbench.model.powertrain import operating_point, transition_battery
+from emsbench.model.transitions import gear_walk
 from emsbench.problem import Problem
 
 #: the judge's default SoC tolerance (:func:`emsbench.model.evaluator.evaluate`)
@@ -99,14 +100,16 @@ class Episode:
         self.accepted = np.zeros((n_m, n_k), dtype=bool)
         self.fuel_g = np.zeros((n_m, n_k))
         self.charge_as = np.zeros((n_m, n_k))
+        self._prices = _prices(p)
+        self.last_cost = 0.0
         self.reset()
 
     @property
     def done(self) -> bool:
-        """Whether every interval has been driven, or the drive was stopped at a dead end (:meth:`stop`)."""
+        """Whether every interval has been driven, or the drive was halted at a dead end (:meth:`halt`)."""
         return self.stopped or self.interval >= self.stop
 
-    def stop(self) -> None:
+    def halt(self) -> None:
         """End the drive here (a dead end: no control can drive the interval from the SoC reached)."""
         self.stopped = True
         self.accepted[:] = False
@@ -126,6 +129,7 @@ class Episode:
         g0 = int(p.gear[p.initial_mode])
         self.last_gear, self.prev_gear = g0, g0
         self.fuel_total_g = 0.0
+        self.cost_total = 0.0
         self.modes = np.zeros(stop - start, dtype=np.int64)
         self.ks = np.zeros(stop - start, dtype=np.int64)
         self.soc_path = np.full(stop - start + 1, np.nan)
@@ -151,10 +155,11 @@ class Episode:
             raise ValueError(f"mode {mode}, candidate {k} is not accepted in interval {self.interval}")
         i, p = self.interval, self.problem
         fuel = float(self.fuel_g[mode, k])
-        self.soc = self.soc - float(self.charge_as[mode, k]) / self.bat.capacity_as
+        charge = float(self.charge_as[mode, k])
+        self.last_cost = self._cost(fuel, charge) if self._prices is not None else 0.0
+        self.cost_total += self.last_cost
+        self.soc = self.soc - charge / self.bat.capacity_as
         g = int(p.gear[mode])
-        from emsbench.model.transitions import gear_walk
-
         _, _, self.last_gear = gear_walk(g, bool(p.grid.speed_start_mps[i] <= 0.0), self.last_gear, self.prev_gear)
         self.prev_gear, self.prev_mode = g, int(mode)
         self.modes[i - self.start], self.ks[i - self.start] = mode, k
@@ -163,6 +168,20 @@ class Episode:
         self.soc_path[i + 1 - self.start] = self.soc
         self._choices()
         return fuel
+
+    def _cost(self, fuel_g: float, charge_as: float) -> float:
+        """The interval's cost under the scenario's objective (:func:`emsbench.model.evaluator.run_cost`'s
+        terms): its fuel times the price, the chemical energy it draws (U_oc at the SoC reached times the
+        charge) times the electricity price, its capacity loss
+        (:func:`~emsbench.model.rules.interval_wear_of_charge_pct`) times the price of a percent."""
+        fuel_per_g, elec_per_j, wear_per_pct, wear = self._prices
+        u = rules.battery_at(self.bat, self.soc)[0]
+        cost = fuel_g * fuel_per_g + u * charge_as * elec_per_j
+        if wear is not None:
+            dt, bat = self.problem.dt_s, self.problem.vehicle.battery
+            cost += wear_per_pct * rules.interval_wear_of_charge_pct(charge_as / dt, dt, bat.coulombic_efficiency,
+                                                                     bat.wear.cells_in_parallel, wear)
+        return float(cost)
 
     def soc_term_g(self, equivalence_factor: float | None = None) -> float:
         """The judge's price of ending off the SoC target [g]: ``equivalent_fuel_g`` less the fuel."""
@@ -198,3 +217,15 @@ class Episode:
         dec = Decisions(m, t.t_ice_nm[idx, m, k], t.t_isg_nm[idx, m, k], t.t_erad_nm[idx, m, k],
                         planned_soc=self.soc_path[:n + 1].copy())
         return dec
+
+
+def _prices(problem: Problem):
+    """The objective's prices per unit of an interval (None without an objective): per gram of fuel, per joule of
+    chemical energy, per percent of capacity loss, and the wear rule's parameters (None without a wear price)."""
+    obj, veh = problem.scenario.objective, problem.vehicle
+    if obj is None:
+        return None
+    per_pct = problem.scenario.wear_price_per_pct(veh)
+    wear = veh.battery.wear.rule_parameters(veh.battery.capacity_ah) if per_pct > 0 else None
+    return (obj.fuel_price_per_l / (1000.0 * veh.engine.fuel_density_kgpl), obj.electricity_price_per_kwh / 3.6e6,
+            per_pct, wear)

@@ -201,3 +201,39 @@ def test_a_window_is_the_judges_segment_of_the_route():
     names = env.observation_names
     ep = env.episode
     assert obs[names.index("time_to_go_s")] == pytest.approx((ep.stop - ep.start) * 1.0)
+
+
+def test_a_dead_end_ends_the_episode_with_its_penalty():
+    """prius_hev at the lowest costate drains its pack: at 453 s of UDDS no control can drive on."""
+    env = _env("prius_hev", cycles="udds", action="costate", dead_end_g=500.0)
+    env.reset(seed=0)
+    rewards, done, info = [], False, {}
+    while not done:
+        _, reward, done, _, info = env.step(0)
+        rewards.append(reward)
+    assert "no control the judge accepts at interval 453" in info["dead_end"]
+    assert len(rewards) == 453 and rewards[-1] <= -500.0 < rewards[-2]
+    assert env.episode.done and not info["action_mask"].any()
+    with pytest.raises(RuntimeError, match="call reset"):
+        env.step(0)
+
+
+def test_a_cost_reward_sums_to_the_judges_total_cost():
+    """The series car with a wear model, fuel, electricity and the pack priced: the episode's reward is minus
+    the judge's total_cost of the same decisions."""
+    objective = {"fuel_price_per_l": 1.8, "electricity_price_per_kwh": 0.3, "battery_price_per_kwh": 1500.0}
+    env = _env("shev_rex", action="costate", reward="cost", scenario={"soc_initial": 0.6, "objective": objective})
+    rng = np.random.default_rng(2)
+    total, info = _drive(env, lambda e, i, n: int(rng.integers(len(e.costates))))
+    assert "dead_end" not in info
+    ep = env.episode
+    ev = evaluate(ep.problem, ep.decisions())
+    assert ev.status == "ok", ev.message
+    assert ev.metrics["wear_cost"] > 0 and ev.metrics["electricity_cost"] != 0
+    assert -total == pytest.approx(ev.metrics["total_cost"], rel=1e-10)
+    with pytest.raises(InputError) as err:
+        _env("shev_rex", reward="cost")
+    assert err.value.field == "reward"
+    with pytest.raises(InputError) as err:
+        _env("shev_rex", reward="cost", scenario={"objective": {"fuel_price_per_l": -1}})
+    assert err.value.field == "scenario.objective.fuel_price_per_l"

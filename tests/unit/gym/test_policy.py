@@ -137,3 +137,14 @@ def test_the_policy_strategy_refuses_another_vehicles_policy():
 
 def test_policy_network_class_is_exported():
     assert isinstance(load_policy("reference_spa_t8")[0], MlpPolicy)
+
+
+def test_a_dead_end_fails_the_run_naming_its_interval(tmp_path, monkeypatch):
+    module = tmp_path / "drain_policies.py"
+    module.write_text("def lowest(observation, info):\n    return 0\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    tree = emsbench.solve("policy", "udds", vehicle="prius_hev", options={"policy": "drain_policies:lowest",
+                                                                           "interface": "costate"})
+    assert tree["status"].values.squeeze().item() == "failed"
+    assert "no control the judge accepts at interval 453" in str(tree["message"].values.squeeze().item())
+    sys.modules.pop("drain_policies", None)
