@@ -152,6 +152,8 @@ BENCH_CASES: list[BenchCase] = [
     # forward strategies, solve + evaluate, against FASTSim's forward simulation of the same cycle
     *(BenchCase(s, c, evaluate=True, targets={"ratio_to_fastsim": 1.0})
       for s in ("baseline_cdcs", "aecms", "ddp_ecms_replay") for c in ("udds", "hwfet")),
+    # the learned agent (issue 28): the policy strategy with the shipped reference agent, solve + evaluate
+    BenchCase("policy", "wltc_class3b", evaluate=True),
     # informative: aecms on a coarser power split (other decisions, so no target): what the ratio costs in fuel
     *(BenchCase("aecms", c, options={"n_ice_torque": 11, "n_isg_torque": 11}, evaluate=True, fastsim=True)
       for c in ("udds", "hwfet")),
