@@ -60,8 +60,10 @@ def _drive(env, pick, seed=0):
     return total, info
 
 
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(vehicle=st.sampled_from(VEHICLES), seed=st.integers(0, 2**31 - 1))
+@pytest.mark.parametrize("vehicle", VEHICLES)
+@settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                HealthCheck.function_scoped_fixture])
+@given(seed=st.integers(0, 2**31 - 1))
 def test_summed_reward_is_the_judges_equivalent_fuel_of_the_same_decisions(vehicle, seed):
     """Random costates interval by interval: the episode's reward is minus what evaluate charges."""
     env = _env(vehicle, action="costate", equivalence_factor=2.5)
