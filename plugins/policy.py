@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from emsbench import hookimpl
 from emsbench.errors import InfeasibleError, InputError
@@ -35,6 +35,19 @@ class PolicyOptions(StrategyOptions):
     invalid_action: Literal["raise", "repair"] = Field(
         "raise", description="a discrete action the judge would refuse: fail the run, or repair it (counted "
         "in repaired_actions)")
+
+    @model_validator(mode="after")
+    def _loads(self):
+        """The policy named loads (a shipped name, a policy file, a model, a callable), so that a study or a
+        command with a bad one is refused before any run; ``reference`` is the run's vehicle's, found then."""
+        if self.policy.strip() != "reference":
+            from emsbench.gym.policies import load_policy
+
+            try:
+                load_policy(self.policy, self.interface)
+            except InputError as exc:
+                raise ValueError(str(exc)) from None
+        return self
 
 
 class PolicyStrategy(Strategy):

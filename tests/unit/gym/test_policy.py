@@ -148,3 +148,15 @@ def test_a_dead_end_fails_the_run_naming_its_interval(tmp_path, monkeypatch):
     assert tree["status"].values.squeeze().item() == "failed"
     assert "no control the judge accepts at interval 453" in str(tree["message"].values.squeeze().item())
     sys.modules.pop("drain_policies", None)
+
+
+def test_a_study_with_a_missing_policy_is_refused_before_it_runs(tmp_path):
+    from emsbench.study import load_study
+
+    study = tmp_path / "agent.yaml"
+    study.write_text("name: agent\nstrategies:\n  agent: {strategy: policy, options: {policy: agents/missing.npz}}\n"
+                     "cycles: [udds]\nscenarios:\n  cs: {soc_initial: 0.5, soc_final: 0.5}\n")
+    with pytest.raises(InputError) as err:
+        load_study(study)
+    text = str(err.value)
+    assert "line 3" in text and "agents/missing.npz: policy file not found" in text
