@@ -135,13 +135,11 @@ def load_policy(spec: str, interface: str | None = None):
     if text.lower().endswith(".npz"):
         pol = load_policy_file(text)
         return pol, pol.interface, pol.header
-    if interface is None:
-        raise InputError("a Stable-Baselines3 model or a callable needs its action interface: set the option "
-                         "'interface' (discrete, continuous or costate)", field="interface")
-    if text.lower().endswith(".zip"):
-        return _sb3_policy(text), interface, {}
-    if ":" in text:
-        return _callable(text), interface, {}
+    if text.lower().endswith(".zip") or ":" in text:
+        if interface is None:
+            raise InputError("a Stable-Baselines3 model or a callable needs its action interface: set the option "
+                             "'interface' (discrete, continuous or costate)", field="interface")
+        return (_sb3_policy(text) if text.lower().endswith(".zip") else _callable(text)), interface, {}
     raise InputError(f"expected a shipped policy ({', '.join(shipped_policies()) or 'none'}), a .npz policy file, "
                      "a Stable-Baselines3 .zip or 'module:function'", source=text, field="policy")
 

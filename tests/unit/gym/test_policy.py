@@ -115,8 +115,9 @@ def test_bad_policy_specs_are_refused(tmp_path):
         load_policy("os:sep", "costate")
     with pytest.raises(InputError, match="cannot import"):
         load_policy("no_such_module_xyz:f", "costate")
-    with pytest.raises(InputError, match="expected a shipped policy"):
-        load_policy("no_such_policy", "costate")
+    for interface in ("costate", None):
+        with pytest.raises(InputError, match="expected a shipped policy"):
+            load_policy("no_such_policy", interface)
     with pytest.raises(InputError, match="policy file not found"):
         load_policy(str(tmp_path / "missing.npz"))
     zip_path = tmp_path / "model.zip"
