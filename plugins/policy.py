@@ -40,13 +40,16 @@ class PolicyOptions(StrategyOptions):
     def _loads(self):
         """The policy named loads (a shipped name, a policy file, a model, a callable), so that a study or a
         command with a bad one is refused before any run; ``reference`` is the run's vehicle's, found then."""
-        if self.policy.strip() != "reference":
-            from emsbench.gym.policies import load_policy
+        from emsbench.gym.drives import costate_grid
+        from emsbench.gym.policies import load_policy
 
-            try:
+        try:
+            if self.costates is not None:
+                costate_grid(self.costates)
+            if self.policy.strip() != "reference":
                 load_policy(self.policy, self.interface)
-            except InputError as exc:
-                raise ValueError(str(exc)) from None
+        except InputError as exc:
+            raise ValueError(str(exc)) from None
         return self
 
 

@@ -12,6 +12,17 @@ def make_problem(vehicle, cycle_name="nedc", soc0=0.5, socf=None, dt=1.0, **wind
     return Problem(resample(cyc, dt), vehicle, Scenario(soc0, soc0 if socf is None else socf, **window))
 
 
+def cycle_piece(name: str, seconds: float):
+    """The first ``seconds`` of a built-in cycle, ending at standstill (a short route for fast episodes)."""
+    from emsbench.cycles import Cycle, load_builtin_cycle
+
+    c = load_builtin_cycle(name)
+    keep = c.time_s <= seconds
+    speed = c.speed_mps[keep].copy()
+    speed[-1] = 0.0
+    return Cycle(f"{name}_{seconds:g}s", c.time_s[keep], speed, source=f"{c.source} (first {seconds:g} s)")
+
+
 #: The repository's root (README.md, docs/, studies/) and the example third-party distribution.
 REPO_ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE_PLUGIN = Path(__file__).resolve().parent / "example_plugin"

@@ -20,12 +20,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from emsbench.compiled import argmin_first
 from emsbench.errors import InfeasibleError
 from emsbench.gym import kernels
 from emsbench.model import rules
 from emsbench.model.evaluator import equivalent_fuel_g
 from emsbench.model.powertrain import operating_point, transition_battery
 from emsbench.model.transitions import gear_walk
+from emsbench.optimal.ddp_kernels import hamiltonian_min
 from emsbench.problem import Problem
 
 #: the judge's default SoC tolerance (:func:`emsbench.model.evaluator.evaluate`)
@@ -65,10 +67,9 @@ def judged_candidates(problem: Problem, n_ice: int = 41, n_isg: int = 41, n_rege
     p_elec[i[good], m[good], k[good]] = (op.p_isg_el_w + op.p_erad_el_w)[good]
     fuel[i[good], m[good], k[good]] = op.fuel_rate_gps[good]
     n, n_m = p.n_intervals, p.n_modes
-    prev, mode = np.arange(n_m)[:, None], np.arange(n_m)[None, :]
-    e_ice, _, _ = transition_battery(p, prev, mode, 0)
-    _, e_sync, t_sync = transition_battery(p, prev[None], mode[None], np.arange(n)[:, None, None])
-    return JudgedCandidates(table, ok, p_elec, fuel, np.ascontiguousarray(np.broadcast_to(e_ice, (n_m, n_m)), float),
+    prev, mode = np.arange(n_m)[None, :, None], np.arange(n_m)[None, None, :]
+    e_ice, e_sync, t_sync = transition_battery(p, prev, mode, np.arange(n)[:, None, None])  # e_ice: (1, M, M)
+    return JudgedCandidates(table, ok, p_elec, fuel, np.ascontiguousarray(np.broadcast_to(e_ice[0], (n_m, n_m)), float),
                             np.ascontiguousarray(np.broadcast_to(e_sync, (n, n_m, n_m)), float),
                             np.ascontiguousarray(np.broadcast_to(t_sync, (n, n_m, n_m)), float))
 
@@ -86,7 +87,7 @@ class Episode:
         p, veh = problem, problem.vehicle
         self.problem, self.candidates = p, candidates
         self.bat = rules.battery_model(veh.battery)
-        standing = np.asarray(p.grid.speed_start_mps, dtype=float) <= 0.0
+        self._standing = standing = np.asarray(p.grid.speed_start_mps, dtype=float) <= 0.0
         fixed = np.array([veh.transitions.ice_start_fuel_g, veh.transitions.downshift_fuel_g_per_gear], dtype=float)
         window = (float(p.soc_min), float(p.soc_max), SOC_TOLERANCE)
         self._route = (np.ascontiguousarray(p.allowed), np.ascontiguousarray(p.gear, dtype=np.int64), standing,
@@ -141,8 +142,10 @@ class Episode:
         if self.done:
             self.accepted[:] = False
             return
-        kernels.interval_choices(self.interval, (self.prev_mode, self.last_gear, self.prev_gear), self.soc,
-                                 self._route, self._cands, self.bat, (self.accepted, self.fuel_g, self.charge_as))
+        self._state = rules.battery_at(self.bat, self.soc)
+        kernels.interval_choices(self.interval, (self.prev_mode, self.last_gear, self.prev_gear),
+                                 (self.soc, self._state), self._route, self._cands, self.bat,
+                                 (self.accepted, self.fuel_g, self.charge_as))
 
     def step(self, mode: int, k: int) -> float:
         """Drive the current interval with candidate ``k`` of ``mode``; returns its fuel [g].
@@ -160,7 +163,7 @@ class Episode:
         self.cost_total += self.last_cost
         self.soc = self.soc - charge / self.bat.capacity_as
         g = int(p.gear[mode])
-        _, _, self.last_gear = gear_walk(g, bool(p.grid.speed_start_mps[i] <= 0.0), self.last_gear, self.prev_gear)
+        _, _, self.last_gear = gear_walk(g, bool(self._standing[i]), self.last_gear, self.prev_gear)
         self.prev_gear, self.prev_mode = g, int(mode)
         self.modes[i - self.start], self.ks[i - self.start] = mode, k
         self.fuel_total_g += fuel
@@ -175,8 +178,7 @@ class Episode:
         charge) times the electricity price, its capacity loss
         (:func:`~emsbench.model.rules.interval_wear_of_charge_pct`) times the price of a percent."""
         fuel_per_g, elec_per_j, wear_per_pct, wear = self._prices
-        u = rules.battery_at(self.bat, self.soc)[0]
-        cost = fuel_g * fuel_per_g + u * charge_as * elec_per_j
+        cost = fuel_g * fuel_per_g + self._state[0] * charge_as * elec_per_j
         if wear is not None:
             dt, bat = self.problem.dt_s, self.problem.vehicle.battery
             cost += wear_per_pct * rules.interval_wear_of_charge_pct(charge_as / dt, dt, bat.coulombic_efficiency,
@@ -191,14 +193,17 @@ class Episode:
 
     def ecms_choice(self, costate: float) -> tuple[int, int]:
         """The accepted candidate with the least ``fuel energy + costate U_oc charge`` in this interval (the
-        ECMS's H dt with the transition fuel, eq. 5.16-5.18); :class:`~emsbench.errors.InfeasibleError` if none."""
+        ECMS's H dt with the transition fuel, eq. 5.16-5.18: the DP's minimisation,
+        :func:`~emsbench.optimal.ddp_kernels.hamiltonian_min`, over the accepted candidates, then the first
+        mode of the least); :class:`~emsbench.errors.InfeasibleError` if none."""
         if not self.accepted.any():
             raise self.dead_end()
-        u = rules.battery_at(self.bat, self.soc)[0]
         lhv_jpg = self.problem.vehicle.engine.fuel_lhv_jpkg / 1000.0
-        h = np.where(self.accepted, self.fuel_g * lhv_jpg + float(costate) * u * self.charge_as, np.inf)
-        flat = int(np.argmin(h))
-        return divmod(flat, h.shape[1])
+        # P_ech dt = U_oc charge, priced as charge x (costate U_oc)
+        h, best = hamiltonian_min((self.fuel_g * lhv_jpg)[None], self.charge_as[None], self.accepted[None], True,
+                                  float(costate) * self._state[0])
+        mode = int(argmin_first(h[0]))
+        return mode, int(best[0, mode])
 
     def dead_end(self) -> InfeasibleError:
         """The error of an interval that no candidate can drive from the SoC reached."""

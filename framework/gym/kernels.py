@@ -6,8 +6,8 @@ what :func:`emsbench.model.evaluator.evaluate` would make of it in this interval
 (the operating point's, the battery's power limits and the cells' limit, the SoC window), its fuel (the
 transition fuel of the change from the previous mode included) and the charge it draws.  The rules are the
 judge's own compiled functions: the gear walk (:func:`emsbench.model.transitions.gear_walk`), the transition
-fuel (:func:`emsbench.model.rules.transition_fuel_g`), the battery at a SoC
-(:func:`emsbench.model.rules.battery_at`) and the interval's charge with its ERAD synchronisation
+fuel (:func:`emsbench.model.rules.transition_fuel_g`), the battery's state at the SoC reached
+(:func:`emsbench.model.rules.battery_at`, taken by the caller) and the interval's charge with its ERAD synchronisation
 (:func:`emsbench.model.powertrain_kernels.interval_charge`).
 """
 
@@ -15,15 +15,17 @@ from __future__ import annotations
 
 from emsbench.compiled import _jit
 from emsbench.model.powertrain_kernels import interval_charge
-from emsbench.model.rules import battery_at, power_tolerance_w, transition_fuel_g
+from emsbench.model.rules import power_tolerance_w, transition_fuel_g
 from emsbench.model.transitions import gear_walk
 
 
 @_jit
-def interval_choices(i, walk, soc, route, cands, bat, out):
-    """Every candidate (M, K) of interval ``i`` at ``soc`` into ``out`` = (accepted, fuel [g], charge [A s]).
+def interval_choices(i, walk, battery, route, cands, bat, out):
+    """Every candidate (M, K) of interval ``i`` into ``out`` = (accepted, fuel [g], charge [A s]).
 
     ``walk`` = (the previous interval's mode, the last engaged gear, the previous interval's gear);
+    ``battery`` = (the SoC reached, and the battery there: U_oc [V], R_dis, R_chg [Ohm], the minimum and
+    maximum terminal power [W] of :func:`~emsbench.model.rules.battery_at`);
     ``route`` = (allowed (N, M), the modes' gears (M,), standing (N,), engine start (M, M), the engine start's
     battery energy (M, M) [J], the ERAD synchronisation's energy and time (N, M, M) [J, s] of
     :func:`emsbench.model.powertrain.transition_battery`, the shaft fuel (N, M, M) [g], (the start's fuel, the
@@ -42,7 +44,7 @@ def interval_choices(i, walk, soc, route, cands, bat, out):
     ok, p_elec_w, fuel_rate_gps = cands
     accepted, fuel_g, charge_as = out
     soc_min, soc_max, tol = window
-    u, r_d, r_c, p_lo, p_hi = battery_at(bat, soc)
+    soc, (u, r_d, r_c, p_lo, p_hi) = battery
     lo, hi = p_lo - power_tolerance_w(p_lo), p_hi + power_tolerance_w(p_hi)
     cells = (bat.coulombic_efficiency, bat.limits)
     n_m, n_k = accepted.shape

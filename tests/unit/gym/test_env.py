@@ -9,11 +9,11 @@ import gymnasium
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from helpers import cycle_piece
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import emsbench.gym
-from emsbench.cycles import load_builtin_cycle
 from emsbench.errors import InputError
 from emsbench.model.evaluator import evaluate
 from emsbench.registry import registries
@@ -21,18 +21,7 @@ from emsbench.registry import registries
 VEHICLES = sorted(registries().vehicles.names())
 
 
-def _piece(name: str, seconds: int):
-    """The first ``seconds`` of a built-in cycle, ending at standstill (a short route for fast episodes)."""
-    from emsbench.cycles import Cycle
-
-    c = load_builtin_cycle(name)
-    keep = c.time_s <= seconds
-    speed = c.speed_mps[keep].copy()
-    speed[-1] = 0.0
-    return Cycle(f"{name}_{seconds}s", c.time_s[keep], speed, source=f"{c.source} (first {seconds} s)")
-
-
-SHORT = _piece("udds", 300)
+SHORT = cycle_piece("udds", 300)
 
 
 def _env(vehicle="spa_t8", cycles=SHORT, **kw):
@@ -83,7 +72,7 @@ def test_summed_reward_is_the_judges_equivalent_fuel_of_the_same_decisions(vehic
 def test_random_masked_actions_are_what_the_judge_accepts(vehicle):
     """Uniform random actions from the mask, 150 intervals: the judge accepts every one; one masked action put
     in their place is one the judge flags at that interval."""
-    env = _env(vehicle, cycles=_piece("udds", 150))
+    env = _env(vehicle, cycles=cycle_piece("udds", 150))
     rng = np.random.default_rng(7)
     masks = []
 
@@ -129,7 +118,7 @@ def test_masked_action_raises_and_repair_is_reported():
 
 
 def test_seeding_makes_episodes_reproducible():
-    cycles = [_piece("udds", 60), _piece("hwfet", 60), _piece("nedc", 60)]
+    cycles = [cycle_piece("udds", 60), cycle_piece("hwfet", 60), cycle_piece("nedc", 60)]
     env = _env(cycles=cycles, action="costate")
     drawn = [env.reset(seed=s)[1]["cycle"] for s in (3, 3, 4, 5, 6, 7)]
     assert drawn[0] == drawn[1] and len(set(drawn)) > 1
@@ -141,7 +130,7 @@ def test_seeding_makes_episodes_reproducible():
 
 def test_the_vectorised_environment_steps_every_copy():
     envs = gymnasium.make_vec(emsbench.gym.ENV_ID, num_envs=2, vectorization_mode="sync", vehicle="p2_phev",
-                              cycles=_piece("udds", 60), action="costate")
+                              cycles=cycle_piece("udds", 60), action="costate")
     obs, _ = envs.reset(seed=1)
     assert obs.shape == (2, envs.single_observation_space.shape[0])
     rewards = []
